@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(cdcr VERSION 0.1.0 LANGUAGES CXX)
+
+# Control stack for a cable-driven continuum robot (see README.md). One library per component folder.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(GTest REQUIRED)
+include(GoogleTest)
+enable_testing()
+
+# Every target may assert "no heap allocation here" with Eigen::internal::set_is_malloc_allowed(false);
+# the check is one branch per Eigen allocation, so it stays on in every build type.
+add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# cdcr_add_tests(NAME LIBS... SOURCES...): one GoogleTest executable, discovered by ctest.
+function(cdcr_add_tests name)
+  cmake_parse_arguments(T "" "" "LIBS;SOURCES;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(labels unit ${T_LABELS})
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                       PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 30)
+endfunction()
+
+add_subdirectory(model)
+add_subdirectory(plant)
+add_subdirectory(controller)
+add_subdirectory(estimator)
+add_subdirectory(supervisor)
+add_subdirectory(tools/sim)

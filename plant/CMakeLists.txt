@@ -1,0 +1,1 @@
+# Owned by the component's author; lists only files that exist.

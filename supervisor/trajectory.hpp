@@ -1,0 +1,38 @@
+#pragma once
+/// @file
+/// Reference trajectories for the tip: the paper's circle (eq. 35) and spiral (eq. 36), a hold, and
+/// timed waypoints from a CSV file. All evaluate analytically (position, velocity, acceleration).
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "model/types.hpp"
+
+namespace cdcr::supervisor {
+
+class Trajectory {
+ public:
+  virtual ~Trajectory() = default;
+  virtual std::string_view name() const noexcept = 0;
+  /// Real-time safe. t_s is time since the trajectory started; beyond duration_s() it holds the end.
+  virtual ReferenceSample sample(double t_s) const noexcept = 0;
+  virtual double duration_s() const noexcept = 0;
+};
+
+/// Eq. 35: x = 20 cos(pi t / 50), y = 20 sin(pi t / 50), z = 10 (cm, s), returned in metres.
+std::unique_ptr<Trajectory> make_circle(double duration_s = 5.0);
+/// Eq. 36: x = 2/11 (t + 20) cos(0.8 t), y = 5 + 2/11 (t + 15) sin(0.8 t), z = 25 - 0.1 (t + 20) (cm).
+std::unique_ptr<Trajectory> make_spiral(double duration_s = 5.0);
+/// Constant position.
+std::unique_ptr<Trajectory> make_hold(const Vec3& p_m, double duration_s);
+/// CSV with a header line `t_s,x_m,y_m,z_m` and one waypoint per line, times strictly increasing from
+/// 0. Interpolated by a C2 cubic spline with zero velocity at both ends. Throws std::runtime_error
+/// naming the file and line for every malformed line, non-finite value or non-increasing time.
+std::unique_ptr<Trajectory> load_waypoints_csv(const std::filesystem::path& path);
+
+/// "circle", "spiral", or a path to a CSV file. Throws std::invalid_argument / std::runtime_error.
+std::unique_ptr<Trajectory> make_trajectory(std::string_view name_or_file, double duration_s = 5.0);
+
+}  // namespace cdcr::supervisor
