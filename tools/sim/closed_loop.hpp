@@ -1,0 +1,67 @@
+#pragma once
+/// @file
+/// The offline study's closed loop in one process: plant, sensors, estimator, controller, motor
+/// conversion, at a control period (zero-order hold) over a 1 kHz sensor and scoring loop. The
+/// motor-bridge role (tension -> torque, limits) is played here as the services will play it.
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "plant/plant.hpp"
+#include "tools/sim/metrics.hpp"
+#include "tools/sim/study_config.hpp"
+
+namespace cdcr::study {
+
+struct RunSpec {
+  std::string controller;   ///< tsmc, fnitsmc, ann-fnitsmc, pid
+  std::string trajectory;   ///< circle, spiral, or a CSV path
+  bool water = true;
+  Feedback feedback = Feedback::kTruth;
+  double period_s = 1e-3;
+  std::string label() const;
+};
+
+/// Per-sample record at the sensor rate (1 kHz), for CSV and figures.
+struct Sample {
+  double t_s;
+  Vec3 p_des_m, p_true_m, p_feedback_m;
+  Vec4 tension_cmd_N, tension_true_N;
+  Vec3 task_force_N, nn_estimate_N;
+};
+
+struct RunResult {
+  RunSpec spec;
+  TrackingMetrics metrics;
+  double ekf_mean_error_cm = 0;        ///< estimate feedback only: mean |p_ekf - p_true|
+  double ekf_peak_error_cm = 0;
+  std::uint64_t saturated_updates = 0;  ///< controller updates whose allocation clamped
+  std::uint64_t torque_clamps = 0;      ///< motor-bridge torque clamps at the 6 N m limit
+  std::uint64_t bad_updates = 0;        ///< updates returning kInvalidInput / kUnreachable
+  double max_torque_Nm = 0;
+  std::vector<Sample> samples;          ///< empty unless requested
+};
+
+class ClosedLoopStudy {
+ public:
+  /// Not real-time: builds the nominal model and validates the configuration.
+  explicit ClosedLoopStudy(StudyConfig config);
+
+  /// Runs one scenario from the warmed-up state of (trajectory, condition, feedback), computed once
+  /// and cached. Throws std::invalid_argument for unknown names.
+  RunResult run(const RunSpec& spec, bool keep_samples);
+
+  const StudyConfig& config() const noexcept { return config_; }
+
+ private:
+  struct Start;
+  const Start& start_for(const RunSpec& spec);
+
+  StudyConfig config_;
+  model::NominalModel model_;
+  std::map<std::string, std::shared_ptr<Start>> starts_;
+};
+
+}  // namespace cdcr::study

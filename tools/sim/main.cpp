@@ -1,0 +1,47 @@
+// cdcr-sim: the offline reproduction of the paper's study (Tables I and II, Figs. 4-11).
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "tools/sim/study_app.hpp"
+
+int main(int argc, char** argv) {
+  cdcr::study::AppOptions opt;
+  CLI::App app{"cdcr-sim: closes the loop (plant, sensors, EKF, controller, motors) in one process for each\n"
+               "controller and trajectory, and prints the paper's Tables I and II for our runs.\n"
+               "Errors are always against the plant's true tip. Exit codes: 0 ok, 1 run failed, 2 bad input."};
+  app.add_option("--config", opt.configs,
+                 "YAML files with any of the sections plant, model, controllers, estimator, study; a section "
+                 "in a later file replaces an earlier one (presets: deploy/config/*.yaml)")
+      ->delimiter(',')->check(CLI::ExistingFile);
+  app.add_option("--scenario", opt.scenario,
+                 "preset: full (every combination), paper (air, 0.05 s, truth), headline (water, 1 kHz, truth), "
+                 "rig (water, 1 kHz, estimate)")
+      ->check(CLI::IsMember({"full", "paper", "headline", "rig"}));
+  app.add_option("--controller", opt.controllers, "subset of tsmc, fnitsmc, ann-fnitsmc, pid")->delimiter(',');
+  app.add_option("--trajectory", opt.trajectories, "subset of circle, spiral, or waypoint CSV files")->delimiter(',');
+  app.add_option("--condition", opt.conditions, "air and/or water")->delimiter(',')
+      ->check(CLI::IsMember({"air", "water"}));
+  app.add_option("--feedback", opt.feedbacks, "truth and/or estimate")->delimiter(',')
+      ->check(CLI::IsMember({"truth", "estimate"}));
+  app.add_option("--period", opt.periods_s, "control periods in s (default: the config's, 0.05 and 0.001)")
+      ->delimiter(',')->check(CLI::PositiveNumber);
+  app.add_option("--duration", opt.duration_s, "run length in s (default 5, the paper's)")->check(CLI::PositiveNumber);
+  app.add_flag("--literal-start", opt.literal_start, "start straight at [0, 0, L] as the paper states (28 cm off the circle)");
+  app.add_option("--json", opt.json, "write the summary as JSON");
+  app.add_option("--out", opt.out, "write CSV time series and PNG figures to this directory");
+  app.add_flag("--no-progress", opt.no_progress, "no progress line");
+  std::string level = "info";
+  app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  opt.progress_tty = isatty(fileno(stderr)) != 0;
+  return cdcr::study::run_app(opt, std::cout);
+}

@@ -1,0 +1,24 @@
+#pragma once
+/// @file
+/// The paper's tracking figures (Tables I-III) plus convergence time and the control's total variation.
+
+#include <span>
+
+#include "model/types.hpp"
+
+namespace cdcr::study {
+
+struct TrackingMetrics {
+  double mean_abs_error_cm = 0;   ///< mean of |a_d - a| (Euclidean norm per sample)
+  double peak_error_cm = 0;       ///< max of |a_d - a|
+  double variance_cm2 = 0;        ///< variance of |a_d - a|
+  double rms_error_cm = 0;        ///< sqrt(mean(|a_d - a|^2))
+  double convergence_time_s = 0;  ///< first time after which |a_d - a| stays inside the band; NaN if never
+  double control_tv_N = 0;        ///< sum over control updates of the 1-norm of the tension change
+};
+
+/// error_cm[k] sampled at t_s[k]; tensions_N: one entry per control update, in order.
+TrackingMetrics compute_metrics(std::span<const double> t_s, std::span<const double> error_cm,
+                                std::span<const Vec4> tensions_N, double convergence_band_cm);
+
+}  // namespace cdcr::study

@@ -1,0 +1,161 @@
+#include "tools/sim/report.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <stdexcept>
+#include <tuple>
+
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+#include <nlohmann/json.hpp>
+
+namespace cdcr::study {
+namespace {
+
+std::string condition(const RunSpec& s) { return s.water ? "water" : "air"; }
+std::string feedback(const RunSpec& s) { return s.feedback == Feedback::kTruth ? "truth" : "estimate"; }
+std::string rate(const RunSpec& s) {
+  return s.period_s >= 0.01 ? fmt::format("{:g}s", s.period_s) : fmt::format("{:g}Hz", 1.0 / s.period_s);
+}
+std::string group_name(const RunSpec& s) {
+  return fmt::format("{}_{}_{}_{}", std::filesystem::path(s.trajectory).stem().string(), condition(s), feedback(s), rate(s));
+}
+using GroupKey = std::tuple<std::string, bool, int, double>;
+GroupKey group_key(const RunSpec& s) {
+  return {s.trajectory, !s.water, static_cast<int>(s.feedback), -s.period_s};
+}
+
+std::map<GroupKey, std::vector<const RunResult*>> by_group(std::span<const RunResult> results) {
+  std::map<GroupKey, std::vector<const RunResult*>> groups;
+  for (const RunResult& r : results) groups[group_key(r.spec)].push_back(&r);
+  return groups;
+}
+
+std::string fmt_num(double v, int precision = 4) {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, precision) : std::string("never");
+}
+
+}  // namespace
+
+void print_tables(std::ostream& os, std::span<const RunResult> results) {
+  for (const auto& [key, runs] : by_group(results)) {
+    const RunSpec& s = runs.front()->spec;
+    const std::string traj = s.trajectory == "circle" ? "Table I: circle (eq. 35)"
+                             : s.trajectory == "spiral" ? "Table II: spiral (eq. 36)"
+                                                        : "trajectory " + s.trajectory;
+    fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s\n", traj, condition(s), feedback(s), s.period_s);
+    fmt::print(os, "  {:<26}", "metric");
+    for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->spec.controller);
+    fmt::print(os, "\n");
+    auto row = [&](const char* name, auto get, int precision) {
+      fmt::print(os, "  {:<26}", name);
+      for (const RunResult* r : runs) fmt::print(os, "{:>13}", fmt_num(get(*r), precision));
+      fmt::print(os, "\n");
+    };
+    row("mean abs error (cm)", [](const RunResult& r) { return r.metrics.mean_abs_error_cm; }, 4);
+    row("peak error (cm)", [](const RunResult& r) { return r.metrics.peak_error_cm; }, 4);
+    row("variance (cm^2)", [](const RunResult& r) { return r.metrics.variance_cm2; }, 5);
+    row("RMS error (cm)", [](const RunResult& r) { return r.metrics.rms_error_cm; }, 4);
+    row("convergence time (s)", [](const RunResult& r) { return r.metrics.convergence_time_s; }, 3);
+    row("control TV (N)", [](const RunResult& r) { return r.metrics.control_tv_N; }, 1);
+    row("saturated updates", [](const RunResult& r) { return static_cast<double>(r.saturated_updates); }, 0);
+    row("max torque (N m)", [](const RunResult& r) { return r.max_torque_Nm; }, 3);
+    if (s.feedback == Feedback::kEstimate) {
+      row("EKF mean error (cm)", [](const RunResult& r) { return r.ekf_mean_error_cm; }, 4);
+      row("EKF peak error (cm)", [](const RunResult& r) { return r.ekf_peak_error_cm; }, 4);
+    }
+  }
+}
+
+void write_json(const std::filesystem::path& file, std::span<const RunResult> results) {
+  nlohmann::json runs = nlohmann::json::array();
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  for (const RunResult& r : results) {
+    nlohmann::json j{{"controller", r.spec.controller},
+                     {"trajectory", r.spec.trajectory},
+                     {"condition", condition(r.spec)},
+                     {"feedback", feedback(r.spec)},
+                     {"period_s", r.spec.period_s},
+                     {"mean_abs_error_cm", r.metrics.mean_abs_error_cm},
+                     {"peak_error_cm", r.metrics.peak_error_cm},
+                     {"variance_cm2", r.metrics.variance_cm2},
+                     {"rms_error_cm", r.metrics.rms_error_cm},
+                     {"convergence_time_s", num(r.metrics.convergence_time_s)},
+                     {"control_tv", r.metrics.control_tv_N},
+                     {"saturated_updates", r.saturated_updates},
+                     {"torque_clamps", r.torque_clamps},
+                     {"max_torque_Nm", r.max_torque_Nm}};
+    if (r.spec.feedback == Feedback::kEstimate) {
+      j["ekf_mean_error_cm"] = r.ekf_mean_error_cm;
+      j["ekf_peak_error_cm"] = r.ekf_peak_error_cm;
+    }
+    runs.push_back(std::move(j));
+  }
+  std::ofstream out(file);
+  if (!out) throw std::runtime_error(fmt::format("--json {}: cannot open for writing", file.string()));
+  out << nlohmann::json{{"runs", runs}}.dump(2) << "\n";
+  if (!out) throw std::runtime_error(fmt::format("--json {}: write failed", file.string()));
+}
+
+void run_gnuplot(const std::filesystem::path& script) {
+  const std::string cmd = fmt::format("gnuplot '{}' 2>'{}.log'", script.string(), script.string());
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0)
+    throw std::runtime_error(fmt::format("gnuplot failed on {} (exit {}; see {}.log; tools/setup.sh installs gnuplot)",
+                                         script.string(), rc, script.string()));
+}
+
+void write_series_and_figures(const std::filesystem::path& dir, std::span<const RunResult> results) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("--out {}: {}", dir.string(), ec.message()));
+  for (const auto& [key, runs] : by_group(results)) {
+    const std::string group = group_name(runs.front()->spec);
+    std::vector<std::pair<std::string, std::string>> csvs;  // controller, file name
+    for (const RunResult* r : runs) {
+      if (r->samples.empty()) continue;
+      const std::string name = fmt::format("{}_{}.csv", group, r->spec.controller);
+      std::ofstream csv(dir / name);
+      if (!csv) throw std::runtime_error(fmt::format("--out {}: cannot write {}", dir.string(), name));
+      csv << "t_s,xd_cm,yd_cm,zd_cm,x_cm,y_cm,z_cm,xfb_cm,yfb_cm,zfb_cm,error_cm,"
+             "T0cmd_N,T1cmd_N,T2cmd_N,T3cmd_N,T0_N,T1_N,T2_N,T3_N,Fx_N,Fy_N,Fz_N,NNx_N,NNy_N,NNz_N\n";
+      for (const Sample& s : r->samples) {
+        const Vec3 d = s.p_des_m * kCmPerM, p = s.p_true_m * kCmPerM, f = s.p_feedback_m * kCmPerM;
+        fmt::print(csv, "{:.4f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},", s.t_s, d.x(),
+                   d.y(), d.z(), p.x(), p.y(), p.z(), f.x(), f.y(), f.z(), (d - p).norm());
+        fmt::print(csv, "{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},", s.tension_cmd_N(0),
+                   s.tension_cmd_N(1), s.tension_cmd_N(2), s.tension_cmd_N(3), s.tension_true_N(0),
+                   s.tension_true_N(1), s.tension_true_N(2), s.tension_true_N(3));
+        fmt::print(csv, "{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f}\n", s.task_force_N.x(), s.task_force_N.y(),
+                   s.task_force_N.z(), s.nn_estimate_N.x(), s.nn_estimate_N.y(), s.nn_estimate_N.z());
+      }
+      csvs.emplace_back(r->spec.controller, name);
+    }
+    if (csvs.empty()) continue;
+    const std::filesystem::path script = dir / (group + ".gp");
+    std::ofstream gp(script);
+    fmt::print(gp, "set datafile separator ','\nset key outside right top\nset grid\n"
+                   "set terminal pngcairo size 1000,700 noenhanced\ncd '{}'\n", dir.string());
+    auto plot_list = [&](const std::string& each, bool with_desired) {
+      std::string s;
+      if (with_desired) s += fmt::format("'{}' every 20 using 2:3:4 with lines lw 2 dt 2 lc 'black' title 'desired', ", csvs.front().second);
+      for (std::size_t i = 0; i < csvs.size(); ++i)
+        s += fmt::format("'{}' every 5 {} title '{}'{}", csvs[i].second, each, csvs[i].first, i + 1 < csvs.size() ? ", " : "");
+      return s;
+    };
+    fmt::print(gp, "set output '{}_path3d.png'\nset title '{}: tip path (cm)'\nset xlabel 'x'\nset ylabel 'y'\nset zlabel 'z'\n"
+                   "set view 60,30\nsplot {}\n", group, group, plot_list("using 5:6:7 with lines lw 1.5", true));
+    fmt::print(gp, "set output '{}_error.png'\nset title '{}: tracking error |a_d - a| (cm)'\nset xlabel 't (s)'\n"
+                   "set ylabel 'error (cm)'\nplot {}\n", group, group, plot_list("using 1:11 with lines lw 1.5", false));
+    fmt::print(gp, "set output '{}_control.png'\nset multiplot layout 2,2 title '{}: cable tension commands (N)'\n", group, group);
+    for (int c = 0; c < kNumCables; ++c)
+      fmt::print(gp, "set title 'cable {}'\nset xlabel 't (s)'\nset ylabel 'N'\nplot {}\n", c, plot_list(fmt::format("using 1:{} with lines", 12 + c), false));
+    fmt::print(gp, "unset multiplot\n");
+    gp.close();
+    run_gnuplot(script);
+  }
+}
+
+}  // namespace cdcr::study

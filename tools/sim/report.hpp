@@ -1,0 +1,26 @@
+#pragma once
+/// @file
+/// What the study prints and writes: the paper's tables, the --json summary, CSV series and figures.
+
+#include <filesystem>
+#include <ostream>
+#include <span>
+
+#include "tools/sim/closed_loop.hpp"
+
+namespace cdcr::study {
+
+/// Tables I and II (one block per trajectory, condition, feedback and period), controllers as columns.
+void print_tables(std::ostream& os, std::span<const RunResult> results);
+
+/// {"runs": [{controller, trajectory, condition, feedback, period_s, mean_abs_error_cm, ...}]}.
+void write_json(const std::filesystem::path& file, std::span<const RunResult> results);
+
+/// One CSV per run (samples kept) and, per group, gnuplot PNGs like the paper's Figs. 6-11 (3-D path,
+/// errors, control inputs). Throws std::runtime_error if the directory cannot be written or gnuplot fails.
+void write_series_and_figures(const std::filesystem::path& dir, std::span<const RunResult> results);
+
+/// Runs gnuplot on a script file; throws std::runtime_error naming the script if it fails or is missing.
+void run_gnuplot(const std::filesystem::path& script);
+
+}  // namespace cdcr::study

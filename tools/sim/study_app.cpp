@@ -1,0 +1,83 @@
+#include "tools/sim/study_app.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "controller/controller.hpp"
+#include "tools/sim/report.hpp"
+
+namespace cdcr::study {
+
+std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& settings) {
+  std::vector<std::string> controllers(std::begin(control::kAlgorithms), std::end(control::kAlgorithms));
+  std::vector<std::string> trajectories{"circle", "spiral"}, conditions{"water", "air"}, feedbacks{"truth", "estimate"};
+  std::vector<double> periods = settings.periods_s;
+  if (o.scenario == "paper") conditions = {"air"}, feedbacks = {"truth"}, periods = {0.05};
+  if (o.scenario == "headline") conditions = {"water"}, feedbacks = {"truth"}, periods = {0.001};
+  if (o.scenario == "rig") conditions = {"water"}, feedbacks = {"estimate"}, periods = {0.001};
+  if (!o.controllers.empty()) controllers = o.controllers;
+  if (!o.trajectories.empty()) trajectories = o.trajectories;
+  if (!o.conditions.empty()) conditions = o.conditions;
+  if (!o.feedbacks.empty()) feedbacks = o.feedbacks;
+  if (!o.periods_s.empty()) periods = o.periods_s;
+  std::vector<RunSpec> runs;
+  for (const auto& traj : trajectories)
+    for (const auto& cond : conditions)
+      for (const auto& fb : feedbacks)
+        for (double period : periods)
+          for (const auto& ctrl : controllers)
+            runs.push_back({ctrl, traj, cond == "water", fb == "truth" ? Feedback::kTruth : Feedback::kEstimate, period});
+  return runs;
+}
+
+int run_app(const AppOptions& o, std::ostream& out) {
+  StudyConfig config;
+  std::vector<RunSpec> runs;
+  try {
+    config = load_study_config(o.configs);
+    if (o.duration_s) config.study.duration_s = *o.duration_s;
+    if (o.literal_start) config.study.literal_start = true;
+    if (!o.periods_s.empty()) config.study.periods_s = o.periods_s;
+    config.study.validate();
+    runs = select_runs(o, config.study);
+    for (const auto& r : runs) control::make_controller(r.controller);  // unknown names fail before any work
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  try {
+    ClosedLoopStudy study(std::move(config));
+    std::vector<RunResult> results;
+    const bool keep = o.out.has_value();
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      results.push_back(study.run(runs[i], keep));
+      if (!o.no_progress) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const std::string line = fmt::format("[{}/{}] {:<48} mean {:.4f} cm  ({:.1f} s)", i + 1, runs.size(),
+                                             runs[i].label(), results.back().metrics.mean_abs_error_cm, elapsed);
+        if (o.progress_tty) fmt::print(stderr, "\r{:<100}", line);
+        else fmt::print(stderr, "{}\n", line);
+      }
+    }
+    if (!o.no_progress && o.progress_tty) fmt::print(stderr, "\n");
+    print_tables(out, results);
+    if (o.json) write_json(*o.json, results);
+    if (o.out) write_series_and_figures(*o.out, results);
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out << fmt::format("\n{} runs in {:.1f} s\n", results.size(), total);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace cdcr::study

@@ -1,0 +1,33 @@
+#pragma once
+/// @file
+/// cdcr-sim's work, apart from flag parsing, so that tests can run it.
+
+#include <filesystem>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "tools/sim/closed_loop.hpp"
+
+namespace cdcr::study {
+
+struct AppOptions {
+  std::vector<std::filesystem::path> configs;
+  std::string scenario = "full";
+  std::vector<std::string> controllers, trajectories, conditions, feedbacks;
+  std::vector<double> periods_s;
+  std::optional<double> duration_s;
+  bool literal_start = false;
+  std::optional<std::filesystem::path> json, out;
+  bool no_progress = false;
+  bool progress_tty = false;
+};
+
+/// The runs a set of options selects, in table order.
+std::vector<RunSpec> select_runs(const AppOptions& options, const StudySettings& settings);
+
+/// Runs the study, prints the tables; returns the process exit code (0 ok, 1 failure, 2 bad input).
+int run_app(const AppOptions& options, std::ostream& out);
+
+}  // namespace cdcr::study

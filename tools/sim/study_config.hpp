@@ -1,0 +1,55 @@
+#pragma once
+/// @file
+/// Everything one offline study needs, from one YAML file (or the documented defaults): the plant, the
+/// controller's nominal model, the controllers' gains, the EKF, and the study's own settings.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "estimator/tip_ekf.hpp"
+#include "model/nominal_model.hpp"
+#include "plant/plant_params.hpp"
+
+namespace cdcr::study {
+
+/// How the controllers see the tip.
+enum class Feedback { kTruth, kEstimate };
+
+struct StudySettings {
+  double duration_s = 5.0;                       ///< the paper's 5 s runs
+  std::vector<double> periods_s{0.05, 0.001};    ///< the paper's sampling and the services' 1 kHz
+  double sensor_period_s = 1e-3;                 ///< IMU, encoders and scoring rate (1 kHz)
+  /// Offset of the plant's tip from the trajectory's first point when a run starts (the paper's
+  /// literal start [0, 0, l] is 28 cm away from the circle; see docs/study.md).
+  Vec3 start_offset_m{0.003, 0.004, 0.0};
+  bool literal_start = false;                    ///< start straight at [0, 0, L0] instead
+  double warmup_ramp_s = 4.0;                    ///< PID brings the robot from straight to the start
+  double warmup_hold_s = 2.0;
+  double truth_position_noise_m = 2e-4;          ///< `truth` feedback: true tip + this white noise
+  double truth_velocity_noise_mps = 2e-3;
+  double convergence_band_cm = 0.2;              ///< converged once |e| stays below this
+  double motor_efficiency = 0.9;                 ///< tension = efficiency * torque / spool radius
+  std::uint64_t seed = 1;
+  void validate() const;                         ///< throws std::invalid_argument
+};
+
+struct StudyConfig {
+  plant::PlantParams plant;
+  model::NominalParams model;
+  YAML::Node controllers;                        ///< the `controllers:` section, read by each algorithm
+  estimation::EkfParams estimator;
+  StudySettings study;
+};
+
+/// Loads the files in order (each with any of the sections plant, model, controllers, estimator,
+/// study; a section in a later file replaces the earlier one). No files: the defaults. Throws
+/// std::runtime_error naming the file for a missing or unparsable file, and std::invalid_argument
+/// (naming the file when it came from one) for bad values or unknown keys.
+StudyConfig load_study_config(const std::vector<std::filesystem::path>& files = {});
+
+}  // namespace cdcr::study

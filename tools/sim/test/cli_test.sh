@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# cdcr-sim from the outside: --help, exit codes for bad input, the --json schema, --out figures.
+set -u
+sim="$1"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fail=1; fi; }
+
+"$sim" --help > "$tmp/help.txt"; rc=$?
+check "--help exits 0" "[ $rc -eq 0 ]"
+check "--help lists --json" "grep -q -- '--json' '$tmp/help.txt'"
+
+"$sim" --controller nonsense --no-progress > /dev/null 2> "$tmp/err.txt"; rc=$?
+check "unknown controller exits 2" "[ $rc -eq 2 ]"
+check "unknown controller is named" "grep -q nonsense '$tmp/err.txt'"
+
+printf 'study:\n  duraton_s: 3\n' > "$tmp/typo.yaml"
+"$sim" --config "$tmp/typo.yaml" --no-progress > /dev/null 2> "$tmp/err.txt"; rc=$?
+check "unknown config key exits 2" "[ $rc -eq 2 ]"
+check "unknown config key is named" "grep -q duraton_s '$tmp/err.txt'"
+
+printf 't_s,x_m,y_m,z_m\n0,0.01,0,0.29\nzero,0.02,0,0.29\n' > "$tmp/bad.csv"
+"$sim" --trajectory "$tmp/bad.csv" --no-progress > /dev/null 2> "$tmp/err.txt"; rc=$?
+check "bad waypoint file exits non-zero" "[ $rc -ne 0 ]"
+check "bad waypoint file names line 3" "grep -q '3' '$tmp/err.txt'"
+
+"$sim" --controller pid,fnitsmc --trajectory spiral --condition water --feedback truth --period 0.001 \
+  --duration 1 --no-progress --json "$tmp/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?
+check "small study exits 0" "[ $rc -eq 0 ]"
+check "table printed" "grep -q 'Table II: spiral' '$tmp/out.txt'"
+check "json has the schema" "python3 - '$tmp/s.json' <<'PY'
+import json, sys
+runs = json.load(open(sys.argv[1]))['runs']
+keys = {'controller','trajectory','condition','feedback','period_s','mean_abs_error_cm','peak_error_cm',
+        'variance_cm2','rms_error_cm','convergence_time_s','control_tv'}
+assert len(runs) == 2, runs
+for r in runs:
+    assert keys <= set(r), set(keys) - set(r)
+    assert r['condition'] == 'water' and r['feedback'] == 'truth' and r['trajectory'] == 'spiral'
+    assert r['mean_abs_error_cm'] > 0
+assert {r['controller'] for r in runs} == {'pid', 'fnitsmc'}
+PY"
+check "figures written" "[ -s '$tmp/fig/spiral_water_truth_1000Hz_path3d.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_error.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_control.png' ]"
+check "csv written" "[ \$(wc -l < '$tmp/fig/spiral_water_truth_1000Hz_pid.csv') -gt 1000 ]"
+exit $fail
