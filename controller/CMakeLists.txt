@@ -1,1 +1,27 @@
-# Owned by the component's author; lists only files that exist.
+# Tracking controllers (TSMC, FNITSMC, ANN-FNITSMC, PID), the tension allocation and the section 4.1
+# estimation study. Owned by the controller's author; lists only files that exist.
+add_library(cdcr_controller
+  controller.cpp
+  controller_params.cpp
+  estimation_study.cpp
+  fnitsmc.cpp
+  pid.cpp
+  task_space_controller.cpp
+  tension_allocator.cpp
+  tsmc.cpp
+)
+add_library(cdcr::controller ALIAS cdcr_controller)
+target_include_directories(cdcr_controller PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen yaml-cpp)
+
+cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
+  SOURCES
+    test/allocation_test.cpp
+    test/closed_loop_test.cpp
+    test/config_test.cpp
+    test/controller_test.cpp
+    test/estimation_test.cpp
+    test/reading_test.cpp
+    test/sliding_math_test.cpp)
+# Replaces the global operator new to count allocations: kept out of the other tests' binary.
+cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp)

@@ -4,6 +4,7 @@
 /// ros2_control-like lifecycle. Inputs and outputs are SI; each algorithm converts to the paper's cm
 /// at its own boundary so the paper's gains keep their meaning.
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -85,6 +86,10 @@ class Controller {
 
   /// Real-time safe.
   virtual ControllerState export_state() const noexcept = 0;
+
+  /// Real-time safe. Number of update() cycles since configure() that returned kTensionSaturated
+  /// (the allocation raised the tensions to the pretension floor or clamped one at the ceiling).
+  virtual std::uint64_t saturation_count() const noexcept = 0;
 };
 
 /// Not real-time safe. Throws std::invalid_argument for an unknown name (listing the known ones).

@@ -1,0 +1,130 @@
+#pragma once
+/// @file
+/// The four tracking laws. Each computes a commanded tip acceleration in the paper's cm/s^2 from the
+/// errors e = (a_d - a) in cm and e_dot in cm/s; the shared base turns it into T0 and tensions.
+/// Prefer make_controller(); the concrete types are public for tests and studies.
+
+#include "controller/controller_params.hpp"
+#include "controller/rbf_network.hpp"
+#include "controller/task_space_controller.hpp"
+
+namespace cdcr::control {
+
+/// Conventional TSMC (eq. 10) with the discontinuous reaching law s_dot = -k_m s - k_n sgn(s).
+class TsmcController final : public TaskSpaceController {
+ public:
+  std::string_view name() const noexcept override { return "tsmc"; }
+  const TsmcParams& params() const noexcept { return params_; }
+
+  /// The law without the handover offset (also used by tests): returns a_ddot_cmd, writes s.
+  Vec3 law(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2, Vec3& s_cmps) const noexcept;
+
+ protected:
+  void configure_algorithm(const YAML::Node& section) override;
+  void reset_state(const CycleState& c) noexcept override;
+  void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
+  AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void export_algorithm_state(ControllerState& state) const noexcept override;
+
+ private:
+  TsmcParams params_;
+  Vec3 offset_cmps2_ = Vec3::Zero();  ///< decaying handover offset (TSMC has no integrator to set)
+  bool decay_armed_ = false;
+};
+
+/// The FNITSMC law with its integral state, shared by FNITSMC and ANN-FNITSMC.
+/// s = e_dot + z, z = int(phi1 lambda1(e) + phi2 lambda2(e_dot)) dt (eq. 11), integrated by forward
+/// Euler: advance(dt) adds dt times the integrand of the previous evaluate().
+class FnitsmcLaw {
+ public:
+  FnitsmcLaw() = default;
+  explicit FnitsmcLaw(const FnitsmcParams& params) noexcept : params_(params), gamma1_(params.gamma1()) {}
+
+  /// s(t0) = 0: z = -e_dot(t0), no pending integrand.
+  void reset(const Vec3& e_dot_cmps) noexcept;
+  void advance(double dt_s) noexcept { integral_cmps_ += dt_s * pending_cmps2_; }
+  /// Eq. 16's acceleration: a_d_ddot + phi1 lambda1(e) + phi2 lambda2(e_dot) + k_m s + k_n sigmoid(s);
+  /// writes s and remembers the integrand for the next advance().
+  Vec3 evaluate(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2, Vec3& s_cmps) noexcept;
+  /// Sets z so that evaluate() at these errors returns a_target (per axis the monotone equation
+  /// k_m s + k_n sigmoid(s) = r is solved in closed form), and clears the pending integrand.
+  void back_calculate(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2,
+                      const Vec3& a_target_cmps2) noexcept;
+
+  const Vec3& integral_cmps() const noexcept { return integral_cmps_; }
+  const FnitsmcParams& params() const noexcept { return params_; }
+
+ private:
+  Vec3 power_terms(const Vec3& e_cm, const Vec3& e_dot_cmps) const noexcept;
+
+  FnitsmcParams params_;
+  double gamma1_ = FnitsmcParams{}.gamma1();
+  Vec3 integral_cmps_ = Vec3::Zero();
+  Vec3 pending_cmps2_ = Vec3::Zero();
+};
+
+/// FNITSMC (eqs. 11-16).
+class FnitsmcController final : public TaskSpaceController {
+ public:
+  std::string_view name() const noexcept override { return "fnitsmc"; }
+  const FnitsmcParams& params() const noexcept { return law_.params(); }
+
+ protected:
+  void configure_algorithm(const YAML::Node& section) override;
+  void reset_state(const CycleState& c) noexcept override;
+  void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
+  AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void export_algorithm_state(ControllerState& state) const noexcept override;
+
+ private:
+  FnitsmcLaw law_;
+};
+
+using ControlRbf = RbfNetwork<6, kRbfNodes, 3>;
+
+/// ANN-FNITSMC (eqs. 17-26): FNITSMC plus T_nn = W^T h([e; e_dot]), W_dot = eta_f h s^T, ||W|| <= w_max.
+class AnnFnitsmcController final : public TaskSpaceController {
+ public:
+  std::string_view name() const noexcept override { return "ann-fnitsmc"; }
+  const AnnFnitsmcParams& params() const noexcept { return params_; }
+  const RbfWeights& weights() const noexcept { return network_.weights(); }
+
+ protected:
+  void configure_algorithm(const YAML::Node& section) override;
+  void reset_state(const CycleState& c) noexcept override;
+  void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
+  AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void export_algorithm_state(ControllerState& state) const noexcept override;
+
+ private:
+  static ControlRbf::Input network_input(const CycleState& c) noexcept;
+
+  AnnFnitsmcParams params_;
+  FnitsmcLaw law_;
+  ControlRbf network_;
+  ControlRbf::Hidden pending_h_ = ControlRbf::Hidden::Zero();  ///< h and s of the previous cycle
+  Vec3 pending_s_cmps_ = Vec3::Zero();
+};
+
+/// PID baseline on the same computed-torque structure, with a clamped integral that also freezes
+/// while the allocation saturates (anti-windup).
+class PidController final : public TaskSpaceController {
+ public:
+  std::string_view name() const noexcept override { return "pid"; }
+  const PidParams& params() const noexcept { return params_; }
+
+ protected:
+  void configure_algorithm(const YAML::Node& section) override;
+  void reset_state(const CycleState& c) noexcept override;
+  void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
+  AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void after_allocation(bool saturated) noexcept override;
+  void export_algorithm_state(ControllerState& state) const noexcept override;
+
+ private:
+  PidParams params_;
+  Vec3 integral_cm_s_ = Vec3::Zero();
+  Vec3 pending_cm_ = Vec3::Zero();  ///< e of the previous cycle, integrated by the next step
+};
+
+}  // namespace cdcr::control

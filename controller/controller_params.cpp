@@ -1,0 +1,258 @@
+#include "controller/controller_params.hpp"
+
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+namespace cdcr::control {
+namespace {
+
+std::string number(double value) {
+  std::ostringstream out;
+  out.precision(12);
+  out << value;
+  return out.str();
+}
+
+[[noreturn]] void fail(std::string_view section, std::string_view key, double value, std::string_view limit) {
+  throw std::invalid_argument(std::string(section) + "." + std::string(key) + " = " + number(value) + " " +
+                              std::string(limit));
+}
+
+void require_finite(std::string_view section, std::string_view key, double value) {
+  if (!std::isfinite(value)) fail(section, key, value, "is not a finite number");
+}
+void require_positive(std::string_view section, std::string_view key, double value) {
+  require_finite(section, key, value);
+  if (!(value > 0.0)) fail(section, key, value, "must be > 0");
+}
+void require_non_negative(std::string_view section, std::string_view key, double value) {
+  require_finite(section, key, value);
+  if (value < 0.0) fail(section, key, value, "is below the minimum 0");
+}
+
+/// Reads the keys of one YAML map and rejects every key nobody asked for.
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string_view name) : node_(node), name_(name) {
+    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap())
+      throw std::invalid_argument(name_ + ": expected a map of parameters");
+  }
+
+  template <typename T>
+  void get(const char* key, T& value) {
+    known_.insert(key);
+    if (!present()) return;
+    const YAML::Node child = node_[key];
+    if (!child) return;
+    try {
+      value = child.as<T>();
+    } catch (const YAML::Exception& e) {
+      throw std::invalid_argument(name_ + "." + key + ": cannot read '" + (child.IsScalar() ? child.Scalar() : "?") +
+                                  "' as a " + (std::is_integral_v<T> ? "integer" : "number"));
+    }
+  }
+
+  template <std::size_t N>
+  void get(const char* key, std::array<double, N>& values) {
+    known_.insert(key);
+    if (!present()) return;
+    const YAML::Node child = node_[key];
+    if (!child) return;
+    if (!child.IsSequence() || child.size() != N)
+      throw std::invalid_argument(name_ + "." + key + ": expected a list of " + std::to_string(N) + " numbers");
+    try {
+      for (std::size_t i = 0; i < N; ++i) values[i] = child[i].as<double>();
+    } catch (const YAML::Exception&) {
+      throw std::invalid_argument(name_ + "." + key + ": expected a list of " + std::to_string(N) + " numbers");
+    }
+  }
+
+  /// Throws for the first key that no get() asked for.
+  void finish() const {
+    if (!present()) return;
+    for (const auto& kv : node_) {
+      const auto key = kv.first.as<std::string>();
+      if (!known_.contains(key)) {
+        std::string list;
+        for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
+        throw std::invalid_argument(name_ + "." + key + ": unknown key (known: " + list + ")");
+      }
+    }
+  }
+
+  const std::string& name() const { return name_; }
+
+ private:
+  bool present() const { return node_.IsDefined() && node_.IsMap(); }
+
+  const YAML::Node node_;  // const: operator[] must never insert a key
+  std::string name_;
+  std::set<std::string> known_;
+};
+
+void read_fnitsmc(Section& s, FnitsmcParams& p) {
+  s.get("phi1", p.phi1);
+  s.get("phi2", p.phi2);
+  s.get("gamma2", p.gamma2);
+  s.get("rho1", p.rho1);
+  s.get("rho2", p.rho2);
+  s.get("eps1_cm", p.eps1_cm);
+  s.get("eps2_cmps", p.eps2_cmps);
+  s.get("k_m", p.k_m);
+  s.get("k_n", p.k_n);
+  s.get("sigmoid_delta_cmps", p.sigmoid_delta_cmps);
+}
+
+}  // namespace
+
+AllocationParams AllocationParams::from_yaml(const YAML::Node& node) {
+  AllocationParams p;
+  Section s(node, "controllers.allocation");
+  s.get("pretension_N", p.pretension_N);
+  s.get("max_tension_N", p.max_tension_N);
+  s.finish();
+  p.validate();
+  return p;
+}
+
+void AllocationParams::validate() const {
+  constexpr std::string_view sec = "controllers.allocation";
+  require_positive(sec, "pretension_N", pretension_N);
+  require_finite(sec, "max_tension_N", max_tension_N);
+  if (!(max_tension_N > pretension_N))
+    fail(sec, "max_tension_N", max_tension_N, "must exceed pretension_N = " + number(pretension_N));
+}
+
+TsmcParams TsmcParams::from_yaml(const YAML::Node& node) {
+  TsmcParams p;
+  Section s(node, "controllers.tsmc");
+  s.get("beta1", p.beta1);
+  s.get("beta2", p.beta2);
+  s.get("p", p.p);
+  s.get("q", p.q);
+  s.get("m", p.m);
+  s.get("n", p.n);
+  s.get("k_m", p.k_m);
+  s.get("k_n", p.k_n);
+  s.get("handover_decay_s", p.handover_decay_s);
+  s.finish();
+  p.validate();
+  return p;
+}
+
+void TsmcParams::validate() const {
+  constexpr std::string_view sec = "controllers.tsmc";
+  require_positive(sec, "beta1", beta1);
+  require_positive(sec, "beta2", beta2);
+  // The paper asks for odd integers so that x^(p/q) is real for negative x; with sig() any positive
+  // integers work, so only positivity and the ratio limits are enforced.
+  const std::pair<const char*, int> exponents[] = {{"p", p}, {"q", q}, {"m", m}, {"n", n}};
+  for (const auto& [key, v] : exponents)
+    if (v <= 0) fail(sec, key, v, "is below the minimum 1");
+  const double pq = static_cast<double>(p) / q, mn = static_cast<double>(m) / n;
+  if (!(pq > 1.0 && pq < 2.0)) fail(sec, "p/q", pq, "is outside the open interval (1, 2)");
+  if (!(mn > pq)) fail(sec, "m/n", mn, "must exceed p/q = " + number(pq));
+  require_positive(sec, "k_m", k_m);
+  require_non_negative(sec, "k_n", k_n);
+  require_positive(sec, "handover_decay_s", handover_decay_s);
+}
+
+FnitsmcParams FnitsmcParams::from_yaml(const YAML::Node& node, std::string_view section) {
+  FnitsmcParams p;
+  Section s(node, section);
+  read_fnitsmc(s, p);
+  s.finish();
+  p.validate(section);
+  return p;
+}
+
+void FnitsmcParams::validate(std::string_view sec) const {
+  require_positive(sec, "phi1", phi1);
+  require_positive(sec, "phi2", phi2);
+  require_finite(sec, "gamma2", gamma2);
+  if (!(gamma2 > 0.0 && gamma2 < 1.0)) fail(sec, "gamma2", gamma2, "is outside the open interval (0, 1)");
+  require_finite(sec, "rho1", rho1);
+  require_finite(sec, "rho2", rho2);
+  if (rho1 < 1.0) fail(sec, "rho1", rho1, "is below the minimum 1");
+  if (rho2 < 1.0) fail(sec, "rho2", rho2, "is below the minimum 1");
+  require_positive(sec, "eps1_cm", eps1_cm);
+  require_positive(sec, "eps2_cmps", eps2_cmps);
+  require_positive(sec, "k_m", k_m);
+  require_non_negative(sec, "k_n", k_n);
+  require_positive(sec, "sigmoid_delta_cmps", sigmoid_delta_cmps);
+}
+
+void RbfParams::validate(std::string_view sec) const {
+  for (double c : centres) require_finite(sec, "rbf_centres", c);
+  require_positive(sec, "rbf_width", width);
+  require_non_negative(sec, "eta_f", eta_f);
+  require_positive(sec, "w_max", w_max);
+}
+
+AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
+  AnnFnitsmcParams p;
+  Section s(node, "controllers.ann-fnitsmc");
+  read_fnitsmc(s, p.smc);
+  s.get("eta_f", p.rbf.eta_f);
+  s.get("w_max", p.rbf.w_max);
+  s.get("rbf_width", p.rbf.width);
+  s.get("rbf_centres", p.rbf.centres);
+  s.finish();
+  p.validate();
+  return p;
+}
+
+void AnnFnitsmcParams::validate() const {
+  smc.validate("controllers.ann-fnitsmc");
+  rbf.validate("controllers.ann-fnitsmc");
+}
+
+PidParams PidParams::from_yaml(const YAML::Node& node) {
+  PidParams p;
+  Section s(node, "controllers.pid");
+  s.get("kp_per_s2", p.kp_per_s2);
+  s.get("kd_per_s", p.kd_per_s);
+  s.get("ki_per_s3", p.ki_per_s3);
+  s.get("integral_limit_cm_s", p.integral_limit_cm_s);
+  s.finish();
+  p.validate();
+  return p;
+}
+
+void PidParams::validate() const {
+  constexpr std::string_view sec = "controllers.pid";
+  require_positive(sec, "kp_per_s2", kp_per_s2);
+  require_positive(sec, "kd_per_s", kd_per_s);
+  require_non_negative(sec, "ki_per_s3", ki_per_s3);
+  require_non_negative(sec, "integral_limit_cm_s", integral_limit_cm_s);
+  // Routh-Hurwitz for s^3 + Kd s^2 + Kp s + Ki: gains that destabilise even the nominal double
+  // integrator are a configuration error, not a tuning choice.
+  if (!(kd_per_s * kp_per_s2 > ki_per_s3))
+    fail(sec, "ki_per_s3", ki_per_s3,
+         "must be below kd_per_s * kp_per_s2 = " + number(kd_per_s * kp_per_s2) + " (Routh-Hurwitz)");
+}
+
+void validate_controllers_section(const YAML::Node& controllers) {
+  if (!controllers.IsDefined() || controllers.IsNull()) return;
+  if (!controllers.IsMap()) throw std::invalid_argument("controllers: expected a map");
+  for (const auto& kv : controllers) {
+    const auto key = kv.first.as<std::string>();
+    bool known = key == "allocation";
+    for (std::string_view a : kAlgorithms) known = known || key == a;
+    if (!known)
+      throw std::invalid_argument("controllers." + key +
+                                  ": unknown section (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)");
+  }
+  (void)AllocationParams::from_yaml(controllers["allocation"]);
+  (void)TsmcParams::from_yaml(controllers["tsmc"]);
+  (void)FnitsmcParams::from_yaml(controllers["fnitsmc"]);
+  (void)AnnFnitsmcParams::from_yaml(controllers["ann-fnitsmc"]);
+  (void)PidParams::from_yaml(controllers["pid"]);
+}
+
+}  // namespace cdcr::control

@@ -1,0 +1,108 @@
+#pragma once
+/// @file
+/// Gains of every controller and of the shared tension allocation, with their documented defaults.
+/// Lengths in the paper's centimetres (its gains are for cm), forces in N, time in s.
+/// The YAML preset deploy/config/controllers.yaml lists every key at its default.
+
+#include <array>
+#include <string_view>
+
+#include "controller/controller.hpp"
+
+namespace YAML { class Node; }
+
+namespace cdcr::control {
+
+/// Cable-tension allocation shared by every algorithm (`controllers.allocation`).
+struct AllocationParams {
+  double pretension_N = 2.0;     ///< floor: cables pull, never push, and must never go slack
+  double max_tension_N = 360.0;  ///< ceiling: 6 N m motor torque * 0.9 margin / 0.015 m spool radius
+
+  /// Missing keys keep the defaults; unknown keys, wrong types and out-of-range values throw
+  /// std::invalid_argument naming the key, the value and the limit.
+  static AllocationParams from_yaml(const YAML::Node& node);
+  void validate() const;
+};
+
+/// Conventional terminal sliding mode (eq. 10): s = e_dot + beta1 sig(e)^(m/n) + beta2 sig(e_dot)^(p/q),
+/// reaching law s_dot = -k_m s - k_n sgn(s).
+struct TsmcParams {
+  double beta1 = 10.0;   ///< our choice (paper gives none): cm^(1 - m/n) / s
+  double beta2 = 0.1;    ///< our choice: (cm/s)^(1 - p/q)
+  int p = 5, q = 3;      ///< 1 < p/q < 2 (paper's constraint); 5/3 as the brief suggests
+  int m = 7, n = 3;      ///< m/n > p/q (paper's constraint); 7/3
+  double k_m = 20.0;     ///< 1/s, the paper's k_m (same value as FNITSMC for a fair comparison)
+  double k_n = 5.0;      ///< cm/s^2, the paper's k_n
+  /// TSMC has no integrator, so a handover is made bumpless by a command offset that decays with
+  /// this time constant (our choice).
+  double handover_decay_s = 0.1;
+
+  static TsmcParams from_yaml(const YAML::Node& node);
+  void validate() const;
+};
+
+/// Fast nonsingular integral terminal sliding mode (eqs. 11-16), as design/controllers.md reads it.
+struct FnitsmcParams {
+  double phi1 = 15.0;      ///< diagonal gain phi1 = 15 I (the paper's "eta1 = 15"), applied on every axis
+  double phi2 = 15.0;      ///< diagonal gain phi2 = 15 I (the paper's "eta2 = 15")
+  double gamma2 = 0.2;     ///< 0 < gamma2 < 1; gamma1 = gamma2 / (2 - gamma2) = 1/9 is derived
+  double rho1 = 5.0;       ///< smooth power near zero, >= 1
+  double rho2 = 5.0;
+  double eps1_cm = 0.1;    ///< where lambda1 switches from the smooth to the fractional power
+  double eps2_cmps = 0.1;  ///< same for lambda2 (e_dot), cm/s
+  double k_m = 20.0;       ///< 1/s
+  double k_n = 5.0;        ///< cm/s^2
+  /// Boundary width of sigmoid(s) = s / (|s| + delta), cm/s (our choice): keeps the discrete reaching
+  /// map contractive at the paper's 0.05 s sampling, dt (k_m + k_n / delta) = 1.5 < 2.
+  double sigmoid_delta_cmps = 0.5;
+
+  double gamma1() const noexcept { return gamma2 / (2.0 - gamma2); }
+
+  /// `section` only names the keys in error messages.
+  static FnitsmcParams from_yaml(const YAML::Node& node, std::string_view section = "controllers.fnitsmc");
+  void validate(std::string_view section = "controllers.fnitsmc") const;
+};
+
+/// The RBF network of ANN-FNITSMC (eqs. 17-24).
+struct RbfParams {
+  /// Value of every input coordinate of node j's centre (the paper's centre matrix rows).
+  std::array<double, kRbfNodes> centres{-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5};
+  double width = 10.0;   ///< Gaussian width delta_j (paper), in the input's cm and cm/s
+  /// Adaptation gain of W_dot = eta_f h s^T, N / (cm/s) / s (our choice). With ||h||^2 ~ 6.8 near
+  /// x = 0 and I_hat ~ 0.034 kg, the loop s_dot = -k_m s + (100 / I_hat) F_tilde, F_tilde_dot =
+  /// -eta_f ||h||^2 s has a double pole at -k_m / 2 = -10 rad/s for eta_f = 0.005 (critically damped);
+  /// over the workspace's I_hat = 0.03 .. 0.056 kg the damping ratio stays within 0.75 .. 1.1.
+  double eta_f = 0.005;
+  /// Norm projection bound: ||W||_F <= w_max, so ||F_hat|| <= w_max sqrt(m) = 5.3 N for w_max = 2 (our
+  /// choice: about five times the model's net weight; the paper's Assumption 2 bounds the ideal weights).
+  double w_max = 2.0;
+
+  void validate(std::string_view section = "controllers.ann-fnitsmc") const;
+};
+
+struct AnnFnitsmcParams {
+  FnitsmcParams smc;  ///< same keys and defaults as `controllers.fnitsmc`
+  RbfParams rbf;      ///< keys eta_f, w_max, rbf_width, rbf_centres
+
+  static AnnFnitsmcParams from_yaml(const YAML::Node& node);
+  void validate() const;
+};
+
+/// PID baseline a_ddot_cmd = a_d_ddot + Kp e + Kd e_dot + Ki int(e). Defaults: a triple real pole at
+/// -omega with omega = 10 rad/s on the nominal double integrator (s^3 + Kd s^2 + Kp s + Ki = (s + omega)^3).
+struct PidParams {
+  double kp_per_s2 = 300.0;    ///< 3 omega^2
+  double kd_per_s = 30.0;      ///< 3 omega
+  double ki_per_s3 = 1000.0;   ///< omega^3
+  /// Anti-windup clamp of |int(e)| per axis, cm s: Ki * limit = 5000 cm/s^2 of integral authority.
+  double integral_limit_cm_s = 5.0;
+
+  static PidParams from_yaml(const YAML::Node& node);
+  void validate() const;
+};
+
+/// Not real-time safe. Parses and validates a whole `controllers:` section (every algorithm and the
+/// allocation); throws std::invalid_argument on the first problem, including an unknown sub-section.
+void validate_controllers_section(const YAML::Node& controllers);
+
+}  // namespace cdcr::control

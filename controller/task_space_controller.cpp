@@ -1,0 +1,144 @@
+#include "controller/task_space_controller.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <yaml-cpp/yaml.h>
+
+namespace cdcr::control {
+namespace {
+
+bool finite(const ReferenceSample& r) noexcept { return r.p_m.allFinite() && r.v_mps.allFinite() && r.a_mps2.allFinite(); }
+
+bool input_ok(const ControlInput& in) noexcept {
+  return std::isfinite(in.t_s) && in.p_WT_m.allFinite() && in.v_WT_mps.allFinite() && finite(in.reference);
+}
+
+bool handover_ok(const ControllerState& h) noexcept {
+  return h.valid && h.integral_cmps.allFinite() && h.weights.allFinite() && h.last_task_force_N.allFinite() &&
+         h.last_tension_N.allFinite();
+}
+
+YAML::Node child(const YAML::Node& node, const char* key) {
+  if (!node.IsDefined() || !node.IsMap()) return YAML::Node();
+  return node[key];
+}
+
+}  // namespace
+
+void TaskSpaceController::configure(const model::NominalModel& model, const YAML::Node& controllers) {
+  if (controllers.IsDefined() && !controllers.IsNull()) {
+    if (!controllers.IsMap()) throw std::invalid_argument("controllers: expected a map");
+    // A misspelt section name would silently fall back to the defaults: reject it here.
+    for (const auto& kv : controllers) {
+      const auto key = kv.first.as<std::string>();
+      bool known = key == "allocation";
+      for (std::string_view a : kAlgorithms) known = known || key == a;
+      if (!known)
+        throw std::invalid_argument("controllers." + key +
+                                    ": unknown section (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)");
+    }
+  }
+  const std::string own(name());
+  configure_algorithm(child(controllers, own.c_str()));
+  allocator_.configure(model, AllocationParams::from_yaml(child(controllers, "allocation")));
+  model_ = &model;
+  active_ = initialised_ = has_handover_ = has_output_ = false;
+  saturation_count_ = 0;
+  last_output_ = ControlOutput{};
+  last_output_.tension_N.setConstant(allocator_.params().pretension_N);
+  last_output_.status = UpdateStatus::kNotActive;
+}
+
+void TaskSpaceController::activate(const ControlInput& first, const ControllerState* handover) noexcept {
+  if (model_ == nullptr) return;  // not configured: stays inactive, update() answers kNotActive
+  active_ = true;
+  initialised_ = false;
+  has_output_ = false;
+  has_handover_ = handover != nullptr && handover_ok(*handover);
+  const double floor = allocator_.params().pretension_N, ceiling = allocator_.params().max_tension_N;
+  if (has_handover_) {
+    handover_ = *handover;
+    // The previous controller's output is what the motors hold until this one produces its own.
+    last_output_.tension_N = handover_.last_tension_N.cwiseMax(floor).cwiseMin(ceiling);
+    last_output_.task_force_N = handover_.last_task_force_N;
+    has_output_ = true;
+  }
+  CycleState c;
+  // An unusable first input defers the initialisation to the first good update().
+  if (input_ok(first) && prepare(first, c)) initialise(c);
+}
+
+void TaskSpaceController::initialise(const CycleState& c) noexcept {
+  if (has_handover_)
+    take_over(handover_, c, handover_.last_task_force_N);
+  else
+    reset_state(c);
+  initialised_ = true;
+}
+
+bool TaskSpaceController::prepare(const ControlInput& in, CycleState& c) const noexcept {
+  if (!model_->configuration_from_tip(in.p_WT_m, c.q)) return false;
+  c.tip_jacobian = model_->tip_jacobian(c.q);
+  Mat3 jac_inv;
+  bool invertible = false;
+  c.tip_jacobian.computeInverseWithCheck(jac_inv, invertible, 1e-12);
+  if (!invertible) return false;
+  c.q_dot = jac_inv * in.v_WT_mps;
+  c.dyn = model_->task_dynamics(c.q, c.q_dot);
+  c.e_cm = kCmPerM * (in.reference.p_m - in.p_WT_m);
+  c.e_dot_cmps = kCmPerM * (in.reference.v_mps - in.v_WT_mps);
+  c.a_d_ddot_cmps2 = kCmPerM * in.reference.a_mps2;
+  return c.dyn.I_hat.allFinite() && c.dyn.K_hat_a_dot_N.allFinite() && c.dyn.G_hat_N.allFinite();
+}
+
+Vec3 TaskSpaceController::acceleration_for_force(const CycleState& c, const Vec3& force_N) noexcept {
+  // I_hat is symmetric positive definite (J^-T M J^-1).
+  return kCmPerM * c.dyn.I_hat.llt().solve(force_N - c.dyn.K_hat_a_dot_N - c.dyn.G_hat_N);
+}
+
+UpdateStatus TaskSpaceController::update(const ControlInput& in, double dt_s, ControlOutput& out) noexcept {
+  auto hold = [&](UpdateStatus status) {
+    out = last_output_;
+    out.status = status;
+    return status;
+  };
+  if (!active_) return hold(UpdateStatus::kNotActive);
+  if (!input_ok(in) || !std::isfinite(dt_s) || !(dt_s > 0.0)) return hold(UpdateStatus::kInvalidInput);
+  CycleState c;
+  if (!prepare(in, c)) return hold(UpdateStatus::kUnreachable);
+  if (!initialised_) initialise(c);
+
+  const AlgorithmCommand cmd = step(c, dt_s);
+  const Vec3 task_force_N =
+      c.dyn.I_hat * (cmd.a_ddot_cmd_cmps2 / kCmPerM) + c.dyn.K_hat_a_dot_N + c.dyn.G_hat_N + cmd.nn_estimate_N;
+  // Only absurd (finite) feedback gets here with a non-finite force; the motors keep the last command.
+  if (!task_force_N.allFinite()) return hold(UpdateStatus::kInvalidInput);
+
+  const AllocationResult alloc = allocator_.allocate(c.tip_jacobian, task_force_N);
+  after_allocation(alloc.saturated());
+  out.tension_N = alloc.tension_N;
+  out.task_force_N = task_force_N;
+  out.nn_estimate_N = cmd.nn_estimate_N;
+  out.sliding_surface_cmps = cmd.s_cmps;
+  out.status = alloc.saturated() ? UpdateStatus::kTensionSaturated : UpdateStatus::kOk;
+  if (alloc.saturated()) ++saturation_count_;
+  last_output_ = out;
+  has_output_ = true;
+  return out.status;
+}
+
+ControllerState TaskSpaceController::export_state() const noexcept {
+  ControllerState state;
+  state.valid = active_ && initialised_ && has_output_;
+  if (!state.valid) return state;
+  export_algorithm_state(state);
+  state.last_task_force_N = last_output_.task_force_N;
+  state.last_tension_N = last_output_.tension_N;
+  return state;
+}
+
+}  // namespace cdcr::control

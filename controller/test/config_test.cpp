@@ -1,0 +1,123 @@
+// Configuration: bad gains throw with messages naming key, value and limit; the shipped preset holds
+// every gain at its default.
+
+#include <string>
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include "controller/algorithms.hpp"
+#include "controller/controller_params.hpp"
+
+namespace cdcr::control {
+namespace {
+
+/// configure() with `yaml` must throw std::invalid_argument whose message contains every fragment.
+void expect_rejected(std::string_view algorithm, const std::string& yaml, std::initializer_list<std::string> parts) {
+  static const model::NominalModel model{model::NominalParams{}};
+  auto ctrl = make_controller(algorithm);
+  try {
+    ctrl->configure(model, YAML::Load(yaml));
+    ADD_FAILURE() << "accepted: " << yaml;
+  } catch (const std::invalid_argument& e) {
+    const std::string msg = e.what();
+    for (const auto& part : parts) EXPECT_NE(msg.find(part), std::string::npos) << "'" << msg << "' lacks '" << part << "'";
+  }
+}
+
+TEST(ControllerConfig, BadGainsAreRejectedWithKeyValueAndLimit) {
+  expect_rejected("fnitsmc", "fnitsmc: {gamma2: 1.5}", {"controllers.fnitsmc.gamma2", "1.5", "(0, 1)"});
+  expect_rejected("fnitsmc", "fnitsmc: {gamma2: 0}", {"gamma2", "0", "(0, 1)"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {rho1: 0.5}", {"controllers.ann-fnitsmc.rho1", "0.5", "minimum 1"});
+  expect_rejected("fnitsmc", "fnitsmc: {eps1_cm: 0}", {"eps1_cm", "0", "> 0"});
+  expect_rejected("fnitsmc", "fnitsmc: {eps2_cmps: -0.1}", {"eps2_cmps", "-0.1", "> 0"});
+  expect_rejected("fnitsmc", "fnitsmc: {k_n: -5}", {"k_n", "-5", "minimum 0"});
+  expect_rejected("fnitsmc", "fnitsmc: {phi1: -15}", {"phi1", "-15", "> 0"});
+  expect_rejected("tsmc", "tsmc: {beta1: -1}", {"controllers.tsmc.beta1", "-1", "> 0"});
+  expect_rejected("tsmc", "tsmc: {p: 7, q: 3}", {"p/q", "2.333333", "(1, 2)"});
+  expect_rejected("tsmc", "tsmc: {p: 3, q: 3}", {"p/q", "1", "(1, 2)"});
+  expect_rejected("tsmc", "tsmc: {m: 5, n: 3}", {"m/n", "1.666666", "exceed p/q = 1.666666"});
+  expect_rejected("pid", "pid: {kp_per_s2: -3}", {"controllers.pid.kp_per_s2", "-3", "> 0"});
+  expect_rejected("pid", "pid: {ki_per_s3: 10000}", {"ki_per_s3", "10000", "9000", "Routh-Hurwitz"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {eta_f: -1}", {"eta_f", "-1", "minimum 0"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {w_max: 0}", {"w_max", "0", "> 0"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {rbf_centres: [1, 2]}", {"rbf_centres", "list of 7"});
+  expect_rejected("pid", "allocation: {pretension_N: 400}", {"controllers.allocation.max_tension_N", "360", "400"});
+}
+
+TEST(ControllerConfig, UnknownKeysAndSectionsAreErrors) {
+  expect_rejected("fnitsmc", "fnitsmc: {k_mm: 3}", {"controllers.fnitsmc.k_mm", "unknown key"});
+  // eta_f belongs to ann-fnitsmc only.
+  expect_rejected("fnitsmc", "fnitsmc: {eta_f: 3}", {"controllers.fnitsmc.eta_f", "unknown key"});
+  expect_rejected("tsmc", "tsmcc: {beta1: 3}", {"controllers.tsmcc", "unknown section"});
+  expect_rejected("pid", "pid: {kp_per_s2: fast}", {"controllers.pid.kp_per_s2", "fast"});
+}
+
+TEST(ControllerConfig, MissingKeysKeepDefaultsAndGivenOnesApply) {
+  const model::NominalModel model{model::NominalParams{}};
+  FnitsmcController c;
+  c.configure(model, YAML::Load("fnitsmc: {k_m: 12}"));
+  EXPECT_EQ(c.params().k_m, 12.0);
+  EXPECT_EQ(c.params().phi1, FnitsmcParams{}.phi1);
+  EXPECT_NEAR(c.params().gamma1(), 1.0 / 9.0, 1e-15);
+  c.configure(model, YAML::Node());  // undefined section: all defaults
+  EXPECT_EQ(c.params().k_m, FnitsmcParams{}.k_m);
+}
+
+TEST(ControllerConfig, PresetHoldsEveryDefaultAndConfiguresEveryAlgorithm) {
+  const YAML::Node root = YAML::LoadFile("deploy/config/controllers.yaml");
+  const YAML::Node section = root["controllers"];
+  ASSERT_TRUE(section.IsMap());
+  ASSERT_NO_THROW(validate_controllers_section(section));
+  // Every key present (a preset that omits a gain documents nothing about it).
+  EXPECT_EQ(section["tsmc"].size(), 9u);
+  EXPECT_EQ(section["fnitsmc"].size(), 10u);
+  EXPECT_EQ(section["ann-fnitsmc"].size(), 14u);
+  EXPECT_EQ(section["pid"].size(), 4u);
+  EXPECT_EQ(section["allocation"].size(), 2u);
+
+  const TsmcParams t = TsmcParams::from_yaml(section["tsmc"]), td;
+  EXPECT_EQ(t.beta1, td.beta1);
+  EXPECT_EQ(t.beta2, td.beta2);
+  EXPECT_EQ(t.p * 1000 + t.q * 100 + t.m * 10 + t.n, td.p * 1000 + td.q * 100 + td.m * 10 + td.n);
+  EXPECT_EQ(t.k_m, td.k_m);
+  EXPECT_EQ(t.k_n, td.k_n);
+  EXPECT_EQ(t.handover_decay_s, td.handover_decay_s);
+  auto same_smc = [](const FnitsmcParams& a, const FnitsmcParams& b) {
+    return a.phi1 == b.phi1 && a.phi2 == b.phi2 && a.gamma2 == b.gamma2 && a.rho1 == b.rho1 && a.rho2 == b.rho2 &&
+           a.eps1_cm == b.eps1_cm && a.eps2_cmps == b.eps2_cmps && a.k_m == b.k_m && a.k_n == b.k_n &&
+           a.sigmoid_delta_cmps == b.sigmoid_delta_cmps;
+  };
+  EXPECT_TRUE(same_smc(FnitsmcParams::from_yaml(section["fnitsmc"]), FnitsmcParams{}));
+  const AnnFnitsmcParams a = AnnFnitsmcParams::from_yaml(section["ann-fnitsmc"]), ad;
+  EXPECT_TRUE(same_smc(a.smc, ad.smc));
+  EXPECT_EQ(a.rbf.eta_f, ad.rbf.eta_f);
+  EXPECT_EQ(a.rbf.w_max, ad.rbf.w_max);
+  EXPECT_EQ(a.rbf.width, ad.rbf.width);
+  EXPECT_EQ(a.rbf.centres, ad.rbf.centres);
+  const PidParams p = PidParams::from_yaml(section["pid"]), pd;
+  EXPECT_EQ(p.kp_per_s2, pd.kp_per_s2);
+  EXPECT_EQ(p.kd_per_s, pd.kd_per_s);
+  EXPECT_EQ(p.ki_per_s3, pd.ki_per_s3);
+  EXPECT_EQ(p.integral_limit_cm_s, pd.integral_limit_cm_s);
+  const AllocationParams al = AllocationParams::from_yaml(section["allocation"]), ald;
+  EXPECT_EQ(al.pretension_N, ald.pretension_N);
+  EXPECT_EQ(al.max_tension_N, ald.max_tension_N);
+
+  const model::NominalModel model{model::NominalParams{}};
+  for (std::string_view algo : kAlgorithms) EXPECT_NO_THROW(make_controller(algo)->configure(model, section)) << algo;
+}
+
+TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
+  for (std::string_view algo : kAlgorithms) EXPECT_EQ(make_controller(algo)->name(), algo);
+  try {
+    make_controller("lqr");
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'lqr'"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("ann-fnitsmc"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace cdcr::control
