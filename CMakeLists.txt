@@ -25,17 +25,24 @@ enable_testing()
 add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
 add_compile_options(-Wall -Wextra -Wpedantic)
 
-# cdcr_add_tests(NAME LIBS... SOURCES...): one GoogleTest executable, discovered by ctest.
+# cdcr_add_tests(NAME LIBS... SOURCES... [LABELS label]): one GoogleTest executable, discovered by ctest.
 function(cdcr_add_tests name)
   cmake_parse_arguments(T "" "" "LIBS;SOURCES;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  set(labels unit ${T_LABELS})
+  # gtest_discover_tests drops all but the first of a list of labels: one label per test executable,
+  # `unit` unless the caller names another (study, dds, ...).
+  set(label unit)
+  if(T_LABELS)
+    list(GET T_LABELS 0 label)
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 30)
+                       PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 30)
 endfunction()
 
+add_subdirectory(idl)
+add_subdirectory(services)
 add_subdirectory(model)
 add_subdirectory(plant)
 add_subdirectory(controller)

@@ -22,10 +22,19 @@ using StateCov = Eigen::Matrix<double, 9, 9>;
 struct EkfParams {
   double accel_noise_density_mps2_rthz = 6e-4;    ///< white accelerometer noise (MTi-630: 60 ug/sqrt(Hz))
   double accel_bias_random_walk_mps3_rthz = 1e-4; ///< bias random walk
-  double orientation_noise_rad = 0.005;          ///< orientation error, enters a_W through g
-  double cable_length_noise_m = 0.002;           ///< measurement noise incl. nominal-model error
+  /// Orientation error of each sample's q_WB (white, per axis). It rotates the specific force, so it
+  /// enters as extra acceleration (hence velocity) noise sigma^2 [f_W]x [f_W]x^T: about sigma * 9.81 m/s^2
+  /// across gravity, none along it.
+  double orientation_noise_rad = 0.005;
+  /// Per-cable measurement noise. Must cover the nominal model's error against the real robot
+  /// (millimetres, up to a centimetre at large bends), not only the encoders.
+  double cable_length_noise_m = 0.002;
   double spool_radius_m = 0.015;                 ///< cable length = rest length - spool radius * angle
   double gate_chi2 = 30.0;                       ///< reject a correction whose NIS exceeds this (4 dof)
+  /// After this many consecutive gated corrections the next one is applied anyway (and counted in
+  /// forced_count()): without corrections the estimate drifts away and the NIS only grows, so a gate
+  /// alone would lock the filter out for good. 0 disables the override.
+  int max_consecutive_gated = 10;
   double initial_position_sigma_m = 0.02;
   double initial_velocity_sigma_mps = 0.05;
   double initial_bias_sigma_mps2 = 0.05;
@@ -38,16 +47,19 @@ enum class CorrectionStatus : std::uint8_t { kApplied, kGated, kUnreachable, kIn
 
 class TipEkf {
  public:
-  /// Not real-time safe (validates, throws std::invalid_argument).
+  /// Not real-time safe (validates, throws std::invalid_argument). Starts as reset() at the straight
+  /// rest pose (0, 0, rest_length_m), at rest. Keeps a reference to model: it must outlive the filter.
   TipEkf(const EkfParams& params, const model::NominalModel& model);
 
-  /// Real-time safe.
+  /// Real-time safe. Zero bias, covariance from the initial_*_sigma parameters; counters are kept.
   void reset(const Vec3& p_WT_m, const Vec3& v_WT_mps) noexcept;
-  /// Real-time safe: propagates with one IMU sample over dt_s. Non-finite samples are skipped and counted.
+  /// Real-time safe: propagates with one IMU sample held over dt_s. Samples with a non-finite value, a
+  /// quaternion whose norm is more than 1e-2 off 1, or dt_s <= 0 are skipped and counted.
   void predict(const ImuSample& imu, double dt_s) noexcept;
   /// Real-time safe: cable lengths from encoder angles (angle_rad of MotorReading).
   CorrectionStatus correct_encoders(const Vec4& motor_angle_rad) noexcept;
-  /// Real-time safe: correction with cable lengths directly.
+  /// Real-time safe: correction with cable lengths directly. kUnreachable (nothing changes) when no
+  /// constant-curvature arc reaches the estimated tip; kGated when the NIS exceeds gate_chi2.
   CorrectionStatus correct_cable_lengths(const Vec4& lengths_m) noexcept;
 
   Vec3 position_m() const noexcept { return x_.segment<3>(0); }
@@ -57,7 +69,10 @@ class TipEkf {
   const StateCov& covariance() const noexcept { return P_; }
   double last_nis() const noexcept { return last_nis_; }
   std::uint64_t gated_count() const noexcept { return gated_; }
+  /// Non-finite IMU samples, non-positive or non-finite dt, non-finite cable lengths or encoder angles.
   std::uint64_t skipped_count() const noexcept { return skipped_; }
+  /// Corrections applied despite their NIS, after max_consecutive_gated gated ones in a row.
+  std::uint64_t forced_count() const noexcept { return forced_; }
 
  private:
   EkfParams params_;
@@ -67,6 +82,8 @@ class TipEkf {
   double last_nis_ = 0.0;
   std::uint64_t gated_ = 0;
   std::uint64_t skipped_ = 0;
+  std::uint64_t forced_ = 0;
+  int consecutive_gated_ = 0;
 };
 
 }  // namespace cdcr::estimation

@@ -48,6 +48,10 @@ void NominalParams::validate() const {
   require(mass_points >= 1 && mass_points <= 64,
           "mass_points = " + std::to_string(mass_points) + " must be in [1, 64]");
   require(std::isfinite(net_weight_N), "net_weight_N must be finite");
+  require(motor_inertia_kg_m2 >= 0.0, "motor_inertia_kg_m2 = " + std::to_string(motor_inertia_kg_m2) + " must be >= 0");
+  require(motor_viscous_friction_Nms_per_rad >= 0.0,
+          "motor_viscous_friction_Nms_per_rad = " + std::to_string(motor_viscous_friction_Nms_per_rad) + " must be >= 0");
+  require(spool_radius_m > 0.0, "spool_radius_m = " + std::to_string(spool_radius_m) + " must be > 0");
   // The allocation needs the cables to span both bending axes: (sum cos^2)(sum sin^2) - (sum cos sin)^2 > 0.
   double cc = 0, ss = 0, cs = 0;
   for (double a : cable_angle_rad) {
@@ -119,6 +123,9 @@ Mat3 NominalModel::mass_matrix(const Vec3& q) const noexcept {
     const Mat3 jac = point_jacobian(q, static_cast<double>(k) / n);
     mass.noalias() += m * jac.transpose() * jac;
   }
+  // Motor angle rate = -(dl/dq q_dot) / r_spool for every cable.
+  const double r2 = params_.spool_radius_m * params_.spool_radius_m;
+  mass.noalias() += (params_.motor_inertia_kg_m2 / r2) * cable_jacobian_.transpose() * cable_jacobian_;
   return mass;
 }
 
@@ -153,8 +160,11 @@ TaskDynamics NominalModel::task_dynamics(const Vec3& q, const Vec3& q_dot) const
     for (int j = 0; j < 3; ++j)
       for (int k = 0; k < 3; ++k)
         coriolis(i) += (dmass[k](i, j) - 0.5 * dmass[i](j, k)) * q_dot(j) * q_dot(k);
-  const Vec3 damping(params_.bending_damping_Nms_per_rad * q_dot.x(), params_.bending_damping_Nms_per_rad * q_dot.y(),
-                     params_.axial_damping_Ns_per_m * q_dot.z());
+  const double r2 = params_.spool_radius_m * params_.spool_radius_m;
+  const Vec3 damping =
+      Vec3(params_.bending_damping_Nms_per_rad * q_dot.x(), params_.bending_damping_Nms_per_rad * q_dot.y(),
+           params_.axial_damping_Ns_per_m * q_dot.z()) +
+      (params_.motor_viscous_friction_Nms_per_rad / r2) * (cable_jacobian_.transpose() * (cable_jacobian_ * q_dot));
   // J_dot q_dot as a directional derivative of J along q_dot.
   const double h = kStep;
   const Vec3 jac_dot_q_dot = (tip_jacobian(q + h * q_dot) - tip_jacobian(q - h * q_dot)) / (2.0 * h) * q_dot;

@@ -33,6 +33,12 @@ struct NominalParams {
   double moving_mass_kg = 0.11;            ///< six 14 g disks + the 26 g rod, lumped at mass_points along the arc
   int mass_points = 6;                     ///< equally spaced at fractions k/n, k = 1..n
   double net_weight_N = 1.08;              ///< weight the model believes in (in air; water is uncertainty), along -z
+  /// The motors move with the cables (motor angle = (L0 - l_i) / spool radius), so their output-side
+  /// inertia is part of the robot's: J / r^2 = 4.4 kg per cable for 1e-3 kg m^2 on a 15 mm spool,
+  /// far more than the 0.11 kg of disks. Leaving it out makes I_hat wrong by two orders of magnitude.
+  double motor_inertia_kg_m2 = 1.0e-3;     ///< per motor, output side (rotor x gear ratio^2 + spool)
+  double motor_viscous_friction_Nms_per_rad = 0.02;
+  double spool_radius_m = 0.015;
 
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;

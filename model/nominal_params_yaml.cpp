@@ -15,7 +15,8 @@ NominalParams NominalParams::from_yaml(const YAML::Node& node) {
   static const std::set<std::string> known{"rest_length_m", "cable_radius_m", "cable_angle_rad",
                                            "bending_stiffness_Nm_per_rad", "axial_stiffness_N_per_m",
                                            "bending_damping_Nms_per_rad", "axial_damping_Ns_per_m",
-                                           "moving_mass_kg", "mass_points", "net_weight_N"};
+                                           "moving_mass_kg", "mass_points", "net_weight_N", "motor_inertia_kg_m2",
+                                           "motor_viscous_friction_Nms_per_rad", "spool_radius_m"};
   for (const auto& kv : node) {
     const auto key = kv.first.as<std::string>();
     if (!known.contains(key)) throw std::invalid_argument("model." + key + ": unknown key");
@@ -44,6 +45,9 @@ NominalParams NominalParams::from_yaml(const YAML::Node& node) {
   get("moving_mass_kg", p.moving_mass_kg);
   get("mass_points", p.mass_points);
   get("net_weight_N", p.net_weight_N);
+  get("motor_inertia_kg_m2", p.motor_inertia_kg_m2);
+  get("motor_viscous_friction_Nms_per_rad", p.motor_viscous_friction_Nms_per_rad);
+  get("spool_radius_m", p.spool_radius_m);
   p.validate();
   return p;
 }

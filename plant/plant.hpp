@@ -54,6 +54,14 @@ class Plant {
   ImuSample read_imu() noexcept;                ///< noise, bias; counter increments per call
   Vec3 water_velocity_W_mps() const noexcept;   ///< current at the tip's position, zero in air
 
+  /// Constant external force on the last disk's centre (world frame), added every substep until
+  /// changed; zero after reset(). For tests (static tip loads) and disturbance studies.
+  void set_external_tip_force_W(const Vec3& force_N) noexcept;
+
+  /// The IMU's constant biases drawn at reset (truth, for tests of the sensor model).
+  Vec3 imu_accel_bias_B_mps2() const noexcept;
+  Vec3 imu_gyro_bias_B_radps() const noexcept;
+
   /// Total mechanical energy (kinetic of disks and motors, elastic of rod, springs and cables,
   /// gravity). For tests: with damping, friction and water off it must stay constant.
   double mechanical_energy_J() const noexcept;

@@ -11,6 +11,7 @@ packages=(
   libeigen3-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   gnuplot-nox
+  libfastrtps-dev fastddsgen fastdds-tools
 )
 
 missing=()

@@ -94,7 +94,12 @@ TEST(NominalModel, TaskInertiaMatchesKineticEnergy) {
     const Vec3 v = (model().point_position(q + 1e-7 * q_dot, f) - model().point_position(q - 1e-7 * q_dot, f)) / 2e-7;
     kinetic_points += 0.5 * p.moving_mass_kg / p.mass_points * v.squaredNorm();
   }
-  EXPECT_NEAR(kinetic_points, kinetic_q, 1e-6 * kinetic_q);
+  // ... plus the motors, each turning at -l_i_dot / r_spool.
+  const Vec4 l_dot = model().cable_jacobian() * q_dot;
+  const double kinetic_motors =
+      0.5 * p.motor_inertia_kg_m2 * (l_dot / p.spool_radius_m).squaredNorm();
+  EXPECT_NEAR(kinetic_points + kinetic_motors, kinetic_q, 1e-6 * kinetic_q);
+  EXPECT_GT(kinetic_motors, 10 * kinetic_points);  // the motors dominate, as on the rig
 }
 
 TEST(NominalModel, PotentialForceIsGradientOfEnergy) {
@@ -121,6 +126,7 @@ TEST(NominalModel, CoriolisSatisfiesSkewSymmetryInTaskSpace) {
   NominalParams params;
   params.bending_damping_Nms_per_rad = 0;
   params.axial_damping_Ns_per_m = 0;
+  params.motor_viscous_friction_Nms_per_rad = 0;
   const NominalModel m(params);
   const Vec3 q(1.0, 0.5, 0.27), q_dot(0.8, -0.4, 0.05);
   const TaskDynamics dyn = m.task_dynamics(q, q_dot);

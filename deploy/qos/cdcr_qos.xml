@@ -1,0 +1,343 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  QoS of the CDCR services (Fast DDS 2.9.1). Every process loads this file (cdcr::dds::Participant:
+  path argument, else FASTRTPS_DEFAULT_PROFILES_FILE), so an operator tunes QoS without rebuilding.
+
+  Topic classes and their profiles (writer / reader):
+    control_*   1 kHz control path: rig/motor_raw, rig/motor_torque_cmd, cdcr/tip_state,
+                cdcr/motor_state, cdcr/reference, cdcr/cable_cmd (keyed by controller), sim/ground_truth
+    imu_*       rig/imu_raw (1 kHz in simulation, 100-400 Hz from an MTi-630)
+    status_*    cdcr/controller_status (10-100 Hz)
+    command_*   cdcr/supervisor_request, cdcr/supervisor_reply (on demand)
+    latched_*   cdcr/active_controller, cdcr/system_status (last value for late joiners)
+    lockstep_*  sim/clock, sim/step_ack (lockstep simulation)
+
+  Compatibility rules this file keeps (a reader matches a writer only if they hold):
+    reliability: reader BEST_EFFORT matches any writer; reader RELIABLE needs a RELIABLE writer.
+    durability:  reader TRANSIENT_LOCAL needs a TRANSIENT_LOCAL writer.
+    deadline:    writer's offered period <= reader's requested period (set equal here).
+    liveliness:  writer's lease <= reader's lease (set equal here).
+  Durations are <sec> + <nanosec>.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <!-- Shared memory between processes of one host: no network stack, lowest latency.
+           512 KiB per participant segment holds hundreds of our largest samples (SystemStatus,
+           ~0.6 KiB), enough for bursts of discovery traffic. -->
+      <transport_descriptor>
+        <transport_id>cdcr_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>524288</segment_size>
+      </transport_descriptor>
+      <!-- UDP on loopback only: single-host runs never leak traffic onto the rig network, and
+           discovery keeps working where SHM cannot (separate IPC namespaces, see architecture.md). -->
+      <transport_descriptor>
+        <transport_id>cdcr_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <!-- Single-host run: SHM for data, UDP loopback as the fallback path. The participant lease of
+         1 s (announced every 250 ms: four chances before expiry) bounds how long a killed process
+         stays matched; architecture.md measured DDS ownership moving only after this lease.
+         Discovery uses the default multicast locators (SHM emulates multicast; UDP multicast on
+         loopback works here), NOT an initialPeersList of 127.0.0.1: with initial peers Fast DDS
+         announces to participant ids 0..3 only (maxInitialPeersRange), and a host runs more
+         participants than that (plant, bridge, estimator, controllers, supervisor, CLI, recorder);
+         the services tests, which create several participants per process, failed to match with it. -->
+    <participant profile_name="cdcr_local">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>cdcr_shm</transport_id>
+          <transport_id>cdcr_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>1</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Same as cdcr_local without SHM: for hosts or containers that do not share IPC, and to
+         measure what SHM buys (on the 2-core development VM: nothing measurable, see the services
+         report; keep SHM as the default for its lower CPU cost under load). -->
+    <participant profile_name="cdcr_local_udp">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>cdcr_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>1</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- ==== control path, 1 kHz ==================================================================
+         BEST_EFFORT: a retransmitted sample is older than the next one, so repairing it is useless.
+         KEEP_LAST 1: only the newest sample matters to a controller; no queue builds up behind a slow
+         reader. Per instance, so each controller's cable_cmd keeps its own latest sample.
+         Deadline 5 ms = 5 periods at 1 kHz: tolerates scheduling jitter of a non-RT kernel (a few ms)
+         and still flags a stalled writer within 5 cycles, the "few cycles" the motor bridge's
+         fallback to the standby controller is allowed (architecture.md). Readers poll the count
+         (get_requested_deadline_missed_status), never the listener: the Debian 2.9.1 listener path
+         crashes.
+         Liveliness AUTOMATIC, lease 250 ms, announced every 50 ms (five chances, so a loaded 2-core
+         host does not flap): tells "process dead" (liveliness lost) from "process alive but not
+         publishing" (deadline missed only), long before the 1 s participant lease.
+         SYNCHRONOUS publish: the sample leaves in write(), no extra thread hop (lowest latency).
+         Data-sharing AUTOMATIC with a preallocated history: the types are bounded and plain, so
+         unkeyed control topics go through shared memory without a transport copy; Fast DDS turns it
+         off by itself for keyed topics (cable_cmd). -->
+    <data_writer profile_name="control_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="control_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- ==== rig/imu_raw =========================================================================
+         As the control path, but: deadline 25 ms = 2.5 periods of the MTi-630's slowest useful rate
+         (100 Hz), so one profile fits the 1 kHz simulation and the real sensor (a 400 Hz rig may
+         tighten it); the reader keeps the last 8 samples because the EKF integrates every sample:
+         a reader one wake-up late must not lose the one in between (the packet counter shows gaps). -->
+    <data_writer profile_name="imu_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>25000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="imu_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>25000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- ==== cdcr/controller_status, 10-100 Hz ====================================================
+         RELIABLE: counters and lifecycle transitions must not be lost silently.
+         KEEP_LAST 10 per controller: a supervisor a few cycles late still sees every transition,
+         without an unbounded queue.
+         Deadline 500 ms = 5 periods at the slowest rate (10 Hz).
+         Heartbeat 100 ms (default 3 s): a lost sample is repaired within ~0.1 s, not seconds.
+         max_blocking_time 5 ms: write() never stalls a publishing loop for long. -->
+    <data_writer profile_name="status_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>5000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="status_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+      </qos>
+    </data_reader>
+
+    <!-- ==== cdcr/supervisor_request, cdcr/supervisor_reply ========================================
+         RELIABLE, VOLATILE: a command is delivered exactly once to whoever listens now; a supervisor
+         that starts later must not execute old commands (hence not transient local).
+         KEEP_LAST 16 per client: deep enough for any burst a human or a script sends.
+         No deadline: on demand. Heartbeat 50 ms: a lost request is repaired well within a CLI's
+         patience. -->
+    <data_writer profile_name="command_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>5000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="command_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+      </qos>
+    </data_reader>
+
+    <!-- ==== cdcr/active_controller, cdcr/system_status ============================================
+         RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1: the topic is a state, not an event stream; a motor
+         bridge or CLI that (re)starts gets the current decision at once instead of waiting for the
+         next change (active_controller only changes on a switch).
+         No deadline: active_controller is on change; system_status staleness is read from its header
+         stamp, and the supervisor's death from liveliness. -->
+    <data_writer profile_name="latched_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>5000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="latched_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+      </qos>
+    </data_reader>
+
+    <!-- ==== sim/clock, sim/step_ack: lockstep simulation ==========================================
+         RELIABLE: the plant waits for every service's acknowledgement of every step, so no step or
+         ack may be lost. KEEP_LAST 8 per instance: at most one step is outstanding, the margin covers
+         a reader that is late by a few steps. No deadline: simulated time may pause (debugger,
+         loaded CI). Heartbeat 10 ms: a lost sample stalls the whole lockstep until repaired. -->
+    <data_writer profile_name="lockstep_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>5000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="lockstep_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+      </qos>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,162 @@
+#include "services/endpoint.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include <fastdds/dds/common/InstanceHandle.hpp>
+#include <fastdds/dds/core/condition/StatusCondition.hpp>
+#include <fastdds/dds/core/status/StatusMask.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+
+#include "services/participant_core.hpp"
+
+namespace cdcr::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+std::string_view to_string(Result result) noexcept {
+  switch (result) {
+    case Result::kOk: return "ok";
+    case Result::kNoData: return "no data";
+    case Result::kTimeout: return "timeout";
+    case Result::kError: return "error";
+  }
+  return "unknown";
+}
+
+namespace detail {
+
+namespace {
+
+Result from_return_code(const ReturnCode_t& rc) noexcept {
+  switch (rc()) {
+    case ReturnCode_t::RETCODE_OK: return Result::kOk;
+    case ReturnCode_t::RETCODE_NO_DATA: return Result::kNoData;
+    case ReturnCode_t::RETCODE_TIMEOUT: return Result::kTimeout;
+    default: return Result::kError;
+  }
+}
+
+std::string unknown_profile(std::string_view kind, std::string_view profile, std::string_view topic,
+                            const std::string& file) {
+  return "dds: " + std::string(kind) + " profile '" + std::string(profile) + "' for topic '" +
+         std::string(topic) + "' is not in '" + file + "'";
+}
+
+}  // namespace
+
+WriterCore::WriterCore(const Participant& participant, std::unique_ptr<fdds::TopicDataType> type,
+                       std::string_view topic_name, std::string_view qos_profile)
+    : participant_(participant.core()), topic_name_(topic_name) {
+  fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
+  fdds::DataWriterQos qos;
+  if (participant_->publisher()->get_datawriter_qos_from_profile(std::string(qos_profile), qos) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw std::invalid_argument(
+        unknown_profile("data_writer", qos_profile, topic_name, participant_->profiles_file()));
+  }
+  writer_ = participant_->publisher()->create_datawriter(topic, qos);
+  if (writer_ == nullptr) {
+    throw std::runtime_error("dds: cannot create the writer of topic '" + topic_name_ + "' with profile '" +
+                             std::string(qos_profile) + "' (inconsistent QoS? Fast DDS logged why)");
+  }
+}
+
+WriterCore::~WriterCore() {
+  if (writer_ != nullptr) participant_->publisher()->delete_datawriter(writer_);
+}
+
+Result WriterCore::write(const void* sample) noexcept {
+  try {
+    // Fast DDS takes a non-const pointer but only serialises from it.
+    return from_return_code(writer_->write(const_cast<void*>(sample), fdds::HANDLE_NIL));
+  } catch (...) {
+    return Result::kError;
+  }
+}
+
+std::int32_t WriterCore::matched_readers() const noexcept {
+  fdds::PublicationMatchedStatus status;
+  if (writer_->get_publication_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+  return status.current_count;
+}
+
+std::uint64_t WriterCore::offered_deadline_missed_total() const noexcept {
+  fdds::OfferedDeadlineMissedStatus status;
+  if (writer_->get_offered_deadline_missed_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+  return status.total_count;
+}
+
+ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::TopicDataType> type,
+                       std::string_view topic_name, std::string_view qos_profile)
+    : participant_(participant.core()), topic_name_(topic_name) {
+  fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
+  fdds::DataReaderQos qos;
+  if (participant_->subscriber()->get_datareader_qos_from_profile(std::string(qos_profile), qos) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw std::invalid_argument(
+        unknown_profile("data_reader", qos_profile, topic_name, participant_->profiles_file()));
+  }
+  // No listener, ever: statuses are polled (the 2.9.1 deadline listener path crashes).
+  reader_ = participant_->subscriber()->create_datareader(topic, qos, nullptr, fdds::StatusMask::none());
+  if (reader_ == nullptr) {
+    throw std::runtime_error("dds: cannot create the reader of topic '" + topic_name_ + "' with profile '" +
+                             std::string(qos_profile) + "' (inconsistent QoS? Fast DDS logged why)");
+  }
+  reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
+}
+
+ReaderCore::~ReaderCore() {
+  if (reader_ != nullptr) participant_->subscriber()->delete_datareader(reader_);
+}
+
+Result ReaderCore::take_next(void* sample, bool& valid) noexcept {
+  try {
+    fdds::SampleInfo info;
+    const Result result = from_return_code(reader_->take_next_sample(sample, &info));
+    valid = result == Result::kOk && info.valid_data;
+    return result;
+  } catch (...) {
+    valid = false;
+    return Result::kError;
+  }
+}
+
+std::uint64_t ReaderCore::deadline_missed_total() noexcept {
+  fdds::RequestedDeadlineMissedStatus status;
+  if (reader_->get_requested_deadline_missed_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+  return status.total_count;
+}
+
+LivelinessCounts ReaderCore::liveliness() noexcept {
+  fdds::LivelinessChangedStatus status;
+  if (reader_->get_liveliness_changed_status(status) != ReturnCode_t::RETCODE_OK) {
+    return {0, 0, liveliness_losses_total_};
+  }
+  // *_change is the difference since the previous poll: a positive not_alive change counts writers
+  // that lost their lease in between.
+  if (status.not_alive_count_change > 0) {
+    liveliness_losses_total_ += static_cast<std::uint64_t>(status.not_alive_count_change);
+  }
+  return {status.alive_count, status.not_alive_count, liveliness_losses_total_};
+}
+
+std::int32_t ReaderCore::matched_writers() const noexcept {
+  fdds::SubscriptionMatchedStatus status;
+  if (reader_->get_subscription_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+  return status.current_count;
+}
+
+fdds::StatusCondition& ReaderCore::data_condition() noexcept { return reader_->get_statuscondition(); }
+
+}  // namespace detail
+}  // namespace cdcr::dds

@@ -1,0 +1,204 @@
+#pragma once
+/// @file
+/// Typed DDS endpoints: Writer<T> and Reader<T> over a fastddsgen type T and its PubSubType.
+/// Created with a topic name and a named QoS profile of the participant's XML file. The loop-side
+/// calls (write, take, the status polls) are noexcept and report failures as a Result.
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "services/participant.hpp"
+
+namespace eprosima::fastdds::dds {
+class DataReader;
+class DataWriter;
+class StatusCondition;
+class TopicDataType;
+}  // namespace eprosima::fastdds::dds
+
+namespace cdcr::dds {
+
+/// Outcome of a loop-side call.
+enum class Result : std::uint8_t {
+  kOk = 0,
+  kNoData,    ///< take: nothing new in the reader's history
+  kTimeout,   ///< a reliable write blocked longer than the profile's max_blocking_time
+  kError,     ///< DDS refused the call (entity deleted, resources exhausted, ...)
+};
+std::string_view to_string(Result result) noexcept;
+
+/// CLOCK_MONOTONIC in nanoseconds: the clock of SampleHeader.stamp_ns (comparable across the
+/// processes of one host).
+inline std::uint64_t monotonic_ns() noexcept {
+  static_assert(std::chrono::steady_clock::is_steady);
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::steady_clock::now().time_since_epoch())
+                                        .count());
+}
+
+/// What a reader knows about the liveliness of the writers it is matched with.
+struct LivelinessCounts {
+  std::int32_t alive = 0;       ///< matched writers whose liveliness lease is current
+  std::int32_t not_alive = 0;   ///< matched writers whose lease expired (process dead or hung)
+  /// Writers that went from alive to not alive since the reader was created. Exact as long as the
+  /// status is polled more often than the participant lease (a lost writer is unmatched after it).
+  std::uint64_t losses_total = 0;
+};
+
+/// Maps a generated type to its PubSubType; specialised for the project's types in topics.hpp.
+template <class T>
+struct PubSubTypeOf;
+
+/// A topic of the architecture's table: its name, its sample type and the QoS profiles (of
+/// deploy/qos/cdcr_qos.xml) its writers and readers use. Constants in topics.hpp.
+template <class T>
+struct TopicSpec {
+  std::string_view name;
+  std::string_view writer_profile;
+  std::string_view reader_profile;
+};
+
+namespace detail {
+
+/// Untyped writer; Writer<T> is a thin typed shell over it.
+class WriterCore {
+ public:
+  WriterCore(const Participant& participant, std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type,
+             std::string_view topic_name, std::string_view qos_profile);
+  ~WriterCore();
+  WriterCore(const WriterCore&) = delete;
+  WriterCore& operator=(const WriterCore&) = delete;
+
+  Result write(const void* sample) noexcept;
+  std::int32_t matched_readers() const noexcept;
+  std::uint64_t offered_deadline_missed_total() const noexcept;
+  const std::string& topic_name() const noexcept { return topic_name_; }
+
+ private:
+  std::shared_ptr<ParticipantCore> participant_;
+  std::string topic_name_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+/// Untyped reader; Reader<T> is a thin typed shell over it.
+class ReaderCore {
+ public:
+  ReaderCore(const Participant& participant, std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type,
+             std::string_view topic_name, std::string_view qos_profile);
+  ~ReaderCore();
+  ReaderCore(const ReaderCore&) = delete;
+  ReaderCore& operator=(const ReaderCore&) = delete;
+
+  /// Takes the oldest sample of the history into `sample`. kOk with valid = false for a sample
+  /// that carries no data (an instance disposed or left without writers).
+  Result take_next(void* sample, bool& valid) noexcept;
+  std::uint64_t deadline_missed_total() noexcept;
+  LivelinessCounts liveliness() noexcept;
+  std::int32_t matched_writers() const noexcept;
+  const std::string& topic_name() const noexcept { return topic_name_; }
+  /// The reader's status condition, enabled for DATA_AVAILABLE only (for WaitLoop).
+  eprosima::fastdds::dds::StatusCondition& data_condition() noexcept;
+
+ private:
+  std::shared_ptr<ParticipantCore> participant_;
+  std::string topic_name_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  std::uint64_t liveliness_losses_total_ = 0;
+};
+
+}  // namespace detail
+
+/// Publishes samples of T on one topic. Not copyable, movable.
+template <class T, class PubSubType = typename PubSubTypeOf<T>::type>
+class Writer {
+ public:
+  /// Throws std::invalid_argument for an unknown QoS profile or a topic already used with another
+  /// type, std::runtime_error if DDS refuses the writer (e.g. an inconsistent profile).
+  Writer(const Participant& participant, std::string_view topic_name, std::string_view qos_profile)
+      : core_(std::make_unique<detail::WriterCore>(participant, std::make_unique<PubSubType>(),
+                                                   topic_name, qos_profile)) {}
+  /// The topic's name and writer profile.
+  Writer(const Participant& participant, const TopicSpec<T>& topic)
+      : Writer(participant, topic.name, topic.writer_profile) {}
+
+  /// Real-time path: never throws; a sample no reader receives is still kOk (best effort).
+  Result write(const T& sample) noexcept { return core_->write(&sample); }
+
+  /// Sets sample.header() (stamp_ns = monotonic_ns(), seq = 1, 2, ... per writer) and writes it.
+  /// The sequence number advances even if the write fails, so readers see the gap.
+  Result write_stamped(T& sample) noexcept
+    requires requires(T& s) { s.header().stamp_ns(std::uint64_t{}); }
+  {
+    sample.header().stamp_ns(monotonic_ns());
+    sample.header().seq(++seq_);
+    return write(sample);
+  }
+
+  /// Readers currently matched (0: nobody listens).
+  std::int32_t matched_readers() const noexcept { return core_->matched_readers(); }
+  /// Times this writer failed to write within its offered deadline, since creation.
+  std::uint64_t offered_deadline_missed_total() const noexcept {
+    return core_->offered_deadline_missed_total();
+  }
+  const std::string& topic_name() const noexcept { return core_->topic_name(); }
+
+ private:
+  std::unique_ptr<detail::WriterCore> core_;
+  std::uint64_t seq_ = 0;
+};
+
+/// Receives samples of T from one topic. Not copyable, movable.
+template <class T, class PubSubType = typename PubSubTypeOf<T>::type>
+class Reader {
+ public:
+  /// Throws as Writer's constructor.
+  Reader(const Participant& participant, std::string_view topic_name, std::string_view qos_profile)
+      : core_(std::make_unique<detail::ReaderCore>(participant, std::make_unique<PubSubType>(),
+                                                   topic_name, qos_profile)),
+        scratch_(std::make_unique<T>()) {}
+  /// The topic's name and reader profile.
+  Reader(const Participant& participant, const TopicSpec<T>& topic)
+      : Reader(participant, topic.name, topic.reader_profile) {}
+
+  /// Oldest unread sample with data into `out` (kOk), or kNoData. Samples without data (instance
+  /// state changes) are skipped. `out` is untouched unless kOk.
+  Result take(T& out) noexcept {
+    for (;;) {
+      bool valid = false;
+      const Result r = core_->take_next(scratch_.get(), valid);
+      if (r != Result::kOk) return r;
+      if (valid) {
+        out = *scratch_;
+        return Result::kOk;
+      }
+    }
+  }
+
+  /// Drains the history and leaves the newest sample with data in `out` (kOk), or kNoData.
+  Result take_latest(T& out) noexcept {
+    Result result = Result::kNoData;
+    while (take(out) == Result::kOk) result = Result::kOk;
+    return result;
+  }
+
+  /// Deadline periods (of any instance) that passed without a sample, since creation. Polled, not a
+  /// listener: the Debian Fast DDS 2.9.1 crashes in the deadline listener path.
+  std::uint64_t deadline_missed_total() noexcept { return core_->deadline_missed_total(); }
+  LivelinessCounts liveliness() noexcept { return core_->liveliness(); }
+  /// Writers currently matched (the matched-publication count).
+  std::int32_t matched_writers() const noexcept { return core_->matched_writers(); }
+  const std::string& topic_name() const noexcept { return core_->topic_name(); }
+
+  /// For WaitLoop.
+  detail::ReaderCore& core() noexcept { return *core_; }
+
+ private:
+  std::unique_ptr<detail::ReaderCore> core_;
+  std::unique_ptr<T> scratch_;   // a sample without data must not clobber the caller's
+};
+
+}  // namespace cdcr::dds

@@ -1,0 +1,136 @@
+#include "services/participant.hpp"
+
+#include <cstdlib>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "services/participant_core.hpp"
+
+namespace cdcr::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace detail {
+
+namespace {
+
+std::string resolve_profiles_file(const std::string& profiles_file) {
+  if (!profiles_file.empty()) return profiles_file;
+  const char* env = std::getenv(kProfilesFileEnv);
+  if (env == nullptr || *env == '\0') {
+    throw std::invalid_argument(std::string("dds: no QoS profile file given and ") + kProfilesFileEnv +
+                                " is not set");
+  }
+  return env;
+}
+
+// The factory is a process-wide singleton; loading a file it already parsed is a no-op for it, but
+// serialise the calls anyway (participants may be created from several threads).
+std::mutex& factory_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
+ParticipantCore::ParticipantCore(std::uint32_t domain_id, const std::string& participant_profile,
+                                 const std::string& profiles_file)
+    : domain_id_(domain_id), profiles_file_(resolve_profiles_file(profiles_file)) {
+  if (domain_id > kMaxDomainId) {
+    throw std::invalid_argument("dds: domain_id = " + std::to_string(domain_id) +
+                                " is above the maximum " + std::to_string(kMaxDomainId));
+  }
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  std::lock_guard lock(factory_mutex());
+  if (factory->load_XML_profiles_file(profiles_file_) != ReturnCode_t::RETCODE_OK) {
+    throw std::invalid_argument("dds: QoS profile file '" + profiles_file_ +
+                                "' cannot be read or does not parse (Fast DDS logged why)");
+  }
+  fdds::DomainParticipantQos probe;
+  if (factory->get_participant_qos_from_profile(participant_profile, probe) != ReturnCode_t::RETCODE_OK) {
+    throw std::invalid_argument("dds: participant profile '" + participant_profile + "' is not in '" +
+                                profiles_file_ + "'");
+  }
+  participant_ = factory->create_participant_with_profile(static_cast<fdds::DomainId_t>(domain_id),
+                                                          participant_profile);
+  if (participant_ == nullptr) {
+    throw std::runtime_error("dds: cannot create participant '" + participant_profile + "' in domain " +
+                             std::to_string(domain_id));
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    destroy();
+    throw std::runtime_error("dds: cannot create the publisher/subscriber of participant '" +
+                             participant_profile + "'");
+  }
+}
+
+ParticipantCore::~ParticipantCore() { destroy(); }
+
+void ParticipantCore::destroy() noexcept {
+  if (participant_ == nullptr) return;
+  // Endpoints are gone already (each holds this core); what remains: topics, publisher, subscriber.
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [name, topic] : topics_) participant_->delete_topic(topic);
+    topics_.clear();
+  }
+  if (publisher_ != nullptr) participant_->delete_publisher(publisher_);
+  if (subscriber_ != nullptr) participant_->delete_subscriber(subscriber_);
+  publisher_ = nullptr;
+  subscriber_ = nullptr;
+  participant_->delete_contained_entities();   // anything left behind (nothing, normally)
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  participant_ = nullptr;
+}
+
+fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
+                                    std::unique_ptr<fdds::TopicDataType> type) {
+  const std::string name(topic_name);
+  const std::string type_name = type->getName();
+  std::lock_guard lock(mutex_);
+  if (auto it = topics_.find(name); it != topics_.end()) {
+    if (it->second->get_type_name() != type_name) {
+      throw std::invalid_argument("dds: topic '" + name + "' already has type '" +
+                                  it->second->get_type_name() + "', not '" + type_name + "'");
+    }
+    return it->second;
+  }
+  if (participant_->find_type(type_name).empty()) {
+    fdds::TypeSupport support(type.release());
+    if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("dds: cannot register type '" + type_name + "'");
+    }
+  }
+  fdds::Topic* created = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (created == nullptr) {
+    throw std::runtime_error("dds: cannot create topic '" + name + "' of type '" + type_name + "'");
+  }
+  topics_.emplace(name, created);
+  return created;
+}
+
+}  // namespace detail
+
+Participant::Participant(std::uint32_t domain_id, const std::string& participant_profile,
+                         const std::string& profiles_file)
+    : core_(std::make_shared<detail::ParticipantCore>(domain_id, participant_profile, profiles_file)) {}
+
+Participant::~Participant() = default;
+
+std::uint32_t Participant::domain_id() const noexcept { return core_->domain_id(); }
+
+const std::string& Participant::profiles_file() const noexcept { return core_->profiles_file(); }
+
+}  // namespace cdcr::dds

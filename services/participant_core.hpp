@@ -1,0 +1,51 @@
+#pragma once
+// Internal to services/: the entities behind a Participant, shared by its Writer/Reader cores.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+
+namespace eprosima::fastdds::dds {
+class DomainParticipant;
+class Publisher;
+class Subscriber;
+class Topic;
+class TopicDataType;
+}  // namespace eprosima::fastdds::dds
+
+namespace cdcr::dds::detail {
+
+class ParticipantCore {
+ public:
+  ParticipantCore(std::uint32_t domain_id, const std::string& participant_profile,
+                  const std::string& profiles_file);
+  ~ParticipantCore();
+  ParticipantCore(const ParticipantCore&) = delete;
+  ParticipantCore& operator=(const ParticipantCore&) = delete;
+
+  /// The topic `topic_name`, created (and its type registered) on first use. Throws
+  /// std::invalid_argument if it exists with another type.
+  eprosima::fastdds::dds::Topic* topic(std::string_view topic_name,
+                                       std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type);
+
+  eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
+  const std::string& profiles_file() const noexcept { return profiles_file_; }
+  std::uint32_t domain_id() const noexcept { return domain_id_; }
+
+ private:
+  void destroy() noexcept;
+
+  std::uint32_t domain_id_;
+  std::string profiles_file_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::mutex mutex_;
+  std::map<std::string, eprosima::fastdds::dds::Topic*, std::less<>> topics_;
+};
+
+}  // namespace cdcr::dds::detail

@@ -1,0 +1,66 @@
+#pragma once
+/// @file
+/// A WaitSet-based loop: blocks until a reader has data, a timeout passes, or a stop is requested.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string_view>
+
+#include "services/endpoint.hpp"
+
+namespace cdcr::dds {
+
+/// Why WaitLoop::wait() returned.
+enum class Wake : std::uint8_t {
+  kData = 0,   ///< at least one attached reader has unread data
+  kTimeout,    ///< nothing happened within the timeout
+  kStop,       ///< request_stop() was called (wins over data)
+  kError,      ///< the WaitSet failed; the loop should stop
+};
+std::string_view to_string(Wake wake) noexcept;
+
+/// Waits on the DATA_AVAILABLE status of attached readers and on a shutdown guard condition.
+///
+/// The attached readers must outlive the loop (declare the loop after them). After a kData wake,
+/// take from the readers: a reader whose data stays untaken keeps the condition triggered and the
+/// next wait() returns at once.
+class WaitLoop {
+ public:
+  WaitLoop();
+  ~WaitLoop();
+  WaitLoop(const WaitLoop&) = delete;
+  WaitLoop& operator=(const WaitLoop&) = delete;
+
+  /// Not real-time safe. Throws std::runtime_error if the WaitSet refuses the condition.
+  template <class T, class P>
+  void attach(Reader<T, P>& reader) { attach(reader.core()); }
+  void attach(detail::ReaderCore& reader);
+
+  /// Blocks for at most `timeout`. Real-time path: noexcept, no allocation after the first call.
+  Wake wait(std::chrono::nanoseconds timeout) noexcept;
+
+  /// Calls `on_wake(Wake)` after every wait() until a stop is requested, the WaitSet fails, or
+  /// on_wake returns false. Returns the Wake that ended the loop (kStop, kError, or the last one).
+  template <class F>
+  Wake run(std::chrono::nanoseconds timeout, F&& on_wake) {
+    for (;;) {
+      const Wake wake = wait(timeout);
+      if (wake == Wake::kStop || wake == Wake::kError) return wake;
+      if (!on_wake(wake)) return wake;
+    }
+  }
+
+  /// Thread-safe; wakes a blocked wait(). NOT async-signal-safe: from a signal handler use
+  /// StopOnSignals (stop_signals.hpp).
+  void request_stop() noexcept;
+  bool stop_requested() const noexcept { return stop_.load(std::memory_order_acquire); }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> stop_{false};
+};
+
+}  // namespace cdcr::dds
