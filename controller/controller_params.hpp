@@ -89,13 +89,16 @@ struct AnnFnitsmcParams {
 };
 
 /// PID baseline a_ddot_cmd = a_d_ddot + Kp e + Kd e_dot + Ki int(e). Defaults: a triple real pole at
-/// -omega with omega = 10 rad/s on the nominal double integrator (s^3 + Kd s^2 + Kp s + Ki = (s + omega)^3).
+/// -omega with omega = 4 rad/s on the nominal double integrator (s^3 + Kd s^2 + Kp s + Ki = (s + omega)^3):
+/// the fastest placement that stays stable on the plant, whose second bending mode (the disks moving
+/// against each other, which the cables cannot see) limits the bandwidth; omega = 6 already oscillates
+/// (docs/study.md has the sweep).
 struct PidParams {
-  double kp_per_s2 = 300.0;    ///< 3 omega^2
-  double kd_per_s = 30.0;      ///< 3 omega
-  double ki_per_s3 = 1000.0;   ///< omega^3
-  /// Anti-windup clamp of |int(e)| per axis, cm s: Ki * limit = 5000 cm/s^2 of integral authority.
-  double integral_limit_cm_s = 5.0;
+  double kp_per_s2 = 48.0;     ///< 3 omega^2
+  double kd_per_s = 12.0;      ///< 3 omega
+  double ki_per_s3 = 64.0;     ///< omega^3
+  /// Anti-windup clamp of |int(e)| per axis, cm s: Ki * limit = 640 cm/s^2 of integral authority.
+  double integral_limit_cm_s = 10.0;
 
   static PidParams from_yaml(const YAML::Node& node);
   void validate() const;

@@ -45,8 +45,9 @@ controllers:
     rbf_width: 10.0          # Gaussian width delta_j, in the input's cm and cm/s (paper)
     rbf_centres: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]  # every input coordinate of node j's centre (paper)
 
-  pid:                       # baseline: triple real pole at -10 rad/s on the nominal double integrator (ours)
-    kp_per_s2: 300.0         # 3 omega^2, 1/s^2
-    kd_per_s: 30.0           # 3 omega, 1/s
-    ki_per_s3: 1000.0        # omega^3, 1/s^3
-    integral_limit_cm_s: 5.0 # anti-windup clamp of |int(e)| per axis, cm s (Ki * limit = 50 m/s^2)
+  pid:                       # baseline: triple real pole at -4 rad/s on the nominal double integrator (ours;
+                             # the fastest that stays stable on the plant: -6 already oscillates)
+    kp_per_s2: 48.0          # 3 omega^2, 1/s^2
+    kd_per_s: 12.0           # 3 omega, 1/s
+    ki_per_s3: 64.0          # omega^3, 1/s^3
+    integral_limit_cm_s: 10.0 # anti-windup clamp of |int(e)| per axis, cm s (Ki * limit = 6.4 m/s^2)

@@ -102,8 +102,9 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
     const Vec3 target = trajectory->sample(0.0).p_m + st.start_offset_m;
     if (!model_.configuration_from_tip(start->plant.tip_truth().p_WT_m, q_from) ||
         !model_.configuration_from_tip(target, q_to))
-      throw std::invalid_argument(fmt::format("trajectory {}: start point {} is outside the robot's workspace",
-                                              spec.trajectory, (target * kCmPerM).transpose()));
+      throw std::invalid_argument(fmt::format("trajectory {}: start point ({:.2f}, {:.2f}, {:.2f}) cm is outside the robot's workspace",
+                                              spec.trajectory, target.x() * kCmPerM, target.y() * kCmPerM,
+                                              target.z() * kCmPerM));
     const ConfigurationBlend warmup(model_, q_from, q_to, st.warmup_ramp_s, st.warmup_hold_s);
     auto pid = control::make_controller("pid");
     pid->configure(model_, config_.controllers);

@@ -69,7 +69,44 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
   }
 }
 
-void write_json(const std::filesystem::path& file, std::span<const RunResult> results) {
+std::vector<EstimationComparison> run_estimation_comparison() {
+  return {{"varying_frequency", control::run_estimation_study(control::StudySignal::kVaryingFrequency)},
+          {"varying_amplitude", control::run_estimation_study(control::StudySignal::kVaryingAmplitude)}};
+}
+
+void print_estimation(std::ostream& os, std::span<const EstimationComparison> runs) {
+  fmt::print(os, "\nRBF vs BPNN online estimation (section 4.1, Figs. 4-5): 95th percentile of |error| after warm-up\n");
+  fmt::print(os, "  {:<20}{:>12}{:>12}\n", "signal", "RBF band", "BPNN band");
+  for (const auto& r : runs) fmt::print(os, "  {:<20}{:>12.4f}{:>12.4f}\n", r.signal, r.result.rbf_band, r.result.bpnn_band);
+}
+
+void write_estimation_figures(const std::filesystem::path& dir, std::span<const EstimationComparison> runs) {
+  for (const auto& r : runs) {
+    const std::string base = fmt::format("estimation_{}", r.signal);
+    std::ofstream csv(dir / (base + ".csv"));
+    if (!csv) throw std::runtime_error(fmt::format("--out {}: cannot write {}.csv", dir.string(), base));
+    csv << "t_s,truth,rbf,bpnn,rbf_error,bpnn_error\n";
+    const auto& e = r.result;
+    for (std::size_t k = 0; k < e.t_s.size(); ++k)
+      fmt::print(csv, "{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", e.t_s[k], e.truth[k], e.rbf_estimate[k],
+                 e.bpnn_estimate[k], e.truth[k] - e.rbf_estimate[k], e.truth[k] - e.bpnn_estimate[k]);
+    csv.close();
+    const std::filesystem::path script = dir / (base + ".gp");
+    std::ofstream gp(script);
+    fmt::print(gp, "set datafile separator ','\nset terminal pngcairo size 1000,700 noenhanced\ncd '{}'\n"
+                   "set output '{}.png'\nset multiplot layout 2,1 title 'RBF vs BPNN, {}'\nset grid\n"
+                   "set key outside right top\nset ylabel 'value'\n"
+                   "plot '{}.csv' using 1:2 with lines lw 2 lc 'black' title 'truth', '' using 1:3 with lines title 'RBF', "
+                   "'' using 1:4 with lines title 'BPNN'\nset ylabel 'error'\nset xlabel 't (s)'\n"
+                   "plot '{}.csv' using 1:5 with lines title 'RBF error', '' using 1:6 with lines title 'BPNN error'\n"
+                   "unset multiplot\n", dir.string(), base, r.signal, base, base);
+    gp.close();
+    run_gnuplot(script);
+  }
+}
+
+void write_json(const std::filesystem::path& file, std::span<const RunResult> results,
+                std::span<const EstimationComparison> estimation) {
   nlohmann::json runs = nlohmann::json::array();
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   for (const RunResult& r : results) {
@@ -95,7 +132,10 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
   }
   std::ofstream out(file);
   if (!out) throw std::runtime_error(fmt::format("--json {}: cannot open for writing", file.string()));
-  out << nlohmann::json{{"runs", runs}}.dump(2) << "\n";
+  nlohmann::json est = nlohmann::json::array();
+  for (const auto& e : estimation)
+    est.push_back({{"signal", e.signal}, {"rbf_band", e.result.rbf_band}, {"bpnn_band", e.result.bpnn_band}});
+  out << nlohmann::json{{"runs", runs}, {"estimation", est}}.dump(2) << "\n";
   if (!out) throw std::runtime_error(fmt::format("--json {}: write failed", file.string()));
 }
 

@@ -6,15 +6,27 @@
 #include <ostream>
 #include <span>
 
+#include "controller/estimation_study.hpp"
 #include "tools/sim/closed_loop.hpp"
 
 namespace cdcr::study {
+
+/// The paper's section 4.1 (Figs. 4-5): RBF vs BPNN estimation, one entry per test signal.
+struct EstimationComparison {
+  const char* signal;  ///< "varying_frequency", "varying_amplitude"
+  control::EstimationStudyResult result;
+};
+std::vector<EstimationComparison> run_estimation_comparison();
+void print_estimation(std::ostream& os, std::span<const EstimationComparison> runs);
+/// CSV + PNG per signal (truth, both estimates, both errors), like Figs. 4-5.
+void write_estimation_figures(const std::filesystem::path& dir, std::span<const EstimationComparison> runs);
 
 /// Tables I and II (one block per trajectory, condition, feedback and period), controllers as columns.
 void print_tables(std::ostream& os, std::span<const RunResult> results);
 
 /// {"runs": [{controller, trajectory, condition, feedback, period_s, mean_abs_error_cm, ...}]}.
-void write_json(const std::filesystem::path& file, std::span<const RunResult> results);
+void write_json(const std::filesystem::path& file, std::span<const RunResult> results,
+                std::span<const EstimationComparison> estimation);
 
 /// One CSV per run (samples kept) and, per group, gnuplot PNGs like the paper's Figs. 6-11 (3-D path,
 /// errors, control inputs). Throws std::runtime_error if the directory cannot be written or gnuplot fails.

@@ -66,8 +66,13 @@ int run_app(const AppOptions& o, std::ostream& out) {
     }
     if (!o.no_progress && o.progress_tty) fmt::print(stderr, "\n");
     print_tables(out, results);
-    if (o.json) write_json(*o.json, results);
-    if (o.out) write_series_and_figures(*o.out, results);
+    const std::vector<EstimationComparison> estimation = run_estimation_comparison();
+    print_estimation(out, estimation);
+    if (o.json) write_json(*o.json, results, estimation);
+    if (o.out) {
+      write_series_and_figures(*o.out, results);
+      write_estimation_figures(*o.out, estimation);
+    }
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     out << fmt::format("\n{} runs in {:.1f} s\n", results.size(), total);
   } catch (const std::invalid_argument& e) {

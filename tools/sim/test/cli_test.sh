@@ -40,7 +40,12 @@ for r in runs:
     assert r['condition'] == 'water' and r['feedback'] == 'truth' and r['trajectory'] == 'spiral'
     assert r['mean_abs_error_cm'] > 0
 assert {r['controller'] for r in runs} == {'pid', 'fnitsmc'}
+est = json.load(open(sys.argv[1]))['estimation']
+assert {e['signal'] for e in est} == {'varying_frequency', 'varying_amplitude'}
+for e in est:
+    assert 0 < e['rbf_band'] < e['bpnn_band'], e   # the paper's claim: the RBF band is the narrower
 PY"
 check "figures written" "[ -s '$tmp/fig/spiral_water_truth_1000Hz_path3d.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_error.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_control.png' ]"
+check "estimation figures written" "[ -s '$tmp/fig/estimation_varying_frequency.png' ] && [ -s '$tmp/fig/estimation_varying_amplitude.png' ]"
 check "csv written" "[ \$(wc -l < '$tmp/fig/spiral_water_truth_1000Hz_pid.csv') -gt 1000 ]"
 exit $fail

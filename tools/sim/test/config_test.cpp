@@ -25,6 +25,9 @@ TEST(StudyConfig, PresetsEqualTheCodeDefaults) {
   EXPECT_EQ(m.moving_mass_kg, d.moving_mass_kg);
   EXPECT_EQ(m.mass_points, d.mass_points);
   EXPECT_EQ(m.net_weight_N, d.net_weight_N);
+  EXPECT_EQ(m.motor_inertia_kg_m2, d.motor_inertia_kg_m2);
+  EXPECT_EQ(m.motor_viscous_friction_Nms_per_rad, d.motor_viscous_friction_Nms_per_rad);
+  EXPECT_EQ(m.spool_radius_m, d.spool_radius_m);
   const StudySettings &s = presets.study, &t = defaults.study;
   EXPECT_EQ(s.duration_s, t.duration_s);
   EXPECT_EQ(s.periods_s, t.periods_s);

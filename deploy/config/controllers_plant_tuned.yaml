@@ -1,0 +1,12 @@
+# The paper's controllers re-tuned to this plant (docs/study.md): the only change is the integral gains
+# phi1 = phi2 of FNITSMC and ANN-FNITSMC, from the paper's 15 to 5, the same for both. With 15, the
+# integral of lambda2(e_dot) = |e_dot|^(1/5) (a near-relay on the tip's velocity) locks into a 1-1.5 cm
+# limit cycle with the plant's second bending mode; with 5 it does not. Every other gain stays the
+# paper's (or the documented default). Use: cdcr-sim --config deploy/config/controllers_plant_tuned.yaml
+controllers:
+  fnitsmc:
+    phi1: 5.0
+    phi2: 5.0
+  ann-fnitsmc:
+    phi1: 5.0
+    phi2: 5.0
