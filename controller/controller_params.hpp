@@ -68,10 +68,15 @@ struct RbfParams {
   /// Value of every input coordinate of node j's centre (the paper's centre matrix rows).
   std::array<double, kRbfNodes> centres{-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5};
   double width = 10.0;   ///< Gaussian width delta_j (paper), in the input's cm and cm/s
-  /// Adaptation gain of W_dot = eta_f h s^T, N / (cm/s) / s (our choice). With ||h||^2 ~ 6.8 near
-  /// x = 0 and I_hat ~ 0.034 kg, the loop s_dot = -k_m s + (100 / I_hat) F_tilde, F_tilde_dot =
-  /// -eta_f ||h||^2 s has a double pole at -k_m / 2 = -10 rad/s for eta_f = 0.005 (critically damped);
-  /// over the workspace's I_hat = 0.03 .. 0.056 kg the damping ratio stays within 0.75 .. 1.1.
+  /// Adaptation gain of W_dot = eta_f h s^T, N / (cm/s) / s. 0.005 is the value measured best on the
+  /// real plant (larger values were worse). With ||h||^2 ~ 6.8 near x = 0, the loop s_dot = -k_m s +
+  /// (100 / I_hat) F_tilde, F_tilde_dot = -eta_f ||h||^2 s has omega_n^2 = 3.4 / I_hat and damping
+  /// ratio 10 sqrt(I_hat / 3.4). With the motors' reflected inertia I_hat's eigenvalues span ~0.30 ..
+  /// 0.72 kg in the two light directions and ~18 .. 32 kg along the backbone over the workspace (it was
+  /// ~0.034 kg, where 0.005 gave a critical double pole at -10 rad/s): the loop is overdamped
+  /// (zeta ~ 3 .. 4.6 light, ~23 .. 31 heavy) and its slow, adaptation pole sits at ~-0.6 .. -0.24 rad/s
+  /// in the light directions and ~-0.01 rad/s along the heavy one. The network therefore learns
+  /// slowly, over seconds; the FNITSMC integral does the fast rejection.
   double eta_f = 0.005;
   /// Norm projection bound: ||W||_F <= w_max, so ||F_hat|| <= w_max sqrt(m) = 5.3 N for w_max = 2 (our
   /// choice: about five times the model's net weight; the paper's Assumption 2 bounds the ideal weights).
@@ -90,9 +95,9 @@ struct AnnFnitsmcParams {
 
 /// PID baseline a_ddot_cmd = a_d_ddot + Kp e + Kd e_dot + Ki int(e). Defaults: a triple real pole at
 /// -omega with omega = 4 rad/s on the nominal double integrator (s^3 + Kd s^2 + Kp s + Ki = (s + omega)^3):
-/// the fastest placement that stays stable on the plant, whose second bending mode (the disks moving
-/// against each other, which the cables cannot see) limits the bandwidth; omega = 6 already oscillates
-/// (docs/study.md has the sweep).
+/// the best compromise over both trajectories on the plant, whose second bending mode (the disks moving
+/// against each other, which the cables cannot see) limits the bandwidth: omega = 6 oscillates on the
+/// circle, omega = 10 on both (tools/sim/sweep.sh, docs/study.md).
 struct PidParams {
   double kp_per_s2 = 48.0;     ///< 3 omega^2
   double kd_per_s = 12.0;      ///< 3 omega

@@ -40,13 +40,15 @@ controllers:
     k_m: 20.0                # as fnitsmc.k_m (paper)
     k_n: 5.0                 # as fnitsmc.k_n (paper)
     sigmoid_delta_cmps: 0.5  # as fnitsmc.sigmoid_delta_cmps (ours)
-    eta_f: 0.005             # adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: critically damped s-loop at I_hat ~ 0.034 kg)
+    eta_f: 0.005             # adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant; with
+                             # I_hat ~ 0.3 .. 0.7 kg light, ~18 .. 32 kg axial the s-loop is overdamped, adaptation pole
+                             # ~-0.6 .. -0.24 rad/s light, ~-0.01 rad/s axial; it was critical at I_hat ~ 0.034 kg)
     w_max: 2.0               # projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)
     rbf_width: 10.0          # Gaussian width delta_j, in the input's cm and cm/s (paper)
     rbf_centres: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]  # every input coordinate of node j's centre (paper)
 
   pid:                       # baseline: triple real pole at -4 rad/s on the nominal double integrator (ours;
-                             # the fastest that stays stable on the plant: -6 already oscillates)
+                             # the best over both trajectories on the plant: -6 oscillates on the circle)
     kp_per_s2: 48.0          # 3 omega^2, 1/s^2
     kd_per_s: 12.0           # 3 omega, 1/s
     ki_per_s3: 64.0          # omega^3, 1/s^3

@@ -173,6 +173,12 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   for (int k = 0; k < steps; ++k) {
     const double t = k * st.sensor_period_s;
     const TipState truth = plant.tip_truth();
+    if (!truth.p_WT_m.allFinite()) {
+      result.diverged = true;
+      result.diverged_at_s = t;
+      spdlog::warn("{}: the plant diverged at t = {:.3f} s; the run stops there", spec.label(), t);
+      break;
+    }
     Vec3 p_fb, v_fb;
     if (ekf) {
       if (k > 0) ekf->predict(plant.read_imu(), st.sensor_period_s);
@@ -204,7 +210,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
     plant.step(st.sensor_period_s);
   }
   result.metrics = compute_metrics(times, errors_cm, commands, st.convergence_band_cm);
-  if (ekf) result.ekf_mean_error_cm = ekf_error_sum / steps;
+  if (ekf && !times.empty()) result.ekf_mean_error_cm = ekf_error_sum / static_cast<double>(times.size());
   if (result.bad_updates > 0)
     spdlog::warn("{}: {} controller updates rejected their input", spec.label(), result.bad_updates);
   if (result.torque_clamps > 0)

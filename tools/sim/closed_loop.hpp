@@ -41,6 +41,10 @@ struct RunResult {
   std::uint64_t torque_clamps = 0;      ///< motor-bridge torque clamps at the 6 N m limit
   std::uint64_t bad_updates = 0;        ///< updates returning kInvalidInput / kUnreachable
   double max_torque_Nm = 0;
+  /// The plant's state went non-finite (e.g. TSMC's chattering full-torque commands tie the soft
+  /// backbone into a knot the plant cannot represent): the run stopped there; metrics cover the rest.
+  bool diverged = false;
+  double diverged_at_s = 0;
   std::vector<Sample> samples;          ///< empty unless requested
 };
 

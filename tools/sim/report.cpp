@@ -62,6 +62,13 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
     row("control TV (N)", [](const RunResult& r) { return r.metrics.control_tv_N; }, 1);
     row("saturated updates", [](const RunResult& r) { return static_cast<double>(r.saturated_updates); }, 0);
     row("max torque (N m)", [](const RunResult& r) { return r.max_torque_Nm; }, 3);
+    bool any_diverged = false;
+    for (const RunResult* r : runs) any_diverged |= r->diverged;
+    if (any_diverged) {
+      fmt::print(os, "  {:<26}", "plant diverged at (s)");
+      for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->diverged ? fmt::format("{:.3f}", r->diverged_at_s) : "-");
+      fmt::print(os, "\n");
+    }
     if (s.feedback == Feedback::kEstimate) {
       row("EKF mean error (cm)", [](const RunResult& r) { return r.ekf_mean_error_cm; }, 4);
       row("EKF peak error (cm)", [](const RunResult& r) { return r.ekf_peak_error_cm; }, 4);
@@ -123,7 +130,9 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
                      {"control_tv", r.metrics.control_tv_N},
                      {"saturated_updates", r.saturated_updates},
                      {"torque_clamps", r.torque_clamps},
-                     {"max_torque_Nm", r.max_torque_Nm}};
+                     {"max_torque_Nm", r.max_torque_Nm},
+                     {"diverged", r.diverged}};
+    if (r.diverged) j["diverged_at_s"] = r.diverged_at_s;
     if (r.spec.feedback == Feedback::kEstimate) {
       j["ekf_mean_error_cm"] = r.ekf_mean_error_cm;
       j["ekf_peak_error_cm"] = r.ekf_peak_error_cm;

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The tuning evidence behind docs/study.md, reproducible: under water, 1 kHz, truth feedback, both
+# trajectories, the mean and peak tracking error for
+#   - the PID baseline's pole placement (triple pole at -omega),
+#   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller),
+#   - the ANN's adaptation gain eta_f.
+# Usage: tools/sim/sweep.sh [path/to/cdcr-sim]   (default build/bin/cdcr-sim)
+set -euo pipefail
+sim="${1:-build/bin/cdcr-sim}"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+run() {  # name controllers yaml
+  printf '%s\n' "$3" > "$tmp/c.yaml"
+  "$sim" --scenario headline --controller "$2" --config "$tmp/c.yaml" --no-progress --json "$tmp/r.json" > /dev/null
+  python3 - "$1" "$tmp/r.json" <<'PY'
+import json, sys
+runs = json.load(open(sys.argv[2]))['runs']
+cells = [f"{r['controller']} {r['trajectory']}: mean {r['mean_abs_error_cm']:.3f} peak {r['peak_error_cm']:.3f}" for r in runs]
+print(f"{sys.argv[1]:<28}" + " | ".join(cells))
+PY
+}
+
+echo "PID pole placement (kp = 3 w^2, kd = 3 w, ki = w^3), cm:"
+for w in 2 4 6 10; do
+  run "  omega = $w rad/s" pid "controllers: {pid: {kp_per_s2: $((3 * w * w)), kd_per_s: $((3 * w)), ki_per_s3: $((w * w * w))}}"
+done
+echo "FNITSMC and ANN-FNITSMC integral gain phi1 = phi2 (paper: 15), cm:"
+for phi in 15 10 5 3; do
+  run "  phi = $phi" fnitsmc,ann-fnitsmc \
+    "controllers: {fnitsmc: {phi1: $phi, phi2: $phi}, ann-fnitsmc: {phi1: $phi, phi2: $phi}}"
+done
+echo "ANN-FNITSMC adaptation gain eta_f (phi = 15, the paper's), cm:"
+for eta in 0.0 0.005 0.05 0.5; do
+  run "  eta_f = $eta" ann-fnitsmc "controllers: {ann-fnitsmc: {eta_f: $eta}}"
+done
