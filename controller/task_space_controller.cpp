@@ -30,18 +30,7 @@ YAML::Node child(const YAML::Node& node, const char* key) {
 }  // namespace
 
 void TaskSpaceController::configure(const model::NominalModel& model, const YAML::Node& controllers) {
-  if (controllers.IsDefined() && !controllers.IsNull()) {
-    if (!controllers.IsMap()) throw std::invalid_argument("controllers: expected a map");
-    // A misspelt section name would silently fall back to the defaults: reject it here.
-    for (const auto& kv : controllers) {
-      const auto key = kv.first.as<std::string>();
-      bool known = key == "allocation";
-      for (std::string_view a : kAlgorithms) known = known || key == a;
-      if (!known)
-        throw std::invalid_argument("controllers." + key +
-                                    ": unknown section (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)");
-    }
-  }
+  validate_controllers_section(controllers);  // a misspelt section would silently fall back to the defaults
   const std::string own(name());
   configure_algorithm(child(controllers, own.c_str()));
   allocator_.configure(model, AllocationParams::from_yaml(child(controllers, "allocation")));

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "controller/algorithms.hpp"
@@ -40,13 +41,27 @@ TEST(ClosedLoop, EveryAlgorithmTracksCircleAndSpiral) {
 }
 
 TEST(ClosedLoop, IntegralActionRemovesConstantDisturbance) {
-  // About 60 .. 90 cm/s^2 on I_hat ~ 0.034 kg: the scale the paper's gains (in cm) can reject.
-  const Vec3 force_N(0.02, -0.015, 0.03);
+  // 60 .. 90 cm/s^2 on I_hat ~ 0.034 kg was the scale the paper's gains (in cm) can reject. With the
+  // motors' reflected inertia I_hat is now anisotropic (on the circle ~0.4 .. 0.7 kg along the light
+  // directions, ~32 kg along the backbone), so (0.02, -0.015, 0.03) N is ~12x too weak to exercise the
+  // integral. Scaled by the lightest I_hat eigenvalue at the start over the old 0.034 kg: the same
+  // acceleration where the robot is lightest. (Not I_hat * a: the heavy direction turns with the circle,
+  // and its ~20 N would then land on a light direction.)
+  Vec3 q0;
+  ASSERT_TRUE(nominal().configuration_from_tip(circle(0.0).p_m + kStartOffset_m, q0));
+  const double lightest_kg =
+      Eigen::SelfAdjointEigenSolver<Mat3>(nominal().task_dynamics(q0, Vec3::Zero()).I_hat).eigenvalues()(0);
+  const Vec3 force_N = (lightest_kg / 0.034) * Vec3(0.02, -0.015, 0.03);
+  std::printf("[constant disturbance] lightest I_hat %.3f kg, F = (%.3f, %.3f, %.3f) N\n", lightest_kg, force_N.x(),
+              force_N.y(), force_N.z());
   auto disturbance = [force_N](double) { return force_N; };
   double final_cm[4];
   for (int i = 0; i < 4; ++i) {
     auto ctrl = configured(kAlgorithms[i], nominal());
-    const RunResult r = run_closed_loop(*ctrl, nominal(), &circle, 5.0, 1e-3, kStartOffset_m, disturbance);
+    // 10 s (was 5): with I_hat ~ 0.4 .. 0.7 kg in the light directions the RBF adaptation loop is
+    // overdamped, its slow pole ~-0.4 .. -0.25 rad/s (was a double pole at -10 rad/s at 0.034 kg; see
+    // RbfParams::eta_f), so T_nn needs longer to settle and stop fighting the integral.
+    const RunResult r = run_closed_loop(*ctrl, nominal(), &circle, 10.0, 1e-3, kStartOffset_m, disturbance);
     final_cm[i] = r.final_error_cm;
     std::printf("[constant disturbance] %-12s mean %.4f cm  max %.4f cm  last-1s %.5f cm\n",
                 std::string(kAlgorithms[i]).c_str(), r.mean_error_cm, r.max_error_cm, r.final_error_cm);

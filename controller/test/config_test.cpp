@@ -38,7 +38,7 @@ TEST(ControllerConfig, BadGainsAreRejectedWithKeyValueAndLimit) {
   expect_rejected("tsmc", "tsmc: {p: 3, q: 3}", {"p/q", "1", "(1, 2)"});
   expect_rejected("tsmc", "tsmc: {m: 5, n: 3}", {"m/n", "1.666666", "exceed p/q = 1.666666"});
   expect_rejected("pid", "pid: {kp_per_s2: -3}", {"controllers.pid.kp_per_s2", "-3", "> 0"});
-  expect_rejected("pid", "pid: {ki_per_s3: 10000}", {"ki_per_s3", "10000", "9000", "Routh-Hurwitz"});
+  expect_rejected("pid", "pid: {ki_per_s3: 10000}", {"ki_per_s3", "10000", "576", "Routh-Hurwitz"});  // limit kd kp = 12 * 48 (defaults)
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {eta_f: -1}", {"eta_f", "-1", "minimum 0"});
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {w_max: 0}", {"w_max", "0", "> 0"});
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {rbf_centres: [1, 2]}", {"rbf_centres", "list of 7"});

@@ -38,7 +38,8 @@ inline ReferenceSample spiral(double t) {
   return r;
 }
 
-/// M(q) q_ddot = tau(T) - C(q, q_dot) q_dot - D q_dot - P(q) - J^T F_dist. The Coriolis term comes from
+/// M(q) q_ddot = tau(T) - C(q, q_dot) q_dot - D q_dot - P(q) - J^T F_dist, with M(q) and D including the
+/// motors' reflected inertia and viscous friction (mass_matrix() has the former; D is written out here). The Coriolis term comes from
 /// the Lagrangian directly, C q_dot = M_dot q_dot - 1/2 d/dq (q_dot^T M q_dot), by finite differences of
 /// mass_matrix() (a formulation independent of the model's own task_dynamics()).
 class IdealPlant {
@@ -65,8 +66,9 @@ class IdealPlant {
     q_dot_ += dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4);
   }
 
-  /// Semi-implicit (symplectic) Euler: one force evaluation per step, for long runs. Stable for the
-  /// stiffest (axial) mode at 1 ms: omega dt ~ 0.16 << 2.
+  /// Semi-implicit (symplectic) Euler: one force evaluation per step, for long runs. Stable at 1 ms:
+  /// with the motors' reflected inertia the stiffest (axial) mode has omega dt ~ 0.008 << 2 and the
+  /// fastest damping rate (motor friction over motor inertia, b / J = 20 /s) gives 0.02 per step.
   void step_symplectic(const Vec4& tension_N, double t, double dt) {
     q_dot_ += dt * accel(q_, q_dot_, tension_N, t);
     q_ += dt * q_dot_;
@@ -79,8 +81,13 @@ class IdealPlant {
  private:
   Vec3 accel(const Vec3& q, const Vec3& qd, const Vec4& tension_N, double t) const {
     const auto& p = model_.params();
-    const Vec3 damping(p.bending_damping_Nms_per_rad * qd.x(), p.bending_damping_Nms_per_rad * qd.y(),
-                       p.axial_damping_Ns_per_m * qd.z());
+    // Structural damping plus the motors' viscous friction reflected through the spools,
+    // (b_motor / r^2) C^T C q_dot (C = dl/dq), as the nominal model has it since it carries the motors.
+    const Mat43& cable = model_.cable_jacobian();
+    const double r2 = p.spool_radius_m * p.spool_radius_m;
+    const Vec3 damping = Vec3(p.bending_damping_Nms_per_rad * qd.x(), p.bending_damping_Nms_per_rad * qd.y(),
+                              p.axial_damping_Ns_per_m * qd.z()) +
+                         (p.motor_viscous_friction_Nms_per_rad / r2) * (cable.transpose() * (cable * qd));
     Vec3 rhs = model_.generalized_force(tension_N) - damping - model_.potential_force(q) -
                model_.tip_jacobian(q).transpose() * disturbance_N(t);
     if (coriolis) rhs -= coriolis_force(q, qd);
