@@ -201,6 +201,8 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
       if (is_bad(status)) ++result.bad_updates;
       plant.set_torque_command(motors(out.tension_N, result.torque_clamps, result.max_torque_Nm));
       commands.push_back(out.tension_N);
+      const control::ControllerState state = controller->export_state();
+      if (state.has_weights) result.max_weight_norm = std::max(result.max_weight_norm, state.weights.norm());
     }
     times.push_back(t);
     errors_cm.push_back((ref.p_m - truth.p_WT_m).norm() * kCmPerM);

@@ -44,6 +44,7 @@ struct RunResult {
   /// The plant's state went non-finite (e.g. TSMC's chattering full-torque commands tie the soft
   /// backbone into a knot the plant cannot represent): the run stopped there; metrics cover the rest.
   bool diverged = false;
+  double max_weight_norm = 0;           ///< ANN-FNITSMC: largest ||W_hat||_F over the run (0 otherwise)
   double diverged_at_s = 0;
   std::vector<Sample> samples;          ///< empty unless requested
 };

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "controller/controller_params.hpp"
 #include "tools/sim/closed_loop.hpp"
 
 namespace cdcr::study {
@@ -67,6 +68,29 @@ TEST_P(HeadlineStudy, EstimateFeedbackReportsTheEkfError) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Trajectories, HeadlineStudy, ::testing::Values("circle", "spiral"));
+
+// Ten simulated minutes of ANN-FNITSMC on the physical plant under water (persistent current: mean,
+// oscillation and noise), holding the spiral's first point: the weights stay inside their projection
+// bound and the tracking error stays bounded (no drift, no divergence). Not on six laps of the circle:
+// there FNITSMC and ANN-FNITSMC lose the circle within a minute and the plant diverges at 131 s
+// (docs/study.md).
+TEST(LongRun, AnnWeightsStayBoundedForTenMinutesUnderACurrent) {
+  StudyConfig config = load_study_config();
+  config.study.duration_s = 600.0;
+  ClosedLoopStudy study(config);
+  const std::string hold = std::string(CDCR_SOURCE_DIR) + "/deploy/trajectories/hold_spiral_start_10min.csv";
+  const RunResult r = study.run({"ann-fnitsmc", hold, true, Feedback::kTruth, 1e-3}, false);
+  const double bound = control::AnnFnitsmcParams::from_yaml(config.controllers["ann-fnitsmc"]).rbf.w_max;
+  std::printf("600 s ann-fnitsmc hold water: max ||W|| %.5f (bound %.3f), mean %.3f cm, peak %.3f cm, diverged %d\n",
+              r.max_weight_norm, bound, r.metrics.mean_abs_error_cm, r.metrics.peak_error_cm, r.diverged);
+  EXPECT_FALSE(r.diverged);
+  EXPECT_GT(r.max_weight_norm, 0.0);  // the network did adapt
+  EXPECT_LE(r.max_weight_norm, bound + 1e-12);
+  EXPECT_LT(r.metrics.peak_error_cm, 3.0);
+  // No drift: the last minute is no worse than the run as a whole allows.
+  EXPECT_LT(r.metrics.rms_error_cm, 2.0);
+  EXPECT_EQ(r.bad_updates, 0u);
+}
 
 }  // namespace
 }  // namespace cdcr::study
