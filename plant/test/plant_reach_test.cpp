@@ -119,9 +119,11 @@ TEST(PlantReach, PaperCircleInAirWithinTorqueLimit) {
   check("circle 135 deg", circle(0.75 * kPi), false, 1e-3);
 }
 
-// Known gap: under water (buoyancy cancels most of the weight that shapes the 127 deg bend in air)
-// this test's crude CC-based servo loses the pose and the cables go slack. Not yet resolved whether
-// a better servo reaches it; run with --gtest_also_run_disabled_tests.
+// Known gap, not shown: under water (buoyancy cancels most of the weight that helps the 127 deg bend in
+// air) this test's CC-based motor servo, and a quasi-static tension servo tried beside it, run away past
+// the constant-curvature arc's radial fold (2.33 rad; the pose needs 2.21). In the closed-loop study the
+// task-space PID holds the circle under water at 1.5 cm mean error with at most 0.22 N m of torque, the
+// outer cables at the 2 N pretension floor (docs/study.md). Run with --gtest_also_run_disabled_tests.
 TEST(PlantReach, DISABLED_PaperCircleUnderWaterWithinTorqueLimit) {
   check("circle 0 deg", circle(0.0), true, 1e-3);
   check("circle 135 deg", circle(0.75 * kPi), true, 1e-3);
