@@ -1,8 +1,3 @@
-# Until every component library exists (they are being written in parallel), skip the study.
-if(NOT (TARGET cdcr::plant AND TARGET cdcr::controller AND TARGET cdcr::estimator AND TARGET cdcr::supervisor))
-  message(STATUS "cdcr-sim: a component library is missing; skipped")
-  return()
-endif()
 add_library(cdcr_study
   study_config.cpp
   metrics.cpp
