@@ -106,8 +106,10 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
                                               spec.trajectory, target.x() * kCmPerM, target.y() * kCmPerM,
                                               target.z() * kCmPerM));
     const ConfigurationBlend warmup(model_, q_from, q_to, st.warmup_ramp_s, st.warmup_hold_s);
+    // The warm-up is set-up, not part of any comparison: always the default PID, whatever the
+    // configuration sweeps, so every run of a group starts from the same state.
     auto pid = control::make_controller("pid");
-    pid->configure(model_, config_.controllers);
+    pid->configure(model_, YAML::Node(YAML::NodeType::Map));
     const MotorConversion motors{params.motors.spool_radius_m / st.motor_efficiency, params.motors.torque_limit_Nm};
     std::uint64_t clamps = 0;
     double max_torque = 0;
@@ -153,7 +155,11 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   const int sensor_per_control = static_cast<int>(std::round(ratio));
   const int steps = static_cast<int>(std::round(st.duration_s / st.sensor_period_s)) + 1;
 
-  std::mt19937_64 rng(st.seed ^ std::hash<std::string>{}(spec.label()));
+  // Common random numbers: every controller of a group sees the same sensor noise (the plant's own
+  // noise comes from the shared warm-up snapshot), so differences between controllers are theirs.
+  RunSpec group = spec;
+  group.controller.clear();
+  std::mt19937_64 rng(st.seed ^ std::hash<std::string>{}(group.label()));
   std::normal_distribution<double> unit;
   auto noise3 = [&](double sigma) { return Vec3(sigma * unit(rng), sigma * unit(rng), sigma * unit(rng)); };
 
@@ -173,7 +179,8 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   for (int k = 0; k < steps; ++k) {
     const double t = k * st.sensor_period_s;
     const TipState truth = plant.tip_truth();
-    if (!truth.p_WT_m.allFinite()) {
+    // Beyond twice the backbone's length the tip is nowhere a robot can be: the plant has diverged.
+    if (!truth.p_WT_m.allFinite() || truth.p_WT_m.norm() > 2.0 * plant.params().rod.length_m) {
       result.diverged = true;
       result.diverged_at_s = t;
       spdlog::warn("{}: the plant diverged at t = {:.3f} s; the run stops there", spec.label(), t);

@@ -41,8 +41,9 @@ struct RunResult {
   std::uint64_t torque_clamps = 0;      ///< motor-bridge torque clamps at the 6 N m limit
   std::uint64_t bad_updates = 0;        ///< updates returning kInvalidInput / kUnreachable
   double max_torque_Nm = 0;
-  /// The plant's state went non-finite (e.g. TSMC's chattering full-torque commands tie the soft
-  /// backbone into a knot the plant cannot represent): the run stopped there; metrics cover the rest.
+  /// The plant's state went non-finite or the tip beyond twice the backbone's length (e.g. TSMC's
+  /// chattering full-torque commands tie the soft backbone into a knot the plant cannot represent):
+  /// the run stopped there; the metrics cover the run up to then.
   bool diverged = false;
   double max_weight_norm = 0;           ///< ANN-FNITSMC: largest ||W_hat||_F over the run (0 otherwise)
   double diverged_at_s = 0;

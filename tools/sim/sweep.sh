@@ -3,7 +3,7 @@
 # trajectories, the mean and peak tracking error for
 #   - the PID baseline's pole placement (triple pole at -omega),
 #   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller),
-#   - the ANN's adaptation gain eta_f.
+#   - the ANN's adaptation gain eta_f and its RBF width.
 # Usage: tools/sim/sweep.sh [path/to/cdcr-sim]   (default build/bin/cdcr-sim)
 set -euo pipefail
 sim="${1:-build/bin/cdcr-sim}"
@@ -12,7 +12,8 @@ trap 'rm -rf "$tmp"' EXIT
 
 run() {  # name controllers yaml
   printf '%s\n' "$3" > "$tmp/c.yaml"
-  "$sim" --scenario headline --controller "$2" --config "$tmp/c.yaml" --no-progress --json "$tmp/r.json" > /dev/null
+  "$sim" --scenario headline --controller "$2" --config "$tmp/c.yaml" --no-progress --log-level error \
+    --json "$tmp/r.json" > /dev/null
   python3 - "$1" "$tmp/r.json" <<'PY'
 import json, sys
 runs = json.load(open(sys.argv[2]))['runs']
@@ -33,4 +34,8 @@ done
 echo "ANN-FNITSMC adaptation gain eta_f (phi = 15, the paper's), cm:"
 for eta in 0.0 0.005 0.05 0.5; do
   run "  eta_f = $eta" ann-fnitsmc "controllers: {ann-fnitsmc: {eta_f: $eta}}"
+done
+echo "ANN-FNITSMC RBF width (paper: 10; eta_f = 0.005), cm:"
+for width in 10 2 1; do
+  run "  rbf_width = $width" ann-fnitsmc "controllers: {ann-fnitsmc: {rbf_width: $width}}"
 done

@@ -67,13 +67,26 @@ TEST_P(HeadlineStudy, EstimateFeedbackReportsTheEkfError) {
   EXPECT_LT(r.metrics.mean_abs_error_cm, 2.0 * r.ekf_mean_error_cm + 1.0);
 }
 
+// Common random numbers: with its adaptation off (eta_f = 0, zero weights) ANN-FNITSMC is FNITSMC, so
+// the two runs must agree to the last bit; any difference between controllers is then the controllers'.
+TEST(StudyDesign, AnnWithoutAdaptationReproducesFnitsmcExactly) {
+  StudyConfig config = load_study_config();
+  config.study.duration_s = 1.0;
+  config.controllers["ann-fnitsmc"]["eta_f"] = 0.0;
+  ClosedLoopStudy study(config);
+  const RunResult ann = study.run({"ann-fnitsmc", "spiral", true, Feedback::kTruth, 1e-3}, false);
+  const RunResult fn = study.run({"fnitsmc", "spiral", true, Feedback::kTruth, 1e-3}, false);
+  EXPECT_EQ(ann.metrics.mean_abs_error_cm, fn.metrics.mean_abs_error_cm);
+  EXPECT_EQ(ann.metrics.control_tv_N, fn.metrics.control_tv_N);
+}
+
 INSTANTIATE_TEST_SUITE_P(Trajectories, HeadlineStudy, ::testing::Values("circle", "spiral"));
 
 // Ten simulated minutes of ANN-FNITSMC on the physical plant under water (persistent current: mean,
 // oscillation and noise), holding the spiral's first point: the weights stay inside their projection
 // bound and the tracking error stays bounded (no drift, no divergence). Not on six laps of the circle:
-// there FNITSMC and ANN-FNITSMC lose the circle within a minute and the plant diverges at 131 s
-// (docs/study.md).
+// there FNITSMC and ANN-FNITSMC lose the circle within a minute (15.6 cm mean over 600 s; PID 2.1 cm,
+// docs/study.md).
 TEST(LongRun, AnnWeightsStayBoundedForTenMinutesUnderACurrent) {
   StudyConfig config = load_study_config();
   config.study.duration_s = 600.0;
