@@ -25,9 +25,9 @@ enable_testing()
 add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
 add_compile_options(-Wall -Wextra -Wpedantic)
 
-# cdcr_add_tests(NAME LIBS... SOURCES... [LABELS label]): one GoogleTest executable, discovered by ctest.
+# cdcr_add_tests(NAME [SERIAL] LIBS... SOURCES... [LABELS label]): one GoogleTest executable, discovered by ctest.
 function(cdcr_add_tests name)
-  cmake_parse_arguments(T "" "" "LIBS;SOURCES;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SERIAL" "" "LIBS;SOURCES;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
@@ -37,8 +37,12 @@ function(cdcr_add_tests name)
   if(T_LABELS)
     list(GET T_LABELS 0 label)
   endif()
+  set(serial FALSE)
+  if(T_SERIAL)
+    set(serial TRUE)  # never beside another test (e.g. processes killed while holding shared memory)
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 30)
+                       PROPERTIES LABELS ${label} RUN_SERIAL ${serial} DISCOVERY_TIMEOUT 30)
 endfunction()
 
 add_subdirectory(idl)

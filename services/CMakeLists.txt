@@ -21,7 +21,9 @@ add_executable(cdcr_dds_test_helper test/dds_test_helper.cpp)
 target_link_libraries(cdcr_dds_test_helper PRIVATE cdcr::services)
 set_target_properties(cdcr_dds_test_helper PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
-cdcr_add_tests(cdcr_services_tests LIBS cdcr::services LABELS dds
+# SERIAL: a test SIGKILLs a writer; Fast DDS 2.9.1 shared memory then aborted (mutex of a dead owner)
+# once in an earlier full `ctest -j2` run, never in six runs on its own.
+cdcr_add_tests(cdcr_services_tests SERIAL LIBS cdcr::services LABELS dds
                SOURCES test/services_test.cpp test/shm_tracker.cpp)
 add_dependencies(cdcr_services_tests cdcr_dds_test_helper)
 target_compile_definitions(cdcr_services_tests PRIVATE

@@ -42,30 +42,6 @@ class ConfigurationBlend final : public supervisor::Trajectory {
   double ramp_s_, hold_s_;
 };
 
-bool is_bad(control::UpdateStatus s) {
-  return s == control::UpdateStatus::kInvalidInput || s == control::UpdateStatus::kUnreachable ||
-         s == control::UpdateStatus::kNotActive;
-}
-
-}  // namespace
-
-std::string RunSpec::label() const {
-  return fmt::format("{} {} {} {} {}", controller, trajectory, water ? "water" : "air",
-                     feedback == Feedback::kTruth ? "truth" : "estimate",
-                     period_s >= 0.01 ? fmt::format("{:g}s", period_s) : fmt::format("{:g}Hz", 1.0 / period_s));
-}
-
-struct ClosedLoopStudy::Start {
-  plant::Plant plant;
-  std::optional<estimation::TipEkf> ekf;
-};
-
-ClosedLoopStudy::ClosedLoopStudy(StudyConfig config) : config_(std::move(config)), model_(config_.model) {
-  config_.plant.validate();
-  config_.estimator.validate();
-  config_.study.validate();
-}
-
 /// The motor bridge's job: cable tension -> output torque, within the motor's limit (clamps counted).
 struct MotorConversion {
   double torque_per_newton;
@@ -82,6 +58,39 @@ struct MotorConversion {
     return torque;
   }
 };
+
+/// One sensor period of the EKF: the IMU sample propagates it (except on the very first sample, which
+/// has no interval behind it), the encoders correct it.
+void sense(plant::Plant& plant, estimation::TipEkf& ekf, double dt_s, bool predict) noexcept {
+  if (predict) ekf.predict(plant.read_imu(), dt_s);
+  ekf.correct_encoders(plant.read_motors().angle_rad);
+}
+
+bool is_bad(control::UpdateStatus s) {
+  return s == control::UpdateStatus::kInvalidInput || s == control::UpdateStatus::kUnreachable ||
+         s == control::UpdateStatus::kNotActive;
+}
+
+}  // namespace
+
+std::string RunSpec::rate_name() const {
+  return period_s >= 0.01 ? fmt::format("{:g}s", period_s) : fmt::format("{:g}Hz", 1.0 / period_s);
+}
+
+std::string RunSpec::label() const {
+  return fmt::format("{} {} {} {} {}", controller, trajectory, condition_name(), feedback_name(), rate_name());
+}
+
+struct ClosedLoopStudy::Start {
+  plant::Plant plant;
+  std::optional<estimation::TipEkf> ekf;
+};
+
+ClosedLoopStudy::ClosedLoopStudy(StudyConfig config) : config_(std::move(config)), model_(config_.model) {
+  config_.plant.validate();
+  config_.estimator.validate();
+  config_.study.validate();
+}
 
 const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
   const std::string key = fmt::format("{}|{}|{}", spec.trajectory, spec.water, spec.feedback == Feedback::kEstimate);
@@ -118,10 +127,7 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
     for (int k = 0; k < steps; ++k) {
       const double t = k * st.sensor_period_s;
       const TipState truth = start->plant.tip_truth();
-      if (start->ekf) {
-        start->ekf->predict(start->plant.read_imu(), st.sensor_period_s);
-        start->ekf->correct_encoders(start->plant.read_motors().angle_rad);
-      }
+      if (start->ekf) sense(start->plant, *start->ekf, st.sensor_period_s, true);
       const control::ControlInput in{t, truth.p_WT_m, truth.v_WT_mps, warmup.sample(t)};
       if (k == 0) pid->activate(in, nullptr);
       pid->update(in, st.sensor_period_s, out);
@@ -148,11 +154,10 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   std::optional<estimation::TipEkf> ekf;
   if (start.ekf) ekf.emplace(*start.ekf);
 
-  const double ratio = spec.period_s / st.sensor_period_s;
-  if (ratio < 1.0 - 1e-9 || std::abs(ratio - std::round(ratio)) > 1e-9)
+  const int sensor_per_control = sensor_periods_per_control(spec.period_s, st.sensor_period_s);
+  if (sensor_per_control == 0)
     throw std::invalid_argument(fmt::format("period {} s is not a whole multiple of the sensor period {} s",
                                             spec.period_s, st.sensor_period_s));
-  const int sensor_per_control = static_cast<int>(std::round(ratio));
   const int steps = static_cast<int>(std::round(st.duration_s / st.sensor_period_s)) + 1;
 
   // Common random numbers: every controller of a group sees the same sensor noise (the plant's own
@@ -188,8 +193,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
     }
     Vec3 p_fb, v_fb;
     if (ekf) {
-      if (k > 0) ekf->predict(plant.read_imu(), st.sensor_period_s);
-      ekf->correct_encoders(plant.read_motors().angle_rad);
+      sense(plant, *ekf, st.sensor_period_s, k > 0);
       p_fb = ekf->position_m();
       v_fb = ekf->velocity_mps();
       const double e = (p_fb - truth.p_WT_m).norm() * kCmPerM;

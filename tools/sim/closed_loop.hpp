@@ -21,7 +21,10 @@ struct RunSpec {
   bool water = true;
   Feedback feedback = Feedback::kTruth;
   double period_s = 1e-3;
-  std::string label() const;
+  std::string label() const;                 ///< "ann-fnitsmc circle water truth 1000Hz"
+  std::string_view condition_name() const noexcept { return water ? "water" : "air"; }
+  std::string_view feedback_name() const noexcept { return feedback == Feedback::kTruth ? "truth" : "estimate"; }
+  std::string rate_name() const;             ///< "0.05s" at the paper's period, "1000Hz" at 1 kHz
 };
 
 /// Per-sample record at the sensor rate (1 kHz), for CSV and figures.

@@ -14,13 +14,9 @@
 namespace cdcr::study {
 namespace {
 
-std::string condition(const RunSpec& s) { return s.water ? "water" : "air"; }
-std::string feedback(const RunSpec& s) { return s.feedback == Feedback::kTruth ? "truth" : "estimate"; }
-std::string rate(const RunSpec& s) {
-  return s.period_s >= 0.01 ? fmt::format("{:g}s", s.period_s) : fmt::format("{:g}Hz", 1.0 / s.period_s);
-}
 std::string group_name(const RunSpec& s) {
-  return fmt::format("{}_{}_{}_{}", std::filesystem::path(s.trajectory).stem().string(), condition(s), feedback(s), rate(s));
+  return fmt::format("{}_{}_{}_{}", std::filesystem::path(s.trajectory).stem().string(), s.condition_name(),
+                     s.feedback_name(), s.rate_name());
 }
 using GroupKey = std::tuple<std::string, bool, int, double>;
 GroupKey group_key(const RunSpec& s) {
@@ -33,8 +29,9 @@ std::map<GroupKey, std::vector<const RunResult*>> by_group(std::span<const RunRe
   return groups;
 }
 
-std::string fmt_num(double v, int precision = 4) {
-  return std::isfinite(v) ? fmt::format("{:.{}f}", v, precision) : std::string("never");
+/// A non-finite figure prints as `missing`, except the convergence time, whose NaN means `never`.
+std::string fmt_num(double v, int precision, const char* non_finite = "missing") {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, precision) : std::string(non_finite);
 }
 
 }  // namespace
@@ -45,20 +42,20 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
     const std::string traj = s.trajectory == "circle" ? "Table I: circle (eq. 35)"
                              : s.trajectory == "spiral" ? "Table II: spiral (eq. 36)"
                                                         : "trajectory " + s.trajectory;
-    fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s\n", traj, condition(s), feedback(s), s.period_s);
+    fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s\n", traj, s.condition_name(), s.feedback_name(), s.period_s);
     fmt::print(os, "  {:<26}", "metric");
     for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->spec.controller);
     fmt::print(os, "\n");
-    auto row = [&](const char* name, auto get, int precision) {
+    auto row = [&](const char* name, auto get, int precision, const char* non_finite = "missing") {
       fmt::print(os, "  {:<26}", name);
-      for (const RunResult* r : runs) fmt::print(os, "{:>13}", fmt_num(get(*r), precision));
+      for (const RunResult* r : runs) fmt::print(os, "{:>13}", fmt_num(get(*r), precision, non_finite));
       fmt::print(os, "\n");
     };
     row("mean abs error (cm)", [](const RunResult& r) { return r.metrics.mean_abs_error_cm; }, 4);
     row("peak error (cm)", [](const RunResult& r) { return r.metrics.peak_error_cm; }, 4);
     row("variance (cm^2)", [](const RunResult& r) { return r.metrics.variance_cm2; }, 5);
     row("RMS error (cm)", [](const RunResult& r) { return r.metrics.rms_error_cm; }, 4);
-    row("convergence time (s)", [](const RunResult& r) { return r.metrics.convergence_time_s; }, 3);
+    row("convergence time (s)", [](const RunResult& r) { return r.metrics.convergence_time_s; }, 3, "never");
     row("control TV (N)", [](const RunResult& r) { return r.metrics.control_tv_N; }, 1);
     row("saturated updates", [](const RunResult& r) { return static_cast<double>(r.saturated_updates); }, 0);
     row("max torque (N m)", [](const RunResult& r) { return r.max_torque_Nm; }, 3);
@@ -119,8 +116,8 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
   for (const RunResult& r : results) {
     nlohmann::json j{{"controller", r.spec.controller},
                      {"trajectory", r.spec.trajectory},
-                     {"condition", condition(r.spec)},
-                     {"feedback", feedback(r.spec)},
+                     {"condition", r.spec.condition_name()},
+                     {"feedback", r.spec.feedback_name()},
                      {"period_s", r.spec.period_s},
                      {"mean_abs_error_cm", r.metrics.mean_abs_error_cm},
                      {"peak_error_cm", r.metrics.peak_error_cm},

@@ -38,6 +38,12 @@ Vec3 read_vec3(const YAML::Node& node, const char* key, const Vec3& fallback) {
 
 }  // namespace
 
+int sensor_periods_per_control(double period_s, double sensor_period_s) noexcept {
+  const double ratio = period_s / sensor_period_s;
+  if (!std::isfinite(ratio) || ratio < 1.0 - 1e-9 || std::abs(ratio - std::round(ratio)) > 1e-9) return 0;
+  return static_cast<int>(std::round(ratio));
+}
+
 void StudySettings::validate() const {
   auto positive = [](double v, const char* key) {
     if (!(v > 0.0) || !std::isfinite(v)) throw std::invalid_argument(fmt::format("study.{} = {} must be > 0", key, v));
@@ -48,8 +54,7 @@ void StudySettings::validate() const {
   if (periods_s.empty()) throw std::invalid_argument("study.periods_s: needs at least one period");
   for (double p : periods_s) {
     positive(p, "periods_s[]");
-    const double ratio = p / sensor_period_s;
-    if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0 - 1e-9)
+    if (sensor_periods_per_control(p, sensor_period_s) == 0)
       throw std::invalid_argument(fmt::format(
           "study.periods_s: {} s is not a whole multiple of sensor_period_s = {} s", p, sensor_period_s));
   }

@@ -19,6 +19,10 @@ namespace cdcr::study {
 /// How the controllers see the tip.
 enum class Feedback { kTruth, kEstimate };
 
+/// How many sensor periods make one control period: n >= 1 when period_s is a whole multiple of
+/// sensor_period_s (to 1e-9), else 0.
+int sensor_periods_per_control(double period_s, double sensor_period_s) noexcept;
+
 struct StudySettings {
   double duration_s = 5.0;                       ///< the paper's 5 s runs
   std::vector<double> periods_s{0.05, 0.001};    ///< the paper's sampling and the services' 1 kHz
