@@ -7,10 +7,15 @@ add_library(cdcr_services
   endpoint.cpp
   wait_loop.cpp
   stop_signals.cpp
+  node.cpp
 )
 add_library(cdcr::services ALIAS cdcr_services)
 target_include_directories(cdcr_services PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_services PUBLIC cdcr::idl PRIVATE fastrtps Threads::Threads)
+target_link_libraries(cdcr_services PUBLIC cdcr::idl spdlog::spdlog PRIVATE fastrtps Threads::Threads CLI11::CLI11)
+# Where a service finds the QoS file when neither --qos nor FASTRTPS_DEFAULT_PROFILES_FILE names one.
+target_compile_definitions(cdcr_services PRIVATE
+  CDCR_SOURCE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"
+  CDCR_INSTALLED_QOS_FILE="${CMAKE_INSTALL_PREFIX}/share/cdcr/qos/cdcr_qos.xml")
 
 # One-hop latency between two processes (not a test: it reports a distribution, see --help).
 add_executable(cdcr-dds-latency tools/dds_latency.cpp)

@@ -48,6 +48,7 @@ inline constexpr std::string_view kLatchedWriter = "latched_writer";
 inline constexpr std::string_view kLatchedReader = "latched_reader";
 inline constexpr std::string_view kLockstepWriter = "lockstep_writer";
 inline constexpr std::string_view kLockstepReader = "lockstep_reader";
+inline constexpr std::string_view kRecordReader = "record_reader";   ///< any topic, deep history
 }  // namespace qos
 
 namespace topics {

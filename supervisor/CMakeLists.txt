@@ -3,9 +3,8 @@ add_library(cdcr_supervisor
   trajectory.cpp
 )
 add_library(cdcr::supervisor ALIAS cdcr_supervisor)
-# Only model/types.hpp is used (header only), so the library does not depend on cdcr::model's build.
 target_include_directories(cdcr_supervisor PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_supervisor PUBLIC Eigen3::Eigen)
+target_link_libraries(cdcr_supervisor PUBLIC cdcr::model Eigen3::Eigen)
 
 cdcr_add_tests(cdcr_supervisor_tests LIBS cdcr::supervisor SOURCES test/trajectory_test.cpp)
 target_compile_definitions(cdcr_supervisor_tests PRIVATE CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

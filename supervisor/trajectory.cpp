@@ -193,6 +193,31 @@ std::vector<std::string_view> split_fields(std::string_view line) {
   return fields;
 }
 
+class ConfigurationBlend final : public supervisor::Trajectory {
+ public:
+  ConfigurationBlend(const model::NominalModel& model, const Vec3& q_from, const Vec3& q_to, double ramp_s,
+                     double hold_s)
+      : model_(model), q_from_(q_from), q_to_(q_to), ramp_s_(ramp_s), hold_s_(hold_s) {}
+  std::string_view name() const noexcept override { return "approach"; }
+  double duration_s() const noexcept override { return ramp_s_ + hold_s_; }
+  ReferenceSample sample(double t_s) const noexcept override {
+    // Derivatives by central differences of an analytic, smooth path: accurate to ~1e-8 here.
+    constexpr double h = 1e-4;
+    const Vec3 p0 = position(t_s - h), p1 = position(t_s), p2 = position(t_s + h);
+    return {p1, (p2 - p0) / (2 * h), (p2 - 2 * p1 + p0) / (h * h)};
+  }
+
+ private:
+  Vec3 position(double t_s) const noexcept {
+    const double x = ramp_s_ > 0 ? std::clamp(t_s / ramp_s_, 0.0, 1.0) : 1.0;
+    const double blend = x * x * x * (10 - 15 * x + 6 * x * x);
+    return model_.tip_position(q_from_ + blend * (q_to_ - q_from_));
+  }
+  const model::NominalModel& model_;
+  Vec3 q_from_, q_to_;
+  double ramp_s_, hold_s_;
+};
+
 }  // namespace
 
 std::unique_ptr<Trajectory> make_circle(double duration_s) {
@@ -279,6 +304,11 @@ std::unique_ptr<Trajectory> make_trajectory(std::string_view name_or_file, doubl
   if (path.extension() == ".csv" || std::filesystem::is_regular_file(path)) return load_waypoints_csv(path);
   throw std::invalid_argument("trajectory = '" + std::string(name_or_file) +
                               "' is neither 'circle', 'spiral' nor a CSV file");
+}
+
+std::unique_ptr<Trajectory> make_configuration_blend(const model::NominalModel& model, const Vec3& q_from,
+                                                     const Vec3& q_to, double ramp_s, double hold_s) {
+  return std::make_unique<ConfigurationBlend>(model, q_from, q_to, ramp_s, hold_s);
 }
 
 }  // namespace cdcr::supervisor

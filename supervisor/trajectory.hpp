@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 
+#include "model/nominal_model.hpp"
 #include "model/types.hpp"
 
 namespace cdcr::supervisor {
@@ -31,6 +32,13 @@ std::unique_ptr<Trajectory> make_hold(const Vec3& p_m, double duration_s);
 /// 0. Interpolated by a C2 cubic spline with zero velocity at both ends. Throws std::runtime_error
 /// naming the file and line for every malformed line, non-finite value or non-increasing time.
 std::unique_ptr<Trajectory> load_waypoints_csv(const std::filesystem::path& path);
+
+/// A minimum-jerk blend in the nominal configuration space from q_from to q_to over ramp_s, then a
+/// hold of hold_s: a path the robot can follow (a straight line in task space may leave the
+/// workspace). Positions through model.tip_position(); derivatives by central differences (~1e-8).
+/// The model must outlive the trajectory. Used for the offline warm-up and the supervisor's approach.
+std::unique_ptr<Trajectory> make_configuration_blend(const model::NominalModel& model, const Vec3& q_from,
+                                                     const Vec3& q_to, double ramp_s, double hold_s);
 
 /// "circle", "spiral", or a path to a CSV file. Throws std::invalid_argument / std::runtime_error.
 std::unique_ptr<Trajectory> make_trajectory(std::string_view name_or_file, double duration_s = 5.0);

@@ -84,7 +84,10 @@
     </participant>
 
     <!-- ==== control path, 1 kHz ==================================================================
-         BEST_EFFORT: a retransmitted sample is older than the next one, so repairing it is useless.
+         RELIABLE with KEEP_LAST 1 (not BEST_EFFORT as architecture.md sketched): a repair only ever
+         carries the newest sample (the writer keeps one), so no stale queue builds up, write() never
+         blocks (KEEP_LAST), and the lockstep mode, which waits for cycle k's samples, never stalls on
+         a lost one. On SHM and loopback the cost is a heartbeat now and then.
          KEEP_LAST 1: only the newest sample matters to a controller; no queue builds up behind a slow
          reader. Per instance, so each controller's cable_cmd keeps its own latest sample.
          Deadline 5 ms = 5 periods at 1 kHz: tolerates scheduling jitter of a non-RT kernel (a few ms)
@@ -104,7 +107,10 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>1000000</nanosec></max_blocking_time>
+        </reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
         <liveliness>
@@ -115,6 +121,9 @@
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="control_reader">
@@ -122,7 +131,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
         <liveliness>
@@ -337,6 +346,20 @@
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
         </liveliness>
+      </qos>
+    </data_reader>
+    <!-- ==== the recorder: every topic, nothing lost ===============================================
+         RELIABLE (every writer here is reliable), KEEP_LAST 4000 per instance: samples land in the
+         reader's history as they arrive, so the recorder may fall up to 4 s of a 1 kHz topic behind
+         (a disk hiccup) without a loss; gaps still show in SampleHeader.seq. No deadline: the
+         recorder judges nothing. -->
+    <data_reader profile_name="record_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>4000</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_reader>
   </profiles>

@@ -15,33 +15,6 @@
 namespace cdcr::study {
 namespace {
 
-/// Warm-up reference: a minimum-jerk blend in the nominal configuration space from the straight pose
-/// to the run's start (a path the robot can follow, unlike a straight line in task space), then a hold.
-class ConfigurationBlend final : public supervisor::Trajectory {
- public:
-  ConfigurationBlend(const model::NominalModel& model, const Vec3& q_from, const Vec3& q_to, double ramp_s,
-                     double hold_s)
-      : model_(model), q_from_(q_from), q_to_(q_to), ramp_s_(ramp_s), hold_s_(hold_s) {}
-  std::string_view name() const noexcept override { return "warm-up"; }
-  double duration_s() const noexcept override { return ramp_s_ + hold_s_; }
-  ReferenceSample sample(double t_s) const noexcept override {
-    // Derivatives by central differences of an analytic, smooth path: accurate to ~1e-8 here.
-    constexpr double h = 1e-4;
-    const Vec3 p0 = position(t_s - h), p1 = position(t_s), p2 = position(t_s + h);
-    return {p1, (p2 - p0) / (2 * h), (p2 - 2 * p1 + p0) / (h * h)};
-  }
-
- private:
-  Vec3 position(double t_s) const noexcept {
-    const double x = ramp_s_ > 0 ? std::clamp(t_s / ramp_s_, 0.0, 1.0) : 1.0;
-    const double blend = x * x * x * (10 - 15 * x + 6 * x * x);
-    return model_.tip_position(q_from_ + blend * (q_to_ - q_from_));
-  }
-  const model::NominalModel& model_;
-  Vec3 q_from_, q_to_;
-  double ramp_s_, hold_s_;
-};
-
 /// The motor bridge's job: cable tension -> output torque, within the motor's limit (clamps counted).
 struct MotorConversion {
   double torque_per_newton;
@@ -114,7 +87,8 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
       throw std::invalid_argument(fmt::format("trajectory {}: start point ({:.2f}, {:.2f}, {:.2f}) cm is outside the robot's workspace",
                                               spec.trajectory, target.x() * kCmPerM, target.y() * kCmPerM,
                                               target.z() * kCmPerM));
-    const ConfigurationBlend warmup(model_, q_from, q_to, st.warmup_ramp_s, st.warmup_hold_s);
+    const auto warmup_ptr = supervisor::make_configuration_blend(model_, q_from, q_to, st.warmup_ramp_s, st.warmup_hold_s);
+    const supervisor::Trajectory& warmup = *warmup_ptr;
     // The warm-up is set-up, not part of any comparison: always the default PID, whatever the
     // configuration sweeps, so every run of a group starts from the same state.
     auto pid = control::make_controller("pid");

@@ -1,0 +1,159 @@
+#include "services/node.hpp"
+
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+namespace cdcr::dds {
+
+std::string_view to_string(ClockMode mode) noexcept {
+  return mode == ClockMode::kLockstep ? "lockstep" : "wall";
+}
+
+ClockMode parse_clock_mode(std::string_view text) {
+  if (text == "wall") return ClockMode::kWall;
+  if (text == "lockstep") return ClockMode::kLockstep;
+  throw std::invalid_argument("clock mode '" + std::string(text) + "' is neither 'wall' nor 'lockstep'");
+}
+
+namespace {
+const char* env_or_null(const char* name) {
+  const char* value = std::getenv(name);
+  return value != nullptr && *value != '\0' ? value : nullptr;
+}
+}  // namespace
+
+NodeOptions NodeOptions::from_environment() {
+  NodeOptions options;
+  if (const char* domain = env_or_null("CDCR_DOMAIN")) {
+    char* end = nullptr;
+    const unsigned long value = std::strtoul(domain, &end, 10);
+    if (*end != '\0' || value > kMaxDomainId)
+      throw std::invalid_argument(std::string("CDCR_DOMAIN = '") + domain + "' is not a domain id in 0.." +
+                                  std::to_string(kMaxDomainId));
+    options.domain_id = static_cast<std::uint32_t>(value);
+  }
+  if (const char* clock = env_or_null("CDCR_CLOCK")) options.clock = parse_clock_mode(clock);
+  if (const char* profile = env_or_null("CDCR_QOS_PROFILE")) options.participant_profile = profile;
+  if (const char* file = env_or_null(kProfilesFileEnv)) options.qos_file = file;
+  else options.qos_file = default_qos_file();
+  return options;
+}
+
+std::string default_qos_file() {
+#ifdef CDCR_SOURCE_QOS_FILE
+  if (std::filesystem::exists(CDCR_SOURCE_QOS_FILE)) return CDCR_SOURCE_QOS_FILE;
+#endif
+#ifdef CDCR_INSTALLED_QOS_FILE
+  return CDCR_INSTALLED_QOS_FILE;
+#else
+  return {};
+#endif
+}
+
+void add_node_options(CLI::App& app, NodeOptions& options) {
+  app.add_option("--config", options.config_file, "YAML configuration file (default: built-in defaults)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--domain", options.domain_id, "DDS domain id (env CDCR_DOMAIN)")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, kMaxDomainId));
+  app.add_option("--qos", options.qos_file, "Fast DDS XML profile file (env FASTRTPS_DEFAULT_PROFILES_FILE)")
+      ->capture_default_str()
+      ->check(CLI::ExistingFile);
+  app.add_option("--qos-profile", options.participant_profile,
+                 "participant profile of the QoS file: cdcr_local (SHM+UDP) or cdcr_local_udp (env CDCR_QOS_PROFILE)")
+      ->capture_default_str();
+  app.add_option_function<std::string>(
+         "--clock", [&options](const std::string& text) { options.clock = parse_clock_mode(text); },
+         "wall (real time) or lockstep (the plant waits for every service each step) (env CDCR_CLOCK)")
+      ->default_str(std::string(to_string(options.clock)))
+      ->check(CLI::IsMember({"wall", "lockstep"}));
+  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error, critical or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+}
+
+void setup_logging(std::string_view service_name, const std::string& level) {
+  const spdlog::level::level_enum parsed = spdlog::level::from_str(level);
+  if (parsed == spdlog::level::off && level != "off")
+    throw std::invalid_argument("log level '" + level + "' is not one of trace, debug, info, warn, error, critical, off");
+  auto logger = spdlog::stderr_color_mt(std::string(service_name));
+  logger->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");
+  logger->set_level(parsed);
+  logger->flush_on(spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+Participant make_participant(const NodeOptions& options) {
+  return Participant(options.domain_id, options.participant_profile, options.qos_file);
+}
+
+int run_guarded(std::string_view service_name, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}: {}", service_name, e.what());
+    return exit_code::kUsage;
+  } catch (const std::exception& e) {
+    spdlog::error("{}: {}", service_name, e.what());
+    return exit_code::kRuntimeError;
+  }
+}
+
+int run_service_main(CLI::App& app, int argc, char** argv, std::string_view service_name,
+                     const std::function<int()>& body) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e) == 0 ? exit_code::kOk : exit_code::kUsage;
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e) == 0 ? exit_code::kOk : exit_code::kUsage;
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return exit_code::kUsage;
+  } catch (const std::invalid_argument& e) {   // from a parse callback (e.g. --clock)
+    std::fprintf(stderr, "%s: %s\n", std::string(service_name).c_str(), e.what());
+    return exit_code::kUsage;
+  }
+  return run_guarded(service_name, body);
+}
+
+std::uint32_t controller_id_of(std::string_view name) noexcept {
+  std::uint32_t hash = 2166136261u;
+  for (const char c : name) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 16777619u;
+  }
+  return hash | 0x80000000u;
+}
+
+StepAcker::StepAcker(const Participant& participant, std::uint32_t service_id, ClockMode mode) {
+  if (mode != ClockMode::kLockstep) return;
+  writer_ = std::make_unique<Writer<msg::StepAck>>(participant, topics::kStepAck);
+  sample_.service_id(service_id);
+}
+
+void StepAcker::poll_hello(bool inputs_matched) noexcept {
+  if (!writer_ || acked_any_ || !inputs_matched) return;
+  constexpr std::uint64_t kHelloPeriodNs = 200'000'000;
+  const std::uint64_t now = monotonic_ns();
+  if (last_hello_ns_ != 0 && now - last_hello_ns_ < kHelloPeriodNs) return;
+  last_hello_ns_ = now;
+  sample_.step(0);
+  sample_.header().cycle(0);
+  writer_->write_stamped(sample_);
+}
+
+void StepAcker::ack(std::uint64_t step) noexcept {
+  if (!writer_) return;
+  acked_any_ = true;
+  sample_.step(step);
+  sample_.header().cycle(step);
+  writer_->write_stamped(sample_);
+}
+
+}  // namespace cdcr::dds

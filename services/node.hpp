@@ -1,0 +1,124 @@
+#pragma once
+/// @file
+/// What every service executable shares: the common command-line options (config file, domain, QoS
+/// file and profile, clock mode, log level), logging set-up, the exit-code convention, controller
+/// ids, and the lockstep acknowledgement.
+///
+/// Defaults come from the environment so that a launcher (or a test) sets them once for all
+/// processes: CDCR_DOMAIN, CDCR_CLOCK, CDCR_QOS_PROFILE, FASTRTPS_DEFAULT_PROFILES_FILE. A command-line
+/// flag wins over the environment.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "services/topics.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace cdcr::dds {
+
+/// Process exit codes of every cdcr executable.
+namespace exit_code {
+inline constexpr int kOk = 0;            ///< clean stop (including on SIGINT/SIGTERM)
+inline constexpr int kRuntimeError = 1;  ///< failed while running (DDS refused an entity, I/O error, ...)
+inline constexpr int kUsage = 2;         ///< bad flag, bad or missing configuration file or value
+inline constexpr int kNoAnswer = 3;      ///< a client got no answer in time (no supervisor running)
+inline constexpr int kRejected = 4;      ///< a client's request was answered with an error result
+}  // namespace exit_code
+
+/// How simulated time advances (architecture.md, "Time").
+enum class ClockMode : std::uint8_t {
+  kWall = 0,   ///< the plant steps on a real-time timer; services react to whatever arrives
+  kLockstep,   ///< the plant steps only when every service acknowledged the previous step
+};
+std::string_view to_string(ClockMode mode) noexcept;
+/// "wall" or "lockstep"; throws std::invalid_argument naming the value otherwise.
+ClockMode parse_clock_mode(std::string_view text);
+
+/// The options every service takes.
+struct NodeOptions {
+  std::string config_file;                     ///< YAML; empty: built-in defaults
+  std::uint32_t domain_id = 0;                 ///< CDCR_DOMAIN, else 0
+  std::string qos_file;                        ///< FASTRTPS_DEFAULT_PROFILES_FILE, else the built-in path
+  std::string participant_profile = "cdcr_local";  ///< CDCR_QOS_PROFILE, else cdcr_local
+  ClockMode clock = ClockMode::kWall;          ///< CDCR_CLOCK, else wall
+  std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
+
+  /// Defaults from the environment (see the file comment). Throws std::invalid_argument for a
+  /// malformed CDCR_DOMAIN or CDCR_CLOCK.
+  static NodeOptions from_environment();
+};
+
+/// The QoS file used when neither a flag nor the environment names one: the source tree's
+/// deploy/qos/cdcr_qos.xml when it exists, else the installed share/cdcr/qos/cdcr_qos.xml.
+std::string default_qos_file();
+
+/// Adds --config, --domain, --qos, --qos-profile, --clock and --log-level to `app`, bound to `options`
+/// (whose current values, e.g. from_environment(), are the defaults shown in --help).
+void add_node_options(CLI::App& app, NodeOptions& options);
+
+/// spdlog to stderr, pattern "[time] [service] [level] message", at `level`. Throws
+/// std::invalid_argument for an unknown level name.
+void setup_logging(std::string_view service_name, const std::string& level);
+
+/// The participant of `options` (domain, profile, QoS file). Throws as Participant's constructor.
+Participant make_participant(const NodeOptions& options);
+
+/// Runs a service's main body with the exit-code convention: returns body()'s code; maps
+/// std::invalid_argument (bad configuration) to kUsage and any other exception to kRuntimeError,
+/// logging the message at error level first.
+int run_guarded(std::string_view service_name, const std::function<int()>& body);
+
+/// Parses argv with CLI11 and runs `body` under run_guarded. --help prints and returns kOk; a
+/// parse error prints CLI11's message and returns kUsage.
+int run_service_main(CLI::App& app, int argc, char** argv, std::string_view service_name,
+                     const std::function<int()>& body);
+
+/// A controller's wire id from its --id NAME: FNV-1a of the name with the top bit set, so it never
+/// collides with the SERVICE_ID_* constants (all < 2^31). Names are case-sensitive.
+std::uint32_t controller_id_of(std::string_view name) noexcept;
+
+/// Copies `text` into a fixed char array field, NUL-terminated, truncating if needed.
+template <std::size_t N>
+void copy_to_field(std::array<char, N>& field, std::string_view text) noexcept {
+  const std::size_t n = text.size() < N - 1 ? text.size() : N - 1;
+  for (std::size_t i = 0; i < n; ++i) field[i] = text[i];
+  for (std::size_t i = n; i < N; ++i) field[i] = '\0';
+}
+/// The NUL-terminated string of a fixed char array field (never reads past the array).
+template <std::size_t N>
+std::string_view field_view(const std::array<char, N>& field) noexcept {
+  std::size_t n = 0;
+  while (n < N && field[n] != '\0') ++n;
+  return {field.data(), n};
+}
+
+/// The service side of the lockstep protocol (docs/services.md, "Lockstep"): a hello (step 0) every
+/// 200 ms until the first acknowledged step, then one StepAck per finished cycle. In wall mode
+/// every call is a no-op, so services call it unconditionally.
+class StepAcker {
+ public:
+  /// Not real-time safe (creates a writer). service_id: SERVICE_ID_* or controller_id_of(name).
+  StepAcker(const Participant& participant, std::uint32_t service_id, ClockMode mode);
+
+  /// Call every loop iteration. Says hello only while `inputs_matched` (every input topic of the
+  /// service has a matched writer): the plant counts a service from its hello on, so a service that
+  /// cannot yet receive its inputs must not be waited for. Real-time safe.
+  void poll_hello(bool inputs_matched) noexcept;
+  /// The service finished cycle `step`. Real-time safe.
+  void ack(std::uint64_t step) noexcept;
+  bool lockstep() const noexcept { return writer_ != nullptr; }
+
+ private:
+  std::unique_ptr<Writer<msg::StepAck>> writer_;
+  msg::StepAck sample_;
+  bool acked_any_ = false;
+  std::uint64_t last_hello_ns_ = 0;
+};
+
+}  // namespace cdcr::dds
