@@ -52,11 +52,12 @@ add_subdirectory(plant)
 add_subdirectory(controller)
 add_subdirectory(estimator)
 add_subdirectory(supervisor)
+add_subdirectory(services/recorder)
 add_subdirectory(tools/sim)
 
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
 foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
-                    supervisor/service services/recorder tools/launch tests/multiprocess)
+                    supervisor/service tools/launch tests/multiprocess)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()

@@ -4,16 +4,17 @@ add_library(cdcr_study
   closed_loop.cpp
   report.cpp
   study_app.cpp
+  recording_report.cpp
 )
 add_library(cdcr::study ALIAS cdcr_study)
 target_include_directories(cdcr_study PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_study PUBLIC cdcr::plant cdcr::controller cdcr::estimator cdcr::supervisor
+target_link_libraries(cdcr_study PUBLIC cdcr::plant cdcr::controller cdcr::estimator cdcr::supervisor cdcr::recorder
                       spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(cdcr-sim main.cpp)
 target_link_libraries(cdcr-sim PRIVATE cdcr::study CLI11::CLI11)
 
-cdcr_add_tests(cdcr_study_tests LIBS cdcr::study SOURCES test/metrics_test.cpp test/config_test.cpp test/study_test.cpp LABELS study)
+cdcr_add_tests(cdcr_study_tests LIBS cdcr::study SOURCES test/metrics_test.cpp test/config_test.cpp test/study_test.cpp test/recording_report_test.cpp LABELS study)
 target_compile_definitions(cdcr_study_tests PRIVATE CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_test(NAME cdcr_sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:cdcr-sim>)
 set_tests_properties(cdcr_sim_cli PROPERTIES LABELS "study;cli" TIMEOUT 300)

@@ -37,6 +37,11 @@ int main(int argc, char** argv) {
   app.add_option("--json", opt.json, "write the summary as JSON");
   app.add_option("--out", opt.out, "write CSV time series and PNG figures to this directory");
   app.add_flag("--no-progress", opt.no_progress, "no progress line");
+  app.add_option("--recording", opt.recording,
+                 "analyse a cdcr-recorder file instead: the distributed run's tracking table per segment (before "
+                 "and after each switch or fallback), the switch's command jump, cycles without command and "
+                 "deadline misses; --json and --out apply to it")
+      ->check(CLI::ExistingFile);
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));

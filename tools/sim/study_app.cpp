@@ -1,4 +1,5 @@
 #include "tools/sim/study_app.hpp"
+#include "tools/sim/recording_report.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -34,7 +35,30 @@ std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& setti
   return runs;
 }
 
+namespace {
+int run_recording(const AppOptions& o, std::ostream& out) {
+  RecordingAnalysis analysis;
+  try {
+    const StudyConfig config = load_study_config(o.configs);
+    analysis = analyse_recording(recording::read_recording(*o.recording), config.study.convergence_band_cm);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  try {
+    print_recording_report(out, analysis);
+    if (o.json) write_recording_json(*o.json, analysis);
+    if (o.out) write_recording_figures(*o.out, analysis);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}
+}  // namespace
+
 int run_app(const AppOptions& o, std::ostream& out) {
+  if (o.recording) return run_recording(o, out);
   StudyConfig config;
   std::vector<RunSpec> runs;
   try {

@@ -20,6 +20,8 @@ struct AppOptions {
   std::optional<double> duration_s;
   bool literal_start = false;
   std::optional<std::filesystem::path> json, out;
+  /// Analyse a cdcr-recorder file instead of running the study (the distributed run's tables).
+  std::optional<std::filesystem::path> recording;
   bool no_progress = false;
   bool progress_tty = false;
 };

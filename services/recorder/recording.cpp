@@ -1,0 +1,313 @@
+#include "services/recorder/recording.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace cdcr::recording {
+namespace {
+
+/// Collects column names.
+struct Names {
+  std::vector<std::string> out;
+  std::string prefix;
+  void value(std::string_view name, double) { out.push_back(prefix + std::string(name)); }
+  void value(std::string_view name, std::uint64_t) { out.push_back(prefix + std::string(name)); }
+  template <std::size_t N>
+  void value(std::string_view name, const std::array<double, N>&) {
+    for (std::size_t i = 0; i < N; ++i) out.push_back(fmt::format("{}{}_{}", prefix, name, i));
+  }
+  template <std::size_t N>
+  void text(std::string_view name, const std::array<char, N>&) { out.push_back(prefix + std::string(name)); }
+};
+
+/// Appends values.
+struct Values {
+  std::string& line;
+  bool first = true;
+  void sep() {
+    if (!first) line.push_back(',');
+    first = false;
+  }
+  void value(std::string_view, double v) {
+    sep();
+    fmt::format_to(std::back_inserter(line), "{:.17g}", v);
+  }
+  void value(std::string_view, std::uint64_t v) {
+    sep();
+    fmt::format_to(std::back_inserter(line), "{}", v);
+  }
+  template <std::size_t N>
+  void value(std::string_view name, const std::array<double, N>& a) {
+    for (const double v : a) value(name, v);
+  }
+  template <std::size_t N>
+  void text(std::string_view, const std::array<char, N>& a) {
+    sep();
+    for (const char c : a) {
+      if (c == '\0') break;
+      line.push_back(c == ',' ? ';' : (c == '\n' || c == '\r') ? ' ' : c);
+    }
+  }
+};
+
+template <class V>
+void header(V& v, const msg::SampleHeader& h) {
+  v.value("header.stamp_ns", std::uint64_t{h.stamp_ns()});
+  v.value("header.seq", std::uint64_t{h.seq()});
+  v.value("header.cycle", std::uint64_t{h.cycle()});
+  v.value("header.origin_stamp_ns", std::uint64_t{h.origin_stamp_ns()});
+}
+std::uint64_t u(std::uint64_t x) { return x; }
+
+template <class V>
+void visit(V& v, const msg::GroundTruth& s) {
+  header(v, s.header());
+  v.value("t_s", s.t_s());
+  v.value("p_WT_m", s.p_WT_m());
+  v.value("v_WT_mps", s.v_WT_mps());
+  v.value("a_WT_mps2", s.a_WT_mps2());
+  v.value("q_WT", s.q_WT());
+}
+template <class V>
+void visit(V& v, const msg::MotorTorqueCmd& s) {
+  header(v, s.header());
+  v.value("torque_Nm", s.torque_Nm());
+  v.value("source_controller_id", u(s.source_controller_id()));
+  v.value("bridge_mode", u(s.bridge_mode()));
+}
+template <class V>
+void visit(V& v, const msg::TipState& s) {
+  header(v, s.header());
+  v.value("t_s", s.t_s());
+  v.value("p_WT_m", s.p_WT_m());
+  v.value("v_WT_mps", s.v_WT_mps());
+  v.value("a_WT_mps2", s.a_WT_mps2());
+  // The position and velocity variances (the diagonal) are what a plot or a NEES check needs.
+  std::array<double, 6> variance{};
+  for (int i = 0; i < 6; ++i) variance[i] = s.cov_pv()[i][i];
+  v.value("cov_pv_diag", variance);
+  v.value("status_flags", u(s.status_flags()));
+}
+template <class V>
+void visit(V& v, const msg::MotorState& s) {
+  header(v, s.header());
+  v.value("t_s", s.t_s());
+  v.value("angle_rad", s.angle_rad());
+  v.value("speed_radps", s.speed_radps());
+  v.value("torque_Nm", s.torque_Nm());
+  v.value("cable_length_m", s.cable_length_m());
+  v.value("fault_flags", u(s.fault_flags()));
+  v.value("applied_controller_id", u(s.applied_controller_id()));
+  v.value("applied_cycle", u(s.applied_cycle()));
+  v.value("bridge_mode", u(s.bridge_mode()));
+  v.value("applied_tension_N", s.applied_tension_N());
+  v.value("applied_task_force_N", s.applied_task_force_N());
+  v.value("estop_cycles_total", u(s.estop_cycles_total()));
+  v.value("commands_applied_total", u(s.commands_applied_total()));
+  v.value("commands_rejected_total", u(s.commands_rejected_total()));
+  v.value("commands_ignored_total", u(s.commands_ignored_total()));
+  v.value("cycles_without_command_total", u(s.cycles_without_command_total()));
+  v.value("fallbacks_total", u(s.fallbacks_total()));
+  v.value("switches_total", u(s.switches_total()));
+  v.value("torque_clamps_total", u(s.torque_clamps_total()));
+}
+template <class V>
+void visit(V& v, const msg::Reference& s) {
+  header(v, s.header());
+  v.value("t_s", s.t_s());
+  v.value("p_WT_m", s.p_WT_m());
+  v.value("v_WT_mps", s.v_WT_mps());
+  v.value("a_WT_mps2", s.a_WT_mps2());
+  v.value("trajectory_id", u(s.trajectory_id()));
+  v.value("segment", u(s.segment()));
+}
+template <class V>
+void visit(V& v, const msg::CableCmd& s) {
+  v.value("controller_id", u(s.controller_id()));
+  v.value("update_status", u(s.update_status()));
+  header(v, s.header());
+  v.value("role", u(s.role()));
+  v.value("tension_N", s.tension_N());
+  v.value("task_force_N", s.task_force_N());
+  v.value("nn_estimate_N", s.nn_estimate_N());
+  v.value("sliding_surface_cmps", s.sliding_surface_cmps());
+}
+template <class V>
+void visit(V& v, const msg::ControllerStatus& s) {
+  v.value("controller_id", u(s.controller_id()));
+  v.value("algorithm", u(s.algorithm()));
+  header(v, s.header());
+  v.text("name", s.name());
+  v.value("lifecycle", u(s.lifecycle()));
+  v.value("role", u(s.role()));
+  v.value("cycles_total", u(s.cycles_total()));
+  v.value("saturations_total", u(s.saturations_total()));
+  v.value("invalid_inputs_total", u(s.invalid_inputs_total()));
+  v.value("input_deadline_misses_total", u(s.input_deadline_misses_total()));
+  v.value("last_update_ns", u(s.last_update_ns()));
+  v.value("last_cycle", u(s.last_cycle()));
+}
+template <class V>
+void visit(V& v, const msg::ActiveController& s) {
+  header(v, s.header());
+  v.value("active_id", u(s.active_id()));
+  v.value("standby_id", u(s.standby_id()));
+  v.value("effective_cycle", u(s.effective_cycle()));
+  v.value("flags", u(s.flags()));
+}
+template <class V>
+void visit(V& v, const msg::SystemStatus& s) {
+  header(v, s.header());
+  v.value("state", u(s.state()));
+  v.value("active_controller_id", u(s.active_controller_id()));
+  v.value("standby_controller_id", u(s.standby_controller_id()));
+  v.value("trajectory_id", u(s.trajectory_id()));
+  v.value("segment", u(s.segment()));
+  v.value("cycle", u(s.cycle()));
+  v.value("trajectory_time_s", s.trajectory_time_s());
+  v.value("faults_total", u(s.faults_total()));
+  v.value("estops_total", u(s.estops_total()));
+  v.value("switches_total", u(s.switches_total()));
+  v.value("fallbacks_total", u(s.fallbacks_total()));
+  v.value("requests_total", u(s.requests_total()));
+  v.value("rejected_requests_total", u(s.rejected_requests_total()));
+  v.value("bridge_commands_rejected_total", u(s.bridge_commands_rejected_total()));
+  v.value("controller_inputs_rejected_total", u(s.controller_inputs_rejected_total()));
+  // The health table, flattened to its used entries' deadline misses, as "id:health:misses;...".
+  std::array<char, 512> health{};
+  std::string text;
+  for (std::uint32_t i = 0; i < s.service_count() && i < s.services().size(); ++i) {
+    const auto& h = s.services()[i];
+    text += fmt::format("{}{}:{}:{}", text.empty() ? "" : " ", h.service_id(), h.health(), h.deadline_misses_total());
+  }
+  for (std::size_t i = 0; i < text.size() && i + 1 < health.size(); ++i) health[i] = text[i];
+  v.text("services", health);
+  v.text("last_event", s.last_event());
+}
+
+template <class T>
+std::vector<std::string> names_of() {
+  Names n;
+  visit(n, T{});
+  return n.out;
+}
+template <class T>
+void append(std::string& line, const T& s) {
+  Values v{line};
+  visit(v, s);
+}
+
+std::vector<std::string> split(std::string_view line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    out.emplace_back(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+    if (comma == std::string_view::npos) return out;
+    start = comma + 1;
+  }
+}
+
+}  // namespace
+
+#define CDCR_RECORDING_TYPE(T)                                                         \
+  std::vector<std::string> columns(const msg::T&) { return names_of<msg::T>(); }     \
+  void append_row(std::string& line, const msg::T& s) { append(line, s); }
+CDCR_RECORDING_TYPE(GroundTruth)
+CDCR_RECORDING_TYPE(MotorTorqueCmd)
+CDCR_RECORDING_TYPE(TipState)
+CDCR_RECORDING_TYPE(MotorState)
+CDCR_RECORDING_TYPE(Reference)
+CDCR_RECORDING_TYPE(CableCmd)
+CDCR_RECORDING_TYPE(ControllerStatus)
+CDCR_RECORDING_TYPE(ActiveController)
+CDCR_RECORDING_TYPE(SystemStatus)
+#undef CDCR_RECORDING_TYPE
+
+Table::Table(std::vector<std::string> columns) : columns_(std::move(columns)) {}
+
+bool Table::has_column(std::string_view name) const noexcept {
+  for (const auto& c : columns_)
+    if (c == name) return true;
+  return false;
+}
+
+std::size_t Table::column(std::string_view name) const {
+  for (std::size_t i = 0; i < columns_.size(); ++i)
+    if (columns_[i] == name) return i;
+  std::string list;
+  for (const auto& c : columns_) list += (list.empty() ? "" : ", ") + c;
+  throw std::invalid_argument(fmt::format("recording: no column '{}' (columns: {})", name, list));
+}
+
+double Table::number(std::size_t row, std::size_t col) const {
+  const std::string& cell = text(row, col);
+  double value = 0;
+  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), value);
+  if (ec != std::errc() || end != cell.data() + cell.size())
+    throw std::invalid_argument(fmt::format("recording: row {} column '{}' = '{}' is not a number", row,
+                                            columns_.at(col), cell));
+  return value;
+}
+
+std::uint64_t Table::unsigned_integer(std::size_t row, std::size_t col) const {
+  const std::string& cell = text(row, col);
+  std::uint64_t value = 0;
+  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), value);
+  if (ec != std::errc() || end != cell.data() + cell.size())
+    throw std::invalid_argument(fmt::format("recording: row {} column '{}' = '{}' is not an unsigned integer", row,
+                                            columns_.at(col), cell));
+  return value;
+}
+
+const Table* Recording::find(std::string_view topic) const {
+  const auto it = topics.find(topic);
+  return it == topics.end() ? nullptr : &it->second;
+}
+
+Recording read_recording(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot open the recording", file.string()));
+  Recording recording;
+  std::string line;
+  std::size_t number = 0;
+  auto fail = [&](std::string_view why) {
+    throw std::runtime_error(fmt::format("{}:{}: {}", file.string(), number, why));
+  };
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty()) continue;
+    if (number == 1) {
+      if (line != "# cdcr recording v1") fail("not a cdcr recording (expected '# cdcr recording v1')");
+      continue;
+    }
+    if (line.rfind("#columns ", 0) == 0) {
+      std::vector<std::string> cells = split(std::string_view(line).substr(9));
+      const std::string topic = cells.front();
+      cells.erase(cells.begin());
+      if (recording.topics.count(topic) != 0) fail(fmt::format("second #columns line for {}", topic));
+      recording.topics.emplace(topic, Table(std::move(cells)));
+      continue;
+    }
+    if (line.rfind("# end", 0) == 0) {
+      recording.end_summary = line.size() > 6 ? line.substr(6) : std::string();
+      continue;
+    }
+    if (line.front() == '#') fail(fmt::format("unknown header line '{}'", line.substr(0, 40)));
+    std::vector<std::string> cells = split(line);
+    const auto it = recording.topics.find(cells.front());
+    if (it == recording.topics.end()) fail(fmt::format("a sample of '{}' before its #columns line", cells.front()));
+    cells.erase(cells.begin());
+    if (cells.size() != it->second.column_names().size())
+      fail(fmt::format("{} cells for {}, whose #columns line has {}", cells.size(), it->first,
+                       it->second.column_names().size()));
+    it->second.add_row(std::move(cells));
+  }
+  return recording;
+}
+
+}  // namespace cdcr::recording

@@ -1,0 +1,135 @@
+// The recording format round-trips samples exactly, and the recorder writes what DDS delivers.
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "services/recorder/recorder.hpp"
+#include "services/recorder/recording.hpp"
+
+namespace cdcr::recording {
+namespace {
+
+std::filesystem::path temp_file(const char* name) {
+  return std::filesystem::temp_directory_path() / (std::string(name) + "_" + std::to_string(::getpid()) + ".csv");
+}
+
+msg::MotorState motor_state(std::uint64_t cycle) {
+  msg::MotorState s;
+  s.header().cycle(cycle);
+  s.header().stamp_ns(1234567890123456789ull + cycle);
+  s.t_s(0.001 * static_cast<double>(cycle));
+  s.applied_tension_N({2.0, 1.0 / 3.0, 1e-300, -0.0});
+  s.applied_controller_id(0x80001234u);
+  s.fallbacks_total(cycle / 2);
+  return s;
+}
+
+TEST(Recording, RowsReadBackExactly) {
+  const auto file = temp_file("cdcr_recording_rows");
+  {
+    std::ofstream out(file);
+    out << "# cdcr recording v1\n#columns cdcr/motor_state";
+    for (const auto& c : columns(msg::MotorState{})) out << "," << c;
+    out << "\n";
+    for (std::uint64_t k = 1; k <= 3; ++k) {
+      std::string line = "cdcr/motor_state,";
+      append_row(line, motor_state(k));
+      out << line << "\n";
+    }
+    msg::ControllerStatus status;
+    std::array<char, 32> name{};
+    const std::string text = "fnitsmc,a";   // the comma must not split the cell
+    for (std::size_t i = 0; i < text.size(); ++i) name[i] = text[i];
+    status.name(name);
+    out << "#columns cdcr/controller_status";
+    for (const auto& c : columns(status)) out << "," << c;
+    std::string line = "\ncdcr/controller_status,";
+    append_row(line, status);
+    out << line << "\n# end done\n";
+  }
+  const Recording r = read_recording(file);
+  const Table* t = r.find("cdcr/motor_state");
+  ASSERT_NE(t, nullptr);
+  ASSERT_EQ(t->rows(), 3u);
+  for (std::size_t row = 0; row < 3; ++row) {
+    const msg::MotorState expected = motor_state(row + 1);
+    EXPECT_EQ(t->unsigned_integer(row, t->column("header.cycle")), expected.header().cycle());
+    EXPECT_EQ(t->unsigned_integer(row, t->column("header.stamp_ns")), expected.header().stamp_ns());
+    for (int i = 0; i < 4; ++i)
+      EXPECT_EQ(t->number(row, t->column("applied_tension_N_" + std::to_string(i))), expected.applied_tension_N()[i]);
+    EXPECT_EQ(t->unsigned_integer(row, t->column("applied_controller_id")), 0x80001234u);
+  }
+  const Table* s = r.find("cdcr/controller_status");
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(s->text(0, s->column("name")), "fnitsmc;a");
+  EXPECT_EQ(r.end_summary, "done");
+  EXPECT_THROW(t->column("no_such_column"), std::invalid_argument);
+  std::filesystem::remove(file);
+}
+
+TEST(Recording, MalformedLinesNameTheLine) {
+  const auto file = temp_file("cdcr_recording_bad");
+  {
+    std::ofstream out(file);
+    out << "# cdcr recording v1\n#columns cdcr/reference,a,b\ncdcr/reference,1,2\ncdcr/reference,1\n";
+  }
+  try {
+    read_recording(file);
+    FAIL() << "a short row must be refused";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(":4:"), std::string::npos) << e.what();
+  }
+  {
+    std::ofstream out(file);
+    out << "# cdcr recording v1\ncdcr/tip_state,1,2\n";
+  }
+  EXPECT_THROW(read_recording(file), std::runtime_error);
+  {
+    std::ofstream out(file);
+    out << "hello\n";
+  }
+  EXPECT_THROW(read_recording(file), std::runtime_error);
+  EXPECT_THROW(read_recording(file.string() + ".missing"), std::runtime_error);
+  std::filesystem::remove(file);
+}
+
+TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
+  const auto file = temp_file("cdcr_recorder_dds");
+  constexpr std::uint32_t kDomain = 60;
+  const dds::Participant recorder_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
+  const dds::Participant writer_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
+  Recorder recorder(recorder_side, file);
+  dds::Writer<msg::MotorState> writer(writer_side, dds::topics::kMotorState);
+  std::thread thread([&] { recorder.run(0); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched_readers(), 0);
+  // Cycles 1..50, with the writer's seq skipping 10 numbers once (a simulated loss on the way).
+  for (std::uint64_t k = 1; k <= 50; ++k) {
+    msg::MotorState s = motor_state(k);
+    s.header().seq(k <= 20 ? k : k + 10);
+    ASSERT_EQ(writer.write(s), dds::Result::kOk);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  while (recorder.counters().samples < 50 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  recorder.loop().request_stop();
+  thread.join();
+  EXPECT_EQ(recorder.counters().samples, 50u);
+  EXPECT_EQ(recorder.counters().sequence_gaps, 10u);
+  const Recording r = read_recording(file);
+  const Table* t = r.find("cdcr/motor_state");
+  ASSERT_NE(t, nullptr);
+  ASSERT_EQ(t->rows(), 50u);
+  for (std::size_t row = 0; row < 50; ++row)
+    EXPECT_EQ(t->unsigned_integer(row, t->column("header.cycle")), row + 1);
+  EXPECT_NE(r.end_summary.find("samples=50"), std::string::npos) << r.end_summary;
+  std::filesystem::remove(file);
+}
+
+}  // namespace
+}  // namespace cdcr::recording
