@@ -56,9 +56,12 @@ add_subdirectory(services/recorder)
 add_subdirectory(tools/sim)
 
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
+option(CDCR_SERVICES "build the service executables" ON)
+if(CDCR_SERVICES)
 foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
                     supervisor/service tools/launch tests/multiprocess)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()
 endforeach()
+endif()

@@ -1,0 +1,159 @@
+// Common service options, configuration sections, ids and the lockstep acknowledgement.
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "services/config.hpp"
+#include "services/node.hpp"
+
+namespace cdcr::dds {
+namespace {
+
+TEST(Node, ControllerIdsAreAboveEveryServiceIdAndDistinct) {
+  const std::uint32_t a = controller_id_of("fnitsmc-a"), b = controller_id_of("ann-b");
+  EXPECT_NE(a, b);
+  EXPECT_GE(a, 0x80000000u);
+  EXPECT_GT(a, msg::MAX_SERVICES);
+  EXPECT_EQ(a, controller_id_of("fnitsmc-a"));
+  EXPECT_NE(controller_id_of("A"), controller_id_of("a"));
+}
+
+TEST(Node, ClockModesParseAndBadOnesAreNamed) {
+  EXPECT_EQ(parse_clock_mode("wall"), ClockMode::kWall);
+  EXPECT_EQ(parse_clock_mode("lockstep"), ClockMode::kLockstep);
+  try {
+    parse_clock_mode("fast");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fast"), std::string::npos);
+  }
+}
+
+TEST(Node, EnvironmentSetsDefaultsAndBadValuesAreRefused) {
+  ::setenv("CDCR_DOMAIN", "42", 1);
+  ::setenv("CDCR_CLOCK", "lockstep", 1);
+  NodeOptions o = NodeOptions::from_environment();
+  EXPECT_EQ(o.domain_id, 42u);
+  EXPECT_EQ(o.clock, ClockMode::kLockstep);
+  ::setenv("CDCR_DOMAIN", "300", 1);
+  EXPECT_THROW(NodeOptions::from_environment(), std::invalid_argument);
+  ::setenv("CDCR_DOMAIN", "7x", 1);
+  EXPECT_THROW(NodeOptions::from_environment(), std::invalid_argument);
+  ::unsetenv("CDCR_DOMAIN");
+  ::unsetenv("CDCR_CLOCK");
+  o = NodeOptions::from_environment();
+  EXPECT_EQ(o.domain_id, 0u);
+  EXPECT_EQ(o.clock, ClockMode::kWall);
+  EXPECT_TRUE(std::filesystem::exists(o.qos_file)) << o.qos_file;
+}
+
+TEST(Node, CharFieldsAreTruncatedAndTerminated) {
+  std::array<char, 8> field{};
+  copy_to_field(field, "0123456789");
+  EXPECT_EQ(field_view(field), "0123456");
+  copy_to_field(field, "ab");
+  EXPECT_EQ(field_view(field), "ab");
+  field.fill('x');  // not terminated: the view stops at the array's end
+  EXPECT_EQ(field_view(field).size(), 8u);
+}
+
+std::filesystem::path write_yaml(const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / ("cdcr_node_test_" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(Config, SectionValuesLimitsAndUnknownKeys) {
+  const auto path = write_yaml("motor_bridge:\n  torque_limit_Nm: 7.5\n  mode: sim\n  typo_key: 1\nother: {x: 1}\n");
+  const YAML::Node root = load_config_file(path);
+  const ConfigSection s(root, "motor_bridge", path.string());
+  EXPECT_DOUBLE_EQ(s.number("torque_limit_Nm", 6.0, 0.0, 10.0), 7.5);
+  EXPECT_DOUBLE_EQ(s.number("absent", 6.0, 0.0, 10.0), 6.0);
+  EXPECT_EQ(s.choice("mode", "hw", {"sim", "hw"}), "sim");
+  try {
+    s.number("torque_limit_Nm", 6.0, 0.0, 6.0);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("motor_bridge.torque_limit_Nm"), std::string::npos) << what;
+    EXPECT_NE(what.find("7.5"), std::string::npos) << what;
+    EXPECT_NE(what.find("[0, 6]"), std::string::npos) << what;
+  }
+  try {
+    s.allow_only({"torque_limit_Nm", "mode"});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("typo_key"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(s.choice("mode", "hw", {"hw", "can"}), std::invalid_argument);
+  EXPECT_THROW(s.integer("mode", 1, 0, 2), std::invalid_argument);
+  // Another service's section is not this one's business; an absent section gives the defaults.
+  const ConfigSection absent(root, "supervisor", path.string());
+  absent.allow_only({});
+  EXPECT_EQ(absent.integer("n", 3, 0, 5), 3);
+  std::filesystem::remove(path);
+}
+
+TEST(Config, UnreadableFilesAreNamed) {
+  EXPECT_THROW(load_config_file("/nonexistent/cdcr.yaml"), std::invalid_argument);
+  const auto path = write_yaml("- a list\n- not a map\n");
+  try {
+    load_config_file(path);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos);
+  }
+  std::filesystem::remove(path);
+  EXPECT_TRUE(load_config_file("").IsMap());
+}
+
+TEST(StepAcker, SaysHelloUntilTheFirstAckThenAcknowledgesSteps) {
+  constexpr std::uint32_t kDomain = 61;
+  const Participant service_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
+  const Participant plant_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
+  Reader<msg::StepAck> acks(plant_side, topics::kStepAck);
+  StepAcker acker(service_side, 1234, ClockMode::kLockstep);
+  StepAcker wall(service_side, 99, ClockMode::kWall);
+  EXPECT_TRUE(acker.lockstep());
+  EXPECT_FALSE(wall.lockstep());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  msg::StepAck got;
+  int hellos = 0;
+  acker.poll_hello(false);   // inputs not matched yet: nothing sent
+  while (hellos < 2 && std::chrono::steady_clock::now() < deadline) {
+    acker.poll_hello(true);
+    wall.poll_hello(true);
+    while (acks.take(got) == Result::kOk) {
+      EXPECT_EQ(got.service_id(), 1234u);
+      EXPECT_EQ(got.step(), 0u);
+      ++hellos;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(hellos, 2) << "a hello every 200 ms until the first ack";
+  acker.ack(5);
+  wall.ack(5);
+  bool acked = false;
+  while (!acked && std::chrono::steady_clock::now() < deadline) {
+    acker.poll_hello(true);  // after an ack: no more hellos
+    while (acks.take(got) == Result::kOk) {
+      EXPECT_EQ(got.step(), 5u);
+      EXPECT_EQ(got.header().cycle(), 5u);
+      acked = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(acked);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  acker.poll_hello(true);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(acks.take(got), Result::kNoData);
+}
+
+}  // namespace
+}  // namespace cdcr::dds
