@@ -99,9 +99,10 @@
          host does not flap): tells "process dead" (liveliness lost) from "process alive but not
          publishing" (deadline missed only), long before the 1 s participant lease.
          SYNCHRONOUS publish: the sample leaves in write(), no extra thread hop (lowest latency).
-         Data-sharing AUTOMATIC with a preallocated history: the types are bounded and plain, so
-         unkeyed control topics go through shared memory without a transport copy; Fast DDS turns it
-         off by itself for keyed topics (cable_cmd). -->
+         Data-sharing OFF, preallocated history: data-sharing would save one copy of a sample of at
+         most 0.6 KiB (nothing measurable here: SHM and UDP loopback one-hop p50 are both ~46 us), but
+         its segments (/dev/shm/fast_datasharing_*) outlive a process killed with SIGKILL, even on the
+         UDP-only profile; the SHM transport, where it is used, is the one shared-memory mechanism. -->
     <data_writer profile_name="control_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
@@ -119,7 +120,7 @@
           <announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period>
         </liveliness>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
@@ -138,7 +139,7 @@
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
         </liveliness>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
@@ -162,7 +163,7 @@
           <announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period>
         </liveliness>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
@@ -178,7 +179,7 @@
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
         </liveliness>
-        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
