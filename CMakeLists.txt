@@ -54,6 +54,7 @@ add_subdirectory(estimator)
 add_subdirectory(supervisor)
 add_subdirectory(services/recorder)
 add_subdirectory(tools/sim)
+add_subdirectory(bench)
 
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
 option(CDCR_SERVICES "build the service executables" ON)
