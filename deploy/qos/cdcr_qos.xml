@@ -83,6 +83,9 @@
       </rtps>
     </participant>
 
+    <!-- Resource limits: Fast DDS allows 10 instances per endpoint by default; a keyed topic gets a new
+         instance per controller (cable_cmd, controller_status) or service (step_ack), and a
+         controller replaced by one of another name adds one, so keyed profiles allow 64. -->
     <!-- ==== control path, 1 kHz ==================================================================
          RELIABLE with KEEP_LAST 1 (not BEST_EFFORT as architecture.md sketched): a repair only ever
          carries the newest sample (the writer keeps one), so no stale queue builds up, write() never
@@ -106,6 +109,7 @@
     <data_writer profile_name="control_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>64</max_samples><max_instances>64</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability>
@@ -130,6 +134,7 @@
     <data_reader profile_name="control_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>64</max_samples><max_instances>64</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -194,6 +199,7 @@
     <data_writer profile_name="status_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+        <resourceLimitsQos><max_samples>640</max_samples><max_instances>64</max_instances><max_samples_per_instance>10</max_samples_per_instance><allocated_samples>640</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability>
@@ -217,6 +223,7 @@
     <data_reader profile_name="status_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+        <resourceLimitsQos><max_samples>640</max_samples><max_instances>64</max_instances><max_samples_per_instance>10</max_samples_per_instance><allocated_samples>640</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -324,6 +331,7 @@
     <data_writer profile_name="lockstep_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos><max_samples>512</max_samples><max_instances>64</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>512</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability>
@@ -346,6 +354,7 @@
     <data_reader profile_name="lockstep_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos><max_samples>512</max_samples><max_instances>64</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>512</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -365,12 +374,14 @@
     <data_reader profile_name="record_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>4000</depth></historyQos>
+        <resourceLimitsQos><max_samples>256000</max_samples><max_instances>64</max_instances><max_samples_per_instance>4000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
   </profiles>
 </dds>
