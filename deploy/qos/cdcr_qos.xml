@@ -384,4 +384,12 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
   </profiles>
+  <!-- Intraprocess delivery off: with two participants in one process (a test and the service it
+       drives, the recorder beside a writer) Fast DDS 2.9.1 can deadlock on liveliness announcements
+       delivered intraprocess (eProsima/Fast-DDS#3115; a hung bridge test caught in gdb here). Services
+       run one participant per process, so they lose nothing: data goes through SHM/UDP as between
+       processes. -->
+  <library_settings>
+    <intraprocess_delivery>OFF</intraprocess_delivery>
+  </library_settings>
 </dds>

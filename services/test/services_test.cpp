@@ -185,12 +185,14 @@ TEST(DdsIdl, EveryTopicTypeIsBoundedPlainAndPaddingFree) {
 }
 
 TEST(DdsIdl, SharedTopicsAreKeyedBySourceAndSingleWriterTopicsAreNot) {
+  // Keyed by source: a long-lived writer per key (controllers, services answering lockstep steps).
   EXPECT_TRUE(msg::CableCmd::isKeyDefined());
   EXPECT_TRUE(msg::ControllerStatus::isKeyDefined());
-  EXPECT_TRUE(msg::SupervisorRequest::isKeyDefined());
-  EXPECT_TRUE(msg::SupervisorReply::isKeyDefined());
   EXPECT_TRUE(msg::StepAck::isKeyDefined());
-  // Unkeyed: the control topics with one writer, which is what data-sharing needs.
+  // Not keyed: every CLI invocation is a new client; instances would pile up (10 allowed by default).
+  EXPECT_FALSE(msg::SupervisorRequest::isKeyDefined());
+  EXPECT_FALSE(msg::SupervisorReply::isKeyDefined());
+  // Unkeyed: the control topics with one writer.
   EXPECT_FALSE(msg::ImuRaw::isKeyDefined());
   EXPECT_FALSE(msg::TipState::isKeyDefined());
   EXPECT_FALSE(msg::MotorState::isKeyDefined());
