@@ -1,0 +1,16 @@
+# cdcr-motor-bridge (services/motor_bridge/, docs/services.md). Every value here is the code default
+# (services/motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
+motor_bridge:
+  spool_radius_m: 0.015        # m, = plant.motors.spool_radius_m and model.spool_radius_m
+  motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
+  torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
+  pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N
+  max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
+  fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
+  failsafe:                    # nobody commands: hold the last tensions, then ramp to pretension
+    hold_s: 0.5                # s of plant time
+    ramp_s: 2.0                # s of plant time, linear
+  input_timeout_s: 0.05        # s of wall time, lockstep only: give up on a cycle's cable_cmd
+  backend: sim                 # sim: the rig/* topics of cdcr-plant (hardware comes later)
+# The encoder -> cable length map uses model.rest_length_m (model::NominalParams, default 0.30 m):
+# cable_length_m = rest_length_m - spool_radius_m * angle_rad, as TipEkf::correct_encoders.

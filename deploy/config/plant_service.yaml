@@ -1,0 +1,13 @@
+# cdcr-plant (plant/service/, docs/services.md). Every value here is the code default
+# (plant/service/plant_service_config.hpp). The rig itself is the `plant:` section
+# (deploy/config/plant_rig.yaml; pass a file holding both, e.g. deploy/config/system.yaml).
+plant_service:
+  period_s: 1.0e-3          # s, one control cycle = one plant step (>= plant.substep_s)
+  water: true               # under water (overrides plant.water.enabled): the paper's condition
+  seed: 1                   # sensor noise and water current
+  lockstep:                 # --clock lockstep only (docs/services.md "Lockstep")
+    require: [motor_bridge, imu_estimator, supervisor]   # hello needed before cycle 1 (or controller:NAME)
+    min_controllers: 1      # and at least this many controllers
+    ack_timeout_s: 2.0      # s wall: a silent member is dropped, a missing torque replaced by the previous
+  realtime_factor: 1.0      # --clock wall only: simulated seconds per wall second
+  duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)

@@ -1,0 +1,38 @@
+#pragma once
+/// @file
+/// cdcr-plant's configuration: its own `plant_service:` section (deploy/config/plant_service.yaml)
+/// and the rig's `plant:` section (plant::PlantParams, deploy/config/plant_rig.yaml).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "plant/plant_params.hpp"
+
+namespace cdcr::plant_service {
+
+struct PlantServiceConfig {
+  double period_s = 1e-3;          ///< control cycle = one plant step
+  bool water = true;               ///< overrides plant.water.enabled (the paper's condition is under water)
+  std::uint64_t seed = 1;          ///< sensor noise and current
+  /// lockstep.require: service names (motor_bridge, imu_estimator, supervisor, or controller:NAME).
+  std::vector<std::string> require_names{"motor_bridge", "imu_estimator", "supervisor"};
+  std::vector<std::uint32_t> require_ids;   ///< the same as wire ids (filled by from_yaml)
+  int min_controllers = 1;         ///< lockstep.min_controllers
+  double ack_timeout_s = 2.0;      ///< lockstep.ack_timeout_s, wall time
+  double realtime_factor = 1.0;    ///< wall mode: simulated seconds per wall second
+  double duration_s = 0.0;         ///< simulated time after which the plant exits 0; 0 = forever
+  plant::PlantParams plant;        ///< `plant:` section, water.enabled = water
+
+  /// From a configuration root (an empty map gives every default). Throws std::invalid_argument
+  /// naming "origin: plant_service.key", the value and the limit (or the plant's own key).
+  static PlantServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
+};
+
+/// motor_bridge -> SERVICE_ID_MOTOR_BRIDGE, imu_estimator, supervisor; controller:NAME ->
+/// controller_id_of(NAME). Throws std::invalid_argument naming `where` for anything else.
+std::uint32_t service_id_of_name(const std::string& name, const std::string& where);
+
+}  // namespace cdcr::plant_service

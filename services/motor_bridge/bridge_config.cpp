@@ -1,0 +1,49 @@
+#include "services/motor_bridge/bridge_config.hpp"
+
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "model/nominal_model.hpp"
+#include "services/config.hpp"
+
+namespace cdcr::bridge {
+
+BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
+  const dds::ConfigSection s(root, "motor_bridge", origin);
+  s.allow_only({"spool_radius_m", "motor_efficiency", "torque_limit_Nm", "pretension_N", "max_tension_N",
+                "fallback_after_cycles", "failsafe", "input_timeout_s", "backend"});
+  BridgeConfig c;
+  BridgeParams& p = c.logic;
+  p.spool_radius_m = s.number("spool_radius_m", p.spool_radius_m, 1e-4, 1.0);
+  p.motor_efficiency = s.number("motor_efficiency", p.motor_efficiency, 0.05, 1.0);
+  p.torque_limit_Nm = s.number("torque_limit_Nm", p.torque_limit_Nm, 1e-3, 1000.0);
+  p.pretension_N = s.number("pretension_N", p.pretension_N, 0.0, 1e4);
+  p.max_tension_N = s.number("max_tension_N", p.max_tension_N, 1e-3, 1e5);
+  p.fallback_after_cycles = static_cast<int>(s.integer("fallback_after_cycles", p.fallback_after_cycles, 1, 100000));
+  c.input_timeout_s = s.number("input_timeout_s", c.input_timeout_s, 1e-4, 60.0);
+  c.backend = s.choice("backend", c.backend, {"sim"});
+
+  // failsafe: {hold_s, ramp_s} as a section of its own, so messages read "motor_bridge.failsafe.hold_s".
+  YAML::Node wrapper(YAML::NodeType::Map);
+  if (s.has("failsafe")) wrapper["motor_bridge.failsafe"] = s.node("failsafe");
+  const dds::ConfigSection f(wrapper, "motor_bridge.failsafe", origin);
+  f.allow_only({"hold_s", "ramp_s"});
+  p.failsafe_hold_s = f.number("hold_s", p.failsafe_hold_s, 0.0, 3600.0);
+  p.failsafe_ramp_s = f.number("ramp_s", p.failsafe_ramp_s, 0.0, 3600.0);
+
+  if (p.pretension_N > p.max_tension_N)
+    throw std::invalid_argument(fmt::format("{}: motor_bridge.pretension_N = {} is above max_tension_N = {}", origin,
+                                            p.pretension_N, p.max_tension_N));
+  const double pretension_torque_Nm = p.pretension_N * p.spool_radius_m / p.motor_efficiency;
+  if (pretension_torque_Nm > p.torque_limit_Nm)
+    throw std::invalid_argument(fmt::format(
+        "{}: motor_bridge.pretension_N = {} needs {} N m, above torque_limit_Nm = {}", origin, p.pretension_N,
+        pretension_torque_Nm, p.torque_limit_Nm));
+
+  const YAML::Node model_section = root && root.IsMap() ? root["model"] : YAML::Node();
+  c.rest_length_m = model::NominalParams::from_yaml(model_section).rest_length_m;
+  return c;
+}
+
+}  // namespace cdcr::bridge

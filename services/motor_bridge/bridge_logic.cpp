@@ -1,0 +1,259 @@
+#include "services/motor_bridge/bridge_logic.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+namespace cdcr::bridge {
+
+BridgeLogic::BridgeLogic(const BridgeParams& params) noexcept : params_(params) {
+  // Start settled at the pretension: the failsafe began "infinitely long ago".
+  failsafe_active_ = true;
+  failsafe_start_t_s_ = -std::numeric_limits<double>::infinity();
+  failsafe_from_N_.fill(params_.pretension_N);
+  last_tension_N_.fill(params_.pretension_N);
+  out_.tension_N = last_tension_N_;
+  out_.torque_Nm = torque_of(out_.tension_N, out_.clamped_mask);
+  out_.clamped_mask = 0;
+  out_.mode = Mode::kFailsafePretension;
+}
+
+bool BridgeLogic::valid(const CableCommand& cmd) const noexcept {
+  if (!cmd.other_fields_finite) return false;
+  for (const double f : cmd.task_force_N)
+    if (!std::isfinite(f)) return false;
+  for (const double t : cmd.tension_N)
+    if (!std::isfinite(t) || t < 0.0 || t > params_.max_tension_N) return false;
+  return true;
+}
+
+bool BridgeLogic::applicable(const CableCommand& cmd) noexcept {
+  return cmd.update_status == kUpdateOk || cmd.update_status == kUpdateTensionSaturated;
+}
+
+bool BridgeLogic::known_id(std::uint32_t id) const noexcept {
+  if (id == 0) return false;
+  if (id == out_.applied_controller_id || id == current_.active_id || id == current_.standby_id) return true;
+  return has_pending_ && (id == pending_.active_id || id == pending_.standby_id);
+}
+
+void BridgeLogic::set_decision(const Decision& decision) noexcept {
+  estop_ = decision.estop;   // acts at once, whatever the effective cycle says
+  if (decision.effective_cycle <= out_.cycle + 1) {
+    current_ = decision;
+    has_pending_ = false;
+    decision_overridden_ = false;
+  } else {
+    pending_ = decision;     // a newer pending decision replaces an older one
+    has_pending_ = true;
+  }
+}
+
+Decision BridgeLogic::decision_for(std::uint64_t k) const noexcept {
+  return has_pending_ && k >= pending_.effective_cycle ? pending_ : current_;
+}
+
+void BridgeLogic::promote(std::uint64_t k) noexcept {
+  if (has_pending_ && k >= pending_.effective_cycle) {
+    current_ = pending_;
+    has_pending_ = false;
+    decision_overridden_ = false;
+  }
+}
+
+Offer BridgeLogic::offer(const CableCommand& cmd) noexcept {
+  if (!valid(cmd)) {
+    ++counters_.commands_rejected_total;
+    return Offer::kRejected;
+  }
+  if (!known_id(cmd.controller_id)) {
+    ++counters_.commands_ignored_total;
+    return Offer::kIgnored;
+  }
+  if (cmd.cycle <= out_.cycle) {
+    ++counters_.stale_commands_total;
+    return Offer::kStale;
+  }
+  Slot* target = nullptr;
+  for (Slot& s : slots_) {
+    if (s.used && s.cmd.controller_id == cmd.controller_id) {
+      target = &s;
+      break;
+    }
+  }
+  if (target == nullptr) {
+    for (Slot& s : slots_) {
+      if (!s.used) {
+        target = &s;
+        break;
+      }
+    }
+  }
+  if (target == nullptr) {   // full: replace the oldest command (all of them are known ids)
+    target = &slots_[0];
+    for (Slot& s : slots_)
+      if (s.cmd.cycle < target->cmd.cycle) target = &s;
+  }
+  if (target->used && target->cmd.controller_id == cmd.controller_id && target->cmd.cycle > cmd.cycle)
+    return Offer::kStored;   // an older one arriving after a newer one: keep the newer
+  target->used = true;
+  target->cmd = cmd;
+  return Offer::kStored;
+}
+
+const CableCommand* BridgeLogic::command_of(std::uint32_t id, std::uint64_t k) const noexcept {
+  if (id == 0) return nullptr;
+  for (const Slot& s : slots_)
+    if (s.used && s.cmd.controller_id == id && s.cmd.cycle == k) return &s.cmd;
+  return nullptr;
+}
+
+bool BridgeLogic::ready(std::uint64_t k) const noexcept {
+  if (estop_) return true;
+  const Decision d = decision_for(k);
+  const bool promoted = has_pending_ && k >= pending_.effective_cycle;
+  const bool overridden = decision_overridden_ && !promoted;
+  const std::uint32_t applied = out_.applied_controller_id;
+  const std::uint32_t candidate = !overridden && d.active_id != applied ? d.active_id : 0;
+  const CableCommand* b = command_of(candidate, k);
+  if (b != nullptr && applicable(*b) && b->role == kRoleActive) return true;   // the switch happens now
+  if (candidate != 0 && b == nullptr) return false;
+  return applied == 0 || command_of(applied, k) != nullptr;
+}
+
+void BridgeLogic::apply(const CableCommand& cmd) noexcept {
+  out_.tension_N = cmd.tension_N;
+  out_.task_force_N = cmd.task_force_N;
+  out_.applied_cycle = cmd.cycle;
+  out_.source_controller_id = cmd.controller_id;
+  out_.origin_stamp_ns = cmd.origin_stamp_ns;
+  out_.mode = Mode::kApplying;
+  ++counters_.commands_applied_total;
+  failsafe_active_ = false;
+}
+
+void BridgeLogic::failsafe(double t_s) noexcept {
+  out_.source_controller_id = 0;
+  out_.origin_stamp_ns = 0;
+  if (!failsafe_active_) {
+    failsafe_active_ = true;
+    failsafe_start_t_s_ = t_s;
+    failsafe_from_N_ = last_tension_N_;
+  }
+  // A non-finite plant time must not make a NaN tension: treat it as "just started holding".
+  const double elapsed_s = std::isfinite(t_s) ? t_s - failsafe_start_t_s_ : 0.0;
+  if (elapsed_s < params_.failsafe_hold_s) {
+    out_.tension_N = failsafe_from_N_;
+    out_.mode = Mode::kFailsafeHold;
+    return;
+  }
+  const double fraction =
+      params_.failsafe_ramp_s > 0.0 ? std::min(1.0, (elapsed_s - params_.failsafe_hold_s) / params_.failsafe_ramp_s) : 1.0;
+  if (fraction >= 1.0) {
+    out_.tension_N.fill(params_.pretension_N);
+    out_.mode = Mode::kFailsafePretension;
+    return;
+  }
+  for (int c = 0; c < kCables; ++c)
+    out_.tension_N[c] = failsafe_from_N_[c] + (params_.pretension_N - failsafe_from_N_[c]) * fraction;
+  out_.mode = Mode::kFailsafeRamp;
+}
+
+Cable4 BridgeLogic::torque_of(const Cable4& tension_N, std::uint32_t& clamped_mask) const noexcept {
+  const double torque_per_newton = params_.spool_radius_m / params_.motor_efficiency;
+  Cable4 torque{};
+  for (int c = 0; c < kCables; ++c) {
+    double t = tension_N[c] * torque_per_newton;
+    if (!std::isfinite(t)) {   // cannot happen with validated inputs; never let one through
+      t = 0.0;
+      clamped_mask |= 1u << c;
+    } else if (std::abs(t) > params_.torque_limit_Nm) {
+      t = std::copysign(params_.torque_limit_Nm, t);
+      clamped_mask |= 1u << c;
+    }
+    torque[c] = t;
+  }
+  return torque;
+}
+
+const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
+  promote(k);
+  out_.cycle = k;
+  out_.fell_back = false;
+  out_.switched = false;
+  out_.clamped_mask = 0;
+
+  const std::uint32_t applied = out_.applied_controller_id;
+  const CableCommand* a = command_of(applied, k);
+  const Decision& d = current_;
+  const std::uint32_t candidate = !decision_overridden_ && d.active_id != applied ? d.active_id : 0;
+  const CableCommand* b = command_of(candidate, k);
+
+  if (estop_) {
+    out_.tension_N.fill(0.0);
+    out_.mode = Mode::kEstop;
+    out_.source_controller_id = 0;
+    out_.origin_stamp_ns = 0;
+    ++counters_.estop_cycles_total;
+    failsafe_active_ = false;   // once cleared without commands: hold zero, then ramp to pretension
+    liveliness_lost_pending_ = false;
+  } else if (b != nullptr && applicable(*b) && b->role == kRoleActive) {
+    // The switch (or the first activation): the named controller took over at or after effective_cycle.
+    if (applied != 0) {
+      ++counters_.switches_total;
+      out_.switched = true;
+    }
+    out_.applied_controller_id = candidate;
+    awaiting_takeover_ = false;
+    missing_cycles_ = 0;
+    liveliness_lost_pending_ = false;
+    apply(*b);
+  } else {
+    if (candidate != 0 && applied != 0) ++counters_.late_handovers_total;
+    if (a != nullptr) {
+      missing_cycles_ = 0;
+      liveliness_lost_pending_ = false;   // the lost writer was someone else's
+      if (applicable(*a) && (!awaiting_takeover_ || a->role == kRoleActive)) {
+        awaiting_takeover_ = false;
+        apply(*a);
+      } else {
+        if (!applicable(*a)) ++counters_.not_applicable_total;
+        ++counters_.cycles_without_command_total;
+        failsafe(t_s);
+      }
+    } else if (applied != 0) {
+      ++missing_cycles_;
+      ++counters_.cycles_without_command_total;
+      const bool lost = missing_cycles_ >= params_.fallback_after_cycles || liveliness_lost_pending_;
+      const std::uint32_t standby = d.standby_id != applied ? d.standby_id : 0;
+      const CableCommand* s = command_of(standby, k);
+      bool took_over = false;
+      if (lost && s != nullptr) {
+        out_.applied_controller_id = standby;
+        ++counters_.fallbacks_total;
+        out_.fell_back = true;
+        awaiting_takeover_ = true;
+        missing_cycles_ = 0;
+        liveliness_lost_pending_ = false;
+        decision_overridden_ = true;
+        if (applicable(*s) && s->role == kRoleActive) {   // it already considers itself active
+          awaiting_takeover_ = false;
+          apply(*s);
+          took_over = true;
+        }
+      }
+      if (!took_over) failsafe(t_s);
+    } else {
+      liveliness_lost_pending_ = false;
+      failsafe(t_s);
+    }
+  }
+
+  last_tension_N_ = out_.tension_N;
+  out_.torque_Nm = torque_of(out_.tension_N, out_.clamped_mask);
+  counters_.torque_clamps_total += static_cast<std::uint64_t>(std::popcount(out_.clamped_mask));
+  return out_;
+}
+
+}  // namespace cdcr::bridge

@@ -1,0 +1,348 @@
+#include "services/motor_bridge/motor_bridge_service.hpp"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+
+#include <spdlog/spdlog.h>
+
+#include "services/wait_loop.hpp"
+
+namespace cdcr::bridge {
+
+static_assert(static_cast<std::uint32_t>(Mode::kFailsafePretension) == msg::BRIDGE_FAILSAFE_PRETENSION);
+static_assert(static_cast<std::uint32_t>(Mode::kApplying) == msg::BRIDGE_APPLYING);
+static_assert(static_cast<std::uint32_t>(Mode::kFailsafeHold) == msg::BRIDGE_FAILSAFE_HOLD);
+static_assert(static_cast<std::uint32_t>(Mode::kFailsafeRamp) == msg::BRIDGE_FAILSAFE_RAMP);
+static_assert(static_cast<std::uint32_t>(Mode::kEstop) == msg::BRIDGE_ESTOP);
+static_assert(kUpdateOk == msg::UPDATE_OK && kUpdateTensionSaturated == msg::UPDATE_TENSION_SATURATED &&
+              kUpdateUnreachable == msg::UPDATE_UNREACHABLE && kUpdateInvalidInput == msg::UPDATE_INVALID_INPUT &&
+              kUpdateNotActive == msg::UPDATE_NOT_ACTIVE && kRoleActive == msg::ROLE_ACTIVE);
+static_assert(kCables == static_cast<int>(msg::NUM_CABLES));
+
+namespace {
+
+constexpr std::uint64_t kSecondNs = 1'000'000'000;
+
+std::string_view mode_name(Mode mode) noexcept {
+  switch (mode) {
+    case Mode::kFailsafePretension: return "pretension";
+    case Mode::kApplying: return "applying";
+    case Mode::kFailsafeHold: return "hold";
+    case Mode::kFailsafeRamp: return "ramp";
+    case Mode::kEstop: return "e-stop";
+  }
+  return "?";
+}
+
+/// At most one message per period (the loop must not flood the log at 1 kHz); counts what it hid.
+struct RateLimit {
+  std::uint64_t period_ns = kSecondNs;
+  std::uint64_t last_ns = 0;
+  std::uint64_t suppressed = 0;
+  bool allow(std::uint64_t now_ns) noexcept {
+    if (last_ns != 0 && now_ns - last_ns < period_ns) {
+      ++suppressed;
+      return false;
+    }
+    last_ns = now_ns;
+    return true;
+  }
+};
+
+/// "At most once a second per controller id" for rejected commands, in a fixed table.
+class PerIdRateLimit {
+ public:
+  bool allow(std::uint32_t id, std::uint64_t now_ns) noexcept {
+    Entry* oldest = &entries_[0];
+    for (Entry& e : entries_) {
+      if (e.id == id && e.last_ns != 0) {
+        if (now_ns - e.last_ns < kSecondNs) return false;
+        e.last_ns = now_ns;
+        return true;
+      }
+      if (e.last_ns < oldest->last_ns) oldest = &e;
+    }
+    oldest->id = id;
+    oldest->last_ns = now_ns;
+    return true;
+  }
+
+ private:
+  struct Entry {
+    std::uint32_t id = 0;
+    std::uint64_t last_ns = 0;
+  };
+  std::array<Entry, 16> entries_{};
+};
+
+bool all_finite(const std::array<double, 3>& v) noexcept {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+CableCommand to_command(const msg::CableCmd& s) noexcept {
+  CableCommand c;
+  c.controller_id = s.controller_id();
+  c.cycle = s.header().cycle();
+  c.update_status = s.update_status();
+  c.role = s.role();
+  c.origin_stamp_ns = s.header().origin_stamp_ns();
+  for (int i = 0; i < kCables; ++i) c.tension_N[i] = s.tension_N()[i];
+  for (int i = 0; i < 3; ++i) c.task_force_N[i] = s.task_force_N()[i];
+  c.other_fields_finite = all_finite(s.nn_estimate_N()) && all_finite(s.sliding_surface_cmps());
+  return c;
+}
+
+}  // namespace
+
+struct MotorBridgeService::Impl {
+  Impl(const dds::NodeOptions& options, const BridgeConfig& cfg)
+      : config(cfg),
+        lockstep(options.clock == dds::ClockMode::kLockstep),
+        participant(dds::make_participant(options)),
+        motor_raw(participant, dds::topics::kMotorRaw),
+        cable_cmd(participant, dds::topics::kCableCmd),
+        active(participant, dds::topics::kActiveController),
+        torque_writer(participant, dds::topics::kMotorTorqueCmd),
+        state_writer(participant, dds::topics::kMotorState),
+        acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
+        logic(cfg.logic) {
+    loop.attach(motor_raw);
+    loop.attach(cable_cmd);
+    loop.attach(active);
+  }
+
+  int run();
+  void take_decisions() noexcept;
+  void take_commands(std::uint64_t now_ns) noexcept;
+  void on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept;
+  void finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept;
+  void log_status(std::uint64_t now_ns) noexcept;
+
+  BridgeConfig config;
+  bool lockstep;
+  dds::Participant participant;
+  dds::Reader<msg::MotorRaw> motor_raw;
+  dds::Reader<msg::CableCmd> cable_cmd;
+  dds::Reader<msg::ActiveController> active;
+  dds::Writer<msg::MotorTorqueCmd> torque_writer;
+  dds::Writer<msg::MotorState> state_writer;
+  dds::StepAcker acker;
+  dds::WaitLoop loop;   // after the readers it waits on
+  BridgeLogic logic;
+
+  // Samples reused every cycle (no allocation in the loop).
+  msg::MotorRaw raw_sample;
+  msg::CableCmd cmd_sample;
+  msg::ActiveController active_sample;
+  msg::MotorTorqueCmd torque_sample;
+  msg::MotorState state_sample;
+
+  bool cycle_open = false;          // motor_raw(open_cycle) seen, torque of it not yet written
+  std::uint64_t open_cycle = 0;
+  double open_t_s = 0.0;
+  std::uint64_t open_raw_stamp_ns = 0;
+  std::uint64_t opened_ns = 0;
+  std::uint64_t last_raw_cycle = 0;
+  std::uint64_t liveliness_losses_seen = 0;
+
+  std::uint64_t give_ups_total = 0;       // cycles written without waiting for the applied command
+  std::uint64_t raw_out_of_order_total = 0;
+  std::uint64_t raw_gaps_total = 0;       // motor_raw cycles never seen (KEEP_LAST 1 overwrote them)
+  Mode last_mode = Mode::kFailsafePretension;
+  std::uint32_t last_applied_id = 0;
+
+  RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log;
+  PerIdRateLimit rejected_log;
+};
+
+void MotorBridgeService::Impl::take_decisions() noexcept {
+  while (active.take(active_sample) == dds::Result::kOk) {
+    Decision d;
+    d.active_id = active_sample.active_id();
+    d.standby_id = active_sample.standby_id();
+    d.effective_cycle = active_sample.effective_cycle();
+    d.estop = (active_sample.flags() & msg::ACTIVE_ESTOP) != 0;
+    logic.set_decision(d);
+    spdlog::info("active_controller: active {} standby {} from cycle {}{}", d.active_id, d.standby_id,
+                 d.effective_cycle, d.estop ? " E-STOP" : "");
+  }
+}
+
+void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
+  while (cable_cmd.take(cmd_sample) == dds::Result::kOk) {
+    const CableCommand c = to_command(cmd_sample);
+    const Offer result = logic.offer(c);
+    if (result == Offer::kRejected && rejected_log.allow(c.controller_id, now_ns)) {
+      spdlog::warn("cable_cmd of controller {} cycle {} refused: tensions [{}, {}, {}, {}] N must be finite and "
+                   "within [0, {}] N, every other value finite ({} refused so far)",
+                   c.controller_id, c.cycle, c.tension_N[0], c.tension_N[1], c.tension_N[2], c.tension_N[3],
+                   config.logic.max_tension_N, logic.counters().commands_rejected_total);
+    }
+  }
+  const dds::LivelinessCounts live = cable_cmd.liveliness();
+  if (live.losses_total > liveliness_losses_seen) {
+    liveliness_losses_seen = live.losses_total;
+    logic.note_liveliness_lost();
+    spdlog::warn("a cable_cmd writer lost liveliness ({} alive, {} not alive)", live.alive, live.not_alive);
+  }
+}
+
+void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept {
+  const CycleOutput& out = logic.complete(open_cycle, open_t_s);
+  cycle_open = false;
+  torque_sample.header().cycle(out.cycle);
+  torque_sample.header().origin_stamp_ns(out.origin_stamp_ns != 0 ? out.origin_stamp_ns : open_raw_stamp_ns);
+  for (int i = 0; i < kCables; ++i) torque_sample.torque_Nm()[i] = out.torque_Nm[i];
+  torque_sample.source_controller_id(out.source_controller_id);
+  torque_sample.bridge_mode(static_cast<std::uint32_t>(out.mode));
+  const dds::Result written = torque_writer.write_stamped(torque_sample);
+  acker.ack(out.cycle);
+
+  if (written != dds::Result::kOk)
+    spdlog::error("cycle {}: motor_torque_cmd write failed: {}", out.cycle, dds::to_string(written));
+  if (gave_up) {
+    ++give_ups_total;
+    if (out.mode != Mode::kEstop && out.applied_controller_id != 0 && give_up_log.allow(now_ns))
+      spdlog::warn("cycle {}: gave up waiting for controller {}'s cable_cmd ({}), torque from mode {} "
+                   "({} give-ups, {} hidden messages)",
+                   out.cycle, out.applied_controller_id, lockstep ? "input timeout or newer cycle" : "newer cycle",
+                   mode_name(out.mode), give_ups_total, give_up_log.suppressed);
+  }
+  if (out.clamped_mask != 0 && clamp_log.allow(now_ns))
+    spdlog::warn("cycle {}: torque clamped at {} N m (mask 0x{:x}, {} clamps)", out.cycle,
+                 config.logic.torque_limit_Nm, out.clamped_mask, logic.counters().torque_clamps_total);
+  if (out.fell_back)
+    spdlog::warn("cycle {}: fallback to standby controller {} (fallback {})", out.cycle, out.applied_controller_id,
+                 logic.counters().fallbacks_total);
+  if (out.switched)
+    spdlog::info("cycle {}: switched to controller {} (switch {})", out.cycle, out.applied_controller_id,
+                 logic.counters().switches_total);
+  if (out.mode != last_mode || out.applied_controller_id != last_applied_id) {
+    if (mode_log.allow(now_ns) || out.mode == Mode::kEstop)
+      spdlog::info("cycle {}: mode {} -> {}, applied controller {}", out.cycle, mode_name(last_mode),
+                   mode_name(out.mode), out.applied_controller_id);
+    last_mode = out.mode;
+    last_applied_id = out.applied_controller_id;
+  }
+}
+
+void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept {
+  const std::uint64_t k = raw.header().cycle();
+  if (k <= last_raw_cycle) {
+    ++raw_out_of_order_total;
+    if (gap_log.allow(now_ns))
+      spdlog::warn("motor_raw cycle {} after cycle {}: ignored ({} so far)", k, last_raw_cycle, raw_out_of_order_total);
+    return;
+  }
+  if (last_raw_cycle != 0 && k > last_raw_cycle + 1) {
+    raw_gaps_total += k - last_raw_cycle - 1;
+    if (gap_log.allow(now_ns))
+      spdlog::warn("motor_raw jumped from cycle {} to {} ({} cycles missed so far)", last_raw_cycle, k, raw_gaps_total);
+  }
+  last_raw_cycle = k;
+  // The input rule: a newer cycle is the give-up trigger of the open one.
+  if (cycle_open) finish_cycle(now_ns, true);
+
+  // motor_state(k): the drives now, and what was applied in cycle k - 1.
+  const CycleOutput& last = logic.last();
+  const BridgeCounters& n = logic.counters();
+  msg::MotorState& s = state_sample;
+  s.header().cycle(k);
+  s.header().origin_stamp_ns(raw.header().stamp_ns());
+  s.t_s(raw.t_s());
+  std::uint32_t faults = raw.drive_fault_flags();
+  const bool timeout = last.mode == Mode::kFailsafeHold || last.mode == Mode::kFailsafeRamp;
+  for (int i = 0; i < kCables; ++i) {
+    s.angle_rad()[i] = raw.angle_rad()[i];
+    s.speed_radps()[i] = raw.speed_radps()[i];
+    s.torque_Nm()[i] = raw.torque_Nm()[i];
+    // The same conversion as TipEkf::correct_encoders: angle zero = rest length, positive winds in.
+    s.cable_length_m()[i] = config.rest_length_m - config.logic.spool_radius_m * raw.angle_rad()[i];
+    s.applied_tension_N()[i] = last.tension_N[i];
+    if ((last.clamped_mask & (1u << i)) != 0) faults |= msg::MOTOR_TORQUE_LIMIT << (8 * i);
+    if (timeout) faults |= msg::MOTOR_CMD_TIMEOUT << (8 * i);
+  }
+  for (int i = 0; i < 3; ++i) s.applied_task_force_N()[i] = last.task_force_N[i];
+  s.fault_flags(faults);
+  s.applied_controller_id(last.applied_controller_id);
+  s.applied_cycle(last.applied_cycle);
+  s.bridge_mode(static_cast<std::uint32_t>(last.mode));
+  s.estop_cycles_total(n.estop_cycles_total);
+  s.commands_applied_total(n.commands_applied_total);
+  s.commands_rejected_total(n.commands_rejected_total);
+  s.commands_ignored_total(n.commands_ignored_total);
+  s.cycles_without_command_total(n.cycles_without_command_total);
+  s.fallbacks_total(n.fallbacks_total);
+  s.switches_total(n.switches_total);
+  s.late_handovers_total(n.late_handovers_total);
+  s.torque_clamps_total(n.torque_clamps_total);
+  const dds::Result written = state_writer.write_stamped(s);
+  if (written != dds::Result::kOk)
+    spdlog::error("cycle {}: motor_state write failed: {}", k, dds::to_string(written));
+
+  cycle_open = true;
+  open_cycle = k;
+  open_t_s = raw.t_s();
+  open_raw_stamp_ns = raw.header().stamp_ns();
+  opened_ns = now_ns;
+}
+
+void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
+  if (!status_log.allow(now_ns)) return;
+  const BridgeCounters& n = logic.counters();
+  const CycleOutput& o = logic.last();
+  spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
+               "clamps {} late-handovers {} stale {} give-ups {} motor_raw gaps {} out-of-order {}",
+               o.cycle, mode_name(o.mode), o.applied_controller_id, n.commands_applied_total,
+               n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
+               n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total, give_ups_total,
+               raw_gaps_total, raw_out_of_order_total);
+}
+
+int MotorBridgeService::Impl::run() {
+  using std::chrono::nanoseconds;
+  const auto input_timeout_ns = static_cast<std::uint64_t>(config.input_timeout_s * 1e9);
+  spdlog::info("motor bridge: {} clock, backend {}, domain {}, torque = tension * {} m / {} (limit {} N m), "
+               "pretension {} N, fallback after {} cycles, failsafe hold {} s ramp {} s",
+               lockstep ? "lockstep" : "wall", config.backend, participant.domain_id(), config.logic.spool_radius_m,
+               config.logic.motor_efficiency, config.logic.torque_limit_Nm, config.logic.pretension_N,
+               config.logic.fallback_after_cycles, config.logic.failsafe_hold_s, config.logic.failsafe_ramp_s);
+  for (;;) {
+    nanoseconds timeout{100'000'000};
+    if (lockstep && cycle_open) {
+      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t due = opened_ns + input_timeout_ns;
+      timeout = nanoseconds(due > now ? due - now : 0);
+    }
+    if (lockstep) timeout = std::min(timeout, nanoseconds(50'000'000));   // hello every 200 ms
+    const dds::Wake wake = loop.wait(timeout);
+    if (wake == dds::Wake::kStop) break;
+    if (wake == dds::Wake::kError) {
+      spdlog::error("the wait set failed");
+      return dds::exit_code::kRuntimeError;
+    }
+    const std::uint64_t now = dds::monotonic_ns();
+    acker.poll_hello(motor_raw.matched_writers() > 0 && cable_cmd.matched_writers() > 0 && active.matched_writers() > 0);
+    take_decisions();
+    take_commands(now);
+    while (motor_raw.take(raw_sample) == dds::Result::kOk) {
+      on_motor_raw(raw_sample, now);
+      // Commands of the new cycle may already be queued behind it.
+      take_commands(now);
+    }
+    if (cycle_open && logic.ready(open_cycle)) finish_cycle(now, false);
+    if (cycle_open && lockstep && now - opened_ns >= input_timeout_ns) finish_cycle(now, true);
+    log_status(now);
+  }
+  spdlog::info("motor bridge stopped at cycle {}", logic.last_decided_cycle());
+  return dds::exit_code::kOk;
+}
+
+MotorBridgeService::MotorBridgeService(const dds::NodeOptions& options, const BridgeConfig& config)
+    : impl_(std::make_unique<Impl>(options, config)) {}
+MotorBridgeService::~MotorBridgeService() = default;
+int MotorBridgeService::run() { return impl_->run(); }
+void MotorBridgeService::request_stop() noexcept { impl_->loop.request_stop(); }
+
+}  // namespace cdcr::bridge

@@ -1,0 +1,389 @@
+// BridgeLogic without DDS: switch, late handover, fallback, failsafe, e-stop, rejection, and a
+// randomised garbage test that the torque is always finite and within the limit.
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include "controller/controller_params.hpp"
+#include "services/motor_bridge/bridge_config.hpp"
+#include "services/motor_bridge/bridge_logic.hpp"
+
+namespace cdcr::bridge {
+namespace {
+
+constexpr std::uint32_t kA = 0x80000011u;
+constexpr std::uint32_t kB = 0x80000022u;
+constexpr std::uint32_t kRogue = 0x80000033u;
+constexpr double kPeriod = 1e-3;
+constexpr std::uint32_t kRoleShadow = 1;
+
+CableCommand command(std::uint32_t id, std::uint64_t k, double tension, std::uint32_t role = kRoleActive,
+                     std::uint32_t status = kUpdateOk) {
+  CableCommand c;
+  c.controller_id = id;
+  c.cycle = k;
+  c.role = role;
+  c.update_status = status;
+  c.tension_N = {tension, tension + 1.0, tension + 2.0, tension + 3.0};
+  c.task_force_N = {tension / 10.0, 0.0, -1.0};
+  return c;
+}
+
+double time_of(std::uint64_t k) { return static_cast<double>(k - 1) * kPeriod; }
+
+double expected_torque(const BridgeParams& p, double tension) {
+  return tension * p.spool_radius_m / p.motor_efficiency;
+}
+
+/// A bridge with A active, B standby from cycle 1, and cycles 1..n applied from A.
+class BridgeLogicTest : public ::testing::Test {
+ protected:
+  BridgeLogicTest() : logic(params) {}
+  void start_with_a(std::uint64_t cycles) {
+    logic.set_decision({kA, kB, 1, false});
+    for (std::uint64_t k = 1; k <= cycles; ++k) {
+      ASSERT_EQ(logic.offer(command(kA, k, 10.0 + k)), Offer::kStored);
+      ASSERT_EQ(logic.offer(command(kB, k, 50.0 + k, kRoleShadow)), Offer::kStored);
+      ASSERT_TRUE(logic.ready(k));
+      logic.complete(k, time_of(k));
+    }
+  }
+  BridgeParams params;
+  BridgeLogic logic;
+};
+
+TEST_F(BridgeLogicTest, StartsAtPretensionAndConvertsTensionToTorque) {
+  EXPECT_EQ(logic.last().mode, Mode::kFailsafePretension);
+  const CycleOutput& idle = logic.complete(1, 0.0);   // no decision, no commands: nothing to wait for
+  EXPECT_EQ(idle.mode, Mode::kFailsafePretension);
+  for (int c = 0; c < kCables; ++c) EXPECT_DOUBLE_EQ(idle.torque_Nm[c], expected_torque(params, params.pretension_N));
+  EXPECT_EQ(logic.counters().cycles_without_command_total, 0u);
+
+  logic.set_decision({kA, kB, 2, false});
+  EXPECT_FALSE(logic.ready(2));   // the named controller's command is not in yet
+  logic.offer(command(kA, 2, 100.0));
+  EXPECT_TRUE(logic.ready(2));
+  const CycleOutput& out = logic.complete(2, time_of(2));
+  EXPECT_EQ(out.mode, Mode::kApplying);
+  EXPECT_EQ(out.applied_controller_id, kA);
+  EXPECT_EQ(out.source_controller_id, kA);
+  EXPECT_EQ(out.applied_cycle, 2u);
+  for (int c = 0; c < kCables; ++c) EXPECT_DOUBLE_EQ(out.torque_Nm[c], expected_torque(params, 100.0 + c));
+  EXPECT_DOUBLE_EQ(out.task_force_N[0], 10.0);
+  EXPECT_EQ(logic.counters().switches_total, 0u) << "the first activation is not a switch";
+  EXPECT_EQ(logic.counters().commands_applied_total, 1u);
+}
+
+TEST_F(BridgeLogicTest, SwitchesAtTheEffectiveCycleWithoutACycleWithoutCommand) {
+  start_with_a(10);
+  constexpr std::uint64_t kE = 15;
+  logic.set_decision({kB, kA, kE, false});
+  for (std::uint64_t k = 11; k <= 20; ++k) {
+    // Each controller says ROLE_ACTIVE exactly when the decision makes it active (docs/services.md).
+    logic.offer(command(kA, k, 10.0 + k, k < kE ? kRoleActive : kRoleShadow));
+    logic.offer(command(kB, k, 50.0 + k, k >= kE ? kRoleActive : kRoleShadow));
+    ASSERT_TRUE(logic.ready(k));
+    const CycleOutput& out = logic.complete(k, time_of(k));
+    ASSERT_EQ(out.mode, Mode::kApplying) << k;
+    const std::uint32_t expected = k < kE ? kA : kB;
+    EXPECT_EQ(out.applied_controller_id, expected) << k;
+    EXPECT_DOUBLE_EQ(out.tension_N[0], (k < kE ? 10.0 : 50.0) + k) << k;
+    EXPECT_EQ(out.switched, k == kE) << k;
+  }
+  EXPECT_EQ(logic.counters().switches_total, 1u);
+  EXPECT_EQ(logic.counters().cycles_without_command_total, 0u);
+  EXPECT_EQ(logic.counters().late_handovers_total, 0u);
+  EXPECT_EQ(logic.counters().commands_ignored_total, 0u);
+}
+
+TEST_F(BridgeLogicTest, LateHandoverKeepsTheOldControllerUntilTheNewOneSaysActive) {
+  start_with_a(10);
+  logic.set_decision({kB, kA, 12, false});
+  const std::uint64_t b_active_from = 15;   // B is three cycles late
+  for (std::uint64_t k = 11; k <= 17; ++k) {
+    logic.offer(command(kA, k, 10.0 + k, k < 12 ? kRoleActive : kRoleShadow));
+    logic.offer(command(kB, k, 50.0 + k, k >= b_active_from ? kRoleActive : kRoleShadow));
+    ASSERT_TRUE(logic.ready(k));
+    const CycleOutput& out = logic.complete(k, time_of(k));
+    EXPECT_EQ(out.applied_controller_id, k < b_active_from ? kA : kB) << k;
+    EXPECT_EQ(out.mode, Mode::kApplying);
+  }
+  EXPECT_EQ(logic.counters().late_handovers_total, b_active_from - 12);
+  EXPECT_EQ(logic.counters().switches_total, 1u);
+  EXPECT_EQ(logic.counters().cycles_without_command_total, 0u);
+}
+
+TEST_F(BridgeLogicTest, SwitchWaitsForTheNewControllersCommandBeforeItIsReady) {
+  start_with_a(10);
+  logic.set_decision({kB, kA, 11, false});
+  logic.offer(command(kA, 11, 21.0, kRoleShadow));
+  EXPECT_FALSE(logic.ready(11)) << "the candidate's command of the cycle is not in yet";
+  logic.offer(command(kB, 11, 61.0, kRoleActive));
+  EXPECT_TRUE(logic.ready(11));
+}
+
+TEST_F(BridgeLogicTest, FallsBackAfterNMissingCyclesHoldsThenTakesTheStandby) {
+  start_with_a(10);
+  const double held = 10.0 + 10;   // A's last tension (cable 0)
+  const int n = params.fallback_after_cycles;
+  std::uint64_t k = 11;
+  for (int missing = 1; missing <= n; ++missing, ++k) {
+    logic.offer(command(kB, k, 50.0 + k, kRoleShadow));
+    EXPECT_FALSE(logic.ready(k));
+    const CycleOutput& out = logic.complete(k, time_of(k));   // give-up
+    EXPECT_EQ(out.mode, Mode::kFailsafeHold) << k;
+    EXPECT_DOUBLE_EQ(out.tension_N[0], held);
+    EXPECT_EQ(out.source_controller_id, 0u);
+    EXPECT_EQ(out.fell_back, missing == n) << k;
+    EXPECT_EQ(out.applied_controller_id, missing == n ? kB : kA) << k;
+  }
+  EXPECT_EQ(logic.counters().fallbacks_total, 1u);
+  // B still says shadow for one cycle (it learns of the fallback from motor_state): hold.
+  logic.offer(command(kB, k, 50.0 + k, kRoleShadow));
+  EXPECT_EQ(logic.complete(k, time_of(k)).mode, Mode::kFailsafeHold);
+  EXPECT_DOUBLE_EQ(logic.last().tension_N[0], held);
+  ++k;
+  logic.offer(command(kB, k, 50.0 + k, kRoleActive));
+  const CycleOutput& out = logic.complete(k, time_of(k));
+  EXPECT_EQ(out.mode, Mode::kApplying);
+  EXPECT_EQ(out.applied_controller_id, kB);
+  EXPECT_DOUBLE_EQ(out.tension_N[0], 50.0 + k);
+  EXPECT_EQ(logic.counters().cycles_without_command_total, static_cast<std::uint64_t>(n + 1));
+  // A comes back under the old decision: no switch back to it until a newer decision says so.
+  ++k;
+  logic.offer(command(kA, k, 10.0 + k, kRoleActive));
+  logic.offer(command(kB, k, 50.0 + k, kRoleActive));
+  EXPECT_EQ(logic.complete(k, time_of(k)).applied_controller_id, kB);
+}
+
+TEST_F(BridgeLogicTest, LivelinessLossFallsBackAtOnce) {
+  start_with_a(10);
+  logic.note_liveliness_lost();
+  logic.offer(command(kB, 11, 61.0, kRoleShadow));
+  const CycleOutput& out = logic.complete(11, time_of(11));
+  EXPECT_TRUE(out.fell_back);
+  EXPECT_EQ(out.applied_controller_id, kB);
+}
+
+TEST_F(BridgeLogicTest, LivelinessLossOfAnotherWriterChangesNothing) {
+  start_with_a(10);
+  logic.note_liveliness_lost();
+  logic.offer(command(kA, 11, 21.0));
+  logic.complete(11, time_of(11));
+  logic.offer(command(kB, 12, 62.0, kRoleShadow));
+  const CycleOutput& out = logic.complete(12, time_of(12));   // one missing cycle: hold, no fallback
+  EXPECT_FALSE(out.fell_back);
+  EXPECT_EQ(out.applied_controller_id, kA);
+}
+
+TEST_F(BridgeLogicTest, FailsafeHoldsThenRampsLinearlyToPretension) {
+  start_with_a(10);
+  logic.set_decision({kA, 0, 11, false});   // no standby: nobody takes over
+  const CycleOutput last_applied = logic.last();
+  const double hold_s = params.failsafe_hold_s;
+  const double ramp_s = params.failsafe_ramp_s;
+  const std::uint64_t first_missing = 11;
+  const double t0 = time_of(first_missing);
+  const auto total = static_cast<std::uint64_t>(std::llround((hold_s + ramp_s) / kPeriod)) + 10;
+  int ramp_cycles = 0;
+  for (std::uint64_t k = first_missing; k < first_missing + total; ++k) {
+    const double t = time_of(k);
+    const CycleOutput& out = logic.complete(k, t);
+    const double elapsed = t - t0;
+    for (int c = 0; c < kCables; ++c) {
+      double expected = 0;
+      if (elapsed < hold_s) {
+        expected = last_applied.tension_N[c];
+      } else {
+        const double f = std::min(1.0, (elapsed - hold_s) / ramp_s);
+        expected = last_applied.tension_N[c] + (params.pretension_N - last_applied.tension_N[c]) * f;
+      }
+      ASSERT_NEAR(out.tension_N[c], expected, 1e-9) << "cycle " << k << " cable " << c;
+      ASSERT_NEAR(out.torque_Nm[c], expected_torque(params, expected), 1e-9);
+    }
+    if (elapsed < hold_s) ASSERT_EQ(out.mode, Mode::kFailsafeHold) << k;
+    else if (elapsed < hold_s + ramp_s - 1e-9) { ASSERT_EQ(out.mode, Mode::kFailsafeRamp) << k; ++ramp_cycles; }
+    else ASSERT_EQ(out.mode, Mode::kFailsafePretension) << k;
+  }
+  EXPECT_NEAR(ramp_cycles, ramp_s / kPeriod, 2);
+  // Half-way down the ramp: the mean of the held tension and the pretension.
+  BridgeLogic probe(params);
+  probe.set_decision({kA, 0, 1, false});
+  probe.offer(command(kA, 1, 100.0));
+  probe.complete(1, 0.0);
+  EXPECT_EQ(probe.complete(2, 1e-3).mode, Mode::kFailsafeHold);   // the hold timer starts here
+  const CycleOutput& mid = probe.complete(3, 1e-3 + hold_s + ramp_s / 2);
+  EXPECT_EQ(mid.mode, Mode::kFailsafeRamp);
+  EXPECT_NEAR(mid.tension_N[0], (100.0 + params.pretension_N) / 2, 1e-9);
+}
+
+TEST_F(BridgeLogicTest, NotActiveCommandsAreNotAppliedAndDoNotTriggerFallback) {
+  start_with_a(10);
+  for (std::uint64_t k = 11; k <= 20; ++k) {
+    logic.offer(command(kA, k, 10.0 + k, kRoleActive, k % 2 ? kUpdateNotActive : kUpdateInvalidInput));
+    logic.offer(command(kB, k, 50.0 + k, kRoleShadow));
+    EXPECT_TRUE(logic.ready(k));
+    const CycleOutput& out = logic.complete(k, time_of(k));
+    EXPECT_EQ(out.mode, Mode::kFailsafeHold);
+    EXPECT_DOUBLE_EQ(out.tension_N[0], 20.0);
+    EXPECT_EQ(out.applied_controller_id, kA);
+  }
+  EXPECT_EQ(logic.counters().cycles_without_command_total, 10u);
+  EXPECT_EQ(logic.counters().fallbacks_total, 0u);
+  logic.offer(command(kA, 21, 31.0, kRoleActive, kUpdateTensionSaturated));
+  EXPECT_EQ(logic.complete(21, time_of(21)).mode, Mode::kApplying);
+}
+
+TEST_F(BridgeLogicTest, EstopCommandsZeroTorqueAtOnceAndRampsUpAfterwards) {
+  start_with_a(10);
+  logic.set_decision({kA, kB, 1000, true});   // the flag acts before the effective cycle
+  EXPECT_TRUE(logic.ready(11));
+  logic.offer(command(kA, 11, 21.0));
+  const CycleOutput& out = logic.complete(11, time_of(11));
+  EXPECT_EQ(out.mode, Mode::kEstop);
+  for (int c = 0; c < kCables; ++c) EXPECT_EQ(out.torque_Nm[c], 0.0);
+  EXPECT_EQ(logic.counters().estop_cycles_total, 1u);
+  logic.set_decision({0, 0, 0, false});   // cleared, nobody commanding: from zero to pretension
+  const CycleOutput& after = logic.complete(12, time_of(12));
+  EXPECT_EQ(after.mode, Mode::kFailsafeHold);
+  EXPECT_EQ(after.tension_N[0], 0.0);
+  const CycleOutput& end = logic.complete(13, time_of(12) + params.failsafe_hold_s + params.failsafe_ramp_s);
+  EXPECT_EQ(end.mode, Mode::kFailsafePretension);
+  EXPECT_DOUBLE_EQ(end.tension_N[0], params.pretension_N);
+}
+
+TEST_F(BridgeLogicTest, RejectsNonFiniteNegativeAndTooLargeTensions) {
+  start_with_a(10);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double bad : {nan, inf, -inf, -0.1, params.max_tension_N + 1e-6}) {
+    CableCommand c = command(kA, 11, 20.0);
+    c.tension_N[2] = bad;
+    EXPECT_EQ(logic.offer(c), Offer::kRejected) << bad;
+  }
+  CableCommand force = command(kA, 11, 20.0);
+  force.task_force_N[1] = nan;
+  EXPECT_EQ(logic.offer(force), Offer::kRejected);
+  CableCommand other = command(kA, 11, 20.0);
+  other.other_fields_finite = false;
+  EXPECT_EQ(logic.offer(other), Offer::kRejected);
+  EXPECT_EQ(logic.counters().commands_rejected_total, 7u);
+  CableCommand edge = command(kA, 11, 0.0);
+  edge.tension_N = {0.0, params.max_tension_N, 0.0, params.max_tension_N};
+  EXPECT_EQ(logic.offer(edge), Offer::kStored) << "the limits themselves are allowed";
+  // A rogue id with a valid command is ignored, not applied.
+  EXPECT_EQ(logic.offer(command(kRogue, 11, 99.0)), Offer::kIgnored);
+  EXPECT_EQ(logic.counters().commands_ignored_total, 1u);
+  const CycleOutput& out = logic.complete(11, time_of(11));
+  EXPECT_EQ(out.source_controller_id, kA);
+  EXPECT_DOUBLE_EQ(out.tension_N[1], params.max_tension_N);
+  EXPECT_EQ(logic.offer(command(kA, 11, 5.0)), Offer::kStale);
+}
+
+TEST_F(BridgeLogicTest, TorqueIsClampedAtTheLimitAndCounted) {
+  BridgeParams p;
+  p.max_tension_N = 1000.0;   // allows commands beyond the motor's limit
+  BridgeLogic l(p);
+  l.set_decision({kA, 0, 1, false});
+  CableCommand c = command(kA, 1, 0.0);
+  c.tension_N = {500.0, 10.0, 360.0, 400.0};
+  l.offer(c);
+  const CycleOutput& out = l.complete(1, 0.0);
+  EXPECT_DOUBLE_EQ(out.torque_Nm[0], p.torque_limit_Nm);
+  EXPECT_DOUBLE_EQ(out.torque_Nm[1], expected_torque(p, 10.0));
+  EXPECT_NEAR(out.torque_Nm[2], p.torque_limit_Nm, 1e-12);
+  EXPECT_DOUBLE_EQ(out.torque_Nm[3], p.torque_limit_Nm);
+  EXPECT_EQ(out.clamped_mask, 0b1001u);
+  EXPECT_EQ(l.counters().torque_clamps_total, 2u);
+}
+
+TEST(BridgeLogicRandom, GarbageInNeverGivesANaNOrATorqueBeyondTheLimit) {
+  BridgeParams p;
+  p.max_tension_N = 1e4;   // let valid-but-huge tensions through to the clamp too
+  BridgeLogic logic(p);
+  std::mt19937_64 rng(12345);
+  std::uniform_int_distribution<int> pick(0, 9);
+  std::uniform_real_distribution<double> value(-2000.0, 2e4);
+  const std::uint32_t ids[] = {0, kA, kB, kRogue};
+  const double specials[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(), -0.0, 1e308, -1e308,
+                             std::numeric_limits<double>::denorm_min()};
+  auto garbage = [&]() { return pick(rng) < 3 ? specials[pick(rng) % 7] : value(rng); };
+  std::uint64_t k = 1;
+  for (int step = 0; step < 20000; ++step) {
+    if (pick(rng) == 0) {
+      logic.set_decision({ids[pick(rng) % 4], ids[pick(rng) % 4], k + pick(rng) - 3, pick(rng) == 0});
+    }
+    const int n_cmds = pick(rng) % 4;
+    for (int i = 0; i < n_cmds; ++i) {
+      CableCommand c;
+      c.controller_id = ids[pick(rng) % 4];
+      c.cycle = k + pick(rng) - 5;
+      c.role = static_cast<std::uint32_t>(pick(rng) % 3);
+      c.update_status = static_cast<std::uint32_t>(pick(rng) % 6);
+      for (double& t : c.tension_N) t = garbage();
+      for (double& f : c.task_force_N) f = garbage();
+      c.other_fields_finite = pick(rng) != 0;
+      logic.offer(c);
+      if (pick(rng) == 0) logic.note_liveliness_lost();
+    }
+    const double t_s = pick(rng) == 0 ? garbage() : static_cast<double>(k) * 1e-3;
+    (void)logic.ready(k);
+    const CycleOutput& out = logic.complete(k, t_s);
+    for (int c = 0; c < kCables; ++c) {
+      ASSERT_TRUE(std::isfinite(out.torque_Nm[c])) << "step " << step;
+      ASSERT_LE(std::abs(out.torque_Nm[c]), p.torque_limit_Nm) << "step " << step;
+      ASSERT_TRUE(std::isfinite(out.tension_N[c])) << "step " << step;
+    }
+    k += 1 + (pick(rng) == 0 ? 2 : 0);
+  }
+  EXPECT_GT(logic.counters().commands_rejected_total, 0u);
+  EXPECT_GT(logic.counters().commands_applied_total, 0u);
+}
+
+TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
+  const BridgeConfig d = BridgeConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
+  EXPECT_DOUBLE_EQ(d.logic.spool_radius_m, 0.015);
+  EXPECT_DOUBLE_EQ(d.logic.pretension_N, 2.0);
+  EXPECT_EQ(d.logic.fallback_after_cycles, 3);
+  EXPECT_DOUBLE_EQ(d.rest_length_m, 0.30);
+  EXPECT_EQ(d.backend, "sim");
+  auto message = [](const char* text) {
+    try {
+      BridgeConfig::from_yaml(YAML::Load(text), "test.yaml");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  EXPECT_NE(message("motor_bridge: {motor_efficiency: 0}").find("motor_bridge.motor_efficiency"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {failsafe: {hold_s: -1}}").find("motor_bridge.failsafe.hold_s"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {failsafe: {hodl_s: 1}}").find("hodl_s"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {backend: hardware}").find("backend"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {pretension_N: 500}").find("pretension_N"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {spool_radius: 1}").find("spool_radius"), std::string::npos);
+  // deploy/config/motor_bridge.yaml mirrors the code defaults one to one.
+  const BridgeConfig f = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
+  EXPECT_EQ(f.logic.spool_radius_m, d.logic.spool_radius_m);
+  EXPECT_EQ(f.logic.motor_efficiency, d.logic.motor_efficiency);
+  EXPECT_EQ(f.logic.torque_limit_Nm, d.logic.torque_limit_Nm);
+  EXPECT_EQ(f.logic.pretension_N, d.logic.pretension_N);
+  EXPECT_EQ(f.logic.max_tension_N, d.logic.max_tension_N);
+  EXPECT_EQ(f.logic.fallback_after_cycles, d.logic.fallback_after_cycles);
+  EXPECT_EQ(f.logic.failsafe_hold_s, d.logic.failsafe_hold_s);
+  EXPECT_EQ(f.logic.failsafe_ramp_s, d.logic.failsafe_ramp_s);
+  EXPECT_EQ(f.input_timeout_s, d.input_timeout_s);
+  EXPECT_EQ(f.backend, d.backend);
+  // The failsafe's pretension is the controllers' allocation floor, its ceiling theirs.
+  const control::AllocationParams allocation;
+  EXPECT_EQ(d.logic.pretension_N, allocation.pretension_N);
+  EXPECT_EQ(d.logic.max_tension_N, allocation.max_tension_N);
+  const BridgeConfig m = BridgeConfig::from_yaml(YAML::Load("model: {rest_length_m: 0.25}"), "test.yaml");
+  EXPECT_DOUBLE_EQ(m.rest_length_m, 0.25);
+}
+
+}  // namespace
+}  // namespace cdcr::bridge
