@@ -1,0 +1,134 @@
+#pragma once
+/// @file
+/// cdcr-controller (docs/services.md, "Controllers"): one tracking controller as a service. Every
+/// cycle k it computes cable_cmd(k) from tip_state(k), reference(k) and motor_state(k), in the role
+/// cdcr/active_controller and motor_state(k).applied_controller_id give it (active or shadow), with
+/// a bumpless re-activation on becoming active and after any gap.
+///
+/// ControllerCycle is that cycle logic without DDS (unit tested); ControllerService adds the readers,
+/// the cycle join (input rule), the writers and the lockstep acknowledgement.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include <yaml-cpp/yaml.h>
+
+#include "controller/controller.hpp"
+#include "estimator/service/cycle_join.hpp"
+#include "idl/cdcr_msgs.h"
+#include "model/nominal_model.hpp"
+#include "services/node.hpp"
+#include "services/wait_loop.hpp"
+
+namespace cdcr::control {
+
+/// The `controller_service:` section.
+struct ControllerServiceSettings {
+  double input_timeout_s = 0.05;   ///< lockstep give-up, wall time since the cycle's first input
+  double status_period_s = 0.05;   ///< cdcr/controller_status period, wall time
+  /// Nominal control period: the dt used when consecutive motor_state t_s differ by a value outside
+  /// (0, 0.1] s (counted), and on the first update after an activation.
+  double period_s = 1e-3;
+};
+
+/// Everything the service reads from a configuration file.
+struct ControllerServiceConfig {
+  ControllerServiceSettings settings;
+  model::NominalParams model;
+  YAML::Node controllers;   ///< the `controllers:` section, for Controller::configure (undefined: defaults)
+  /// Missing sections keep the defaults; throws std::invalid_argument naming "file: section.key", the
+  /// value and the limit. (The `controllers:` section is validated by Controller::configure.)
+  static ControllerServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
+};
+
+/// ALGORITHM_* of an algorithm name; throws std::invalid_argument listing the known names.
+std::uint32_t algorithm_code(std::string_view algorithm);
+
+/// Counters of one controller service (ControllerStatus carries most of them).
+struct ControllerCounters {
+  std::uint64_t cycles_total = 0;            ///< cable_cmd samples produced
+  std::uint64_t updates_total = 0;           ///< Controller::update() calls
+  std::uint64_t saturations_total = 0;       ///< updates that returned kTensionSaturated
+  std::uint64_t invalid_inputs_total = 0;    ///< cycles answered UPDATE_INVALID_INPUT or UPDATE_UNREACHABLE
+  std::uint64_t rejected_references_total = 0;   ///< of those: non-finite or unreachable references
+  std::uint64_t input_deadline_misses_total = 0; ///< of those: cycles given up with an input missing
+  std::uint64_t not_active_total = 0;        ///< cycles with reference.trajectory_id == 0
+  std::uint64_t dt_fallbacks_total = 0;      ///< t_s differences outside (0, 0.1] s: period_s used
+  std::uint64_t activations_total = 0;       ///< activate() calls (fresh or with a handover)
+  std::uint64_t handovers_total = 0;         ///< of those: with a handover from motor_state
+  std::uint64_t last_cycle = 0;              ///< cycle of the last cable_cmd
+};
+
+/// The cycle logic of one controller, without DDS. Real-time safe after construction: step() is
+/// noexcept and allocation-free.
+class ControllerCycle {
+ public:
+  /// Not real-time safe: makes and configures the controller (throws std::invalid_argument for an
+  /// unknown algorithm or a bad configuration value). `wire_id` = controller_id_of(--id).
+  ControllerCycle(std::string_view algorithm, std::uint32_t wire_id, const ControllerServiceConfig& config);
+  ControllerCycle(const ControllerCycle&) = delete;
+  ControllerCycle& operator=(const ControllerCycle&) = delete;
+
+  /// Cycle k. tip/reference/motor are cycle k's inputs, null when the cycle was given up without
+  /// them; `active` the latest cdcr/active_controller (null: none received yet). Fills `out`
+  /// completely (controller id, status, role, header.cycle = k, origin_stamp_ns from the tip state).
+  void step(std::uint64_t cycle, const msg::TipState* tip, const msg::Reference* reference,
+            const msg::MotorState* motor, const msg::ActiveController* active, msg::CableCmd& out) noexcept;
+
+  std::uint32_t wire_id() const noexcept { return wire_id_; }
+  std::uint32_t role() const noexcept { return role_; }            ///< ROLE_* of the last cycle
+  std::uint32_t lifecycle() const noexcept { return lifecycle_; }  ///< LIFECYCLE_*
+  std::uint32_t algorithm() const noexcept { return algorithm_; }  ///< ALGORITHM_*
+  const ControllerCounters& counters() const noexcept { return counters_; }
+  const Controller& controller() const noexcept { return *controller_; }
+  const model::NominalModel& model() const noexcept { return model_; }
+  /// Why the last cycle's reference was rejected ("" when it was not); a static string.
+  const char* last_rejection() const noexcept { return last_rejection_; }
+
+ private:
+  const char* check_reference(const msg::Reference& r) const noexcept;
+  void hold(std::uint64_t cycle, std::uint32_t status, msg::CableCmd& out) noexcept;
+
+  std::uint32_t wire_id_;
+  std::uint32_t algorithm_;
+  ControllerServiceSettings settings_;
+  model::NominalModel model_;   // before controller_: configure() keeps a reference
+  std::unique_ptr<Controller> controller_;
+  ControlOutput out_;
+  std::uint32_t role_ = msg::ROLE_NONE;
+  std::uint32_t lifecycle_ = msg::LIFECYCLE_UNCONFIGURED;
+  bool activated_ = false;      // activate() called since the last idle reference
+  bool after_idle_ = false;     // an idle reference came since the last activation
+  bool was_active_ = false;     // role of the last computed cycle
+  bool continuity_ = false;     // the last cycle was computed (update() ran), so the next one continues it
+  std::uint64_t last_computed_cycle_ = 0;
+  bool have_last_t_ = false;
+  double last_t_s_ = 0.0;
+  const char* last_rejection_ = "";
+  ControllerCounters counters_;
+};
+
+/// The DDS service around a ControllerCycle.
+class ControllerService {
+ public:
+  /// Not real-time safe: configures the controller, creates the participant and endpoints.
+  ControllerService(const dds::NodeOptions& options, std::string name, std::string_view algorithm,
+                    const ControllerServiceConfig& config);
+  ~ControllerService();
+  ControllerService(const ControllerService&) = delete;
+  ControllerService& operator=(const ControllerService&) = delete;
+
+  /// Runs until request_stop() (or a signal through StopOnSignals on loop()); returns an exit code.
+  int run();
+  void request_stop() noexcept;
+  dds::WaitLoop& loop() noexcept;
+  std::uint32_t wire_id() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cdcr::control

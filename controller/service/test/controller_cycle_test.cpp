@@ -1,0 +1,279 @@
+// ControllerCycle without DDS: roles from active_controller and motor_state, the bumpless switch at
+// effective_cycle, fallback via applied_controller_id, idle references, rogue references, gaps.
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "cycle_harness.hpp"
+
+namespace cdcr::control::service_test {
+namespace {
+
+ControllerServiceConfig default_config() { return ControllerServiceConfig::from_yaml(YAML::Node(), "defaults"); }
+
+struct Pair {
+  ControllerCycle a{"fnitsmc", dds::controller_id_of("A"), default_config()};
+  ControllerCycle b{"ann-fnitsmc", dds::controller_id_of("B"), default_config()};
+  Rig rig;
+  msg::CableCmd cmd_a, cmd_b;
+
+  /// One cycle with both controllers computing; `a_alive` false: A's process is dead.
+  void cycle(std::uint64_t k, bool a_alive = true) {
+    msg::TipState tip;
+    msg::Reference ref;
+    msg::MotorState motor;
+    rig.inputs(k, tip, ref, motor);
+    if (a_alive) a.step(k, &tip, &ref, &motor, &rig.active(), cmd_a);
+    b.step(k, &tip, &ref, &motor, &rig.active(), cmd_b);
+  }
+};
+
+TEST(ControllerCycle, ConfigurationRejectsUnknownKeysAndAlgorithms) {
+  YAML::Node root = YAML::Load("controller_service: {period_s: 0.001, typo_s: 1}");
+  EXPECT_THROW(ControllerServiceConfig::from_yaml(root, "test.yaml"), std::invalid_argument);
+  root = YAML::Load("controller_service: {period_s: 0.5}");
+  EXPECT_THROW(ControllerServiceConfig::from_yaml(root, "test.yaml"), std::invalid_argument);
+  EXPECT_THROW(ControllerCycle("lqr", 1, default_config()), std::invalid_argument);
+  root = YAML::Load("controllers: {fnitsmc: {no_such_gain: 1}}");
+  EXPECT_THROW(ControllerCycle("fnitsmc", 1, ControllerServiceConfig::from_yaml(root, "test.yaml")),
+               std::invalid_argument);
+}
+
+// Switch A -> B at E: B re-activates from motor_state (A's T0 and tensions of E-1) plus its own
+// shadow-learned weights; the command the bridge applies is continuous.
+TEST(ControllerCycle, SwitchAtEffectiveCycleIsBumpless) {
+  Pair p;
+  p.rig.active().active_id(p.a.wire_id());
+  p.rig.active().standby_id(p.b.wire_id());
+  p.rig.active().effective_cycle(1);
+  constexpr std::uint64_t kE = 1500, kEnd = 2000;
+  double max_step_a_N = 0;
+  Vec3 t0_applied_prev = Vec3::Zero();
+  double jump_N = -1, shadow_gap_N = 0;
+  std::uint64_t b_handovers_before = 0;
+  for (std::uint64_t k = 1; k <= kEnd; ++k) {
+    if (k == kE - 10) {   // the supervisor announces the switch ahead of E
+      p.rig.active().active_id(p.b.wire_id());
+      p.rig.active().standby_id(p.a.wire_id());
+      p.rig.active().effective_cycle(kE);
+    }
+    if (k == kE) b_handovers_before = p.b.counters().handovers_total;
+    p.cycle(k);
+    // The bridge: B's command from E on once it says ROLE_ACTIVE, else A's.
+    const bool use_b = k >= kE && p.cmd_b.role() == msg::ROLE_ACTIVE;
+    const msg::CableCmd& applied = use_b ? p.cmd_b : p.cmd_a;
+    if (k < kE) {
+      EXPECT_EQ(p.cmd_a.role(), msg::ROLE_ACTIVE) << k;
+      EXPECT_EQ(p.cmd_b.role(), msg::ROLE_SHADOW) << k;
+      EXPECT_EQ(p.cmd_b.update_status(), msg::UPDATE_OK) << k;   // the shadow computes every cycle
+      // A's own cycle-to-cycle T0 change over the 200 cycles before the switch (past the transient).
+      if (k + 200 >= kE) max_step_a_N = std::max(max_step_a_N, (task_force(p.cmd_a) - t0_applied_prev).norm());
+      if (k == kE - 1) shadow_gap_N = (task_force(p.cmd_b) - task_force(p.cmd_a)).norm();
+    }
+    if (k == kE) {
+      EXPECT_TRUE(use_b);
+      jump_N = (task_force(p.cmd_b) - t0_applied_prev).norm();
+      EXPECT_EQ(p.b.counters().handovers_total, b_handovers_before + 1);
+    }
+    if (k == kE + 1) {
+      EXPECT_EQ(p.cmd_a.role(), msg::ROLE_SHADOW);
+      EXPECT_EQ(p.cmd_b.role(), msg::ROLE_ACTIVE);
+    }
+    t0_applied_prev = task_force(applied);
+    p.rig.apply(k, applied);
+  }
+  std::printf("[switch] |T0_B(E) - T0_A(E-1)| = %.2e N; A's largest step before = %.2e N; "
+              "shadow B's T0 differed by %.2e N at E-1; final error %.2f mm\n",
+              jump_N, max_step_a_N, shadow_gap_N, p.rig.error_m(kEnd) * 1e3);
+  // Tolerance: the switch may not jump more than A itself moves T0 in one cycle (its largest step
+  // over the 200 cycles before E). Measured: jump 0 (B's first command reproduces the handed-over T0),
+  // A's step ~1e-3 N, while the shadow's own T0 was ~0.1 N away: without the handover the check fails.
+  EXPECT_LE(jump_N, max_step_a_N);
+  EXPECT_GT(shadow_gap_N, 10.0 * max_step_a_N);
+  EXPECT_LT(p.rig.error_m(kEnd), 0.01);
+}
+
+// Fallback: A dies; after 3 cycles without its command the bridge applies the standby B, which
+// sees applied_controller_id == B, turns active and takes over from the held tensions.
+TEST(ControllerCycle, FallbackViaAppliedControllerId) {
+  Pair p;
+  p.rig.active().active_id(p.a.wire_id());
+  p.rig.active().standby_id(p.b.wire_id());
+  p.rig.active().effective_cycle(1);
+  constexpr std::uint64_t kDeath = 1000, kFallbackAfter = 3, kEnd = 1400;
+  Vec3 held_t0 = Vec3::Zero();
+  for (std::uint64_t k = 1; k <= kEnd; ++k) {
+    const bool a_alive = k < kDeath;
+    if (k == kDeath + kFallbackAfter) p.rig.applied_id = p.b.wire_id();   // bridge: fall back to standby
+    p.cycle(k, a_alive);
+    if (a_alive) {
+      EXPECT_EQ(p.cmd_b.role(), msg::ROLE_SHADOW) << k;
+      p.rig.apply(k, p.cmd_a);
+      held_t0 = task_force(p.cmd_a);
+    } else if (k < kDeath + kFallbackAfter) {
+      EXPECT_EQ(p.cmd_b.role(), msg::ROLE_SHADOW) << k;
+      p.rig.hold(k);
+    } else {
+      EXPECT_EQ(p.cmd_b.role(), msg::ROLE_ACTIVE) << k;   // active_id still names A: applied id wins
+      if (k == kDeath + kFallbackAfter) {
+        EXPECT_EQ(p.b.counters().handovers_total, 1u);
+        // Bumpless w.r.t. the held command (three held cycles: bound 5x the switch tolerance scale).
+        EXPECT_LT((task_force(p.cmd_b) - held_t0).norm(), 0.05) << "held " << held_t0.transpose();
+      }
+      p.rig.apply(k, p.cmd_b);
+    }
+  }
+  EXPECT_LT(p.rig.error_m(kEnd), 0.01);
+}
+
+TEST(ControllerCycle, IdleReferenceGivesNotActiveWithLastTensionsThenActivatesFresh) {
+  Pair p;
+  p.rig.active().active_id(p.a.wire_id());
+  p.rig.active().effective_cycle(1);
+  msg::TipState tip;
+  msg::Reference ref;
+  msg::MotorState motor;
+  std::uint64_t k = 1;
+  for (; k <= 200; ++k) {
+    p.rig.inputs(k, tip, ref, motor);
+    p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+    ASSERT_EQ(p.cmd_a.update_status(), msg::UPDATE_OK);
+    p.rig.apply(k, p.cmd_a);
+  }
+  const Vec4 last = tensions(p.cmd_a);
+  const std::uint64_t updates = p.a.counters().updates_total, activations = p.a.counters().activations_total;
+  p.rig.trajectory_id = 0;
+  for (; k <= 210; ++k) {
+    p.rig.inputs(k, tip, ref, motor);
+    p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+    EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_NOT_ACTIVE);
+    EXPECT_EQ(tensions(p.cmd_a), last);
+    EXPECT_EQ(p.cmd_a.header().cycle(), k);
+    EXPECT_EQ(p.a.lifecycle(), msg::LIFECYCLE_INACTIVE);
+    p.rig.hold(k);
+  }
+  EXPECT_EQ(p.a.counters().updates_total, updates);   // no update() on an idle reference
+  EXPECT_EQ(p.a.counters().not_active_total, 10u);
+  p.rig.trajectory_id = 7;
+  p.rig.inputs(k, tip, ref, motor);
+  p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+  EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(p.a.counters().activations_total, activations + 1);
+  EXPECT_EQ(p.a.lifecycle(), msg::LIFECYCLE_ACTIVE);
+  EXPECT_EQ(p.a.counters().handovers_total, 0u);   // fresh: activate(first, nullptr)
+}
+
+TEST(ControllerCycle, RogueReferencesAreRejectedAndCounted) {
+  Pair p;
+  p.rig.active().active_id(p.a.wire_id());
+  p.rig.active().effective_cycle(1);
+  msg::TipState tip;
+  msg::Reference ref;
+  msg::MotorState motor;
+  std::uint64_t k = 1;
+  for (; k <= 100; ++k) {
+    p.rig.inputs(k, tip, ref, motor);
+    p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+    p.rig.apply(k, p.cmd_a);
+  }
+  const Vec4 last = tensions(p.cmd_a);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double length = nominal().params().rest_length_m;
+  struct Rogue {
+    std::array<double, 3> p;
+    double t_s;
+  };
+  const Rogue rogues[] = {
+      {{nan, 0.0, 0.1}, 0.1},                       // non-finite position
+      {{0.2, 0.0, 0.1}, std::numeric_limits<double>::infinity()},  // non-finite time
+      {{0.0, 0.0, 1.1 * length}, 0.1},              // beyond the backbone's length
+      {{0.0, 0.0, 0.0}, 0.1},                       // the base: no arc reaches it
+      {{0.1, 0.0, -0.05}, 0.1},                     // below the base beside the axis: unreachable
+  };
+  std::uint64_t n = 0;
+  for (const Rogue& r : rogues) {
+    p.rig.inputs(k, tip, ref, motor);
+    ref.p_WT_m() = r.p;
+    ref.t_s(r.t_s);
+    p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+    ++n;
+    EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_INVALID_INPUT) << n;
+    EXPECT_EQ(tensions(p.cmd_a), last) << n;
+    EXPECT_EQ(p.a.counters().rejected_references_total, n);
+    EXPECT_EQ(p.a.counters().invalid_inputs_total, n);
+    EXPECT_STRNE(p.a.last_rejection(), "");
+    p.rig.hold(k);
+    ++k;
+  }
+  // A rogue velocity is caught too.
+  p.rig.inputs(k, tip, ref, motor);
+  ref.v_WT_mps()[1] = nan;
+  p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+  EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_INVALID_INPUT);
+  p.rig.hold(k++);
+  // The next valid reference continues (re-activation from what the bridge held).
+  p.rig.inputs(k, tip, ref, motor);
+  p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+  EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_OK);
+  EXPECT_LT((tensions(p.cmd_a) - last).norm(), 0.5);
+}
+
+TEST(ControllerCycle, MissingInputHoldsAndAGapReactivatesWithAHandover) {
+  Pair p;
+  p.rig.active().active_id(p.a.wire_id());
+  p.rig.active().effective_cycle(1);
+  msg::TipState tip;
+  msg::Reference ref;
+  msg::MotorState motor;
+  std::uint64_t k = 1;
+  for (; k <= 500; ++k) {
+    p.rig.inputs(k, tip, ref, motor);
+    p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+    p.rig.apply(k, p.cmd_a);
+  }
+  const Vec4 last = tensions(p.cmd_a);
+  const Vec3 last_t0 = task_force(p.cmd_a);
+  // Cycle 501 given up without its tip state.
+  p.rig.inputs(k, tip, ref, motor);
+  p.a.step(k, nullptr, &ref, &motor, &p.rig.active(), p.cmd_a);
+  EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_INVALID_INPUT);
+  EXPECT_EQ(tensions(p.cmd_a), last);
+  EXPECT_EQ(p.a.counters().input_deadline_misses_total, 1u);
+  EXPECT_EQ(p.cmd_a.header().origin_stamp_ns(), 0u);  // nothing to trace back to without the tip state
+  p.rig.hold(k++);
+  // Cycle 502 is missing entirely (the process was stalled), 503 arrives: a gap.
+  p.rig.hold(k++);
+  const std::uint64_t activations = p.a.counters().activations_total, handovers = p.a.counters().handovers_total;
+  p.rig.inputs(k, tip, ref, motor);
+  p.a.step(k, &tip, &ref, &motor, &p.rig.active(), p.cmd_a);
+  EXPECT_EQ(p.cmd_a.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(p.a.counters().activations_total, activations + 1);
+  EXPECT_EQ(p.a.counters().handovers_total, handovers + 1);
+  EXPECT_EQ(p.cmd_a.header().origin_stamp_ns(), tip.header().origin_stamp_ns());
+  // Continuous with what the bridge held (T0 of cycle 500), within the switch test's scale.
+  EXPECT_LT((task_force(p.cmd_a) - last_t0).norm(), 0.05);
+}
+
+TEST(ControllerCycle, NonUniformTimeFallsBackToTheNominalPeriodAndCounts) {
+  ControllerCycle c("pid", 5, default_config());
+  Rig rig;
+  msg::TipState tip;
+  msg::Reference ref;
+  msg::MotorState motor;
+  msg::CableCmd cmd;
+  for (std::uint64_t k = 1; k <= 5; ++k) {
+    rig.inputs(k, tip, ref, motor);
+    if (k == 4) motor.t_s(motor.t_s() + 0.5);   // a jump beyond 0.1 s, then back (negative)
+    c.step(k, &tip, &ref, &motor, nullptr, cmd);
+    EXPECT_EQ(cmd.role(), msg::ROLE_SHADOW);   // no active_controller yet, not applied: shadow
+    EXPECT_EQ(cmd.update_status(), msg::UPDATE_OK);
+    rig.hold(k);
+  }
+  EXPECT_EQ(c.counters().dt_fallbacks_total, 2u);   // into cycle 4 and back out of it
+}
+
+}  // namespace
+}  // namespace cdcr::control::service_test

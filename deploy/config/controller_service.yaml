@@ -1,0 +1,11 @@
+# cdcr-controller (controller/service/): its own section. Every value is the code default; unknown
+# keys are an error. The service also reads `controllers:` (gains, same format as controllers.yaml,
+# passed to Controller::configure) and `model:` (model.yaml) from the same file when present.
+controller_service:
+  # Lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish
+  # UPDATE_INVALID_INPUT with the last tensions (docs/services.md, "the input rule"), s.
+  input_timeout_s: 0.05
+  status_period_s: 0.05   # cdcr/controller_status period, wall time, s
+  # Nominal control period: the dt of the first update after an activation, and of any cycle whose
+  # motor_state t_s step is outside (0, 0.1] s (counted), s.
+  period_s: 1.0e-3

@@ -1,0 +1,366 @@
+#include "estimator/service/imu_estimator.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
+
+#include "services/config.hpp"
+#include "services/wait_loop.hpp"
+
+namespace cdcr::estimation {
+namespace {
+
+constexpr double kGravity_mps2 = 9.81;   // as the EKF's prediction (estimator/tip_ekf.cpp)
+
+template <std::size_t N>
+Vec3 vec3(const std::array<double, N>& a) noexcept {
+  return Vec3(a[0], a[1], a[2]);
+}
+Vec4 vec4(const std::array<double, 4>& a) noexcept { return Vec4(a[0], a[1], a[2], a[3]); }
+void put(std::array<double, 3>& a, const Vec3& v) noexcept {
+  for (int i = 0; i < 3; ++i) a[i] = v(i);
+}
+
+ImuSample to_sample(const msg::ImuRaw& raw) noexcept {
+  ImuSample s;
+  s.t_s = raw.t_s();
+  s.counter = raw.counter();
+  s.specific_force_B_mps2 = vec3(raw.specific_force_B_mps2());
+  s.rate_of_turn_B_radps = vec3(raw.rate_of_turn_B_radps());
+  s.q_WB = Quat(raw.q_WB()[0], raw.q_WB()[1], raw.q_WB()[2], raw.q_WB()[3]);
+  return s;
+}
+
+}  // namespace
+
+ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
+  ImuEstimatorConfig c;
+  const dds::ConfigSection own(root, "imu_estimator", origin);
+  own.allow_only({"source", "truth_position_noise_m", "truth_velocity_noise_mps", "seed", "input_timeout_s"});
+  ImuEstimatorSettings& s = c.settings;
+  s.source = own.choice("source", "ekf", {"ekf", "ground_truth"}) == "ekf" ? ImuEstimatorSettings::Source::kEkf
+                                                                         : ImuEstimatorSettings::Source::kGroundTruth;
+  s.truth_position_noise_m = own.number("truth_position_noise_m", s.truth_position_noise_m, 0.0, 0.1);
+  s.truth_velocity_noise_mps = own.number("truth_velocity_noise_mps", s.truth_velocity_noise_mps, 0.0, 1.0);
+  s.seed = static_cast<std::uint64_t>(own.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+  s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
+  const auto section = [&](const char* name) { return root && root.IsMap() ? root[name] : YAML::Node(); };
+  try {
+    c.ekf = EkfParams::from_yaml(section("estimator"));
+    c.ekf.validate();
+    c.model = model::NominalParams::from_yaml(section("model"));
+    c.model.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(origin + ": " + e.what());
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(origin + ": " + e.what());
+  }
+  return c;
+}
+
+ImuEstimatorCore::ImuEstimatorCore(const ImuEstimatorConfig& config)
+    : config_(config), model_(config.model), ekf_(config.ekf, model_), rng_(config.settings.seed) {
+  ekf_.reset(rest_tip_m(), Vec3::Zero());
+}
+
+void ImuEstimatorCore::restart() noexcept {
+  ekf_.reset(rest_tip_m(), Vec3::Zero());
+  initialised_ = false;
+  have_last_imu_t_ = false;
+}
+
+void ImuEstimatorCore::initialise_from(const msg::MotorState& motor) noexcept {
+  initialised_ = true;
+  // A plant that starts straight at rest is where reset() put the filter. A (re)started estimator
+  // joining a running system is not: far from the rest tip, the first correction would be gated
+  // (and forced later), feeding the controllers a tip centimetres off. Start from the tip the cable
+  // lengths give through the nominal model instead (no ground truth involved).
+  const Vec4 lengths = vec4(motor.cable_length_m());
+  if (!lengths.allFinite()) return;
+  const Vec3 p = model_.tip_position(model_.configuration_from_cable_lengths(lengths));
+  if (!p.allFinite() || (p - rest_tip_m()).norm() <= 3.0 * config_.ekf.initial_position_sigma_m) return;
+  ekf_.reset(p, Vec3::Zero());
+  ++counters_.joined_running_total;
+}
+
+Vec3 ImuEstimatorCore::rest_tip_m() const noexcept {
+  return model_.tip_position(Vec3(0.0, 0.0, model_.params().rest_length_m));
+}
+
+void ImuEstimatorCore::compute_ekf(std::uint64_t cycle, const msg::ImuRaw* imu, const msg::MotorState* motor,
+                                   msg::TipState& out) noexcept {
+  std::uint32_t flags = 0;
+  Vec3 a_W = Vec3::Zero();   // no IMU sample: no measured acceleration to publish
+  if (imu != nullptr) {
+    const ImuSample sample = to_sample(*imu);
+    // dt from consecutive IMU times; the first sample has no interval behind it (tools/sim's sense()).
+    if (have_last_imu_t_) ekf_.predict(sample, sample.t_s - last_imu_t_s_);
+    have_last_imu_t_ = true;
+    last_imu_t_s_ = sample.t_s;
+    // What the IMU says the tip accelerates at: a_W = R_WB (f_B - b_a) + g_W, with the filter's bias.
+    const Quat q = sample.q_WB.norm() > 0.5 ? sample.q_WB.normalized() : Quat::Identity();
+    a_W = q * (sample.specific_force_B_mps2 - ekf_.accel_bias_mps2()) + Vec3(0.0, 0.0, -kGravity_mps2);
+    if (!a_W.allFinite()) a_W.setZero();
+  } else {
+    flags |= msg::TIP_IMU_STALE;
+    ++counters_.imu_stale_total;
+  }
+  if (motor != nullptr && !initialised_) initialise_from(*motor);
+  if (motor != nullptr) {
+    const CorrectionStatus c = ekf_.correct_cable_lengths(vec4(motor->cable_length_m()));
+    if (c != CorrectionStatus::kApplied) {
+      flags |= msg::TIP_REJECTED_UPDATE;
+      ++counters_.corrections_rejected_total;
+    }
+  } else {
+    flags |= msg::TIP_ENCODER_STALE;
+    ++counters_.encoder_stale_total;
+  }
+  const Vec3 p = ekf_.position_m(), v = ekf_.velocity_mps();
+  if (p.allFinite() && v.allFinite()) flags |= msg::TIP_VALID;
+  out.header().cycle(cycle);
+  out.header().origin_stamp_ns(imu != nullptr ? imu->header().stamp_ns()
+                                              : (motor != nullptr ? motor->header().origin_stamp_ns() : 0));
+  out.t_s(imu != nullptr ? imu->t_s() : (motor != nullptr ? motor->t_s() : last_.t_s()));
+  put(out.p_WT_m(), p);
+  put(out.v_WT_mps(), v);
+  put(out.a_WT_mps2(), a_W);
+  const StateCov& P = ekf_.covariance();
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) out.cov_pv()[r][c] = P(r, c);
+  out.status_flags(flags);
+  ++counters_.cycles_total;
+  last_ = out;
+}
+
+void ImuEstimatorCore::compute_truth(std::uint64_t cycle, const msg::GroundTruth* truth, const msg::MotorState* motor,
+                                     msg::TipState& out) noexcept {
+  const ImuEstimatorSettings& s = config_.settings;
+  std::uint32_t flags = 0;
+  if (truth != nullptr) {
+    for (int i = 0; i < 3; ++i) {
+      out.p_WT_m()[i] = truth->p_WT_m()[i] + s.truth_position_noise_m * unit_(rng_);
+      out.v_WT_mps()[i] = truth->v_WT_mps()[i] + s.truth_velocity_noise_mps * unit_(rng_);
+      out.a_WT_mps2()[i] = truth->a_WT_mps2()[i];
+    }
+    out.t_s(truth->t_s());
+    out.header().origin_stamp_ns(truth->header().stamp_ns());
+    for (auto& row : out.cov_pv()) row.fill(0.0);
+    for (int i = 0; i < 3; ++i) {
+      out.cov_pv()[i][i] = s.truth_position_noise_m * s.truth_position_noise_m;
+      out.cov_pv()[i + 3][i + 3] = s.truth_velocity_noise_mps * s.truth_velocity_noise_mps;
+    }
+  } else {
+    // Nothing to measure with: the last state again, marked.
+    const msg::TipState previous = last_;
+    out = previous;
+    if (motor != nullptr) out.t_s(motor->t_s());
+    out.header().origin_stamp_ns(motor != nullptr ? motor->header().origin_stamp_ns() : 0);
+    flags |= msg::TIP_IMU_STALE;
+    ++counters_.imu_stale_total;
+  }
+  if (motor == nullptr) {
+    flags |= msg::TIP_ENCODER_STALE;
+    ++counters_.encoder_stale_total;
+  }
+  if (truth != nullptr || (last_.status_flags() & msg::TIP_VALID) != 0) flags |= msg::TIP_VALID;
+  out.header().cycle(cycle);
+  out.status_flags(flags);
+  ++counters_.cycles_total;
+  last_ = out;
+}
+
+// ---- DDS service -------------------------------------------------------------------------------------
+
+struct ImuEstimatorService::Impl {
+  static constexpr int kPrimary = 0;   // imu_raw (ekf) or ground_truth
+  static constexpr int kMotor = 1;
+
+  ImuEstimatorConfig config;
+  dds::NodeOptions options;
+  bool truth_source;
+  ImuEstimatorCore core;
+  dds::Participant participant;
+  std::unique_ptr<dds::Reader<msg::ImuRaw>> imu_reader;
+  std::unique_ptr<dds::Reader<msg::GroundTruth>> truth_reader;
+  dds::Reader<msg::MotorState> motor_reader;
+  dds::Writer<msg::TipState> tip_writer;
+  dds::StepAcker acker;
+  dds::WaitLoop loop;   // after the readers it waits on
+
+  services::CycleJoin<2> join;
+  msg::ImuRaw imu_slot{}, imu_in{};
+  msg::GroundTruth truth_slot{}, truth_in{};
+  msg::MotorState motor_slot{}, motor_in{};
+  msg::TipState out{};
+  services::RateLimit late_log, stale_log, filter_log;
+  std::uint64_t joined_logged = 0;
+  bool published_any = false;
+  std::uint64_t last_cycle = 0;
+  std::array<std::atomic<std::uint64_t>, 5> published{};
+
+  Impl(const dds::NodeOptions& o, const ImuEstimatorConfig& c)
+      : config(c),
+        options(o),
+        truth_source(c.settings.source == ImuEstimatorSettings::Source::kGroundTruth),
+        core(c),
+        participant(dds::make_participant(o)),
+        motor_reader(participant, dds::topics::kMotorState),
+        tip_writer(participant, dds::topics::kTipState),
+        acker(participant, msg::SERVICE_ID_IMU_ESTIMATOR, o.clock) {
+    if (truth_source) {
+      truth_reader = std::make_unique<dds::Reader<msg::GroundTruth>>(participant, dds::topics::kGroundTruth);
+      loop.attach(*truth_reader);
+    } else {
+      imu_reader = std::make_unique<dds::Reader<msg::ImuRaw>>(participant, dds::topics::kImuRaw);
+      loop.attach(*imu_reader);
+    }
+    loop.attach(motor_reader);
+  }
+
+  bool inputs_matched() const noexcept {
+    const bool primary = truth_source ? truth_reader->matched_writers() > 0 : imu_reader->matched_writers() > 0;
+    return primary && motor_reader.matched_writers() > 0;
+  }
+
+  void emit() noexcept {
+    const std::uint64_t cycle = join.cycle();
+    if (published_any && cycle < last_cycle) {
+      spdlog::warn("cycle {} after cycle {}: the plant restarted; the filter starts over at the rest pose", cycle,
+                   last_cycle);
+      core.restart();
+    }
+    published_any = true;
+    last_cycle = cycle;
+    const bool has_primary = join.has(kPrimary), has_motor = join.has(kMotor);
+    const std::uint64_t skipped_before = core.ekf().skipped_count();
+    const std::uint64_t rejected_before = core.counters().corrections_rejected_total;
+    if (truth_source)
+      core.compute_truth(cycle, has_primary ? &truth_slot : nullptr, has_motor ? &motor_slot : nullptr, out);
+    else
+      core.compute_ekf(cycle, has_primary ? &imu_slot : nullptr, has_motor ? &motor_slot : nullptr, out);
+    join.clear();
+    if (core.counters().joined_running_total != joined_logged) {
+      joined_logged = core.counters().joined_running_total;
+      const Vec3 p = core.ekf().position_m();
+      spdlog::warn("cycle {}: started inside a running system: EKF initialised at the cable lengths' tip "
+                   "({:.2f}, {:.2f}, {:.2f}) cm, not the rest pose", cycle, 100 * p.x(), 100 * p.y(), 100 * p.z());
+    }
+    if (!(has_primary && has_motor)) {
+      std::uint64_t suppressed = 0;
+      if (stale_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("cycle {}: gave up waiting for {} ({} more such cycles not logged)", cycle,
+                     has_primary ? "cdcr/motor_state" : (truth_source ? "sim/ground_truth" : "rig/imu_raw"),
+                     suppressed);
+    }
+    if (core.ekf().skipped_count() != skipped_before || core.counters().corrections_rejected_total != rejected_before) {
+      std::uint64_t suppressed = 0;
+      if (filter_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("cycle {}: EKF input skipped or correction rejected ({} samples skipped: non-finite or "
+                     "dt <= 0; {} corrections gated, unreachable or invalid; last NIS {:.1f}; {} more not logged)",
+                     cycle, core.ekf().skipped_count(), core.counters().corrections_rejected_total,
+                     core.ekf().last_nis(), suppressed);
+    }
+    const dds::Result r = tip_writer.write_stamped(out);
+    if (r != dds::Result::kOk) spdlog::warn("cycle {}: tip_state write failed: {}", cycle, dds::to_string(r));
+    acker.ack(cycle);
+    const ImuEstimatorCounters& c = core.counters();
+    published[0] = c.cycles_total;
+    published[1] = c.imu_stale_total;
+    published[2] = c.encoder_stale_total;
+    published[3] = c.corrections_rejected_total;
+    published[4] = c.late_samples_total;
+  }
+
+  /// One input sample of `cycle` (already in its *_in buffer): the input rule.
+  void offer(int index, std::uint64_t cycle) noexcept {
+    switch (join.offer(cycle)) {
+      case services::CycleJoin<2>::Offer::kLate: {
+        ++core.counters().late_samples_total;
+        published[4] = core.counters().late_samples_total;
+        std::uint64_t suppressed = 0;
+        if (late_log.should_log(dds::monotonic_ns(), suppressed))
+          spdlog::warn("dropped a late input of cycle {} ({} more not logged)", cycle, suppressed);
+        return;
+      }
+      case services::CycleJoin<2>::Offer::kGiveUpFirst:
+        emit();
+        break;
+      case services::CycleJoin<2>::Offer::kStore:
+        break;
+    }
+    if (index == kMotor)
+      motor_slot = motor_in;
+    else if (truth_source)
+      truth_slot = truth_in;
+    else
+      imu_slot = imu_in;
+    join.store(index, cycle, dds::monotonic_ns());
+    if (join.complete()) emit();
+  }
+
+  void drain() noexcept {
+    for (;;) {
+      bool got_primary = false;
+      std::uint64_t primary_cycle = 0;
+      if (truth_source) {
+        got_primary = truth_reader->take(truth_in) == dds::Result::kOk;
+        primary_cycle = truth_in.header().cycle();
+      } else {
+        got_primary = imu_reader->take(imu_in) == dds::Result::kOk;
+        primary_cycle = imu_in.header().cycle();
+      }
+      const bool got_motor = motor_reader.take(motor_in) == dds::Result::kOk;
+      if (!got_primary && !got_motor) return;
+      // Older cycle first, so a sample taken together with its successor does not count as a give-up.
+      if (got_primary && got_motor && motor_in.header().cycle() < primary_cycle) {
+        offer(kMotor, motor_in.header().cycle());
+        offer(kPrimary, primary_cycle);
+      } else {
+        if (got_primary) offer(kPrimary, primary_cycle);
+        if (got_motor) offer(kMotor, motor_in.header().cycle());
+      }
+    }
+  }
+
+  int run() {
+    const std::uint64_t timeout_ns = static_cast<std::uint64_t>(config.settings.input_timeout_s * 1e9);
+    spdlog::info("running: source {}, domain {}, clock {}", truth_source ? "ground_truth" : "ekf",
+                 options.domain_id, dds::to_string(options.clock));
+    const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
+      acker.poll_hello(inputs_matched());
+      drain();
+      if (acker.lockstep() && join.timed_out(dds::monotonic_ns(), timeout_ns)) emit();
+      return true;
+    });
+    const ImuEstimatorCounters& c = core.counters();
+    spdlog::info("stopped: {} cycles, {} IMU-stale, {} encoder-stale, {} corrections rejected, {} late samples, "
+                 "{} starts inside a running system",
+                 c.cycles_total, c.imu_stale_total, c.encoder_stale_total, c.corrections_rejected_total,
+                 c.late_samples_total, c.joined_running_total);
+    return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
+  }
+};
+
+ImuEstimatorService::ImuEstimatorService(const dds::NodeOptions& options, const ImuEstimatorConfig& config)
+    : impl_(std::make_unique<Impl>(options, config)) {}
+ImuEstimatorService::~ImuEstimatorService() = default;
+int ImuEstimatorService::run() { return impl_->run(); }
+void ImuEstimatorService::request_stop() noexcept { impl_->loop.request_stop(); }
+dds::WaitLoop& ImuEstimatorService::loop() noexcept { return impl_->loop; }
+ImuEstimatorCounters ImuEstimatorService::counters() const noexcept {
+  ImuEstimatorCounters c;
+  c.cycles_total = impl_->published[0];
+  c.imu_stale_total = impl_->published[1];
+  c.encoder_stale_total = impl_->published[2];
+  c.corrections_rejected_total = impl_->published[3];
+  c.late_samples_total = impl_->published[4];
+  return c;
+}
+
+}  // namespace cdcr::estimation
