@@ -1,0 +1,917 @@
+#include "supervisor/service/supervisor_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
+
+#include "services/config.hpp"
+#include "services/node.hpp"
+
+namespace cdcr::supervisor {
+namespace {
+
+constexpr double kNsPerS = 1e9;
+
+double seconds_between(std::uint64_t earlier_ns, std::uint64_t later_ns) noexcept {
+  return later_ns > earlier_ns ? static_cast<double>(later_ns - earlier_ns) / kNsPerS : 0.0;
+}
+
+Vec3 to_vec(const std::array<double, 3>& a) noexcept { return {a[0], a[1], a[2]}; }
+std::array<double, 3> to_array(const Vec3& v) noexcept { return {v.x(), v.y(), v.z()}; }
+
+std::string_view topic_service_name(std::uint32_t id) noexcept {
+  switch (id) {
+    case msg::SERVICE_ID_PLANT: return "the plant";
+    case msg::SERVICE_ID_MOTOR_BRIDGE: return "the motor bridge";
+    case msg::SERVICE_ID_IMU_ESTIMATOR: return "the estimator";
+    default: return "a service";
+  }
+}
+
+std::string cm_text(const Vec3& p_m) {
+  return fmt::format("({:.2f}, {:.2f}, {:.2f}) cm", p_m.x() * kCmPerM, p_m.y() * kCmPerM, p_m.z() * kCmPerM);
+}
+
+}  // namespace
+
+SupervisorSettings SupervisorSettings::from_config(const YAML::Node& root, const std::string& origin) {
+  const dds::ConfigSection s(root, "supervisor", origin);
+  s.allow_only({"approach_ramp_s", "approach_hold_s", "switch_lead_cycles", "switch_min_lead_cycles",
+                "switch_reply_timeout_s", "status_period_s", "trajectory_duration_s", "default_active",
+                "default_standby", "controller_alive_s", "health", "fault", "workspace", "reachability_step_s"});
+  SupervisorSettings out;
+  out.approach_ramp_s = s.number("approach_ramp_s", out.approach_ramp_s, 0.0, 600.0);
+  out.approach_hold_s = s.number("approach_hold_s", out.approach_hold_s, 0.0, 600.0);
+  out.switch_lead_cycles = static_cast<std::uint64_t>(
+      s.integer("switch_lead_cycles", static_cast<long long>(out.switch_lead_cycles), 1, 1'000'000));
+  out.switch_min_lead_cycles = static_cast<std::uint64_t>(
+      s.integer("switch_min_lead_cycles", static_cast<long long>(out.switch_min_lead_cycles), 1, 1'000'000));
+  out.switch_reply_timeout_s = s.number("switch_reply_timeout_s", out.switch_reply_timeout_s, 0.01, 600.0);
+  out.status_period_s = s.number("status_period_s", out.status_period_s, 0.001, 10.0);
+  out.trajectory_duration_s = s.number("trajectory_duration_s", out.trajectory_duration_s, 0.001, 86400.0);
+  out.default_active = s.text("default_active", out.default_active);
+  out.default_standby = s.text("default_standby", out.default_standby);
+  out.controller_alive_s = s.number("controller_alive_s", out.controller_alive_s, 0.01, 60.0);
+  out.reachability_step_s = s.number("reachability_step_s", out.reachability_step_s, 1e-4, 1.0);
+
+  const dds::ConfigSection health(root["supervisor"] ? root["supervisor"] : YAML::Node(), "health",
+                                  origin + ": supervisor");
+  health.allow_only({"lost_after_s", "deadline_window_s"});
+  out.lost_after_s = health.number("lost_after_s", out.lost_after_s, 0.01, 60.0);
+  out.deadline_window_s = health.number("deadline_window_s", out.deadline_window_s, 0.01, 600.0);
+
+  const dds::ConfigSection fault(root["supervisor"] ? root["supervisor"] : YAML::Node(), "fault",
+                                 origin + ": supervisor");
+  fault.allow_only({"after_lost_s", "failsafe_s"});
+  out.fault_after_lost_s = fault.number("after_lost_s", out.fault_after_lost_s, 0.0, 600.0);
+  out.fault_failsafe_s = fault.number("failsafe_s", out.fault_failsafe_s, 0.0, 600.0);
+
+  const dds::ConfigSection ws(root["supervisor"] ? root["supervisor"] : YAML::Node(), "workspace",
+                              origin + ": supervisor");
+  ws.allow_only({"min_arc_length_m", "max_arc_length_m"});
+  out.min_arc_length_m = ws.number("min_arc_length_m", out.min_arc_length_m, 0.0, 10.0);
+  out.max_arc_length_m = ws.number("max_arc_length_m", out.max_arc_length_m, 0.0, 10.0);
+  if (!(out.max_arc_length_m > out.min_arc_length_m))
+    throw std::invalid_argument(fmt::format("{} = {} must be above workspace.min_arc_length_m = {}",
+                                            ws.where("max_arc_length_m"), out.max_arc_length_m,
+                                            out.min_arc_length_m));
+  if (!out.default_active.empty() && out.default_active == out.default_standby)
+    throw std::invalid_argument(fmt::format("{} = '{}' must differ from supervisor.default_active",
+                                            s.where("default_standby"), out.default_standby));
+  return out;
+}
+
+SupervisorCore::SupervisorCore(SupervisorSettings settings, const model::NominalParams& model)
+    : settings_(std::move(settings)), model_(model) {
+  if (!(settings_.max_arc_length_m > settings_.min_arc_length_m))
+    throw std::invalid_argument("supervisor.workspace.max_arc_length_m must be above min_arc_length_m");
+  plant_.id = msg::SERVICE_ID_PLANT;
+  bridge_.id = msg::SERVICE_ID_MOTOR_BRIDGE;
+  estimator_.id = msg::SERVICE_ID_IMU_ESTIMATOR;
+  auto_assign_ = settings_.default_active.empty();
+  // Named defaults are published at once: a launch file's choice must not depend on start order.
+  if (!settings_.default_active.empty()) active_id_ = dds::controller_id_of(settings_.default_active);
+  if (!settings_.default_standby.empty()) standby_id_ = dds::controller_id_of(settings_.default_standby);
+  decision_dirty_ = active_id_ != 0 || standby_id_ != 0;
+  set_event("started");
+}
+
+// ---- names --------------------------------------------------------------------------------------------
+
+std::string_view SupervisorCore::state_name(std::uint32_t state) noexcept {
+  switch (state) {
+    case msg::SYSTEM_IDLE: return "idle";
+    case msg::SYSTEM_RUNNING: return "running";
+    case msg::SYSTEM_HOLD: return "hold";
+    case msg::SYSTEM_FAULT: return "fault";
+    case msg::SYSTEM_ESTOP: return "estop";
+    default: return "unknown";
+  }
+}
+
+std::string_view SupervisorCore::segment_name(std::uint32_t segment) noexcept {
+  switch (segment) {
+    case msg::SEGMENT_NONE: return "none";
+    case msg::SEGMENT_APPROACH: return "approach";
+    case msg::SEGMENT_TRACK: return "track";
+    case msg::SEGMENT_HOLD: return "hold";
+    default: return "unknown";
+  }
+}
+
+std::string_view SupervisorCore::health_name(std::uint32_t health) noexcept {
+  switch (health) {
+    case msg::HEALTH_UNKNOWN: return "unknown";
+    case msg::HEALTH_OK: return "ok";
+    case msg::HEALTH_DEGRADED: return "degraded";
+    case msg::HEALTH_LOST: return "lost";
+    default: return "invalid";
+  }
+}
+
+std::string_view SupervisorCore::last_event() const noexcept { return dds::field_view(last_event_); }
+
+std::string_view SupervisorCore::controller_name(std::uint32_t id) const noexcept {
+  const ControllerEntry* c = find_controller(id);
+  return c ? dds::field_view(c->name) : std::string_view{};
+}
+
+std::string SupervisorCore::display_name(std::uint32_t id) const {
+  if (id == 0) return "none";
+  if (const std::string_view name = controller_name(id); !name.empty()) return std::string(name);
+  if (!settings_.default_active.empty() && id == dds::controller_id_of(settings_.default_active))
+    return settings_.default_active;
+  if (!settings_.default_standby.empty() && id == dds::controller_id_of(settings_.default_standby))
+    return settings_.default_standby;
+  return fmt::format("0x{:08x}", id);
+}
+
+void SupervisorCore::set_event(std::string_view text) noexcept { dds::copy_to_field(last_event_, text); }
+
+// ---- requests -----------------------------------------------------------------------------------------
+
+void SupervisorCore::queue_reply(const msg::SupervisorReply& reply) noexcept {
+  if (reply_count_ == kReplyQueue) {
+    // The node drains the queue after every request, so this means it stopped publishing.
+    ++replies_dropped_total_;
+    reply_head_ = (reply_head_ + 1) % kReplyQueue;
+    --reply_count_;
+    spdlog::warn("reply queue full: dropped the oldest reply ({} dropped so far)", replies_dropped_total_);
+  }
+  replies_[(reply_head_ + reply_count_) % kReplyQueue] = reply;
+  ++reply_count_;
+}
+
+bool SupervisorCore::take_reply(msg::SupervisorReply& out) noexcept {
+  if (reply_count_ == 0) return false;
+  out = replies_[reply_head_];
+  reply_head_ = (reply_head_ + 1) % kReplyQueue;
+  --reply_count_;
+  return true;
+}
+
+void SupervisorCore::reply(ClientEntry& client, std::uint32_t result, std::string_view message) noexcept {
+  msg::SupervisorReply& r = client.reply;
+  r = msg::SupervisorReply{};
+  r.client_id(client.client_id);
+  r.result(result);
+  r.request_id(client.request_id);
+  r.header().cycle(cycle_);
+  dds::copy_to_field(r.message(), message);
+  client.answered = true;
+  if (result != msg::RESULT_OK) ++rejected_requests_total_;
+  if (result == msg::RESULT_OK) spdlog::info("client {:08x} request {}: {}", client.client_id, client.request_id, message);
+  else spdlog::warn("client {:08x} request {} refused ({}): {}", client.client_id, client.request_id, result, message);
+  queue_reply(r);
+}
+
+void SupervisorCore::handle_request(const msg::SupervisorRequest& request, std::uint64_t now_ns) noexcept {
+  ClientEntry* client = nullptr;
+  for (ClientEntry& c : clients_)
+    if (c.client_id == request.client_id() && c.client_id != 0) client = &c;
+  if (client != nullptr) {
+    if (request.request_id() == client->request_id) {
+      // A client resends until it hears back (its first request may precede the reply's match):
+      // answer again, never execute twice.
+      if (client->answered) queue_reply(client->reply);
+      return;
+    }
+    if (request.request_id() < client->request_id) {
+      spdlog::debug("client {:08x}: stale request {} ignored (last {})", request.client_id(), request.request_id(),
+                    client->request_id);
+      return;
+    }
+  } else {
+    client = &clients_[next_client_slot_];
+    next_client_slot_ = (next_client_slot_ + 1) % kMaxClients;
+  }
+  client->client_id = request.client_id();
+  client->request_id = request.request_id();
+  client->answered = false;
+  ++requests_total_;
+  try {
+    handle_new_request(request, *client, now_ns);
+  } catch (const std::exception& e) {
+    reply(*client, msg::RESULT_FAILED, e.what());
+  }
+}
+
+void SupervisorCore::handle_new_request(const msg::SupervisorRequest& request, ClientEntry& client,
+                                        std::uint64_t now_ns) {
+  const auto& arg = request.argument();
+  if (std::find(arg.begin(), arg.end(), '\0') == arg.end()) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, "the request's argument is not NUL-terminated");
+    return;
+  }
+  const std::string_view argument = dds::field_view(arg);
+  switch (request.command()) {
+    case msg::COMMAND_STATUS: reply(client, msg::RESULT_OK, status_summary()); return;
+    case msg::COMMAND_SWITCH: request_switch(client, argument, request.at_trajectory_time_s(), now_ns); return;
+    case msg::COMMAND_RUN: {
+      const double d = request.duration_s();
+      request_run(client, argument, d > 0.0 ? d : settings_.trajectory_duration_s);
+      return;
+    }
+    case msg::COMMAND_HOLD: request_hold(client); return;
+    case msg::COMMAND_ESTOP: request_estop(client); return;
+    case msg::COMMAND_RESET: request_reset(client); return;
+    default:
+      reply(client, msg::RESULT_UNKNOWN_COMMAND, fmt::format("unknown command {}", request.command()));
+      return;
+  }
+}
+
+std::string SupervisorCore::status_summary() const {
+  std::string text = fmt::format("state {}, segment {}", state_name(state_), segment_name(segment_));
+  if (reference_id_ != 0) text += fmt::format(", trajectory {} at {:.3f} s", reference_id_, trajectory_time_s_);
+  text += fmt::format(", cycle {}, active {}, standby {}", cycle_, display_name(active_id_), display_name(standby_id_));
+  if (pending_.active)
+    text += fmt::format(", switch to {} at cycle {}", display_name(pending_.target_id), pending_.effective_cycle);
+  text += fmt::format("; last event: {}", last_event());
+  return text;
+}
+
+bool SupervisorCore::reachable(const Vec3& p_WT_m, Vec3& q) const noexcept {
+  if (!p_WT_m.allFinite()) return false;
+  if (!model_.configuration_from_tip(p_WT_m, q)) return false;
+  return q.z() >= settings_.min_arc_length_m && q.z() <= settings_.max_arc_length_m;
+}
+
+std::string SupervisorCore::check_reachable(const Trajectory& trajectory) const {
+  const double d = trajectory.duration_s();
+  // At most ~1e6 samples: a 10-minute file at 1 ms is 6e5 inverse kinematics, a few tens of ms.
+  const double step = std::max(settings_.reachability_step_s, d / 1e6);
+  const auto n = static_cast<std::uint64_t>(std::ceil(d / step));
+  Vec3 q;
+  for (std::uint64_t i = 0; i <= n; ++i) {
+    const double t = std::min(d, static_cast<double>(i) * step);
+    const ReferenceSample s = trajectory.sample(t);
+    if (!s.p_m.allFinite() || !s.v_mps.allFinite() || !s.a_mps2.allFinite())
+      return fmt::format("trajectory {} is not finite at t = {:.3f} s", trajectory.name(), t);
+    if (!reachable(s.p_m, q))
+      return fmt::format("trajectory {} leaves the workspace at t = {:.3f} s: {} (arc length within [{}, {}] m needed)",
+                         trajectory.name(), t, cm_text(s.p_m), settings_.min_arc_length_m, settings_.max_arc_length_m);
+  }
+  return {};
+}
+
+void SupervisorCore::request_run(ClientEntry& client, std::string_view argument, double duration_s) {
+  if (state_ == msg::SYSTEM_ESTOP || state_ == msg::SYSTEM_FAULT) {
+    reply(client, msg::RESULT_REJECTED, fmt::format("run refused in state {}: reset first", state_name(state_)));
+    return;
+  }
+  if (argument.empty()) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, "run needs a trajectory: circle, spiral or a CSV file");
+    return;
+  }
+  std::unique_ptr<Trajectory> track;
+  try {
+    track = make_trajectory(argument, duration_s);
+  } catch (const std::exception& e) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, e.what());
+    return;
+  }
+  if (std::string why = check_reachable(*track); !why.empty()) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, why);
+    return;
+  }
+  if (!have_tip_) {
+    reply(client, msg::RESULT_REJECTED, "no valid cdcr/tip_state from the estimator yet: cannot plan the approach");
+    return;
+  }
+  Vec3 q_from, q_to;
+  if (!reachable(tip_p_m_, q_from)) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT,
+          fmt::format("the tip at {} is outside the workspace: no approach from there", cm_text(tip_p_m_)));
+    return;
+  }
+  const Vec3 start_m = track->sample(0.0).p_m;
+  reachable(start_m, q_to);   // checked above with the whole trajectory
+  approach_ = make_configuration_blend(model_, q_from, q_to, settings_.approach_ramp_s, settings_.approach_hold_s);
+  track_ = std::move(track);
+  if (++last_trajectory_id_ == 0) ++last_trajectory_id_;
+  run_id_ = reference_id_ = last_trajectory_id_;
+  state_ = msg::SYSTEM_RUNNING;
+  segment_ = msg::SEGMENT_APPROACH;
+  run_started_ = false;
+  hold_frozen_ = false;
+  seen_applying_in_run_ = false;
+  in_failsafe_ = false;
+  trajectory_time_s_ = -approach_->duration_s();
+  const std::string text =
+      fmt::format("running {} as trajectory {}: approach {:.1f} s from {} to {}, then {:.3f} s tracked", track_->name(),
+                  run_id_, approach_->duration_s(), cm_text(tip_p_m_), cm_text(start_m), track_->duration_s());
+  set_event(fmt::format("run {} (trajectory {})", track_->name(), run_id_));
+  reply(client, msg::RESULT_OK, text);
+}
+
+void SupervisorCore::request_switch(ClientEntry& client, std::string_view name, double at_s, std::uint64_t now_ns) {
+  if (state_ == msg::SYSTEM_ESTOP) {
+    reply(client, msg::RESULT_REJECTED, "switch refused during an e-stop: reset first");
+    return;
+  }
+  if (pending_.active) {
+    reply(client, msg::RESULT_BUSY, fmt::format("a switch to {} at cycle {} is pending",
+                                                display_name(pending_.target_id), pending_.effective_cycle));
+    return;
+  }
+  if (name.empty()) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, "switch needs a controller name");
+    return;
+  }
+  const std::uint32_t id = dds::controller_id_of(name);
+  const ControllerEntry* c = find_controller(id);
+  if (c == nullptr || c->last_status_ns == 0) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, fmt::format("controller '{}' is unknown (no cdcr/controller_status from it)", name));
+    return;
+  }
+  if (!controller_alive(id, now_ns)) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT,
+          fmt::format("controller '{}' is not alive: no status for {:.1f} s (limit {:.1f} s)", name,
+                      seconds_between(c->last_status_ns, now_ns), settings_.controller_alive_s));
+    return;
+  }
+  if (id == active_id_) {
+    reply(client, msg::RESULT_OK, fmt::format("{} is already active", name));
+    return;
+  }
+  std::uint64_t effective = cycle_ + settings_.switch_lead_cycles;
+  if (at_s >= 0.0) {
+    if (state_ != msg::SYSTEM_RUNNING || !track_) {
+      reply(client, msg::RESULT_REJECTED,
+            fmt::format("--at-s needs a running trajectory (state {})", state_name(state_)));
+      return;
+    }
+    if (!(period_s_ > 0.0)) {
+      reply(client, msg::RESULT_REJECTED, "the control period is not known yet (fewer than two cycles seen)");
+      return;
+    }
+    if (at_s > track_->duration_s()) {
+      reply(client, msg::RESULT_INVALID_ARGUMENT,
+            fmt::format("--at-s {} is beyond the trajectory's end ({} s)", at_s, track_->duration_s()));
+      return;
+    }
+    // Trajectory time of the last cycle seen; before the run's first cycle, the next cycle starts
+    // the approach at -approach duration.
+    const double t_now = run_started_ ? cycle_t_s_ - track_start_s_ : -approach_->duration_s() - period_s_;
+    const double cycles = std::ceil((at_s - t_now) / period_s_ - 1e-9);
+    if (!(cycles >= static_cast<double>(settings_.switch_min_lead_cycles))) {
+      reply(client, msg::RESULT_INVALID_ARGUMENT,
+            fmt::format("trajectory time {} s is {:.0f} cycles ahead (now {:.3f} s), fewer than the minimum {}", at_s,
+                        cycles, t_now, settings_.switch_min_lead_cycles));
+      return;
+    }
+    effective = cycle_ + static_cast<std::uint64_t>(cycles);
+  }
+  const std::uint32_t previous = active_id_;
+  const std::uint32_t standby = previous != 0 ? previous : pick_standby(id, 0, now_ns);
+  set_decision(id, standby, effective);
+  pending_ = PendingSwitch{true, client.client_id, client.request_id, id, effective, 0.0, false};
+  set_event(fmt::format("switch from {} to {} planned at cycle {}", display_name(previous), name, effective));
+  spdlog::info("switch from {} to {} planned at cycle {} (now {})", display_name(previous), name, effective, cycle_);
+}
+
+void SupervisorCore::request_hold(ClientEntry& client) {
+  if (state_ == msg::SYSTEM_ESTOP || state_ == msg::SYSTEM_FAULT) {
+    reply(client, msg::RESULT_REJECTED, fmt::format("hold refused in state {}: reset first", state_name(state_)));
+    return;
+  }
+  if (state_ == msg::SYSTEM_HOLD) {
+    reply(client, msg::RESULT_OK, fmt::format("already holding at {}", cm_text(hold_p_m_)));
+    return;
+  }
+  if (state_ == msg::SYSTEM_RUNNING) {
+    hold_p_m_ = have_reference_p_ && run_started_ ? last_reference_p_m_ : tip_p_m_;
+  } else {  // idle: hold where the tip is, as a new reference
+    Vec3 q;
+    if (!have_tip_) {
+      reply(client, msg::RESULT_REJECTED, "no valid cdcr/tip_state from the estimator yet: nothing to hold");
+      return;
+    }
+    if (!reachable(tip_p_m_, q)) {
+      reply(client, msg::RESULT_INVALID_ARGUMENT, fmt::format("the tip at {} is outside the workspace", cm_text(tip_p_m_)));
+      return;
+    }
+    hold_p_m_ = tip_p_m_;
+    if (++last_trajectory_id_ == 0) ++last_trajectory_id_;
+    run_id_ = reference_id_ = last_trajectory_id_;
+    trajectory_time_s_ = 0.0;
+    seen_applying_in_run_ = false;
+    in_failsafe_ = false;
+  }
+  state_ = msg::SYSTEM_HOLD;
+  segment_ = msg::SEGMENT_HOLD;
+  hold_frozen_ = true;
+  set_event(fmt::format("hold at {} (cycle {})", cm_text(hold_p_m_), cycle_));
+  reply(client, msg::RESULT_OK, fmt::format("holding at {} (trajectory {})", cm_text(hold_p_m_), reference_id_));
+}
+
+void SupervisorCore::request_estop(ClientEntry& client) {
+  if (state_ == msg::SYSTEM_ESTOP) {
+    reply(client, msg::RESULT_OK, "already in e-stop");
+    return;
+  }
+  state_ = msg::SYSTEM_ESTOP;
+  ++estops_total_;
+  reference_id_ = 0;
+  segment_ = msg::SEGMENT_NONE;
+  if (have_reference_p_) hold_p_m_ = last_reference_p_m_;
+  fail_pending_switch("e-stop");
+  decision_dirty_ = true;   // the flag changes
+  set_event(fmt::format("e-stop at cycle {}", cycle_));
+  spdlog::warn("E-STOP at cycle {}", cycle_);
+  reply(client, msg::RESULT_OK, fmt::format("e-stop at cycle {}: zero torque until reset", cycle_));
+}
+
+void SupervisorCore::request_reset(ClientEntry& client) {
+  if (state_ == msg::SYSTEM_IDLE) {
+    reply(client, msg::RESULT_OK, "already idle");
+    return;
+  }
+  if (state_ != msg::SYSTEM_ESTOP && state_ != msg::SYSTEM_FAULT) {
+    reply(client, msg::RESULT_REJECTED,
+          fmt::format("reset only leaves fault or e-stop (state {}): use hold or estop", state_name(state_)));
+    return;
+  }
+  if (state_ == msg::SYSTEM_ESTOP) decision_dirty_ = true;
+  const std::string_view from = state_name(state_);
+  state_ = msg::SYSTEM_IDLE;
+  reference_id_ = 0;
+  segment_ = msg::SEGMENT_NONE;
+  trajectory_time_s_ = 0.0;
+  set_event(fmt::format("reset from {} at cycle {}", from, cycle_));
+  reply(client, msg::RESULT_OK, fmt::format("reset from {}: idle", from));
+}
+
+// ---- cycles -------------------------------------------------------------------------------------------
+
+bool SupervisorCore::trajectory_active() const noexcept {
+  return (state_ == msg::SYSTEM_RUNNING || state_ == msg::SYSTEM_HOLD) && reference_id_ != 0;
+}
+
+void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept {
+  const std::uint64_t k = sample.header().cycle();
+  const double t_s = sample.t_s();
+  if (have_cycle_ && k == cycle_ + 1 && t_s > cycle_t_s_) period_s_ = t_s - cycle_t_s_;
+  const bool first = !have_cycle_;
+  cycle_ = k;
+  cycle_t_s_ = t_s;
+  have_cycle_ = true;
+  bridge_.seen = true;
+  bridge_.last_seen_ns = now_ns;
+  last_motor_ns_ = now_ns;
+  bridge_commands_rejected_total_ = sample.commands_rejected_total();
+
+  if (first) {
+    bridge_fallbacks_seen_ = sample.fallbacks_total();
+    last_applied_id_ = sample.applied_controller_id();
+  } else {
+    check_fallback(sample, now_ns);
+  }
+  check_switch(sample);
+  check_failsafe(sample);
+  fill_reference(sample, out);
+}
+
+void SupervisorCore::check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept {
+  const std::uint32_t applied = sample.applied_controller_id();
+  const std::uint64_t fallbacks = sample.fallbacks_total();
+  bool event = fallbacks > bridge_fallbacks_seen_;
+  // Also without the counter (a bridge that does not count): the applied id moved from the active
+  // controller to the standby without a switch.
+  if (!event && applied != last_applied_id_ && last_applied_id_ == active_id_ && applied == standby_id_ &&
+      applied != 0 && active_id_ != standby_id_)
+    event = true;
+  bridge_fallbacks_seen_ = fallbacks;   // also when it dropped: the bridge restarted
+  const std::uint32_t previous_applied = last_applied_id_;
+  last_applied_id_ = applied;
+  if (!event) return;
+  const std::uint32_t to = applied != 0 ? applied : standby_id_;
+  record_fallback(active_id_ != 0 ? active_id_ : previous_applied, to, now_ns);
+}
+
+void SupervisorCore::record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept {
+  ++fallbacks_total_;
+  set_event(fmt::format("fallback from {} to {} at cycle {}", display_name(from_id), display_name(to_id), cycle_));
+  spdlog::warn("the motor bridge fell back from {} to {} at cycle {} (fallback {})", display_name(from_id),
+               display_name(to_id), cycle_, fallbacks_total_);
+  if (pending_.active && pending_.target_id != to_id) fail_pending_switch("the bridge fell back to the standby");
+  if (to_id == 0 || to_id == active_id_) return;
+  // Standby: another live controller, else the one that fell silent if its status is still fresh
+  // (a wall-clock hiccup, not a death: the bridge only falls back to a standby whose command of the
+  // cycle is there, and the upkeep in update_health drops it once it is LOST).
+  std::uint32_t standby = pick_standby(to_id, from_id, now_ns);
+  if (standby == 0) standby = pick_standby(to_id, 0, now_ns);
+  set_decision(to_id, standby, cycle_);
+  if (standby == 0) spdlog::warn("no live controller left as standby after the fallback to {}", display_name(to_id));
+}
+
+void SupervisorCore::check_switch(const msg::MotorState& sample) noexcept {
+  if (!pending_.active) return;
+  const std::uint64_t k = sample.header().cycle();
+  const std::uint32_t mode = sample.bridge_mode();
+  const bool applied = sample.applied_controller_id() == pending_.target_id;
+  // A bridge that applies no controller (idle at pretension, e-stop) has nothing to hand over: the
+  // decision is in effect from the effective cycle on.
+  const bool nothing_applied = k >= pending_.effective_cycle &&
+                               (mode == msg::BRIDGE_FAILSAFE_PRETENSION || mode == msg::BRIDGE_ESTOP) &&
+                               sample.applied_controller_id() == 0;
+  if (applied || nothing_applied) {
+    ++switches_total_;
+    const std::string name = display_name(pending_.target_id);
+    const std::string text =
+        applied ? fmt::format("switched to {} at cycle {} (effective cycle {})", name, k, pending_.effective_cycle)
+                : fmt::format("{} active from cycle {} (the bridge applies no controller now)", name,
+                              pending_.effective_cycle);
+    set_event(applied ? fmt::format("switch to {} at cycle {}", name, k)
+                      : fmt::format("switch to {} from cycle {}", name, pending_.effective_cycle));
+    pending_.active = false;
+    for (ClientEntry& c : clients_)
+      if (c.client_id == pending_.client_id && c.request_id == pending_.request_id) {
+        reply(c, msg::RESULT_OK, text);
+        return;
+      }
+    ClientEntry orphan{pending_.client_id, pending_.request_id, false, {}};
+    reply(orphan, msg::RESULT_OK, text);
+    return;
+  }
+  if (k >= pending_.effective_cycle && !pending_.deadline_set) {
+    pending_.deadline_set = true;
+    pending_.fail_at_t_s = sample.t_s() + settings_.switch_reply_timeout_s;
+  }
+  if (pending_.deadline_set && sample.t_s() >= pending_.fail_at_t_s - 1e-9)
+    fail_pending_switch(fmt::format("the bridge still applies {} {:.1f} s after the effective cycle {} (the decision "
+                                    "stays; switch back if needed)",
+                                    display_name(sample.applied_controller_id()), settings_.switch_reply_timeout_s,
+                                    pending_.effective_cycle));
+}
+
+void SupervisorCore::fail_pending_switch(std::string_view why) noexcept {
+  if (!pending_.active) return;
+  pending_.active = false;
+  const std::string text = fmt::format("switch to {} failed: {}", display_name(pending_.target_id), why);
+  set_event(text);
+  for (ClientEntry& c : clients_)
+    if (c.client_id == pending_.client_id && c.request_id == pending_.request_id) {
+      reply(c, msg::RESULT_FAILED, text);
+      return;
+    }
+  ClientEntry orphan{pending_.client_id, pending_.request_id, false, {}};
+  reply(orphan, msg::RESULT_FAILED, text);
+}
+
+void SupervisorCore::check_failsafe(const msg::MotorState& sample) noexcept {
+  if (!trajectory_active()) {
+    in_failsafe_ = false;
+    return;
+  }
+  const std::uint32_t mode = sample.bridge_mode();
+  if (mode == msg::BRIDGE_APPLYING) {
+    seen_applying_in_run_ = true;
+    in_failsafe_ = false;
+    return;
+  }
+  // Before the first applied command of a run the bridge is legitimately in failsafe (pretension or
+  // ramping from the previous run); an e-stop of the bridge is not a controller failure.
+  if (!seen_applying_in_run_ || mode == msg::BRIDGE_ESTOP) return;
+  if (!in_failsafe_) {
+    in_failsafe_ = true;
+    failsafe_since_t_s_ = sample.t_s();
+    ++failsafe_entries_total_;
+    // Rate-limited (plant time): in wall mode on a loaded host the bridge may enter a short hold often.
+    if (failsafe_entries_total_ == 1 || sample.t_s() - last_failsafe_log_t_s_ >= 1.0) {
+      last_failsafe_log_t_s_ = sample.t_s();
+      spdlog::warn("the motor bridge is in failsafe (mode {}) at cycle {} while running ({} times so far)", mode,
+                   cycle_, failsafe_entries_total_);
+    }
+    return;
+  }
+  // (1e-9: plant times are sums of periods; 0.5 s after the first failsafe cycle is that cycle + 500.)
+  if (sample.t_s() - failsafe_since_t_s_ >= settings_.fault_failsafe_s - 1e-9)
+    enter_fault(fmt::format("bridge in failsafe for {:.2f} s: no live controller", sample.t_s() - failsafe_since_t_s_));
+}
+
+void SupervisorCore::enter_fault(std::string_view why) noexcept {
+  if (state_ == msg::SYSTEM_FAULT || state_ == msg::SYSTEM_ESTOP) return;
+  state_ = msg::SYSTEM_FAULT;
+  ++faults_total_;
+  reference_id_ = 0;
+  segment_ = msg::SEGMENT_NONE;
+  if (have_reference_p_) hold_p_m_ = last_reference_p_m_;
+  fail_pending_switch("fault");
+  set_event(fmt::format("fault at cycle {}: {}", cycle_, why));
+  spdlog::error("FAULT at cycle {}: {} (reference trajectory_id 0: the bridge's failsafe holds; `reset` to leave)",
+                cycle_, why);
+}
+
+void SupervisorCore::fill_reference(const msg::MotorState& sample, msg::Reference& out) noexcept {
+  const double t_s = sample.t_s();
+  ReferenceSample s;
+  switch (state_) {
+    case msg::SYSTEM_RUNNING: {
+      if (!run_started_) {
+        run_started_ = true;
+        track_start_s_ = t_s + approach_->duration_s();
+      }
+      const double tt = t_s - track_start_s_;
+      trajectory_time_s_ = tt;
+      // The same tolerance as the switch planning, so a switch at --at-s T and the segment agree.
+      const double tol = 1e-9 * std::max(1.0, std::abs(t_s));
+      if (tt < -tol) {
+        s = approach_->sample(tt + approach_->duration_s());
+        segment_ = msg::SEGMENT_APPROACH;
+      } else if (tt <= track_->duration_s() + tol) {
+        s = track_->sample(std::clamp(tt, 0.0, track_->duration_s()));
+        segment_ = msg::SEGMENT_TRACK;
+      } else {
+        state_ = msg::SYSTEM_HOLD;
+        segment_ = msg::SEGMENT_HOLD;
+        hold_frozen_ = false;
+        hold_p_m_ = track_->sample(track_->duration_s()).p_m;
+        s.p_m = hold_p_m_;
+        set_event(fmt::format("trajectory {} ended at cycle {}: holding its end", reference_id_, cycle_));
+        spdlog::info("trajectory {} ended at cycle {}: holding its end point {}", reference_id_, cycle_,
+                     cm_text(hold_p_m_));
+      }
+      break;
+    }
+    case msg::SYSTEM_HOLD:
+      s.p_m = hold_p_m_;
+      segment_ = msg::SEGMENT_HOLD;
+      if (!hold_frozen_ && run_started_) trajectory_time_s_ = t_s - track_start_s_;
+      break;
+    default:  // idle, fault, e-stop: no reference (controllers must not command on it)
+      s.p_m = have_reference_p_ ? last_reference_p_m_ : tip_p_m_;
+      segment_ = msg::SEGMENT_NONE;
+      reference_id_ = 0;
+      if (state_ == msg::SYSTEM_IDLE) trajectory_time_s_ = 0.0;
+      break;
+  }
+  out.header().cycle(sample.header().cycle());
+  out.header().origin_stamp_ns(sample.header().origin_stamp_ns());
+  out.t_s(trajectory_time_s_);
+  out.p_WT_m(to_array(s.p_m));
+  out.v_WT_mps(to_array(s.v_mps));
+  out.a_WT_mps2(to_array(s.a_mps2));
+  out.trajectory_id(reference_id_);
+  out.segment(segment_);
+  last_reference_p_m_ = s.p_m;
+  have_reference_p_ = true;
+}
+
+// ---- other inputs -------------------------------------------------------------------------------------
+
+void SupervisorCore::on_tip_state(const msg::TipState& sample, std::uint64_t now_ns) noexcept {
+  estimator_.seen = true;
+  estimator_.last_seen_ns = now_ns;
+  last_tip_ns_ = now_ns;
+  const Vec3 p = to_vec(sample.p_WT_m());
+  if ((sample.status_flags() & msg::TIP_VALID) != 0 && p.allFinite()) {
+    have_tip_ = true;
+    tip_p_m_ = p;
+  }
+}
+
+void SupervisorCore::on_ground_truth(std::uint64_t now_ns) noexcept {
+  plant_has_ground_truth_ = true;
+  plant_.seen = true;
+  plant_.last_seen_ns = now_ns;
+}
+
+SupervisorCore::ControllerEntry* SupervisorCore::find_controller(std::uint32_t id) noexcept {
+  if (id == 0) return nullptr;
+  for (ControllerEntry& c : controllers_)
+    if (c.id == id) return &c;
+  return nullptr;
+}
+
+const SupervisorCore::ControllerEntry* SupervisorCore::find_controller(std::uint32_t id) const noexcept {
+  return const_cast<SupervisorCore*>(this)->find_controller(id);
+}
+
+SupervisorCore::ControllerEntry* SupervisorCore::controller_slot(std::uint32_t id, std::uint64_t /*now_ns*/) noexcept {
+  if (id == 0) return nullptr;
+  if (ControllerEntry* c = find_controller(id)) return c;
+  for (ControllerEntry& c : controllers_)
+    if (c.id == 0) {
+      c = ControllerEntry{};
+      c.id = id;
+      return &c;
+    }
+  if (++controllers_dropped_total_ == 1 || controllers_dropped_total_ % 1000 == 0)
+    spdlog::warn("more than {} controllers: samples of {:08x} ignored ({} so far)", kMaxControllers, id,
+                 controllers_dropped_total_);
+  return nullptr;
+}
+
+void SupervisorCore::on_controller_status(const msg::ControllerStatus& sample, std::uint64_t now_ns) noexcept {
+  ControllerEntry* c = controller_slot(sample.controller_id(), now_ns);
+  if (c == nullptr) return;
+  const bool is_new = c->last_status_ns == 0;
+  c->name = sample.name();
+  c->name.back() = '\0';   // a name that is not NUL-terminated is cut, not read past
+  c->lifecycle = sample.lifecycle();
+  c->role = sample.role();
+  c->invalid_inputs_total = sample.invalid_inputs_total();
+  c->last_status_ns = now_ns;
+  if (is_new) spdlog::info("controller {} ({:08x}) seen", dds::field_view(c->name), c->id);
+}
+
+void SupervisorCore::on_cable_cmd(const msg::CableCmd& sample, std::uint64_t now_ns) noexcept {
+  ControllerEntry* c = controller_slot(sample.controller_id(), now_ns);
+  if (c == nullptr) return;
+  const std::uint64_t k = sample.header().cycle();
+  if (c->last_cmd_cycle != 0 && k > c->last_cmd_cycle + 1) {
+    c->gaps_total += k - c->last_cmd_cycle - 1;
+    c->last_gap_ns = now_ns;
+  }
+  c->last_cmd_cycle = k;
+  c->last_cmd_ns = now_ns;
+}
+
+bool SupervisorCore::controller_alive(std::uint32_t id, std::uint64_t now_ns) const noexcept {
+  const ControllerEntry* c = find_controller(id);
+  return c != nullptr && c->last_status_ns != 0 &&
+         seconds_between(c->last_status_ns, now_ns) <= settings_.controller_alive_s;
+}
+
+std::uint32_t SupervisorCore::pick_standby(std::uint32_t exclude_a, std::uint32_t exclude_b,
+                                           std::uint64_t now_ns) const noexcept {
+  for (const ControllerEntry& c : controllers_)
+    if (c.id != 0 && c.id != exclude_a && c.id != exclude_b && c.health != msg::HEALTH_LOST &&
+        controller_alive(c.id, now_ns))
+      return c.id;
+  return 0;
+}
+
+void SupervisorCore::set_decision(std::uint32_t active, std::uint32_t standby, std::uint64_t effective_cycle) noexcept {
+  if (standby == active) standby = 0;
+  if (active == active_id_ && standby == standby_id_ && effective_cycle == effective_cycle_) return;
+  active_id_ = active;
+  standby_id_ = standby;
+  effective_cycle_ = effective_cycle;
+  decision_dirty_ = true;
+  spdlog::info("active controller {} (standby {}) from cycle {}", display_name(active), display_name(standby),
+               effective_cycle);
+}
+
+bool SupervisorCore::take_active_controller(msg::ActiveController& out) noexcept {
+  if (!decision_dirty_) return false;
+  decision_dirty_ = false;
+  out = msg::ActiveController{};
+  out.header().cycle(cycle_);
+  out.active_id(active_id_);
+  out.standby_id(standby_id_);
+  out.effective_cycle(effective_cycle_);
+  out.flags(state_ == msg::SYSTEM_ESTOP ? msg::ACTIVE_ESTOP : 0u);
+  return true;
+}
+
+// ---- health -------------------------------------------------------------------------------------------
+
+void SupervisorCore::update_topic_service(TopicService& s, const TopicLiveness& in, std::uint64_t now_ns) noexcept {
+  if (in.deadline_missed_total > s.misses_total) s.last_miss_ns = now_ns;
+  s.misses_total = in.deadline_missed_total;
+  s.losses_total = in.losses_total;
+  const bool lost = (s.seen && seconds_between(s.last_seen_ns, now_ns) > settings_.lost_after_s) ||
+                    (in.not_alive > 0 && in.alive == 0) || (s.seen && !in.matched);
+  if (lost) {
+    if (s.health != msg::HEALTH_LOST)
+      spdlog::warn("{} lost (last sample {:.2f} s ago, writers alive {}, not alive {})", topic_service_name(s.id),
+                   seconds_between(s.last_seen_ns, now_ns), in.alive, in.not_alive);
+    s.health = msg::HEALTH_LOST;
+    if (s.lost_since_ns == 0) s.lost_since_ns = now_ns;
+    return;
+  }
+  if (s.health == msg::HEALTH_LOST) spdlog::info("{} is back", topic_service_name(s.id));
+  s.lost_since_ns = 0;
+  if (!s.seen) s.health = msg::HEALTH_UNKNOWN;
+  else if (deadline_misses_degrade_ && s.last_miss_ns != 0 &&
+           seconds_between(s.last_miss_ns, now_ns) < settings_.deadline_window_s)
+    s.health = msg::HEALTH_DEGRADED;
+  else s.health = msg::HEALTH_OK;
+}
+
+void SupervisorCore::update_health(const HealthInputs& inputs, std::uint64_t now_ns) noexcept {
+  update_topic_service(bridge_, inputs.motor_state, now_ns);
+  update_topic_service(estimator_, inputs.tip_state, now_ns);
+  if (plant_has_ground_truth_ || inputs.ground_truth.matched) {
+    update_topic_service(plant_, inputs.ground_truth, now_ns);
+  } else {
+    // On the rig there is no ground truth: the drives are alive when the bridge relays them.
+    const std::uint32_t id = plant_.id;
+    plant_ = bridge_;
+    plant_.id = id;
+  }
+
+  for (ControllerEntry& c : controllers_) {
+    if (c.id == 0) continue;
+    const std::uint64_t last = std::max(c.last_status_ns, c.last_cmd_ns);
+    if (seconds_between(last, now_ns) > settings_.lost_after_s) {
+      if (c.health != msg::HEALTH_LOST) {
+        ++c.losses_total;
+        spdlog::warn("controller {} lost: nothing for {:.2f} s", display_name(c.id), seconds_between(last, now_ns));
+      }
+      c.health = msg::HEALTH_LOST;
+    } else if ((c.last_gap_ns != 0 && seconds_between(c.last_gap_ns, now_ns) < settings_.deadline_window_s) ||
+               c.lifecycle == msg::LIFECYCLE_ERROR) {
+      c.health = msg::HEALTH_DEGRADED;
+    } else {
+      c.health = msg::HEALTH_OK;
+    }
+  }
+
+  if (!pending_.active && state_ != msg::SYSTEM_ESTOP) {
+    if (auto_assign_ && active_id_ == 0) {
+      if (const std::uint32_t id = pick_standby(standby_id_, 0, now_ns); id != 0) {
+        set_decision(id, standby_id_, 0);
+        set_event(fmt::format("{} active (first controller seen)", display_name(id)));
+      }
+    }
+    if (active_id_ != 0) {
+      const ControllerEntry* standby = find_controller(standby_id_);
+      const bool standby_lost = standby != nullptr && standby->health == msg::HEALTH_LOST;
+      if (standby_id_ == 0 || standby_lost) {
+        const std::uint32_t candidate = pick_standby(active_id_, standby_id_, now_ns);
+        if (candidate != 0 || standby_lost) set_decision(active_id_, candidate, effective_cycle_);
+      }
+    }
+  }
+
+  if (trajectory_active()) {
+    for (const TopicService* s : {&bridge_, &estimator_}) {
+      if (s->lost_since_ns != 0 && seconds_between(s->lost_since_ns, now_ns) >= settings_.fault_after_lost_s) {
+        enter_fault(fmt::format("the {} is lost for {:.1f} s", s == &bridge_ ? "motor bridge" : "estimator",
+                                seconds_between(s->lost_since_ns, now_ns)));
+        break;
+      }
+    }
+  }
+}
+
+void SupervisorCore::fill_status(msg::SystemStatus& out) const noexcept {
+  out.header().cycle(cycle_);
+  out.state(state_);
+  std::uint32_t n = 0;
+  auto put = [&](std::uint32_t id, std::uint32_t health, std::uint64_t misses, std::uint64_t losses, std::uint64_t seen) {
+    if (n >= msg::MAX_SERVICES) return;
+    msg::ServiceHealth& h = out.services()[n++];
+    h.service_id(id);
+    h.health(health);
+    h.deadline_misses_total(misses);
+    h.liveliness_losses_total(losses);
+    h.last_seen_ns(seen);
+  };
+  for (const TopicService* s : {&plant_, &bridge_, &estimator_})
+    put(s->id, s->health, s->misses_total, s->losses_total, s->last_seen_ns);
+  std::uint64_t inputs_rejected = 0;
+  for (const ControllerEntry& c : controllers_) {
+    if (c.id == 0) continue;
+    put(c.id, c.health, c.gaps_total, c.losses_total, std::max(c.last_status_ns, c.last_cmd_ns));
+    inputs_rejected += c.invalid_inputs_total;
+  }
+  for (std::uint32_t i = n; i < msg::MAX_SERVICES; ++i) out.services()[i] = msg::ServiceHealth{};
+  out.service_count(n);
+  out.active_controller_id(active_id_);
+  out.standby_controller_id(standby_id_);
+  out.trajectory_id(reference_id_);
+  out.faults_total(faults_total_);
+  out.estops_total(estops_total_);
+  out.switches_total(switches_total_);
+  out.requests_total(requests_total_);
+  out.segment(segment_);
+  out.cycle(cycle_);
+  out.trajectory_time_s(trajectory_time_s_);
+  out.fallbacks_total(fallbacks_total_);
+  out.rejected_requests_total(rejected_requests_total_);
+  out.bridge_commands_rejected_total(bridge_commands_rejected_total_);
+  out.controller_inputs_rejected_total(inputs_rejected);
+  out.last_event(last_event_);
+}
+
+}  // namespace cdcr::supervisor

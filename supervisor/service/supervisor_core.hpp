@@ -1,0 +1,287 @@
+#pragma once
+/// @file
+/// The supervisor's logic without DDS: the state machine (idle, running, hold, fault, e-stop), the
+/// trajectory sequencing (approach -> track -> hold), the switch planning and its confirmation, the
+/// fallback record and the health table. The DDS node (supervisor_node.hpp) feeds it samples and
+/// publishes what it produces; tests drive it directly.
+///
+/// Decisions this class implements (docs/services.md, "Supervisor", and the notes below):
+/// - Trajectory time (Reference.t_s, SystemStatus.trajectory_time_s) is the time along the tracked
+///   trajectory: negative during the approach (it reaches 0 where SEGMENT_TRACK starts), beyond the
+///   duration while holding the end point, frozen by a `hold` command, 0 when idle.
+/// - FAULT: the motor bridge or the estimator LOST (liveliness or silence) for `fault_after_lost_s`
+///   while a trajectory is active, or the bridge in failsafe for `fault_failsafe_s` of plant time
+///   after it had been applying (the active controller died and no standby took over). In FAULT the
+///   reference keeps the last position with trajectory_id 0: controllers stop commanding and the
+///   bridge's failsafe holds, then ramps to pretension. Only `reset` leaves FAULT (to IDLE).
+/// - E-stop: active_controller carries ACTIVE_ESTOP, reference trajectory_id 0; only `reset` leaves.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "idl/cdcr_msgs.h"
+#include "model/nominal_model.hpp"
+#include "supervisor/trajectory.hpp"
+
+namespace YAML { class Node; }
+
+namespace cdcr::supervisor {
+
+/// The `supervisor:` section (deploy/config/supervisor.yaml documents every key).
+struct SupervisorSettings {
+  double approach_ramp_s = 4.0;            ///< minimum-jerk blend to the trajectory's start ...
+  double approach_hold_s = 2.0;            ///< ... then a hold there (the offline study's warm-up)
+  std::uint64_t switch_lead_cycles = 50;   ///< `switch` without --at-s takes effect this many cycles ahead
+  std::uint64_t switch_min_lead_cycles = 2;  ///< --at-s closer than this is refused
+  double switch_reply_timeout_s = 2.0;     ///< plant time after the effective cycle before RESULT_FAILED
+  double status_period_s = 0.1;            ///< cdcr/system_status period (wall)
+  double trajectory_duration_s = 5.0;      ///< circle/spiral duration when the request names none
+  std::string default_active;              ///< "" : the first controller seen
+  std::string default_standby;             ///< "" : the second controller seen
+  double controller_alive_s = 1.0;         ///< a controller without status this long cannot be switched to
+  double lost_after_s = 1.0;               ///< health.lost_after_s: nothing received this long -> LOST
+  double deadline_window_s = 1.0;          ///< health.deadline_window_s: a miss within it -> DEGRADED
+  double fault_after_lost_s = 5.0;         ///< bridge or estimator LOST this long while running -> FAULT
+  double fault_failsafe_s = 0.5;           ///< bridge failsafe this long (plant time) while running -> FAULT
+  double min_arc_length_m = 0.15;          ///< workspace: reachable tips have a nominal arc length ...
+  double max_arc_length_m = 0.305;         ///< ... within these bounds (cables only shorten the backbone)
+  double reachability_step_s = 0.001;      ///< trajectories are checked at this time step
+
+  /// From the `supervisor:` section of `root` (missing keys keep the defaults). Throws
+  /// std::invalid_argument naming "origin: supervisor.key", the value and the limit.
+  static SupervisorSettings from_config(const YAML::Node& root, const std::string& origin);
+};
+
+/// What the DDS node knows about one single-writer input topic (Reader status polls).
+struct TopicLiveness {
+  bool matched = false;                    ///< a writer is matched
+  std::int32_t alive = 0;
+  std::int32_t not_alive = 0;
+  std::uint64_t losses_total = 0;
+  std::uint64_t deadline_missed_total = 0;
+};
+struct HealthInputs {
+  TopicLiveness motor_state;               ///< the motor bridge
+  TopicLiveness tip_state;                 ///< the estimator
+  TopicLiveness ground_truth;              ///< the plant (simulation); else the plant is judged by motor_state
+};
+
+/// The supervisor's state machine and bookkeeping. Not copyable or movable (trajectories refer to
+/// the model it owns). Sample handlers are real-time safe (noexcept, no allocation) except
+/// handle_request(), which may build a trajectory.
+class SupervisorCore {
+ public:
+  static constexpr std::size_t kMaxControllers = msg::MAX_SERVICES - 3;   // plant, bridge, estimator first
+  static constexpr std::size_t kMaxClients = 32;
+  static constexpr std::size_t kReplyQueue = 32;
+
+  /// Throws std::invalid_argument for an inconsistent setting.
+  SupervisorCore(SupervisorSettings settings, const model::NominalParams& model);
+  SupervisorCore(const SupervisorCore&) = delete;
+  SupervisorCore& operator=(const SupervisorCore&) = delete;
+
+  // ---- inputs (now_ns: the supervisor's monotonic clock) ----------------------------------------
+  /// One control cycle: fills `out` (cdcr/reference of the same cycle), confirms switches, records
+  /// fallbacks, detects the failsafe fault.
+  void on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept;
+  void on_tip_state(const msg::TipState& sample, std::uint64_t now_ns) noexcept;
+  void on_controller_status(const msg::ControllerStatus& sample, std::uint64_t now_ns) noexcept;
+  void on_cable_cmd(const msg::CableCmd& sample, std::uint64_t now_ns) noexcept;
+  void on_ground_truth(std::uint64_t now_ns) noexcept;
+  /// A client request; the reply (if any yet) goes to the reply queue. Never throws: a failure is a
+  /// reply. May allocate (trajectory construction).
+  void handle_request(const msg::SupervisorRequest& request, std::uint64_t now_ns) noexcept;
+  /// Health table, standby upkeep and the lost-service fault. Call at least every status period.
+  void update_health(const HealthInputs& inputs, std::uint64_t now_ns) noexcept;
+
+  /// In lockstep simulated time runs at whatever pace the host allows, so the DDS deadlines (wall
+  /// time) are missed without anything being wrong: the node turns their DEGRADED off there (they
+  /// are still counted). Skipped cable_cmd cycles still degrade a controller.
+  void set_deadline_misses_degrade(bool degrade) noexcept { deadline_misses_degrade_ = degrade; }
+
+  // ---- outputs ------------------------------------------------------------------------------------
+  /// The active_controller decision when it changed since the last call (then true).
+  bool take_active_controller(msg::ActiveController& out) noexcept;
+  /// The oldest queued reply (then true).
+  bool take_reply(msg::SupervisorReply& out) noexcept;
+  /// Everything but the header's stamp and seq.
+  void fill_status(msg::SystemStatus& out) const noexcept;
+
+  // ---- introspection ------------------------------------------------------------------------------
+  std::uint32_t state() const noexcept { return state_; }
+  std::uint32_t segment() const noexcept { return segment_; }
+  std::uint32_t trajectory_id() const noexcept { return reference_id_; }
+  std::uint32_t active_id() const noexcept { return active_id_; }
+  std::uint32_t standby_id() const noexcept { return standby_id_; }
+  std::uint64_t effective_cycle() const noexcept { return effective_cycle_; }
+  std::uint64_t cycle() const noexcept { return cycle_; }
+  double trajectory_time_s() const noexcept { return trajectory_time_s_; }
+  std::uint64_t fallbacks_total() const noexcept { return fallbacks_total_; }
+  std::uint64_t faults_total() const noexcept { return faults_total_; }
+  std::uint64_t switches_total() const noexcept { return switches_total_; }
+  std::string_view last_event() const noexcept;
+  /// The name a controller reported, or "" if unknown.
+  std::string_view controller_name(std::uint32_t id) const noexcept;
+  /// A name for logs and messages: the reported name, or the id in hex.
+  std::string display_name(std::uint32_t id) const;
+  bool switch_pending() const noexcept { return pending_.active; }
+  std::uint64_t pending_switch_cycle() const noexcept { return pending_.effective_cycle; }
+  const SupervisorSettings& settings() const noexcept { return settings_; }
+  const model::NominalModel& model() const noexcept { return model_; }
+  static std::string_view state_name(std::uint32_t state) noexcept;
+  static std::string_view segment_name(std::uint32_t segment) noexcept;
+  static std::string_view health_name(std::uint32_t health) noexcept;
+
+ private:
+  struct ControllerEntry {
+    std::uint32_t id = 0;                  // 0: free slot
+    std::array<char, 32> name{};
+    std::uint32_t lifecycle = 0;
+    std::uint32_t role = 0;
+    std::uint64_t last_status_ns = 0;
+    std::uint64_t last_cmd_ns = 0;
+    std::uint64_t last_cmd_cycle = 0;
+    std::uint64_t gaps_total = 0;          // cable_cmd cycles skipped (the controller's deadline misses)
+    std::uint64_t last_gap_ns = 0;
+    std::uint64_t invalid_inputs_total = 0;
+    std::uint64_t losses_total = 0;
+    std::uint32_t health = msg::HEALTH_UNKNOWN;
+  };
+  struct TopicService {
+    std::uint32_t id = 0;
+    bool seen = false;
+    std::uint64_t last_seen_ns = 0;
+    std::uint64_t misses_total = 0;
+    std::uint64_t last_miss_ns = 0;
+    std::uint64_t losses_total = 0;
+    std::uint64_t lost_since_ns = 0;       // 0: not lost
+    std::uint32_t health = msg::HEALTH_UNKNOWN;
+  };
+  struct ClientEntry {
+    std::uint32_t client_id = 0;
+    std::uint64_t request_id = 0;
+    bool answered = false;
+    msg::SupervisorReply reply;
+  };
+  struct PendingSwitch {
+    bool active = false;
+    std::uint32_t client_id = 0;
+    std::uint64_t request_id = 0;
+    std::uint32_t target_id = 0;
+    std::uint64_t effective_cycle = 0;
+    double fail_at_t_s = 0.0;              // plant time; set when the effective cycle is reached
+    bool deadline_set = false;
+  };
+
+  // requests
+  void handle_new_request(const msg::SupervisorRequest& request, ClientEntry& client, std::uint64_t now_ns);
+  void reply(ClientEntry& client, std::uint32_t result, std::string_view message) noexcept;
+  void request_run(ClientEntry& client, std::string_view argument, double duration_s);
+  void request_switch(ClientEntry& client, std::string_view name, double at_s, std::uint64_t now_ns);
+  void request_hold(ClientEntry& client);
+  void request_estop(ClientEntry& client);
+  void request_reset(ClientEntry& client);
+  std::string status_summary() const;
+  /// Empty when every sample of `trajectory` is reachable; else what is not.
+  std::string check_reachable(const Trajectory& trajectory) const;
+  bool reachable(const Vec3& p_WT_m, Vec3& q) const noexcept;
+
+  // cycles
+  void fill_reference(const msg::MotorState& sample, msg::Reference& out) noexcept;
+  void check_switch(const msg::MotorState& sample) noexcept;
+  void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
+  void check_failsafe(const msg::MotorState& sample) noexcept;
+  void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
+  void enter_fault(std::string_view why) noexcept;
+  void fail_pending_switch(std::string_view why) noexcept;
+  bool trajectory_active() const noexcept;
+
+  // controllers
+  ControllerEntry* find_controller(std::uint32_t id) noexcept;
+  const ControllerEntry* find_controller(std::uint32_t id) const noexcept;
+  ControllerEntry* controller_slot(std::uint32_t id, std::uint64_t now_ns) noexcept;
+  bool controller_alive(std::uint32_t id, std::uint64_t now_ns) const noexcept;
+  std::uint32_t pick_standby(std::uint32_t exclude_a, std::uint32_t exclude_b, std::uint64_t now_ns) const noexcept;
+  void set_decision(std::uint32_t active, std::uint32_t standby, std::uint64_t effective_cycle) noexcept;
+  void update_topic_service(TopicService& service, const TopicLiveness& in, std::uint64_t now_ns) noexcept;
+
+  void set_event(std::string_view text) noexcept;
+  void queue_reply(const msg::SupervisorReply& reply) noexcept;
+
+  SupervisorSettings settings_;
+  model::NominalModel model_;
+
+  std::uint32_t state_ = msg::SYSTEM_IDLE;
+  std::uint32_t segment_ = msg::SEGMENT_NONE;
+  std::uint32_t reference_id_ = 0;         // trajectory_id of the published reference
+  std::uint32_t run_id_ = 0;               // id of the current run (kept through FAULT for the record)
+  std::uint32_t last_trajectory_id_ = 0;   // ids are never reused
+  std::unique_ptr<Trajectory> approach_;
+  std::unique_ptr<Trajectory> track_;
+  bool run_started_ = false;               // the first cycle of the run fixed track_start_s_
+  double track_start_s_ = 0.0;             // plant time where SEGMENT_TRACK starts
+  bool hold_frozen_ = false;               // a `hold` command froze the trajectory time
+  double trajectory_time_s_ = 0.0;
+  Vec3 hold_p_m_ = Vec3::Zero();
+  Vec3 last_reference_p_m_ = Vec3::Zero();
+  bool have_reference_p_ = false;
+
+  // cycles
+  std::uint64_t cycle_ = 0;
+  double cycle_t_s_ = 0.0;
+  double period_s_ = 0.0;                  // plant period from consecutive motor_state cycles
+  bool have_cycle_ = false;
+  std::uint64_t last_motor_ns_ = 0;
+  std::uint32_t last_applied_id_ = 0;
+  std::uint64_t bridge_fallbacks_seen_ = 0;
+  std::uint64_t bridge_commands_rejected_total_ = 0;
+  bool seen_applying_in_run_ = false;
+  bool in_failsafe_ = false;
+  double failsafe_since_t_s_ = 0.0;
+  std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
+  double last_failsafe_log_t_s_ = 0.0;
+
+  // tip
+  bool have_tip_ = false;
+  Vec3 tip_p_m_ = Vec3::Zero();
+  std::uint64_t last_tip_ns_ = 0;
+
+  // decision
+  std::uint32_t active_id_ = 0;
+  std::uint32_t standby_id_ = 0;
+  std::uint64_t effective_cycle_ = 0;
+  bool decision_dirty_ = false;
+  bool auto_assign_ = true;                // no default_active: first seen controllers are assigned
+  PendingSwitch pending_;
+
+  // controllers and services
+  std::array<ControllerEntry, kMaxControllers> controllers_{};
+  std::uint64_t controllers_dropped_total_ = 0;
+  TopicService plant_;
+  TopicService bridge_;
+  TopicService estimator_;
+  bool plant_has_ground_truth_ = false;
+  bool deadline_misses_degrade_ = true;
+
+  // clients
+  std::array<ClientEntry, kMaxClients> clients_{};
+  std::size_t next_client_slot_ = 0;
+  std::array<msg::SupervisorReply, kReplyQueue> replies_{};
+  std::size_t reply_head_ = 0;
+  std::size_t reply_count_ = 0;
+  std::uint64_t replies_dropped_total_ = 0;
+
+  // counters
+  std::uint64_t faults_total_ = 0;
+  std::uint64_t estops_total_ = 0;
+  std::uint64_t switches_total_ = 0;
+  std::uint64_t requests_total_ = 0;
+  std::uint64_t rejected_requests_total_ = 0;
+  std::uint64_t fallbacks_total_ = 0;
+  std::array<char, 128> last_event_{};
+};
+
+}  // namespace cdcr::supervisor

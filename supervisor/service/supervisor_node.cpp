@@ -1,0 +1,139 @@
+#include "supervisor/service/supervisor_node.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
+
+#include "services/config.hpp"
+#include "services/stop_signals.hpp"
+
+namespace cdcr::supervisor {
+namespace {
+
+// Health is judged from counters and stamps; every 20 ms is far finer than its 1 s horizons and
+// keeps the 1 kHz path light.
+constexpr std::uint64_t kHealthPeriodNs = 20'000'000;
+// The wait timeout bounds how late a status or a loss is noticed when no sample arrives.
+constexpr auto kWaitTimeout = std::chrono::milliseconds(10);
+
+template <class T>
+TopicLiveness liveness_of(dds::Reader<T>& reader) noexcept {
+  const dds::LivelinessCounts l = reader.liveliness();
+  return {reader.matched_writers() > 0, l.alive, l.not_alive, l.losses_total, reader.deadline_missed_total()};
+}
+
+}  // namespace
+
+SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSettings settings,
+                               const model::NominalParams& model, dds::ClockMode clock)
+    : core_(std::move(settings), model),
+      motor_state_(participant, dds::topics::kMotorState),
+      tip_state_(participant, dds::topics::kTipState),
+      cable_cmd_(participant, dds::topics::kCableCmd),
+      controller_status_(participant, dds::topics::kControllerStatus),
+      requests_(participant, dds::topics::kSupervisorRequest),
+      ground_truth_(participant, dds::topics::kGroundTruth),
+      reference_(participant, dds::topics::kReference),
+      active_controller_(participant, dds::topics::kActiveController),
+      system_status_(participant, dds::topics::kSystemStatus),
+      replies_(participant, dds::topics::kSupervisorReply),
+      acker_(participant, msg::SERVICE_ID_SUPERVISOR, clock),
+      status_period_ns_(static_cast<std::uint64_t>(std::llround(core_.settings().status_period_s * 1e9))) {
+  core_.set_deadline_misses_degrade(clock == dds::ClockMode::kWall);
+  loop_.attach(motor_state_);
+  loop_.attach(tip_state_);
+  loop_.attach(cable_cmd_);
+  loop_.attach(controller_status_);
+  loop_.attach(requests_);
+  loop_.attach(ground_truth_);
+  spdlog::info("supervisor on domain {} ({} clock): status every {} s, switch lead {} cycles, approach {} + {} s",
+               participant.domain_id(), dds::to_string(clock), core_.settings().status_period_s,
+               core_.settings().switch_lead_cycles, core_.settings().approach_ramp_s, core_.settings().approach_hold_s);
+  publish_outputs();   // a named default decision goes out at once (latched)
+}
+
+SupervisorNode::~SupervisorNode() = default;
+
+void SupervisorNode::count_write(dds::Result result, const char* topic) noexcept {
+  if (result == dds::Result::kOk) return;
+  ++write_failures_total_;
+  const std::uint64_t now = dds::monotonic_ns();
+  if (now - last_write_failure_log_ns_ > 1'000'000'000ull) {
+    last_write_failure_log_ns_ = now;
+    spdlog::warn("write on {} failed: {} ({} write failures so far)", topic, dds::to_string(result),
+                 write_failures_total_);
+  }
+}
+
+void SupervisorNode::publish_outputs() noexcept {
+  while (core_.take_reply(reply_sample_)) count_write(replies_.write_stamped(reply_sample_), "cdcr/supervisor_reply");
+  if (core_.take_active_controller(active_sample_))
+    count_write(active_controller_.write_stamped(active_sample_), "cdcr/active_controller");
+}
+
+void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
+  while (controller_status_.take(controller_status_sample_) == dds::Result::kOk)
+    core_.on_controller_status(controller_status_sample_, now_ns);
+  while (cable_cmd_.take(cable_cmd_sample_) == dds::Result::kOk) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
+  if (tip_state_.take_latest(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
+  if (ground_truth_.take_latest(ground_truth_sample_) == dds::Result::kOk) core_.on_ground_truth(now_ns);
+  while (requests_.take(request_sample_) == dds::Result::kOk) {
+    core_.handle_request(request_sample_, now_ns);
+    publish_outputs();
+    next_status_ns_ = 0;   // a client's next look at the status sees the request's effect
+  }
+  // Every cycle in order (KEEP_LAST 1: in lockstep there is one; in wall mode an older one may have
+  // been overwritten, which the cycle numbers show).
+  while (motor_state_.take(motor_state_sample_) == dds::Result::kOk) {
+    core_.on_motor_state(motor_state_sample_, now_ns, reference_sample_);
+    count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
+    publish_outputs();
+    acker_.ack(motor_state_sample_.header().cycle());
+  }
+  acker_.poll_hello(motor_state_.matched_writers() > 0);
+
+  if (now_ns >= next_health_ns_) {
+    next_health_ns_ = now_ns + kHealthPeriodNs;
+    const HealthInputs inputs{liveness_of(motor_state_), liveness_of(tip_state_), liveness_of(ground_truth_)};
+    core_.update_health(inputs, now_ns);
+    publish_outputs();
+  }
+  if (now_ns >= next_status_ns_) {
+    next_status_ns_ = now_ns + status_period_ns_;
+    core_.fill_status(status_sample_);
+    count_write(system_status_.write_stamped(status_sample_), "cdcr/system_status");
+  }
+}
+
+bool SupervisorNode::run() {
+  const dds::Wake end = loop_.run(kWaitTimeout, [this](dds::Wake) {
+    poll(dds::monotonic_ns());
+    return true;
+  });
+  return end != dds::Wake::kError;
+}
+
+int serve(const dds::NodeOptions& options, const std::string& active, const std::string& standby) {
+  const YAML::Node root = dds::load_config_file(options.config_file);
+  const std::string origin = options.config_file.empty() ? "defaults" : options.config_file;
+  SupervisorSettings settings = SupervisorSettings::from_config(root, origin);
+  if (!active.empty()) settings.default_active = active;
+  if (!standby.empty()) settings.default_standby = standby;
+  if (!settings.default_active.empty() && settings.default_active == settings.default_standby)
+    throw std::invalid_argument("--standby " + settings.default_standby + " must differ from the active controller");
+  const model::NominalParams model = model::NominalParams::from_yaml(root["model"]);
+  const dds::Participant participant = dds::make_participant(options);
+  SupervisorNode node(participant, settings, model, options.clock);
+  dds::StopOnSignals stop(node.loop());
+  if (!node.run()) {
+    spdlog::error("the wait set failed: stopping");
+    return dds::exit_code::kRuntimeError;
+  }
+  spdlog::info("stopped (signal {})", stop.last_signal());
+  return dds::exit_code::kOk;
+}
+
+}  // namespace cdcr::supervisor

@@ -1,0 +1,84 @@
+#pragma once
+/// @file
+/// `cdcr-supervisor serve`: the SupervisorCore behind DDS. One thread: a WaitLoop on every input
+/// reader; each cdcr/motor_state(k) is answered at once with cdcr/reference(k) and, in lockstep, the
+/// step acknowledgement; replies, the active_controller decision (latched, on change) and
+/// cdcr/system_status (latched, every status_period_s) follow.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "model/nominal_model.hpp"
+#include "services/node.hpp"
+#include "services/topics.hpp"
+#include "services/wait_loop.hpp"
+#include "supervisor/service/supervisor_core.hpp"
+
+namespace cdcr::supervisor {
+
+class SupervisorNode {
+ public:
+  /// Creates the endpoints (not real-time safe; throws as Writer/Reader and SupervisorCore do).
+  SupervisorNode(const dds::Participant& participant, SupervisorSettings settings,
+                 const model::NominalParams& model, dds::ClockMode clock);
+  ~SupervisorNode();
+  SupervisorNode(const SupervisorNode&) = delete;
+  SupervisorNode& operator=(const SupervisorNode&) = delete;
+
+  /// Serves until request_stop() (or a signal through StopOnSignals on loop()). Returns false if the
+  /// WaitSet failed.
+  bool run();
+  /// Thread-safe.
+  void request_stop() noexcept { loop_.request_stop(); }
+  dds::WaitLoop& loop() noexcept { return loop_; }
+  /// The logic; read it from the serving thread only (or after run() returned).
+  const SupervisorCore& core() const noexcept { return core_; }
+
+  /// One pass over every reader and timer (what run() does after each wake). Real-time path except
+  /// for requests (see SupervisorCore::handle_request).
+  void poll(std::uint64_t now_ns) noexcept;
+
+ private:
+  void publish_outputs() noexcept;
+  void count_write(dds::Result result, const char* topic) noexcept;
+
+  SupervisorCore core_;
+  dds::Reader<msg::MotorState> motor_state_;
+  dds::Reader<msg::TipState> tip_state_;
+  dds::Reader<msg::CableCmd> cable_cmd_;
+  dds::Reader<msg::ControllerStatus> controller_status_;
+  dds::Reader<msg::SupervisorRequest> requests_;
+  dds::Reader<msg::GroundTruth> ground_truth_;
+  dds::Writer<msg::Reference> reference_;
+  dds::Writer<msg::ActiveController> active_controller_;
+  dds::Writer<msg::SystemStatus> system_status_;
+  dds::Writer<msg::SupervisorReply> replies_;
+  dds::StepAcker acker_;
+  dds::WaitLoop loop_;   // after the readers it waits on
+
+  // Preallocated samples: the loop never allocates to receive or publish.
+  msg::MotorState motor_state_sample_;
+  msg::TipState tip_state_sample_;
+  msg::CableCmd cable_cmd_sample_;
+  msg::ControllerStatus controller_status_sample_;
+  msg::SupervisorRequest request_sample_;
+  msg::GroundTruth ground_truth_sample_;
+  msg::Reference reference_sample_;
+  msg::ActiveController active_sample_;
+  msg::SystemStatus status_sample_;
+  msg::SupervisorReply reply_sample_;
+
+  std::uint64_t status_period_ns_;
+  std::uint64_t next_status_ns_ = 0;
+  std::uint64_t next_health_ns_ = 0;
+  std::uint64_t write_failures_total_ = 0;
+  std::uint64_t last_write_failure_log_ns_ = 0;
+};
+
+/// `serve`: configuration, participant, node, signals; returns an exit code (throws
+/// std::invalid_argument for a bad configuration, which run_guarded maps to kUsage).
+/// `active` / `standby`: controller names that override the configuration's defaults ("" keeps them).
+int serve(const dds::NodeOptions& options, const std::string& active = {}, const std::string& standby = {});
+
+}  // namespace cdcr::supervisor

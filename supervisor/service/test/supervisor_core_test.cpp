@@ -1,0 +1,542 @@
+// SupervisorCore without DDS: run sequencing, e-stop/reset, switch planning and confirmation,
+// refused requests, fallback record, faults, settings.
+#include "supervisor/service/supervisor_core.hpp"
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "services/node.hpp"
+
+namespace cdcr::supervisor {
+namespace {
+
+constexpr std::uint64_t kMsNs = 1'000'000;
+
+Vec3 vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+
+SupervisorSettings short_settings() {
+  SupervisorSettings s;
+  s.approach_ramp_s = 0.3;
+  s.approach_hold_s = 0.1;
+  s.trajectory_duration_s = 1.0;
+  return s;
+}
+
+/// Plays the bridge (motor_state per cycle), the estimator and the controllers' status.
+struct Harness {
+  explicit Harness(SupervisorSettings s = short_settings()) : core(std::move(s), model::NominalParams{}) {
+    ms.bridge_mode(msg::BRIDGE_FAILSAFE_PRETENSION);
+  }
+
+  void tip(const Vec3& p) {
+    msg::TipState t;
+    t.p_WT_m({p.x(), p.y(), p.z()});
+    t.status_flags(msg::TIP_VALID);
+    core.on_tip_state(t, now_ns);
+  }
+  std::uint32_t add_controller(const std::string& name) {
+    names.push_back(name);
+    status(name);
+    return dds::controller_id_of(name);
+  }
+  void status(const std::string& name) {
+    msg::ControllerStatus st;
+    st.controller_id(dds::controller_id_of(name));
+    dds::copy_to_field(st.name(), name);
+    core.on_controller_status(st, now_ns);
+  }
+  HealthInputs all_alive() const {
+    const TopicLiveness ok{true, 1, 0, 0, 0};
+    return {ok, ok, ok};
+  }
+  /// One cycle: motor_state(k) at t = k * dt, the estimator and the controllers alive.
+  const msg::Reference& step() {
+    ++k;
+    now_ns += kMsNs;
+    ms.header().cycle(k);
+    ms.t_s(static_cast<double>(k) * dt_s);
+    if (k % 100 == 0)
+      for (const std::string& n : names) status(n);
+    if (k % 20 == 0) {
+      msg::TipState t;
+      t.status_flags(msg::TIP_VALID);
+      t.p_WT_m(ref.p_WT_m());
+      core.on_tip_state(t, now_ns);
+      core.on_ground_truth(now_ns);
+      core.update_health(all_alive(), now_ns);
+    }
+    core.on_motor_state(ms, now_ns, ref);
+    return ref;
+  }
+  msg::SupervisorReply request(std::uint32_t command, const std::string& argument = "", double at_s = -1.0) {
+    msg::SupervisorRequest r;
+    r.client_id(77);
+    r.request_id(++request_id);
+    r.command(command);
+    // As the client: a time means "effective at" for a switch and "duration" for a run.
+    r.at_trajectory_time_s(command == msg::COMMAND_SWITCH ? at_s : -1.0);
+    r.duration_s(command == msg::COMMAND_RUN ? at_s : -1.0);
+    dds::copy_to_field(r.argument(), argument);
+    core.handle_request(r, now_ns);
+    return take_reply();
+  }
+  msg::SupervisorReply take_reply() {
+    msg::SupervisorReply reply;
+    reply.result(9999);   // "no reply"
+    core.take_reply(reply);
+    return reply;
+  }
+  std::string text(const msg::SupervisorReply& r) const { return std::string(dds::field_view(r.message())); }
+
+  SupervisorCore core;
+  msg::MotorState ms;
+  msg::Reference ref;
+  std::vector<std::string> names;
+  std::uint64_t now_ns = 10'000 * kMsNs;
+  std::uint64_t k = 0;
+  double dt_s = 0.001;
+  std::uint64_t request_id = 0;
+};
+
+std::filesystem::path write_file(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(SupervisorCore, RunApproachesTracksThenHoldsTheEnd) {
+  Harness h;
+  const Vec3 tip0(0.0, 0.0, 0.30);
+  h.tip(tip0);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(h.step().trajectory_id(), 0u);
+  const auto reply = h.request(msg::COMMAND_RUN, "circle");
+  ASSERT_EQ(reply.result(), msg::RESULT_OK) << h.text(reply);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+
+  const auto circle = make_circle(1.0);
+  const double approach_s = 0.4;
+  const std::uint64_t first = h.k + 1;
+  std::uint32_t id = 0;
+  std::uint64_t first_track = 0, first_hold = 0;
+  for (int i = 0; i < 1600; ++i) {
+    const msg::Reference& r = h.step();
+    EXPECT_EQ(r.header().cycle(), h.k);
+    if (i == 0) {
+      id = r.trajectory_id();
+      EXPECT_NE(id, 0u);
+      // The approach starts where the tip is.
+      EXPECT_LT((vec(r.p_WT_m()) - tip0).norm(), 1e-9);
+      EXPECT_NEAR(r.t_s(), -approach_s, 1e-12);
+    }
+    EXPECT_EQ(r.trajectory_id(), id);
+    if (r.segment() == msg::SEGMENT_TRACK && first_track == 0) {
+      first_track = h.k;
+      EXPECT_LT((vec(r.p_WT_m()) - circle->sample(0.0).p_m).norm(), 1e-9);
+    }
+    if (r.segment() == msg::SEGMENT_HOLD && first_hold == 0) first_hold = h.k;
+    if (r.segment() == msg::SEGMENT_APPROACH) {
+      EXPECT_LT(r.t_s(), 0.0);
+    }
+    if (r.segment() == msg::SEGMENT_TRACK) {
+      EXPECT_LT((vec(r.p_WT_m()) - circle->sample(r.t_s()).p_m).norm(), 1e-12);
+      EXPECT_LT((vec(r.v_WT_mps()) - circle->sample(r.t_s()).v_mps).norm(), 1e-12);
+    }
+  }
+  // Approach: cycles first .. first + 399 (t = -0.4 .. -0.001); track from t = 0 to the end (1 s).
+  EXPECT_EQ(first_track, first + static_cast<std::uint64_t>(std::llround(approach_s / h.dt_s)));
+  EXPECT_EQ(first_hold, first_track + static_cast<std::uint64_t>(std::llround(1.0 / h.dt_s)) + 1);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_HOLD);
+  EXPECT_EQ(h.ref.segment(), msg::SEGMENT_HOLD);
+  EXPECT_LT((vec(h.ref.p_WT_m()) - circle->sample(1.0).p_m).norm(), 1e-12);
+  EXPECT_EQ(vec(h.ref.v_WT_mps()).norm(), 0.0);
+
+  // A second run gets a new trajectory id, from the current tip.
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "spiral", 2.0).result(), msg::RESULT_OK);
+  EXPECT_NE(h.step().trajectory_id(), id);
+  EXPECT_EQ(h.ref.segment(), msg::SEGMENT_APPROACH);
+}
+
+TEST(SupervisorCore, EstopUntilResetThenIdle) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  msg::ActiveController ac;
+  ASSERT_TRUE(h.core.take_active_controller(ac));   // first controller seen becomes active
+  EXPECT_EQ(ac.active_id(), a);
+  EXPECT_EQ(ac.flags(), 0u);
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  EXPECT_NE(h.step().trajectory_id(), 0u);
+
+  ASSERT_EQ(h.request(msg::COMMAND_ESTOP).result(), msg::RESULT_OK);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP);
+  ASSERT_TRUE(h.core.take_active_controller(ac));
+  EXPECT_EQ(ac.flags() & msg::ACTIVE_ESTOP, msg::ACTIVE_ESTOP);
+  EXPECT_EQ(ac.active_id(), a);
+  EXPECT_EQ(h.step().trajectory_id(), 0u);
+  EXPECT_EQ(h.ref.segment(), msg::SEGMENT_NONE);
+  // Nothing but reset leaves it.
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_REJECTED);
+  EXPECT_EQ(h.request(msg::COMMAND_HOLD).result(), msg::RESULT_REJECTED);
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "a").result(), msg::RESULT_REJECTED);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP);
+  ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  ASSERT_TRUE(h.core.take_active_controller(ac));
+  EXPECT_EQ(ac.flags(), 0u);
+  EXPECT_EQ(h.step().trajectory_id(), 0u);
+  msg::SystemStatus st;
+  h.core.fill_status(st);
+  EXPECT_EQ(st.estops_total(), 1u);
+  // Reset while running is refused (it would silently drop the trajectory).
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  EXPECT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_REJECTED);
+}
+
+TEST(SupervisorCore, SwitchAtTrajectoryTimeTakesEffectAtTheExactCycle) {
+  for (const double at_s : {0.25, 0.0, 0.7777}) {
+    Harness h;
+    const std::uint32_t a = h.add_controller("a");
+    const std::uint32_t b = h.add_controller("b");
+    h.tip({0, 0, 0.3});
+    for (int i = 0; i < 40; ++i) h.step();
+    ASSERT_EQ(h.core.active_id(), a);
+    ASSERT_EQ(h.core.standby_id(), b);
+    msg::ActiveController ac;
+    h.core.take_active_controller(ac);
+    h.ms.applied_controller_id(a);
+    h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+    ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+    for (int i = 0; i < 123; ++i) h.step();   // inside the approach
+
+    auto reply = h.request(msg::COMMAND_SWITCH, "b", at_s);
+    EXPECT_EQ(reply.result(), 9999u) << "no reply before the bridge applies b: " << h.text(reply);
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.active_id(), b);
+    EXPECT_EQ(ac.standby_id(), a);
+    const std::uint64_t e = ac.effective_cycle();
+
+    // The cycle where the reference first reaches at_s, found by stepping.
+    std::uint64_t reached = 0;
+    while (reached == 0) {
+      h.ms.applied_controller_id(h.k + 1 >= e ? b : a);   // the bridge hands over at E
+      if (h.step().t_s() >= at_s - 1e-9) reached = h.k;
+      if (h.k == e) {
+        reply = h.take_reply();
+        EXPECT_EQ(reply.result(), msg::RESULT_OK) << h.text(reply);
+        EXPECT_NE(h.text(reply).find(std::to_string(e)), std::string::npos) << h.text(reply);
+      }
+      ASSERT_LT(h.k, 10'000u);
+    }
+    EXPECT_EQ(reached, e) << "at_s " << at_s;
+    EXPECT_EQ(h.core.switches_total(), 1u);
+    EXPECT_EQ(h.core.fallbacks_total(), 0u) << "a switch is no fallback";
+  }
+}
+
+TEST(SupervisorCore, SwitchRefusalsNoOpAndTimeout) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  h.add_controller("b");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.core.active_id(), a);
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "nobody").result(), msg::RESULT_INVALID_ARGUMENT);
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "a").result(), msg::RESULT_OK);   // already active
+  EXPECT_FALSE(h.core.switch_pending());
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b", 1.0).result(), msg::RESULT_REJECTED) << "--at-s needs a trajectory";
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.step();
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b", 5.0).result(), msg::RESULT_INVALID_ARGUMENT) << "beyond the end";
+  for (int i = 0; i < 401; ++i) h.step();   // trajectory time 0.001 s
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b", 0.0).result(), msg::RESULT_INVALID_ARGUMENT) << "already passed";
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b", 0.002).result(), msg::RESULT_INVALID_ARGUMENT)
+      << "fewer cycles ahead than switch_min_lead_cycles (2)";
+
+  // A controller whose status stopped more than controller_alive_s ago cannot be switched to.
+  h.names = {"a"};
+  for (int i = 0; i < 1100; ++i) h.step();
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b").result(), msg::RESULT_INVALID_ARGUMENT);
+
+  // The bridge never applies c: RESULT_FAILED after switch_reply_timeout_s of cycles past E.
+  h.add_controller("c");
+  h.ms.applied_controller_id(a);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "c").result(), 9999u);
+  const std::uint64_t e = h.core.pending_switch_cycle();
+  EXPECT_EQ(e, h.k + 50);
+  EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "a").result(), msg::RESULT_BUSY);
+  std::uint64_t failed_at = 0;
+  while (failed_at == 0 && h.k < e + 5000) {
+    h.step();
+    const auto r = h.take_reply();
+    if (r.result() != 9999u) {
+      EXPECT_EQ(r.result(), msg::RESULT_FAILED) << h.text(r);
+      failed_at = h.k;
+    }
+  }
+  EXPECT_EQ(failed_at, e + 2000) << "2 s of 1 ms cycles after the effective cycle";
+}
+
+TEST(SupervisorCore, BadFileAndUnreachableTrajectoriesAreRefused) {
+  Harness h;
+  h.tip({0, 0, 0.3});
+  h.step();
+  const auto bad = write_file("sup_bad.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n0.5,zero,0,0.25\n");
+  auto r = h.request(msg::COMMAND_RUN, bad.string());
+  EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT);
+  EXPECT_NE(h.text(r).find("sup_bad.csv:3"), std::string::npos) << h.text(r);
+
+  const auto far_start = write_file("sup_far.csv", "t_s,x_m,y_m,z_m\n0,0,0,1.0\n1,0,0,0.25\n");
+  r = h.request(msg::COMMAND_RUN, far_start.string());
+  EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT);
+  EXPECT_NE(h.text(r).find("workspace"), std::string::npos) << h.text(r);
+
+  // Reachable ends, unreachable middle (below the base beside the axis).
+  const auto far_middle = write_file("sup_mid.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n1,0.05,0,-0.2\n2,0,0,0.25\n");
+  r = h.request(msg::COMMAND_RUN, far_middle.string());
+  EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT) << h.text(r);
+
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "no_such_trajectory").result(), msg::RESULT_INVALID_ARGUMENT);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  EXPECT_EQ(h.step().trajectory_id(), 0u);
+  // The project's own file is fine.
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, std::string(CDCR_SOURCE_DIR) + "/deploy/trajectories/square.csv").result(),
+            msg::RESULT_OK);
+}
+
+TEST(SupervisorCore, RequestsWithoutTipUnknownCommandUnterminatedArgumentAndDuplicates) {
+  Harness h;
+  h.step();
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_REJECTED) << "no tip_state yet";
+  EXPECT_EQ(h.request(42).result(), msg::RESULT_UNKNOWN_COMMAND);
+  msg::SupervisorRequest r;
+  r.client_id(5);
+  r.request_id(1);
+  r.command(msg::COMMAND_STATUS);
+  r.argument().fill('x');
+  h.core.handle_request(r, h.now_ns);
+  EXPECT_EQ(h.take_reply().result(), msg::RESULT_INVALID_ARGUMENT);
+
+  // A resent request is answered again, executed once.
+  h.tip({0, 0, 0.3});
+  r.client_id(6);
+  r.request_id(1);
+  r.command(msg::COMMAND_ESTOP);
+  r.argument().fill('\0');
+  h.core.handle_request(r, h.now_ns);
+  h.core.handle_request(r, h.now_ns);
+  const auto first = h.take_reply();
+  const auto second = h.take_reply();
+  EXPECT_EQ(first.result(), msg::RESULT_OK);
+  EXPECT_EQ(second.request_id(), 1u);
+  EXPECT_EQ(h.text(first), h.text(second));
+  msg::SystemStatus st;
+  h.core.fill_status(st);
+  EXPECT_EQ(st.estops_total(), 1u);
+  EXPECT_EQ(st.requests_total(), 4u);   // run, 42, unterminated, estop (once), and none for the resend
+  EXPECT_EQ(st.rejected_requests_total(), 3u);
+}
+
+TEST(SupervisorCore, FallbackIsRecordedAndTheDecisionFollowsTheBridge) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  const std::uint32_t b = h.add_controller("b");
+  const std::uint32_t c = h.add_controller("c");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.core.active_id(), a);
+  ASSERT_EQ(h.core.standby_id(), b);
+  msg::ActiveController ac;
+  h.core.take_active_controller(ac);
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.ms.applied_controller_id(a);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  for (int i = 0; i < 100; ++i) h.step();
+  // a dies; the bridge applies b and counts a fallback.
+  h.names = {"b", "c"};
+  h.ms.applied_controller_id(b);
+  h.ms.fallbacks_total(1);
+  h.step();
+  EXPECT_EQ(h.core.fallbacks_total(), 1u);
+  EXPECT_EQ(h.core.active_id(), b);
+  EXPECT_EQ(h.core.standby_id(), c);
+  EXPECT_NE(std::string(h.core.last_event()).find("fallback from a to b"), std::string::npos) << h.core.last_event();
+  ASSERT_TRUE(h.core.take_active_controller(ac));
+  EXPECT_EQ(ac.active_id(), b);
+  EXPECT_EQ(ac.standby_id(), c);
+  EXPECT_EQ(ac.effective_cycle(), h.k);
+  for (int i = 0; i < 100; ++i) h.step();
+  EXPECT_EQ(h.core.fallbacks_total(), 1u) << "counted once";
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+
+  // A bridge that does not count: the applied id moves from the active to the standby.
+  h.ms.applied_controller_id(c);
+  h.step();
+  EXPECT_EQ(h.core.fallbacks_total(), 2u);
+  EXPECT_EQ(h.core.active_id(), c);
+  msg::SystemStatus st;
+  h.core.fill_status(st);
+  EXPECT_EQ(st.fallbacks_total(), 2u);
+}
+
+TEST(SupervisorCore, WithTwoControllersTheSilentOneStaysStandbyUntilLost) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  const std::uint32_t b = h.add_controller("b");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  h.ms.applied_controller_id(a);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  h.step();
+  h.names = {"b"};   // a goes silent
+  h.ms.applied_controller_id(b);
+  h.ms.fallbacks_total(1);
+  h.step();
+  EXPECT_EQ(h.core.active_id(), b);
+  EXPECT_EQ(h.core.standby_id(), a) << "a's status is still fresh";
+  for (int i = 0; i < 1500; ++i) h.step();
+  EXPECT_EQ(h.core.active_id(), b);
+  EXPECT_EQ(h.core.standby_id(), 0u) << "a is lost: no standby";
+  EXPECT_EQ(h.core.fallbacks_total(), 1u);
+}
+
+TEST(SupervisorCore, FaultWhenTheBridgeStaysInFailsafeOrTheEstimatorIsLost) {
+  {
+    Harness h;
+    h.add_controller("a");
+    h.tip({0, 0, 0.3});
+    for (int i = 0; i < 40; ++i) h.step();
+    ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+    for (int i = 0; i < 100; ++i) h.step();   // pretension before the first command: no fault
+    h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+    for (int i = 0; i < 100; ++i) h.step();
+    h.ms.bridge_mode(msg::BRIDGE_FAILSAFE_HOLD);
+    std::uint64_t fault_at = 0;
+    const std::uint64_t since = h.k + 1;
+    while (fault_at == 0 && h.k < since + 2000)
+      if (h.step(), h.core.state() == msg::SYSTEM_FAULT) fault_at = h.k;
+    EXPECT_EQ(fault_at, since + 500);
+    EXPECT_EQ(h.ref.trajectory_id(), 0u);
+    EXPECT_EQ(h.core.faults_total(), 1u);
+    EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_REJECTED);
+    EXPECT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  }
+  {
+    Harness h;
+    h.tip({0, 0, 0.3});
+    h.step();
+    ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+    h.step();
+    // The estimator's writer dies: liveliness lost. FAULT after fault_after_lost_s, not before.
+    HealthInputs in = h.all_alive();
+    in.tip_state = {true, 0, 1, 1, 0};
+    const std::uint64_t t0 = h.now_ns;
+    h.core.update_health(in, t0);
+    h.core.update_health(in, t0 + 4900 * kMsNs);
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+    msg::SystemStatus st;
+    h.core.fill_status(st);
+    EXPECT_EQ(st.services()[2].service_id(), msg::SERVICE_ID_IMU_ESTIMATOR);
+    EXPECT_EQ(st.services()[2].health(), msg::HEALTH_LOST);
+    h.core.update_health(in, t0 + 5000 * kMsNs);
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  }
+}
+
+TEST(SupervisorCore, HealthTableAndCounters) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  msg::CableCmd cmd;
+  cmd.controller_id(a);
+  for (std::uint64_t c : {1, 2, 3, 7}) {   // cycles 4..6 missing
+    cmd.header().cycle(c);
+    h.core.on_cable_cmd(cmd, h.now_ns);
+  }
+  msg::ControllerStatus st_a;
+  st_a.controller_id(a);
+  dds::copy_to_field(st_a.name(), "a");
+  st_a.invalid_inputs_total(4);
+  h.core.on_controller_status(st_a, h.now_ns);
+  h.ms.commands_rejected_total(9);
+  h.step();
+  HealthInputs in = h.all_alive();
+  in.motor_state.deadline_missed_total = 3;
+  h.core.update_health(in, h.now_ns);
+  msg::SystemStatus st;
+  h.core.fill_status(st);
+  ASSERT_EQ(st.service_count(), 4u);
+  EXPECT_EQ(st.services()[0].service_id(), msg::SERVICE_ID_PLANT);
+  EXPECT_EQ(st.services()[1].service_id(), msg::SERVICE_ID_MOTOR_BRIDGE);
+  EXPECT_EQ(st.services()[1].health(), msg::HEALTH_DEGRADED);
+  EXPECT_EQ(st.services()[1].deadline_misses_total(), 3u);
+  EXPECT_EQ(st.services()[3].service_id(), a);
+  EXPECT_EQ(st.services()[3].deadline_misses_total(), 3u);
+  EXPECT_EQ(st.services()[3].health(), msg::HEALTH_DEGRADED);
+  EXPECT_EQ(st.bridge_commands_rejected_total(), 9u);
+  EXPECT_EQ(st.controller_inputs_rejected_total(), 4u);
+  // Lockstep: deadline misses are counted, but do not degrade.
+  h.core.set_deadline_misses_degrade(false);
+  h.core.update_health(in, h.now_ns);
+  h.core.fill_status(st);
+  EXPECT_EQ(st.services()[1].health(), msg::HEALTH_OK);
+  EXPECT_EQ(st.services()[1].deadline_misses_total(), 3u);
+  EXPECT_EQ(st.services()[3].health(), msg::HEALTH_DEGRADED) << "a skipped cable_cmd cycle still degrades";
+  // Silence for longer than lost_after_s: LOST, counted once.
+  h.core.update_health(in, h.now_ns + 1500 * kMsNs);
+  h.core.update_health(in, h.now_ns + 1600 * kMsNs);
+  h.core.fill_status(st);
+  EXPECT_EQ(st.services()[3].health(), msg::HEALTH_LOST);
+  EXPECT_EQ(st.services()[3].liveliness_losses_total(), 1u);
+  EXPECT_EQ(st.services()[1].health(), msg::HEALTH_LOST);
+}
+
+TEST(SupervisorCore, NamedDefaultsArePublishedAtOnce) {
+  SupervisorSettings s = short_settings();
+  s.default_active = "fnitsmc";
+  s.default_standby = "ann";
+  Harness h(s);
+  msg::ActiveController ac;
+  ASSERT_TRUE(h.core.take_active_controller(ac));
+  EXPECT_EQ(ac.active_id(), dds::controller_id_of("fnitsmc"));
+  EXPECT_EQ(ac.standby_id(), dds::controller_id_of("ann"));
+  EXPECT_EQ(ac.effective_cycle(), 0u);
+  EXPECT_EQ(h.core.display_name(ac.active_id()), "fnitsmc");
+}
+
+TEST(SupervisorSettings, FromConfigChecksKeysAndLimits) {
+  const auto settings = SupervisorSettings::from_config(
+      YAML::Load("supervisor: {switch_lead_cycles: 20, health: {lost_after_s: 0.5}, default_active: x}"), "f.yaml");
+  EXPECT_EQ(settings.switch_lead_cycles, 20u);
+  EXPECT_EQ(settings.lost_after_s, 0.5);
+  EXPECT_EQ(settings.default_active, "x");
+  EXPECT_EQ(settings.approach_ramp_s, 4.0);
+  const auto message = [](const char* yaml) {
+    try {
+      SupervisorSettings::from_config(YAML::Load(yaml), "f.yaml");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message("supervisor: {swtch_lead_cycles: 3}").find("swtch_lead_cycles"), std::string::npos);
+  EXPECT_NE(message("supervisor: {status_period_s: 0}").find("status_period_s"), std::string::npos);
+  EXPECT_NE(message("supervisor: {health: {lost_after: 1}}").find("lost_after"), std::string::npos);
+  EXPECT_NE(message("supervisor: {default_active: a, default_standby: a}").find("default_standby"), std::string::npos);
+  // The deployed file is valid and at the defaults.
+  const auto file = SupervisorSettings::from_config(
+      YAML::LoadFile(std::string(CDCR_SOURCE_DIR) + "/deploy/config/supervisor.yaml"), "supervisor.yaml");
+  EXPECT_EQ(file.switch_lead_cycles, SupervisorSettings{}.switch_lead_cycles);
+  EXPECT_EQ(file.approach_ramp_s, SupervisorSettings{}.approach_ramp_s);
+  EXPECT_EQ(file.fault_after_lost_s, SupervisorSettings{}.fault_after_lost_s);
+}
+
+}  // namespace
+}  // namespace cdcr::supervisor

@@ -1,0 +1,355 @@
+// The supervisor on DDS, in-process: a fake bridge/estimator/controllers thread answers the
+// supervisor's decisions; the real client functions talk to it. Domains 30-39 (docs: helper "sup").
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "services/node.hpp"
+#include "services/topics.hpp"
+#include "services/wait_loop.hpp"
+#include "supervisor/service/client.hpp"
+#include "supervisor/service/supervisor_node.hpp"
+
+extern char** environ;
+
+namespace cdcr::supervisor {
+namespace {
+
+using namespace std::chrono_literals;
+
+dds::Participant participant(std::uint32_t domain) {
+  return dds::Participant(domain, std::string(dds::qos::kParticipantLocal), CDCR_QOS_FILE);
+}
+
+/// Polls `condition` until it holds or `timeout` passes.
+template <class F>
+bool eventually(F&& condition, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return condition();
+}
+
+/// Plays the motor bridge (motor_state(k), then waits for reference(k); applied_controller_id follows
+/// active_controller from its effective cycle), the estimator (tip = last reference: perfect
+/// tracking) and two controllers ("a", "b": status and cable commands).
+class FakeSystem {
+ public:
+  explicit FakeSystem(std::uint32_t domain)
+      : p_(participant(domain)),
+        motor_state_(p_, dds::topics::kMotorState),
+        tip_state_(p_, dds::topics::kTipState),
+        status_(p_, dds::topics::kControllerStatus),
+        cable_cmd_(p_, dds::topics::kCableCmd),
+        reference_(p_, dds::topics::kReference),
+        active_(p_, dds::topics::kActiveController) {
+    loop_.attach(reference_);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~FakeSystem() {
+    loop_.request_stop();
+    thread_.join();
+  }
+
+  std::atomic<std::uint64_t> cycle{0};
+  std::atomic<std::uint64_t> references_ok{0};
+  std::atomic<std::uint64_t> references_missing{0};
+  std::atomic<std::uint64_t> references_wrong{0};
+  std::atomic<std::uint32_t> applied{0};
+  std::atomic<std::uint64_t> switched_at{0};      // cycle at which applied changed to a new id last
+  std::atomic<std::uint64_t> effective_cycle{0};  // of the last decision
+  std::atomic<std::uint32_t> last_trajectory_id{0};
+  std::atomic<std::uint32_t> decision_active{0};
+  std::atomic<std::uint32_t> decision_standby{0};
+  /// Set: on the next cycle the bridge falls back to the decision's standby, as if the active died.
+  std::atomic<bool> fall_back{false};
+
+ private:
+  void publish_controllers(std::uint64_t k) {
+    for (const char* name : {"a", "b"}) {
+      const std::uint32_t id = dds::controller_id_of(name);
+      if (k % 20 == 1) {
+        msg::ControllerStatus s;
+        s.controller_id(id);
+        dds::copy_to_field(s.name(), name);
+        s.lifecycle(msg::LIFECYCLE_ACTIVE);
+        s.role(applied == id ? msg::ROLE_ACTIVE : msg::ROLE_SHADOW);
+        status_.write_stamped(s);
+      }
+      msg::CableCmd c;
+      c.controller_id(id);
+      c.header().cycle(k);
+      cable_cmd_.write_stamped(c);
+    }
+  }
+
+  void run() {
+    // Start once the supervisor listens, so no cycle is lost to discovery.
+    while (!loop_.stop_requested() && (motor_state_.matched_readers() == 0 || reference_.matched_writers() == 0))
+      loop_.wait(5ms);
+    msg::ActiveController decision;
+    msg::Reference ref;
+    msg::TipState tip;
+    tip.p_WT_m({0.0, 0.0, 0.30});
+    tip.status_flags(msg::TIP_VALID);
+    msg::MotorState ms;
+    for (std::uint64_t k = 1; !loop_.stop_requested(); ++k) {
+      const auto next = std::chrono::steady_clock::now() + 500us;   // pacing only: ~2 kHz at most
+      if (active_.take_latest(decision) == dds::Result::kOk) {
+        effective_cycle = decision.effective_cycle();
+        decision_active = decision.active_id();
+        decision_standby = decision.standby_id();
+      }
+      const std::uint32_t want = (decision.flags() & msg::ACTIVE_ESTOP) == 0 ? decision.active_id() : 0;
+      if (fall_back.exchange(false)) {
+        applied = decision.standby_id();
+        ms.fallbacks_total(ms.fallbacks_total() + 1);
+        decision.active_id(decision.standby_id());   // the bridge's own view until the supervisor answers
+      } else if (want != 0 && k >= decision.effective_cycle() && applied != want) {
+        applied = want;
+        switched_at = k;
+      }
+      publish_controllers(k);
+      tip.header().cycle(k);
+      tip_state_.write_stamped(tip);
+      ms.header().cycle(k);
+      ms.header().origin_stamp_ns(1000 * k);
+      ms.t_s(0.001 * static_cast<double>(k));
+      ms.applied_controller_id(applied);
+      ms.bridge_mode(applied != 0 ? msg::BRIDGE_APPLYING : msg::BRIDGE_FAILSAFE_PRETENSION);
+      motor_state_.write_stamped(ms);
+      cycle = k;
+      // Lockstep-like: the supervisor answers every motor_state(k) with reference(k).
+      bool got = false;
+      const auto give_up = std::chrono::steady_clock::now() + 200ms;
+      while (!got && !loop_.stop_requested() && std::chrono::steady_clock::now() < give_up) {
+        loop_.wait(10ms);
+        while (reference_.take(ref) == dds::Result::kOk) {
+          if (ref.header().cycle() != k || ref.header().origin_stamp_ns() != 1000 * k) {
+            ++references_wrong;
+            continue;
+          }
+          got = true;
+          ++references_ok;
+          last_trajectory_id = ref.trajectory_id();
+          tip.p_WT_m(ref.p_WT_m());
+        }
+      }
+      if (!got && !loop_.stop_requested()) ++references_missing;
+      std::this_thread::sleep_until(next);
+    }
+  }
+
+  dds::Participant p_;
+  dds::Writer<msg::MotorState> motor_state_;
+  dds::Writer<msg::TipState> tip_state_;
+  dds::Writer<msg::ControllerStatus> status_;
+  dds::Writer<msg::CableCmd> cable_cmd_;
+  dds::Reader<msg::Reference> reference_;
+  dds::Reader<msg::ActiveController> active_;
+  dds::WaitLoop loop_;
+  std::thread thread_;
+};
+
+/// The supervisor node on its own thread.
+class SupervisorThread {
+ public:
+  SupervisorThread(std::uint32_t domain, SupervisorSettings settings)
+      : p_(participant(domain)), node_(p_, std::move(settings), model::NominalParams{}, dds::ClockMode::kWall) {
+    thread_ = std::thread([this] { ok_ = node_.run(); });
+  }
+  ~SupervisorThread() {
+    node_.request_stop();
+    thread_.join();
+  }
+  bool ok() const { return ok_; }
+
+ private:
+  dds::Participant p_;
+  SupervisorNode node_;
+  std::thread thread_;
+  std::atomic<bool> ok_{true};
+};
+
+SupervisorSettings quick_settings() {
+  SupervisorSettings s;
+  s.approach_ramp_s = 0.2;
+  s.approach_hold_s = 0.1;
+  s.trajectory_duration_s = 0.5;
+  s.default_active = "a";
+  s.default_standby = "b";
+  return s;
+}
+
+TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
+  constexpr std::uint32_t kDomain = 31;
+  SupervisorThread supervisor(kDomain, quick_settings());
+  FakeSystem fake(kDomain);
+  const dds::Participant client = participant(kDomain);
+  ClientOptions options;
+  options.timeout_s = 5.0;   // generous on a loaded machine: the test is about the answer, not the time
+
+  ASSERT_TRUE(eventually([&] { return fake.applied == dds::controller_id_of("a"); }, 5000ms))
+      << "the bridge never saw the default decision";
+  // The supervisor needs both controllers' status before b can be switched to.
+  ASSERT_TRUE(eventually([&] { return fake.cycle > 100; }, 5000ms));
+
+  const ClientReply unknown = send_request(client, msg::COMMAND_SWITCH, "zzz", -1.0, options);
+  EXPECT_EQ(unknown.exit_code, dds::exit_code::kRejected) << unknown.message;
+  EXPECT_EQ(unknown.result, msg::RESULT_INVALID_ARGUMENT);
+
+  const std::uint64_t before = fake.cycle;
+  const ClientReply reply = send_request(client, msg::COMMAND_SWITCH, "b", -1.0, options);
+  ASSERT_EQ(reply.exit_code, dds::exit_code::kOk) << reply.message;
+  EXPECT_EQ(reply.result, msg::RESULT_OK);
+  EXPECT_NE(reply.message.find("switched to b"), std::string::npos) << reply.message;
+  // The reply came only once the bridge applied b, at the planned cycle (lead 50 after the request).
+  EXPECT_EQ(fake.applied, dds::controller_id_of("b"));
+  EXPECT_GE(fake.effective_cycle, before + 50);
+  // The fake applies a decision from the first cycle it has read it (a real bridge does the same):
+  // at E unless the latched sample reached it late on a loaded host.
+  EXPECT_GE(fake.switched_at, fake.effective_cycle);
+  EXPECT_LE(fake.switched_at, fake.effective_cycle + 10);
+
+  // run: approach, track, hold; `wait` sees every state the test names.
+  const ClientReply run = send_request(client, msg::COMMAND_RUN, "circle", -1.0, options);
+  ASSERT_EQ(run.exit_code, dds::exit_code::kOk) << run.message;
+  WaitCondition tracking;
+  tracking.segment = msg::SEGMENT_TRACK;
+  const WaitResult tracked = wait_for_status(client, tracking, 20.0);
+  EXPECT_EQ(tracked.exit_code, dds::exit_code::kOk) << tracked.message;
+  EXPECT_NE(fake.last_trajectory_id, 0u);
+  WaitCondition held;
+  held.state = msg::SYSTEM_HOLD;
+  held.trajectory_time_s = 0.5;
+  const WaitResult done = wait_for_status(client, held, 20.0);
+  ASSERT_EQ(done.exit_code, dds::exit_code::kOk) << done.message;
+  ASSERT_TRUE(done.status.has_value());
+  EXPECT_EQ(done.status->segment(), msg::SEGMENT_HOLD);
+  EXPECT_EQ(done.status->active_controller_id(), dds::controller_id_of("b"));
+  EXPECT_EQ(done.status->switches_total(), 1u);
+
+  // status: the table names the controllers.
+  const StatusReport report = query_status(client, options);
+  ASSERT_EQ(report.reply.exit_code, dds::exit_code::kOk) << report.reply.message;
+  const std::string text = format_status_text(report);
+  EXPECT_NE(text.find("active:     b"), std::string::npos) << text;
+  EXPECT_NE(text.find("standby:    a"), std::string::npos) << text;
+  EXPECT_NE(format_status_json(report).find("\"state\": \"hold\""), std::string::npos);
+
+  // e-stop reaches the bridge through active_controller; wait on the state.
+  ASSERT_EQ(send_request(client, msg::COMMAND_ESTOP, "", -1.0, options).exit_code, dds::exit_code::kOk);
+  EXPECT_TRUE(eventually([&] { return fake.applied == 0u || fake.last_trajectory_id == 0u; }, 5000ms));
+  WaitCondition estop;
+  estop.state = msg::SYSTEM_ESTOP;
+  EXPECT_EQ(wait_for_status(client, estop, 5.0).exit_code, dds::exit_code::kOk);
+  EXPECT_EQ(send_request(client, msg::COMMAND_RUN, "circle", -1.0, options).exit_code, dds::exit_code::kRejected);
+
+  // Every motor_state(k) got reference(k), with the origin stamp carried over.
+  EXPECT_GT(fake.references_ok, 500u);
+  EXPECT_EQ(fake.references_missing, 0u);
+  EXPECT_EQ(fake.references_wrong, 0u);
+  EXPECT_TRUE(supervisor.ok());
+}
+
+TEST(SupervisorDds, BridgeFallbackIsRecordedAndTheDecisionRepublished) {
+  constexpr std::uint32_t kDomain = 34;
+  SupervisorThread supervisor(kDomain, quick_settings());
+  FakeSystem fake(kDomain);
+  const dds::Participant observer = participant(kDomain);
+  dds::Reader<msg::SystemStatus> status(observer, dds::topics::kSystemStatus);
+  const std::uint32_t a = dds::controller_id_of("a");
+  const std::uint32_t b = dds::controller_id_of("b");
+  ASSERT_TRUE(eventually([&] { return fake.applied == a && fake.decision_standby == b && fake.cycle > 100; }, 5000ms));
+  fake.fall_back = true;
+  EXPECT_TRUE(eventually([&] { return fake.decision_active == b; }, 5000ms)) << "no republished decision";
+  EXPECT_EQ(fake.decision_standby, a) << "a's status is still fresh: it stays the standby";
+  msg::SystemStatus last;
+  EXPECT_TRUE(eventually(
+      [&] {
+        status.take_latest(last);
+        return last.fallbacks_total() == 1 && last.active_controller_id() == b;
+      },
+      5000ms))
+      << "fallbacks " << last.fallbacks_total();
+  EXPECT_NE(dds::field_view(last.last_event()).find("fallback from a to b"), std::string_view::npos)
+      << dds::field_view(last.last_event());
+  EXPECT_EQ(last.state(), msg::SYSTEM_IDLE) << "a fallback alone is no fault";
+}
+
+TEST(SupervisorDds, ClientWithoutSupervisorExitsThreeWithinTheTimeout) {
+  constexpr std::uint32_t kDomain = 32;
+  const auto start = std::chrono::steady_clock::now();
+  const dds::Participant client = participant(kDomain);
+  const ClientReply reply = send_request(client, msg::COMMAND_STATUS, "", -1.0, ClientOptions{});
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(reply.exit_code, dds::exit_code::kNoAnswer);
+  EXPECT_EQ(reply.message, "no supervisor answered on domain 32 within 2 s");
+  EXPECT_GE(elapsed_s, 2.0);
+  EXPECT_LT(elapsed_s, 5.0);
+  WaitCondition idle;
+  idle.state = msg::SYSTEM_IDLE;
+  const WaitResult waited = wait_for_status(client, idle, 0.5);
+  EXPECT_EQ(waited.exit_code, dds::exit_code::kNoAnswer);
+  EXPECT_NE(waited.message.find("no supervisor answered on domain 32"), std::string::npos) << waited.message;
+}
+
+/// Runs the executable with `args` and the environment `env` added; returns its pid.
+pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env) {
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  std::vector<std::string> env_strings(env);
+  for (char** e = environ; *e != nullptr; ++e) env_strings.emplace_back(*e);
+  std::vector<char*> envp;
+  for (std::string& e : env_strings) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data()) != 0) return -1;
+  return pid;
+}
+
+/// The exit code, or nullopt if it did not end within `timeout`.
+std::optional<int> wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
+  int status = 0;
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    std::this_thread::sleep_for(10ms);
+  }
+  return std::nullopt;
+}
+
+TEST(SupervisorDds, ExecutableServesWithNoArgumentsAndStopsCleanlyOnSigterm) {
+  const std::string exe = CDCR_SUPERVISOR_EXE;
+  const std::vector<std::string> env{"CDCR_DOMAIN=33", std::string("FASTRTPS_DEFAULT_PROFILES_FILE=") + CDCR_QOS_FILE};
+  const pid_t server = spawn({exe}, env);
+  ASSERT_GT(server, 0);
+  const pid_t client = spawn({exe, "status", "--timeout-s", "10", "--log-level", "warn"}, env);
+  ASSERT_GT(client, 0);
+  EXPECT_EQ(wait_exit(client, 15s), std::optional<int>(dds::exit_code::kOk));
+  const pid_t bad = spawn({exe, "switch", "nobody", "--timeout-s", "10"}, env);
+  EXPECT_EQ(wait_exit(bad, 15s), std::optional<int>(dds::exit_code::kRejected));
+  const pid_t usage = spawn({exe, "run"}, env);   // missing trajectory
+  EXPECT_EQ(wait_exit(usage, 5s), std::optional<int>(dds::exit_code::kUsage));
+  ::kill(server, SIGTERM);
+  const std::optional<int> code = wait_exit(server, 10s);
+  if (!code) ::kill(server, SIGKILL), wait_exit(server, 5s);
+  EXPECT_EQ(code, std::optional<int>(dds::exit_code::kOk));
+}
+
+}  // namespace
+}  // namespace cdcr::supervisor
