@@ -30,7 +30,7 @@ set_target_properties(cdcr_dds_test_helper PROPERTIES RUNTIME_OUTPUT_DIRECTORY $
 # SERIAL: a test SIGKILLs a writer; Fast DDS 2.9.1 shared memory then aborted (mutex of a dead owner)
 # once in an earlier full `ctest -j2` run, never in six runs on its own.
 cdcr_add_tests(cdcr_services_tests SERIAL LIBS cdcr::services LABELS dds
-               SOURCES test/services_test.cpp test/shm_tracker.cpp test/node_test.cpp)
+               SOURCES test/services_test.cpp test/shm_tracker.cpp test/node_test.cpp test/cycle_join_test.cpp)
 add_dependencies(cdcr_services_tests cdcr_dds_test_helper)
 target_compile_definitions(cdcr_services_tests PRIVATE
   CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"

@@ -224,7 +224,7 @@ static_assert(static_cast<std::uint32_t>(UpdateStatus::kOk) == msg::UPDATE_OK &&
 
 struct ControllerService::Impl {
   static constexpr int kTip = 0, kReference = 1, kMotor = 2;
-  using Join = services::CycleJoin<3>;
+  using Join = dds::CycleJoin<3>;
 
   dds::NodeOptions options;
   ControllerServiceConfig config;
@@ -252,7 +252,7 @@ struct ControllerService::Impl {
   std::uint64_t last_status_ns = 0;
   std::uint64_t last_update_ns = 0;
   std::uint64_t late_samples_total = 0;
-  services::RateLimit late_log, input_log, reject_log, dt_log;
+  dds::RateLimit late_log, input_log, reject_log, dt_log;
 
   Impl(const dds::NodeOptions& o, std::string n, std::string_view alg, const ControllerServiceConfig& c)
       : options(o),

@@ -16,7 +16,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
-#include "estimator/service/cycle_join.hpp"
+#include "services/cycle_join.hpp"
+#include "services/rate_limit.hpp"
 #include "idl/cdcr_msgs.h"
 #include "model/nominal_model.hpp"
 #include "services/node.hpp"

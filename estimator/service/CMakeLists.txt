@@ -9,7 +9,7 @@ target_link_libraries(cdcr-imu-estimator PRIVATE cdcr::estimator_service CLI11::
 
 # SERIAL: several DDS participants in one process (shared memory under a loaded ctest -j).
 cdcr_add_tests(cdcr_estimator_service_tests SERIAL LIBS cdcr::estimator_service cdcr::plant LABELS dds
-               SOURCES test/imu_estimator_test.cpp test/cycle_join_test.cpp)
+               SOURCES test/imu_estimator_test.cpp)
 target_compile_definitions(cdcr_estimator_service_tests PRIVATE
   CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml")
 add_dependencies(cdcr_estimator_service_tests cdcr-imu-estimator)

@@ -193,12 +193,12 @@ struct ImuEstimatorService::Impl {
   dds::StepAcker acker;
   dds::WaitLoop loop;   // after the readers it waits on
 
-  services::CycleJoin<2> join;
+  dds::CycleJoin<2> join;
   msg::ImuRaw imu_slot{}, imu_in{};
   msg::GroundTruth truth_slot{}, truth_in{};
   msg::MotorState motor_slot{}, motor_in{};
   msg::TipState out{};
-  services::RateLimit late_log, stale_log, filter_log;
+  dds::RateLimit late_log, stale_log, filter_log;
   std::uint64_t joined_logged = 0;
   bool published_any = false;
   std::uint64_t last_cycle = 0;
@@ -280,7 +280,7 @@ struct ImuEstimatorService::Impl {
   /// One input sample of `cycle` (already in its *_in buffer): the input rule.
   void offer(int index, std::uint64_t cycle) noexcept {
     switch (join.offer(cycle)) {
-      case services::CycleJoin<2>::Offer::kLate: {
+      case dds::CycleJoin<2>::Offer::kLate: {
         ++core.counters().late_samples_total;
         published[4] = core.counters().late_samples_total;
         std::uint64_t suppressed = 0;
@@ -288,10 +288,10 @@ struct ImuEstimatorService::Impl {
           spdlog::warn("dropped a late input of cycle {} ({} more not logged)", cycle, suppressed);
         return;
       }
-      case services::CycleJoin<2>::Offer::kGiveUpFirst:
+      case dds::CycleJoin<2>::Offer::kGiveUpFirst:
         emit();
         break;
-      case services::CycleJoin<2>::Offer::kStore:
+      case dds::CycleJoin<2>::Offer::kStore:
         break;
     }
     if (index == kMotor)

@@ -10,7 +10,8 @@
 #include <random>
 #include <string>
 
-#include "estimator/service/cycle_join.hpp"
+#include "services/cycle_join.hpp"
+#include "services/rate_limit.hpp"
 #include "estimator/tip_ekf.hpp"
 #include "idl/cdcr_msgs.h"
 #include "model/nominal_model.hpp"

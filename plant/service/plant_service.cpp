@@ -10,6 +10,7 @@
 
 #include "plant/plant.hpp"
 #include "plant/service/lockstep_gate.hpp"
+#include "services/rate_limit.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::plant_service {
@@ -17,20 +18,7 @@ namespace {
 
 constexpr std::uint64_t kSecondNs = 1'000'000'000;
 
-/// At most one message per period; counts what it hid.
-struct RateLimit {
-  std::uint64_t period_ns = kSecondNs;
-  std::uint64_t last_ns = 0;
-  std::uint64_t suppressed = 0;
-  bool allow(std::uint64_t now_ns) noexcept {
-    if (last_ns != 0 && now_ns - last_ns < period_ns) {
-      ++suppressed;
-      return false;
-    }
-    last_ns = now_ns;
-    return true;
-  }
-};
+using dds::RateLimit;
 
 /// Stamps a rig sample: it is the origin of every chain computed from it.
 template <class T>
@@ -135,7 +123,8 @@ struct PlantService::Impl {
 
   std::uint64_t status_wall_ns = 0;
   double status_sim_s = 0.0;
-  RateLimit status_log, overrun_log, torque_log, late_log, plant_log, start_log;
+  RateLimit status_log, overrun_log, torque_log, late_log, plant_log;
+  RateLimit start_log{2 * kSecondNs};
 };
 
 void PlantService::Impl::publish(std::uint64_t k) noexcept {
@@ -282,7 +271,7 @@ int PlantService::Impl::run_wall() {
       if (overrun_log.allow(now))
         spdlog::warn("cycle {}: overrun, {:.3f} ms behind the {:.3f} ms timer ({} overruns, {} messages hidden)", k,
                      static_cast<double>(now - next_ns) * 1e-6, static_cast<double>(tick_ns) * 1e-6, overruns,
-                     overrun_log.suppressed);
+                     overrun_log.suppressed_total());
       next_ns = now;
     }
     log_status(now);
@@ -310,7 +299,6 @@ void PlantService::Impl::wait_for_start_log(std::uint64_t now_ns, bool readers_m
 
 int PlantService::Impl::run_lockstep() {
   using std::chrono::nanoseconds;
-  start_log.period_ns = 2 * kSecondNs;
   // Our own writers must know the bridge's (and the estimator's) readers too: a cycle published
   // before they matched is lost to it, and the lockstep would stall for ack_timeout_s.
   const bool need_imu_reader =

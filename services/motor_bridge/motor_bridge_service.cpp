@@ -1,3 +1,4 @@
+#include "services/rate_limit.hpp"
 #include "services/motor_bridge/motor_bridge_service.hpp"
 
 #include <array>
@@ -35,20 +36,7 @@ std::string_view mode_name(Mode mode) noexcept {
   return "?";
 }
 
-/// At most one message per period (the loop must not flood the log at 1 kHz); counts what it hid.
-struct RateLimit {
-  std::uint64_t period_ns = kSecondNs;
-  std::uint64_t last_ns = 0;
-  std::uint64_t suppressed = 0;
-  bool allow(std::uint64_t now_ns) noexcept {
-    if (last_ns != 0 && now_ns - last_ns < period_ns) {
-      ++suppressed;
-      return false;
-    }
-    last_ns = now_ns;
-    return true;
-  }
-};
+using dds::RateLimit;
 
 /// "At most once a second per controller id" for rejected commands, in a fixed table.
 class PerIdRateLimit {
@@ -207,7 +195,7 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
       spdlog::warn("cycle {}: gave up waiting for controller {}'s cable_cmd ({}), torque from mode {} "
                    "({} give-ups, {} hidden messages)",
                    out.cycle, out.applied_controller_id, lockstep ? "input timeout or newer cycle" : "newer cycle",
-                   mode_name(out.mode), give_ups_total, give_up_log.suppressed);
+                   mode_name(out.mode), give_ups_total, give_up_log.suppressed_total());
   }
   if (out.clamped_mask != 0 && clamp_log.allow(now_ns))
     spdlog::warn("cycle {}: torque clamped at {} N m (mask 0x{:x}, {} clamps)", out.cycle,

@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "child_process.hpp"
+#include "services/test/child_process.hpp"
 #include "cycle_harness.hpp"
 
 namespace cdcr::control::service_test {

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
-#include "controller/service/test/child_process.hpp"
+#include "services/test/child_process.hpp"
 #include "estimator/service/imu_estimator.hpp"
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"

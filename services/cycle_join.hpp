@@ -2,12 +2,12 @@
 /// @file
 /// The input rule of docs/services.md ("Cycles") without DDS: a service computes cycle k once it holds
 /// every input of cycle k, and gives up on k when an input of a newer cycle arrives or (lockstep) when
-/// input_timeout_s passed since k's first input. Shared by cdcr-imu-estimator and cdcr-controller.
-/// (Header-only and DDS-free so the cycle logic is unit tested; a candidate for services/.)
+/// input_timeout_s passed since k's first input. Used by cdcr-imu-estimator and cdcr-controller.
+/// (Header-only and DDS-free so the cycle logic is unit tested.)
 
 #include <cstdint>
 
-namespace cdcr::services {
+namespace cdcr::dds {
 
 /// Tracks which of N inputs of the pending cycle arrived. The caller keeps the samples: it asks
 /// offer() before overwriting its slot, so a give-up can still use the older cycle's samples.
@@ -75,33 +75,5 @@ class CycleJoin {
   bool emitted_any_ = false;
 };
 
-}  // namespace cdcr::services
+}  // namespace cdcr::dds
 
-namespace cdcr::services {
-
-/// "Log at most once per period" for loop paths: the caller logs when should_log() is true and
-/// reports how many were suppressed since.
-class RateLimit {
- public:
-  explicit RateLimit(std::uint64_t period_ns = 1'000'000'000) noexcept : period_ns_(period_ns) {}
-  /// True at most once per period; `suppressed` is how many calls returned false since the last true.
-  bool should_log(std::uint64_t now_ns, std::uint64_t& suppressed) noexcept {
-    if (logged_any_ && now_ns - last_ns_ < period_ns_) {
-      ++suppressed_;
-      return false;
-    }
-    suppressed = suppressed_;
-    suppressed_ = 0;
-    last_ns_ = now_ns;
-    logged_any_ = true;
-    return true;
-  }
-
- private:
-  std::uint64_t period_ns_;
-  std::uint64_t last_ns_ = 0;
-  std::uint64_t suppressed_ = 0;
-  bool logged_any_ = false;
-};
-
-}  // namespace cdcr::services

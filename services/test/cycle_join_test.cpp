@@ -1,11 +1,13 @@
-// The input rule without DDS (services::CycleJoin): complete, give up on a newer cycle, late
+// The input rule without DDS (dds::CycleJoin): complete, give up on a newer cycle, late
 // samples, lockstep timeout, a restarted plant.
 
 #include <gtest/gtest.h>
 
-#include "estimator/service/cycle_join.hpp"
+#include "services/cycle_join.hpp"
+#include "services/rate_limit.hpp"
+#include "services/rate_limit.hpp"
 
-namespace cdcr::services {
+namespace cdcr::dds {
 namespace {
 
 using Join = CycleJoin<3>;
@@ -77,4 +79,4 @@ TEST(RateLimit, AtMostOncePerPeriodAndCountsTheRest) {
 }
 
 }  // namespace
-}  // namespace cdcr::services
+}  // namespace cdcr::dds

@@ -1,0 +1,57 @@
+// cdcr-launch FILE: starts the processes of a launch file, runs its script, stops them all.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <iostream>
+
+#include "services/node.hpp"
+#include "services/stop_signals.hpp"
+#include "tools/launch/launcher.hpp"
+
+int main(int argc, char** argv) {
+  using namespace cdcr;
+  CLI::App app{
+      "cdcr-launch: starts the processes of a launch file (deploy/launch/*.yaml), runs its script or,\n"
+      "without one, runs until SIGINT/SIGTERM, then stops everything (SIGTERM, grace, SIGKILL).\n"
+      "--domain, --clock, --qos and --qos-profile, when given, reach every child through CDCR_DOMAIN,\n"
+      "CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE and CDCR_QOS_PROFILE (over the file's environment).\n"
+      "Exit: 0 done or stopped, 1 a required process or a script step failed, 2 bad launch file or flag."};
+  app.set_help_flag("-h,--help", "print this help and exit");
+  dds::NodeOptions node = dds::NodeOptions::from_environment();
+  dds::add_node_options(app, node);
+  std::string file;
+  app.add_option("file", file, "launch file (YAML)")->required()->check(CLI::ExistingFile);
+  std::string log_dir;
+  app.add_option("--log-dir", log_dir, "directory for the per-process logs (default: cdcr-logs/<file>-<time>-<pid>)");
+  bool dry_run = false;
+  app.add_flag("--dry-run", dry_run, "print what would be started and exit");
+  double stop_grace_s = -1.0;
+  app.add_option("--stop-grace-s", stop_grace_s, "SIGTERM -> SIGKILL grace (default: the file's stop_grace_s, 5)")
+      ->check(CLI::Range(0.0, 600.0));
+
+  return dds::run_service_main(app, argc, argv, "launch", [&]() -> int {
+    if (app.count("--config") > 0) {
+      throw std::invalid_argument("--config: cdcr-launch takes none; give each process its --config in the launch file's args");
+    }
+    launch::LaunchOptions options;
+    if (app.count("--domain") > 0) options.domain_id = node.domain_id;
+    if (app.count("--clock") > 0) options.clock = std::string(dds::to_string(node.clock));
+    if (app.count("--qos") > 0) options.qos_file = node.qos_file;
+    if (app.count("--qos-profile") > 0) options.qos_profile = node.participant_profile;
+    if (stop_grace_s >= 0.0) options.stop_grace_s = stop_grace_s;
+    options.log_dir = log_dir;
+
+    launch::Launcher launcher(launch::LaunchFile::load(file), options, dry_run);
+    if (dry_run) {
+      launcher.describe(std::cout);
+      return dds::exit_code::kOk;
+    }
+    std::atomic<bool> stop{false};
+    dds::StopOnSignals signals([&stop](int signal_number) {
+      spdlog::info("signal {}: stopping", signal_number);
+      stop.store(true);
+    });
+    return launcher.run(stop, std::cout);
+  });
+}
