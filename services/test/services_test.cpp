@@ -133,7 +133,9 @@ class DdsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     std::random_device rd;
-    domain_ = 1 + rd() % kMaxDomainId;   // [1, 232]
+    // [100, 232]: the other DDS test executables, which may run beside this one, use fixed domains
+    // below 100 (their shared-memory ports would be attributed to this test).
+    domain_ = 100 + rd() % (kMaxDomainId - 99);
     suffix_ = "_" + std::to_string(::getpid()) + "_" + std::to_string(rd() % 100000);
   }
 
