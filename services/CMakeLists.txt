@@ -33,6 +33,7 @@ cdcr_add_tests(cdcr_services_tests SERIAL LIBS cdcr::services LABELS dds
                SOURCES test/services_test.cpp test/shm_tracker.cpp test/node_test.cpp test/cycle_join_test.cpp)
 add_dependencies(cdcr_services_tests cdcr_dds_test_helper)
 target_compile_definitions(cdcr_services_tests PRIVATE
+  CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"
   CDCR_DDS_TEST_HELPER="$<TARGET_FILE:cdcr_dds_test_helper>")
 target_compile_definitions(cdcr_dds_test_helper PRIVATE

@@ -1,6 +1,6 @@
 # cdcr-plant (plant/service/, docs/services.md). Every value here is the code default
 # (plant/service/plant_service_config.hpp). The rig itself is the `plant:` section
-# (deploy/config/plant_rig.yaml; pass a file holding both, e.g. deploy/config/system.yaml).
+# (deploy/config/plant_rig.yaml; deploy/config/system.yaml holds every section of the system).
 plant_service:
   period_s: 1.0e-3          # s, one control cycle = one plant step (>= plant.substep_s)
   water: true               # under water (overrides plant.water.enabled): the paper's condition

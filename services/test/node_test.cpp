@@ -157,3 +157,27 @@ TEST(StepAcker, SaysHelloUntilTheFirstAckThenAcknowledgesSteps) {
 
 }  // namespace
 }  // namespace cdcr::dds
+
+namespace cdcr::dds {
+namespace {
+
+// deploy/config/system.yaml is the presets of its folder in one file: every section equal to its source.
+TEST(Config, SystemFileHoldsEveryPresetSectionUnchanged) {
+  const std::filesystem::path dir = std::filesystem::path(CDCR_SOURCE_DIR) / "deploy" / "config";
+  const YAML::Node system = load_config_file(dir / "system.yaml");
+  int sections = 0;
+  for (const char* preset : {"plant_rig", "model", "controllers", "estimator", "plant_service", "motor_bridge",
+                             "imu_estimator", "controller_service", "supervisor"}) {
+    const YAML::Node source = load_config_file(dir / (std::string(preset) + ".yaml"));
+    for (const auto& entry : source) {
+      const std::string key = entry.first.as<std::string>();
+      ASSERT_TRUE(system[key]) << "system.yaml lacks section " << key << " of " << preset << ".yaml";
+      EXPECT_EQ(YAML::Dump(system[key]), YAML::Dump(entry.second)) << "section " << key << " of " << preset << ".yaml";
+      ++sections;
+    }
+  }
+  EXPECT_EQ(static_cast<int>(system.size()), sections) << "system.yaml has a section no preset has";
+}
+
+}  // namespace
+}  // namespace cdcr::dds

@@ -1,0 +1,270 @@
+# The whole system in one file: every section of the presets in this folder, at the code defaults.
+# Each service reads its own sections and ignores the rest, so one file can be passed to all:
+#   cdcr-plant --config deploy/config/system.yaml   (and the same for every service)
+# A test (services/test/node_test.cpp) keeps it equal to the per-service presets it is made of.
+
+# ---- from plant_rig.yaml ----
+# Simulated rig (plant/plant_params.hpp). Every value here is the code default; the test
+# PlantParams.PresetFileEqualsCodeDefaults keeps the two equal. SI units.
+plant:
+  substep_s: 1.0e-4              # s, fixed semi-implicit Euler substep (stable with margin at 1e-4)
+  gravity_mps2: 9.81             # m/s^2 along -z of W
+  rod:                           # rubber backbone (brief / paper's rig)
+    length_m: 0.30               # m, base plate -> last disk
+    diameter_m: 0.010            # m
+    youngs_modulus_Pa: 3.0e6     # Pa, E of rubber
+    shear_modulus_Pa: 1.0e6      # Pa, G
+    density_kg_per_m3: 1100.0    # kg/m^3, lumped half to either end of each segment
+    shear_coefficient: 0.9       # Timoshenko kappa, solid circular section
+    damping_ratio: 1.0           # Kelvin-Voigt, per relative coordinate, referred to one disk (rubber is lossy)
+  disks:                         # PLA joint disks, solid cylinders
+    count: 6                     # disk k at s = k * length / count; the last one is the tip
+    diameter_m: 0.06             # m
+    thickness_m: 0.004           # m
+    density_kg_per_m3: 1240.0    # kg/m^3, PLA
+  springs:                       # support springs; the paper has 20, we use 4 in every gap (see hpp)
+    enabled: true
+    per_gap: 4                   # in every gap, base -> disk 1 included
+    radius_m: 0.018              # m, attachment radius
+    first_angle_rad: 0.7853981633974483  # rad (45 deg), between the cables
+    stiffness_N_per_m: 600.0     # N/m, rest length = gap length
+    damping_Ns_per_m: 0.5        # N s/m
+    solid_length_fraction: 0.3  # coils touch below 30 % of the gap (disk contact)
+    contact_stiffness_N_per_m: 4.0e5  # N/m per solid spring: full pull (1600 N) within ~1 mm
+  cables:
+    hole_radius_m: 0.025         # m, cable i at i * 90 deg from +x
+    axial_stiffness_N: 3.0e4     # N, effective EA including terminations (1 mm UHMWPE ~8e4 N)
+    damping_Ns_per_m: 20.0       # N s/m on the stretch rate (explicit-integration limit ~280 for a 14 g disk)
+    rest_length_offset_m: 0.0    # m, free length at reset minus straight path (0 = just taut)
+  motors:                        # INNFOS QDD NU80-6, output-side model
+    torque_limit_Nm: 6.0         # N m, the paper's limit
+    no_load_speed_radps: 31.4    # rad/s (300 rpm): no torque left in the direction of motion
+    gear_ratio: 6.0              # 6:1 reduction (encoder resolution if encoder_location = motor)
+    spool_radius_m: 0.015        # m
+    output_inertia_kg_m2: 1.0e-3 # kg m^2, rotor (assumed 2.8e-5) x 36 + spool; not in the public datasheet
+    torque_time_constant_s: 1.0e-3  # s, first-order current-loop response
+    coulomb_friction_Nm: 0.01    # N m, residual after the drive's friction compensation; smoothed with tanh(omega / friction_smoothing_radps)
+    friction_smoothing_radps: 0.01  # rad/s
+    viscous_friction_Nms_per_rad: 0.02  # N m s/rad
+    encoder_bits: 16             # counts per revolution = 2^bits, absolute multi-turn, zero at reset
+    encoder_location: output     # output | motor
+    torque_noise_Nm: 0.005       # N m, white noise on the reported torque
+    speed_noise_radps: 0.005     # rad/s, white noise on the reported speed
+  water:
+    enabled: false               # in air all water effects are off
+    density_kg_per_m3: 1000.0    # kg/m^3
+    disk_axial_drag_coefficient: 1.2    # Cd on pi R^2 along the disk axis (flat plate)
+    disk_lateral_drag_coefficient: 1.0  # Cd on 2 R thickness across the axis
+    rod_drag_coefficient: 1.2           # Cd on diameter x segment length (cylinder in cross flow)
+    lateral_added_mass_coefficient: 1.0 # Ca times the displaced mass (disk + lumped rod)
+    axial_added_mass_coefficient: 1.0   # times (8/3) rho R^3 (potential flow, thin disk)
+    rocking_added_inertia_coefficient: 1.0  # times (16/45) rho R^5 (potential flow, thin disk)
+    rocking_drag_coefficient: 1.2       # Cd of the face pressure when the disk rocks
+    current:                            # the paper's disturbance T_d
+      mean_mps: [0.03, 0.01, 0.0]       # m/s
+      amplitude_mps: [0.02, 0.02, 0.0]  # m/s, of sin(2 pi t / period)
+      period_s: 4.0                     # s
+      noise_sigma_mps: 0.01             # m/s, stationary sigma of the Ornstein-Uhlenbeck part
+      noise_time_constant_s: 0.5        # s
+  imu:                           # Xsens MTi-630-like, at the tip disk centre
+    accel_noise_density_mps2_per_rtHz: 6.0e-4  # m/s^2/sqrt(Hz)
+    accel_bias_sigma_mps2: 0.02                # m/s^2, constant per axis drawn at reset
+    gyro_noise_density_radps_per_rtHz: 1.2e-4  # rad/s/sqrt(Hz)
+    gyro_bias_sigma_radps: 1.0e-3              # rad/s
+    orientation_noise_rad: 0.005               # rad per axis
+
+# ---- from model.yaml ----
+# The controller's nominal model (model/nominal_model.hpp): ONE constant-curvature segment with axial
+# compression, q = (theta_x, theta_y, L). Values are the code defaults, derived from the rig's design,
+# not fitted to the plant: the plant's extra detail is part of the lumped uncertainty the paper's
+# controllers must handle. SI units.
+model:
+  rest_length_m: 0.30                 # L0, unloaded backbone length
+  cable_radius_m: 0.025               # cable holes' distance from the axis
+  cable_angle_rad: [0.0, 1.5707963267948966, 3.141592653589793, 4.71238898038469]  # cable i at i*90 deg from +x
+  bending_stiffness_Nm_per_rad: 0.070 # six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 18 mm)
+  axial_stiffness_N_per_m: 1185.0     # six gaps in series of (rubber E A / 0.05 m + 4 x 600 N/m)
+  bending_damping_Nms_per_rad: 0.01
+  axial_damping_Ns_per_m: 2.0
+  moving_mass_kg: 0.11                # six 14 g PLA disks + the 26 g rubber rod
+  mass_points: 6                      # lumped at the disks' arc fractions k/6
+  net_weight_N: 1.08                  # weight in air; buoyancy under water is left to the uncertainty F
+  motor_inertia_kg_m2: 1.0e-3         # motor output side: it moves with the cables (J/r^2 = 4.4 kg per cable)
+  motor_viscous_friction_Nms_per_rad: 0.02
+  spool_radius_m: 0.015
+
+# ---- from controllers.yaml ----
+# Controller preset: every gain at its default (see controller/controller_params.hpp).
+# Units: the paper's gains are for centimetres and seconds, so lengths here are in cm where the paper
+# uses cm; forces in N. "paper" = Chen, Ming, Qin, Robotica 2024, section 4; "ours" = our choice.
+controllers:
+  allocation:
+    pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack)
+    max_tension_N: 360.0     # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
+  tsmc:                      # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)
+    beta1: 10.0              # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none)
+    beta2: 0.1               # weight of sig(e_dot)^(p/q), (cm/s)^(1-p/q) (ours)
+    p: 5                     # p/q = 5/3 in (1, 2) (ours, within the paper's constraint)
+    q: 3
+    m: 7                     # m/n = 7/3 > p/q (ours, within the paper's constraint)
+    n: 3
+    k_m: 20.0                # linear reaching gain, 1/s (paper's k_m, shared for a fair comparison)
+    k_n: 5.0                 # switching gain, cm/s^2 (paper's k_n)
+    handover_decay_s: 0.1    # time constant of the bumpless-handover offset, s (ours; TSMC has no integrator)
+  fnitsmc:                   # eqs. 11-16 as design/controllers.md reads them
+    phi1: 15.0               # diagonal gain on lambda1(e), 1/s^2 per cm^gamma1 (paper's "eta1 = 15")
+    phi2: 15.0               # diagonal gain on lambda2(e_dot) (paper's "eta2 = 15")
+    gamma2: 0.2              # fractional power of lambda2, in (0, 1) (paper's "lambda2 = 1/5"); gamma1 = 1/9 derived
+    rho1: 5.0                # smooth power of lambda1 near zero, >= 1 (paper)
+    rho2: 5.0                # smooth power of lambda2 near zero (paper)
+    eps1_cm: 0.1             # switch point of lambda1, cm (paper's eps1)
+    eps2_cmps: 0.1           # switch point of lambda2, cm/s (paper's eps2)
+    k_m: 20.0                # linear reaching gain, 1/s (paper)
+    k_n: 5.0                 # sigmoid reaching gain, cm/s^2 (paper)
+    sigmoid_delta_cmps: 0.5  # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
+  ann-fnitsmc:               # eqs. 17-26: FNITSMC (same gains) + RBF compensation
+    phi1: 15.0               # as fnitsmc.phi1 (paper)
+    phi2: 15.0               # as fnitsmc.phi2 (paper)
+    gamma2: 0.2              # as fnitsmc.gamma2 (paper)
+    rho1: 5.0                # as fnitsmc.rho1 (paper)
+    rho2: 5.0                # as fnitsmc.rho2 (paper)
+    eps1_cm: 0.1             # as fnitsmc.eps1_cm (paper)
+    eps2_cmps: 0.1           # as fnitsmc.eps2_cmps (paper)
+    k_m: 20.0                # as fnitsmc.k_m (paper)
+    k_n: 5.0                 # as fnitsmc.k_n (paper)
+    sigmoid_delta_cmps: 0.5  # as fnitsmc.sigmoid_delta_cmps (ours)
+    eta_f: 0.005             # adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant; with
+                             # I_hat ~ 0.3 .. 0.7 kg light, ~18 .. 32 kg axial the s-loop is overdamped, adaptation pole
+                             # ~-0.6 .. -0.24 rad/s light, ~-0.01 rad/s axial; it was critical at I_hat ~ 0.034 kg)
+    w_max: 2.0               # projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)
+    rbf_width: 10.0          # Gaussian width delta_j, in the input's cm and cm/s (paper)
+    rbf_centres: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]  # every input coordinate of node j's centre (paper)
+  pid:                       # baseline: triple real pole at -4 rad/s on the nominal double integrator (ours;
+                             # the best over both trajectories on the plant: -6 oscillates on the circle)
+    kp_per_s2: 48.0          # 3 omega^2, 1/s^2
+    kd_per_s: 12.0           # 3 omega, 1/s
+    ki_per_s3: 64.0          # omega^3, 1/s^3
+    integral_limit_cm_s: 10.0 # anti-windup clamp of |int(e)| per axis, cm s (Ki * limit = 6.4 m/s^2)
+
+# ---- from estimator.yaml ----
+# Tip EKF (estimator/tip_ekf.hpp, EkfParams). Every field is at its default; unknown keys are an error.
+estimator:
+  # White accelerometer noise density, m/s^2/sqrt(Hz) (MTi-630 datasheet: 60 ug/sqrt(Hz)).
+  accel_noise_density_mps2_rthz: 6.0e-4
+  # Accelerometer bias random walk, m/s^3/sqrt(Hz): how fast the filter lets the bias move.
+  accel_bias_random_walk_mps3_rthz: 1.0e-4
+  # Per-sample orientation error of the IMU's quaternion, rad per axis; a tilt error moves gravity
+  # sideways in a_W, so it enters as extra velocity noise of about this times 9.81 m/s^2.
+  orientation_noise_rad: 0.005
+  # Cable-length measurement noise, m, per cable. Covers encoder quantization AND the nominal model's
+  # error against the real robot (millimetres, up to a centimetre at large bends): raise it if the
+  # normalized innovation (NIS) is persistently above 4 on the rig.
+  cable_length_noise_m: 0.002
+  # Spool radius, m: cable length = model rest length - spool_radius_m * output-shaft angle.
+  spool_radius_m: 0.015
+  # Reject a correction whose NIS (4 dof) exceeds this; 30 is far in the chi-square tail (p ~ 5e-6).
+  gate_chi2: 30.0
+  # After this many gated corrections in a row (0.1 s at 100 Hz) the next one is applied anyway: a
+  # filter that rejects everything drifts and never recovers. 0 = never override the gate.
+  max_consecutive_gated: 10
+  # One-sigma uncertainty of the state after reset().
+  initial_position_sigma_m: 0.02
+  initial_velocity_sigma_mps: 0.05
+  initial_bias_sigma_mps2: 0.05
+
+# ---- from plant_service.yaml ----
+# (plant/service/plant_service_config.hpp). The rig itself is the `plant:` section
+# (deploy/config/plant_rig.yaml; pass a file holding both, e.g. deploy/config/system.yaml).
+plant_service:
+  period_s: 1.0e-3          # s, one control cycle = one plant step (>= plant.substep_s)
+  water: true               # under water (overrides plant.water.enabled): the paper's condition
+  seed: 1                   # sensor noise and water current
+  lockstep:                 # --clock lockstep only (docs/services.md "Lockstep")
+    require: [motor_bridge, imu_estimator, supervisor]   # hello needed before cycle 1 (or controller:NAME)
+    min_controllers: 1      # and at least this many controllers
+    ack_timeout_s: 2.0      # s wall: a silent member is dropped, a missing torque replaced by the previous
+  realtime_factor: 1.0      # --clock wall only: simulated seconds per wall second
+  duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)
+
+# ---- from motor_bridge.yaml ----
+# (services/motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
+motor_bridge:
+  spool_radius_m: 0.015        # m, = plant.motors.spool_radius_m and model.spool_radius_m
+  motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
+  torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
+  pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N
+  max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
+  fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
+  failsafe:                    # nobody commands: hold the last tensions, then ramp to pretension
+    hold_s: 0.5                # s of plant time
+    ramp_s: 2.0                # s of plant time, linear
+  input_timeout_s: 0.05        # s of wall time, lockstep only: give up on a cycle's cable_cmd
+  backend: sim                 # sim: the rig/* topics of cdcr-plant (hardware comes later)
+# The encoder -> cable length map uses model.rest_length_m (model::NominalParams, default 0.30 m):
+# cable_length_m = rest_length_m - spool_radius_m * angle_rad, as TipEkf::correct_encoders.
+
+# ---- from imu_estimator.yaml ----
+# keys are an error. The service also reads `estimator:` (EKF, see estimator.yaml) and `model:` (the
+# nominal model, see model.yaml) from the same file when present: put them in one system file to
+# change them (missing sections keep the code defaults).
+imu_estimator:
+  # ekf: rig/imu_raw + cdcr/motor_state through the tip EKF (the robot's way).
+  # ground_truth: sim/ground_truth + white noise, to compare with the offline study's `truth` feedback.
+  source: ekf
+  truth_position_noise_m: 2.0e-4     # std of the noise on the true position (ground_truth only), m
+  truth_velocity_noise_mps: 2.0e-3   # std of the noise on the true velocity (ground_truth only), m/s
+  seed: 1                            # of that noise
+  # Lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish it
+  # marked TIP_IMU_STALE / TIP_ENCODER_STALE (docs/services.md, "the input rule"), s.
+  input_timeout_s: 0.05
+  # A start inside a running system (a restarted estimator; docs/services.md): when the first cable
+  # lengths put the tip farther than join_offset_m from the rest tip, the EKF starts at the cable
+  # lengths' tip with a wide prior, applies its corrections ungated, and publishes tip_state without
+  # TIP_VALID until it has settled: settle_window_corrections corrections, then settle_nis_count in
+  # a row with NIS <= estimator.gate_chi2 (the gate is back from then on). Window + count must stay
+  # well below the bridge's failsafe hold (0.5 s = 500 cycles), or the supervisor faults meanwhile.
+  join_offset_m: 0.005               # tip offset from the rest tip that counts as running, m (1e-4 .. 1)
+  join_position_sigma_m: 0.02        # prior sigma of the cable lengths' tip (model error), m (1e-4 .. 1)
+  join_velocity_sigma_mps: 0.5       # prior sigma of the velocity (starts at 0), m/s (1e-3 .. 10)
+  join_velocity_cycles: 20           # then velocity from the cable lengths' change over this many cycles
+                                     # (+ IMU), sigma estimator.initial_velocity_sigma_mps (2 .. window)
+  settle_window_corrections: 100     # corrections applied ungated after the start (1 .. 100000)
+  settle_nis_count: 20               # then consecutive NIS under the gate before TIP_VALID (1 .. 100000)
+
+# ---- from controller_service.yaml ----
+# keys are an error. The service also reads `controllers:` (gains, same format as controllers.yaml,
+# passed to Controller::configure) and `model:` (model.yaml) from the same file when present.
+controller_service:
+  # Lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish
+  # UPDATE_INVALID_INPUT with the last tensions (docs/services.md, "the input rule"), s.
+  input_timeout_s: 0.05
+  status_period_s: 0.05   # cdcr/controller_status period, wall time, s
+  # Nominal control period: the dt of the first update after an activation, and of any cycle whose
+  # motor_state t_s step is outside (0, 0.1] s (counted), s.
+  period_s: 1.0e-3
+
+# ---- from supervisor.yaml ----
+# also reads the `model:` section (deploy/config/model.yaml) for the approach and the workspace check.
+supervisor:
+  approach_ramp_s: 4.0          # run: minimum-jerk blend in configuration space to the trajectory's start ...
+  approach_hold_s: 2.0          # ... then hold it (as the offline study's warm-up, deploy/config/study.yaml)
+  trajectory_duration_s: 5.0    # circle/spiral duration when `run --duration-s` is not given (the paper's 5 s)
+  switch_lead_cycles: 50        # `switch NAME` without --at-s takes effect this many cycles ahead
+  switch_min_lead_cycles: 2     # `switch --at-s T` refused when T is closer than this
+  switch_reply_timeout_s: 2.0   # RESULT_FAILED when the bridge has not applied the new controller this long
+                                # (plant time) after the effective cycle
+  status_period_s: 0.1          # cdcr/system_status period (wall clock)
+  default_active: ""            # controller name; "": the first controller seen becomes active ...
+  default_standby: ""           # ... and the second standby
+  controller_alive_s: 1.0       # `switch` only to a controller whose status is younger than this
+  reachability_step_s: 0.001    # `run` checks every trajectory point at this time step
+  health:
+    lost_after_s: 1.0           # nothing received this long (or liveliness lost): LOST
+    deadline_window_s: 1.0      # a deadline miss (or a skipped cable_cmd cycle) within this: DEGRADED
+  fault:
+    after_lost_s: 5.0           # motor bridge or estimator LOST this long while a trajectory runs: FAULT
+                                # (long enough for a lockstep member timeout (2 s) and an estimator restart)
+    failsafe_s: 0.5             # the bridge in failsafe this long (plant time) after applying: FAULT
+  workspace:
+    min_arc_length_m: 0.15      # a reachable tip has a nominal arc length (model: rest_length_m 0.30) ...
+    max_arc_length_m: 0.305     # ... within these bounds: the cables only shorten the backbone
