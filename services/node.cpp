@@ -65,7 +65,7 @@ void add_node_options(CLI::App& app, NodeOptions& options) {
       ->capture_default_str()
       ->check(CLI::ExistingFile);
   app.add_option("--qos-profile", options.participant_profile,
-                 "participant profile of the QoS file: cdcr_local (SHM+UDP) or cdcr_local_udp (env CDCR_QOS_PROFILE)")
+                 "participant profile of the QoS file: cdcr_local_udp (UDP loopback) or cdcr_local (SHM + UDP) (env CDCR_QOS_PROFILE)")
       ->capture_default_str();
   app.add_option_function<std::string>(
          "--clock", [&options](const std::string& text) { options.clock = parse_clock_mode(text); },

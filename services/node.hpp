@@ -45,7 +45,11 @@ struct NodeOptions {
   std::string config_file;                     ///< YAML; empty: built-in defaults
   std::uint32_t domain_id = 0;                 ///< CDCR_DOMAIN, else 0
   std::string qos_file;                        ///< FASTRTPS_DEFAULT_PROFILES_FILE, else the built-in path
-  std::string participant_profile = "cdcr_local";  ///< CDCR_QOS_PROFILE, else cdcr_local
+  /// CDCR_QOS_PROFILE, else cdcr_local_udp: UDP loopback only. Fast DDS 2.9.1 (Debian) has
+  /// shared-memory bugs fixed only in 2.9.2 that a service restart or a SIGKILL hits (a restarted
+  /// reader that never receives again; "Interprocess mutex timeout ... owner died" aborts), and SHM
+  /// buys nothing measurable here (one hop p50 ~46 us either way). cdcr_local adds SHM.
+  std::string participant_profile = "cdcr_local_udp";
   ClockMode clock = ClockMode::kWall;          ///< CDCR_CLOCK, else wall
   std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
 

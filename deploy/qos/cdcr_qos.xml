@@ -65,9 +65,11 @@
       </rtps>
     </participant>
 
-    <!-- Same as cdcr_local without SHM: for hosts or containers that do not share IPC, and to
-         measure what SHM buys (on the 2-core development VM: nothing measurable, see the services
-         report; keep SHM as the default for its lower CPU cost under load). -->
+    <!-- Same as cdcr_local without SHM: the services' default (services/node.hpp). Fast DDS 2.9.1's
+         SHM transport has bugs fixed only in 2.9.2 that restarts and SIGKILLs hit (a restarted reader
+         that never receives again, seen with the estimator restart; "Interprocess mutex timeout ...
+         owner died" aborts), and SHM buys nothing measurable on this machine (one-hop p50 ~46 us with
+         either). Also for hosts or containers that do not share IPC. -->
     <participant profile_name="cdcr_local_udp">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
