@@ -49,11 +49,16 @@ TipEkf::TipEkf(const EkfParams& params, const model::NominalModel& model) : para
 }
 
 void TipEkf::reset(const Vec3& p_WT_m, const Vec3& v_WT_mps) noexcept {
+  reset(p_WT_m, v_WT_mps, params_.initial_position_sigma_m, params_.initial_velocity_sigma_mps);
+}
+
+void TipEkf::reset(const Vec3& p_WT_m, const Vec3& v_WT_mps, double position_sigma_m,
+                   double velocity_sigma_mps) noexcept {
   x_.segment<3>(0) = p_WT_m;
   x_.segment<3>(3) = v_WT_mps;
   x_.segment<3>(6).setZero();
-  const double sp = params_.initial_position_sigma_m;
-  const double sv = params_.initial_velocity_sigma_mps;
+  const double sp = position_sigma_m;
+  const double sv = velocity_sigma_mps;
   const double sb = params_.initial_bias_sigma_mps2;
   StateVec var;
   var << sp * sp, sp * sp, sp * sp, sv * sv, sv * sv, sv * sv, sb * sb, sb * sb, sb * sb;
@@ -111,7 +116,7 @@ CorrectionStatus TipEkf::correct_encoders(const Vec4& motor_angle_rad) noexcept 
   return correct_cable_lengths(lengths_m);
 }
 
-CorrectionStatus TipEkf::correct_cable_lengths(const Vec4& lengths_m) noexcept {
+CorrectionStatus TipEkf::correct_cable_lengths(const Vec4& lengths_m, Gate gate) noexcept {
   if (!lengths_m.allFinite()) {
     ++skipped_;
     return CorrectionStatus::kInvalidInput;
@@ -142,7 +147,7 @@ CorrectionStatus TipEkf::correct_cable_lengths(const Vec4& lengths_m) noexcept {
     return CorrectionStatus::kInvalidInput;
   }
   last_nis_ = nis;
-  if (nis > params_.gate_chi2) {
+  if (gate == Gate::kOn && nis > params_.gate_chi2) {
     if (params_.max_consecutive_gated == 0 || consecutive_gated_ < params_.max_consecutive_gated) {
       ++gated_;
       ++consecutive_gated_;

@@ -45,6 +45,10 @@ struct EkfParams {
 
 enum class CorrectionStatus : std::uint8_t { kApplied, kGated, kUnreachable, kInvalidInput };
 
+/// Whether a correction is checked against gate_chi2 (kOff: applied whatever its NIS, e.g. while a
+/// filter started from a poor prior settles; the NIS is still computed and kept in last_nis()).
+enum class Gate : std::uint8_t { kOn, kOff };
+
 class TipEkf {
  public:
   /// Not real-time safe (validates, throws std::invalid_argument). Starts as reset() at the straight
@@ -53,6 +57,9 @@ class TipEkf {
 
   /// Real-time safe. Zero bias, covariance from the initial_*_sigma parameters; counters are kept.
   void reset(const Vec3& p_WT_m, const Vec3& v_WT_mps) noexcept;
+  /// Real-time safe: as reset(p, v) with the given position and velocity sigmas (per axis) instead of
+  /// the initial_*_sigma parameters (the bias sigma stays initial_bias_sigma_mps2).
+  void reset(const Vec3& p_WT_m, const Vec3& v_WT_mps, double position_sigma_m, double velocity_sigma_mps) noexcept;
   /// Real-time safe: propagates with one IMU sample held over dt_s. Samples with a non-finite value, a
   /// quaternion whose norm is more than 1e-2 off 1, or dt_s <= 0 are skipped and counted.
   void predict(const ImuSample& imu, double dt_s) noexcept;
@@ -60,7 +67,10 @@ class TipEkf {
   CorrectionStatus correct_encoders(const Vec4& motor_angle_rad) noexcept;
   /// Real-time safe: correction with cable lengths directly. kUnreachable (nothing changes) when no
   /// constant-curvature arc reaches the estimated tip; kGated when the NIS exceeds gate_chi2.
-  CorrectionStatus correct_cable_lengths(const Vec4& lengths_m) noexcept;
+  CorrectionStatus correct_cable_lengths(const Vec4& lengths_m) noexcept { return correct_cable_lengths(lengths_m, Gate::kOn); }
+  /// As above; Gate::kOff applies the correction whatever its NIS (never kGated, nothing counted as
+  /// gated or forced, and the consecutive-gated run is ended).
+  CorrectionStatus correct_cable_lengths(const Vec4& lengths_m, Gate gate) noexcept;
 
   Vec3 position_m() const noexcept { return x_.segment<3>(0); }
   Vec3 velocity_mps() const noexcept { return x_.segment<3>(3); }

@@ -41,7 +41,9 @@ ImuSample to_sample(const msg::ImuRaw& raw) noexcept {
 ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   ImuEstimatorConfig c;
   const dds::ConfigSection own(root, "imu_estimator", origin);
-  own.allow_only({"source", "truth_position_noise_m", "truth_velocity_noise_mps", "seed", "input_timeout_s"});
+  own.allow_only({"source", "truth_position_noise_m", "truth_velocity_noise_mps", "seed", "input_timeout_s",
+                  "join_offset_m", "join_position_sigma_m", "join_velocity_sigma_mps", "settle_window_corrections",
+                  "settle_nis_count", "join_velocity_cycles", "rejoin_nis"});
   ImuEstimatorSettings& s = c.settings;
   s.source = own.choice("source", "ekf", {"ekf", "ground_truth"}) == "ekf" ? ImuEstimatorSettings::Source::kEkf
                                                                          : ImuEstimatorSettings::Source::kGroundTruth;
@@ -49,6 +51,18 @@ ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const s
   s.truth_velocity_noise_mps = own.number("truth_velocity_noise_mps", s.truth_velocity_noise_mps, 0.0, 1.0);
   s.seed = static_cast<std::uint64_t>(own.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
+  s.join_offset_m = own.number("join_offset_m", s.join_offset_m, 1e-4, 1.0);
+  s.join_position_sigma_m = own.number("join_position_sigma_m", s.join_position_sigma_m, 1e-4, 1.0);
+  s.join_velocity_sigma_mps = own.number("join_velocity_sigma_mps", s.join_velocity_sigma_mps, 1e-3, 10.0);
+  // The bridge's failsafe hold (0.5 s) and the supervisor's fault (0.5 s) bound how long a running
+  // robot may go without a valid tip: keep window + count well below 500 cycles (1 kHz).
+  s.settle_window_corrections =
+      static_cast<std::uint32_t>(own.integer("settle_window_corrections", s.settle_window_corrections, 1, 100000));
+  s.settle_nis_count = static_cast<std::uint32_t>(own.integer("settle_nis_count", s.settle_nis_count, 1, 100000));
+  s.rejoin_nis = own.number("rejoin_nis", s.rejoin_nis, 1.0, 1e12);
+  // At least 2 cycles for a difference, and within the window: TIP_VALID only after the velocity is.
+  s.join_velocity_cycles = static_cast<std::uint32_t>(
+      own.integer("join_velocity_cycles", s.join_velocity_cycles, 2, static_cast<long long>(s.settle_window_corrections)));
   const auto section = [&](const char* name) { return root && root.IsMap() ? root[name] : YAML::Node(); };
   try {
     c.ekf = EkfParams::from_yaml(section("estimator"));
@@ -71,21 +85,87 @@ ImuEstimatorCore::ImuEstimatorCore(const ImuEstimatorConfig& config)
 void ImuEstimatorCore::restart() noexcept {
   ekf_.reset(rest_tip_m(), Vec3::Zero());
   initialised_ = false;
+  settling_ = false;
+  velocity_pending_ = false;
+  settle_applied_ = 0;
+  settle_under_gate_ = 0;
   have_last_imu_t_ = false;
 }
 
 void ImuEstimatorCore::initialise_from(const msg::MotorState& motor) noexcept {
-  initialised_ = true;
   // A plant that starts straight at rest is where reset() put the filter. A (re)started estimator
-  // joining a running system is not: far from the rest tip, the first correction would be gated
-  // (and forced later), feeding the controllers a tip centimetres off. Start from the tip the cable
-  // lengths give through the nominal model instead (no ground truth involved).
-  const Vec4 lengths = vec4(motor.cable_length_m());
-  if (!lengths.allFinite()) return;
-  const Vec3 p = model_.tip_position(model_.configuration_from_cable_lengths(lengths));
-  if (!p.allFinite() || (p - rest_tip_m()).norm() <= 3.0 * config_.ekf.initial_position_sigma_m) return;
-  ekf_.reset(p, Vec3::Zero());
+  // joining a running system is not: the tip is bent away and may move at tens of cm/s. From the
+  // rest pose (or from the cable lengths' tip at rest, with the at-rest prior) the innovations are
+  // far beyond the gate, corrections get gated (forced only every max_consecutive_gated) while the
+  // covariance shrinks, and the filter locks itself out (NIS in the thousands). So: the position
+  // from the cable lengths through the nominal model (no ground truth involved), zero velocity with
+  // a prior wide enough for the robot's speed, corrections ungated until the filter agrees with
+  // them again, and no TIP_VALID meanwhile (the controllers hold, the bridge holds the tensions).
+  const Vec3 p = cable_tip_m(motor);
+  if (!p.allFinite()) return;   // not a usable first motor state: wait for the next
+  initialised_ = true;
+  if ((p - rest_tip_m()).norm() <= config_.settings.join_offset_m) return;
+  begin_settling(p, motor.t_s());
   ++counters_.joined_running_total;
+}
+
+void ImuEstimatorCore::begin_settling(const Vec3& p_WT_m, double t_s) noexcept {
+  ekf_.reset(p_WT_m, Vec3::Zero(), config_.settings.join_position_sigma_m, config_.settings.join_velocity_sigma_mps);
+  settling_ = true;
+  settle_applied_ = 0;
+  settle_under_gate_ = 0;
+  velocity_pending_ = true;
+  velocity_cycles_ = 0;
+  velocity_p0_m_ = p_WT_m;
+  velocity_dv_mps_.setZero();
+  velocity_dp_m_.setZero();
+  velocity_t0_s_ = velocity_t_s_ = t_s;
+}
+
+Vec3 ImuEstimatorCore::cable_tip_m(const msg::MotorState& motor) const noexcept {
+  const Vec4 lengths = vec4(motor.cable_length_m());
+  if (!lengths.allFinite()) return Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  return model_.tip_position(model_.configuration_from_cable_lengths(lengths));
+}
+
+void ImuEstimatorCore::track_join_velocity(const msg::MotorState* motor, bool have_a, const Vec3& a_W) noexcept {
+  // The EKF alone learns the velocity only slowly after a join: its cable-length noise covers the
+  // nominal model's error (millimetres), so differences of successive positions weigh little. But
+  // that error is a bias that changes slowly with the bend; over a few cycles the change of the
+  // cable lengths' tip is precise. With the IMU's accelerations integrated alongside,
+  //   p(t) - p0 = v0 (t - t0) + dp(t),   v(t) = v0 + dv(t),
+  // so the velocity at the window's end follows without assuming it constant.
+  const Vec3 p = motor != nullptr ? cable_tip_m(*motor) : Vec3::Zero();
+  if (motor == nullptr || !have_a || !p.allFinite() || !(motor->t_s() > velocity_t_s_)) {
+    // A gap (or a time that does not advance): start the window again from here.
+    if (motor != nullptr && p.allFinite()) {
+      velocity_cycles_ = 0;
+      velocity_p0_m_ = p;
+      velocity_dv_mps_.setZero();
+      velocity_dp_m_.setZero();
+      velocity_t0_s_ = velocity_t_s_ = motor->t_s();
+    }
+    return;
+  }
+  const double dt_s = motor->t_s() - velocity_t_s_;
+  velocity_dp_m_ += velocity_dv_mps_ * dt_s + 0.5 * dt_s * dt_s * a_W;
+  velocity_dv_mps_ += dt_s * a_W;
+  velocity_t_s_ = motor->t_s();
+  if (++velocity_cycles_ < config_.settings.join_velocity_cycles) return;
+  const double span_s = velocity_t_s_ - velocity_t0_s_;
+  const Vec3 v0 = (p - velocity_p0_m_ - velocity_dp_m_) / span_s;
+  const Vec3 v = v0 + velocity_dv_mps_;
+  velocity_pending_ = false;
+  // A velocity far beyond the prior is not a tip speed but a bad window (the nominal model's inverse
+  // is ill-conditioned in an extreme bend, stale motor states): keep the EKF's own velocity then.
+  if (!v.allFinite() || v.norm() > 3.0 * config_.settings.join_velocity_sigma_mps) {
+    ++counters_.join_velocity_rejected_total;
+    return;
+  }
+  // The position from the same lengths (what the correction would pull to); the velocity as known as
+  // at a start at rest.
+  ekf_.reset(p, v, config_.settings.join_position_sigma_m, config_.ekf.initial_velocity_sigma_mps);
+  ++counters_.join_velocity_inits_total;
 }
 
 Vec3 ImuEstimatorCore::rest_tip_m() const noexcept {
@@ -110,19 +190,47 @@ void ImuEstimatorCore::compute_ekf(std::uint64_t cycle, const msg::ImuRaw* imu, 
     flags |= msg::TIP_IMU_STALE;
     ++counters_.imu_stale_total;
   }
-  if (motor != nullptr && !initialised_) initialise_from(*motor);
+  const bool joined_now = motor != nullptr && !initialised_;
+  if (joined_now) initialise_from(*motor);
+  if (velocity_pending_ && !joined_now) track_join_velocity(motor, imu != nullptr, a_W);
   if (motor != nullptr) {
-    const CorrectionStatus c = ekf_.correct_cable_lengths(vec4(motor->cable_length_m()));
+    const CorrectionStatus c =
+        ekf_.correct_cable_lengths(vec4(motor->cable_length_m()), settling_ ? Gate::kOff : Gate::kOn);
     if (c != CorrectionStatus::kApplied) {
       flags |= msg::TIP_REJECTED_UPDATE;
       ++counters_.corrections_rejected_total;
+      if (c == CorrectionStatus::kGated && ekf_.last_nis() > config_.settings.rejoin_nis) {
+        // Run away (the gate's forced corrections, with an over-confident covariance, only nudge
+        // it): start over from the cable lengths, as at a join.
+        const Vec3 p = cable_tip_m(*motor);
+        if (p.allFinite()) {
+          begin_settling(p, motor->t_s());
+          ++counters_.rejoins_total;
+        }
+      }
+    } else if (settling_) {
+      ++counters_.settling_ungated_total;
+      // The NIS is of the innovation before this correction: under the gate means the filter
+      // predicted the measurement as well as a settled one would.
+      settle_under_gate_ = ekf_.last_nis() <= config_.ekf.gate_chi2 ? settle_under_gate_ + 1 : 0;
+      if (settle_applied_ < config_.settings.settle_window_corrections) ++settle_applied_;
+      if (!velocity_pending_ && settle_applied_ >= config_.settings.settle_window_corrections &&
+          settle_under_gate_ >= config_.settings.settle_nis_count) {
+        settling_ = false;
+        ++counters_.settled_total;
+      }
     }
   } else {
     flags |= msg::TIP_ENCODER_STALE;
     ++counters_.encoder_stale_total;
   }
   const Vec3 p = ekf_.position_m(), v = ekf_.velocity_mps();
-  if (p.allFinite() && v.allFinite()) flags |= msg::TIP_VALID;
+  if (!initialised_)
+    ++counters_.uninitialised_cycles_total;
+  else if (settling_)
+    ++counters_.settling_cycles_total;
+  else if (p.allFinite() && v.allFinite())
+    flags |= msg::TIP_VALID;
   out.header().cycle(cycle);
   out.header().origin_stamp_ns(imu != nullptr ? imu->header().stamp_ns()
                                               : (motor != nullptr ? motor->header().origin_stamp_ns() : 0));
@@ -198,11 +306,12 @@ struct ImuEstimatorService::Impl {
   msg::GroundTruth truth_slot{}, truth_in{};
   msg::MotorState motor_slot{}, motor_in{};
   msg::TipState out{};
-  dds::RateLimit late_log, stale_log, filter_log;
-  std::uint64_t joined_logged = 0;
+  dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log;
+  std::uint64_t uninitialised_seen = 0;
+  std::uint64_t joined_logged = 0, settled_logged = 0, velocity_logged = 0, velocity_rejected_logged = 0, rejoins_logged = 0, join_cycle = 0;
   bool published_any = false;
   std::uint64_t last_cycle = 0;
-  std::array<std::atomic<std::uint64_t>, 5> published{};
+  std::array<std::atomic<std::uint64_t>, 13> published{};
 
   Impl(const dds::NodeOptions& o, const ImuEstimatorConfig& c)
       : config(c),
@@ -245,11 +354,56 @@ struct ImuEstimatorService::Impl {
     else
       core.compute_ekf(cycle, has_primary ? &imu_slot : nullptr, has_motor ? &motor_slot : nullptr, out);
     join.clear();
+    const ImuEstimatorSettings& set = config.settings;
     if (core.counters().joined_running_total != joined_logged) {
       joined_logged = core.counters().joined_running_total;
+      join_cycle = cycle;
       const Vec3 p = core.ekf().position_m();
       spdlog::warn("cycle {}: started inside a running system: EKF initialised at the cable lengths' tip "
-                   "({:.2f}, {:.2f}, {:.2f}) cm, not the rest pose", cycle, 100 * p.x(), 100 * p.y(), 100 * p.z());
+                   "({:.2f}, {:.2f}, {:.2f}) cm, not the rest pose, velocity 0 +- {} m/s; settling (at least {} "
+                   "corrections ungated, then {} in a row with NIS <= {}) before TIP_VALID",
+                   cycle, 100 * p.x(), 100 * p.y(), 100 * p.z(), set.join_velocity_sigma_mps,
+                   set.settle_window_corrections, set.settle_nis_count, config.ekf.gate_chi2);
+    }
+    if (core.counters().rejoins_total != rejoins_logged) {
+      rejoins_logged = core.counters().rejoins_total;
+      join_cycle = cycle;
+      spdlog::error("cycle {}: the EKF ran away from the cable lengths (NIS above {}): started over from them, "
+                    "settling again, tip_state not valid meanwhile ({} such restarts)", cycle, set.rejoin_nis,
+                    rejoins_logged);
+    }
+    if (core.counters().join_velocity_rejected_total != velocity_rejected_logged) {
+      velocity_rejected_logged = core.counters().join_velocity_rejected_total;
+      spdlog::warn("cycle {}: velocity from the cable lengths over {} cycles beyond {} m/s: not used, the EKF's own "
+                   "kept ({} such)", cycle, set.join_velocity_cycles, 3.0 * set.join_velocity_sigma_mps,
+                   velocity_rejected_logged);
+    }
+    if (core.counters().join_velocity_inits_total != velocity_logged) {
+      velocity_logged = core.counters().join_velocity_inits_total;
+      const Vec3 v = core.ekf().velocity_mps();
+      spdlog::info("cycle {}: velocity from the cable lengths over {} cycles: ({:.1f}, {:.1f}, {:.1f}) cm/s", cycle,
+                   set.join_velocity_cycles, 100 * v.x(), 100 * v.y(), 100 * v.z());
+    }
+    if (core.counters().settled_total != settled_logged) {
+      settled_logged = core.counters().settled_total;
+      const Vec3 v = core.ekf().velocity_mps();
+      spdlog::info("cycle {}: the EKF settled {} cycles after the start (last NIS {:.1f}, velocity ({:.1f}, {:.1f}, "
+                   "{:.1f}) cm/s): TIP_VALID from now on, gate {} again", cycle, cycle - join_cycle,
+                   core.ekf().last_nis(), 100 * v.x(), 100 * v.y(), 100 * v.z(), config.ekf.gate_chi2);
+    } else if (core.counters().uninitialised_cycles_total != uninitialised_seen) {
+      uninitialised_seen = core.counters().uninitialised_cycles_total;
+      std::uint64_t suppressed = 0;
+      if (uninit_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("cycle {}: no usable cdcr/motor_state since the start: the tip is unknown, tip_state not "
+                     "valid ({} such cycles)", cycle, uninitialised_seen);
+    } else if (core.settling()) {
+      std::uint64_t suppressed = 0;
+      // The first cycles of a settling are expected; only one that goes on is worth a line.
+      if (cycle - join_cycle > 2ull * (set.settle_window_corrections + set.settle_nis_count) &&
+          settle_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("cycle {}: the EKF has not settled {} cycles after the start (last NIS {:.1f} > {}?): "
+                     "tip_state not valid ({} more such cycles not logged)",
+                     cycle, cycle - join_cycle, core.ekf().last_nis(), config.ekf.gate_chi2, suppressed);
     }
     if (!(has_primary && has_motor)) {
       std::uint64_t suppressed = 0;
@@ -275,6 +429,14 @@ struct ImuEstimatorService::Impl {
     published[2] = c.encoder_stale_total;
     published[3] = c.corrections_rejected_total;
     published[4] = c.late_samples_total;
+    published[5] = c.joined_running_total;
+    published[6] = c.settling_cycles_total;
+    published[7] = c.settling_ungated_total;
+    published[8] = c.settled_total;
+    published[9] = c.join_velocity_inits_total;
+    published[10] = c.uninitialised_cycles_total;
+    published[11] = c.join_velocity_rejected_total;
+    published[12] = c.rejoins_total;
   }
 
   /// One input sample of `cycle` (already in its *_in buffer): the input rule.
@@ -340,9 +502,11 @@ struct ImuEstimatorService::Impl {
     });
     const ImuEstimatorCounters& c = core.counters();
     spdlog::info("stopped: {} cycles, {} IMU-stale, {} encoder-stale, {} corrections rejected, {} late samples, "
-                 "{} starts inside a running system",
+                 "{} starts inside a running system ({} settled; {} cycles not valid while settling, {} corrections "
+                 "ungated, {} restarts on a run-away), {} cycles not valid before the first motor state",
                  c.cycles_total, c.imu_stale_total, c.encoder_stale_total, c.corrections_rejected_total,
-                 c.late_samples_total, c.joined_running_total);
+                 c.late_samples_total, c.joined_running_total, c.settled_total, c.settling_cycles_total,
+                 c.settling_ungated_total, c.rejoins_total, c.uninitialised_cycles_total);
     return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
   }
 };
@@ -360,6 +524,14 @@ ImuEstimatorCounters ImuEstimatorService::counters() const noexcept {
   c.encoder_stale_total = impl_->published[2];
   c.corrections_rejected_total = impl_->published[3];
   c.late_samples_total = impl_->published[4];
+  c.joined_running_total = impl_->published[5];
+  c.settling_cycles_total = impl_->published[6];
+  c.settling_ungated_total = impl_->published[7];
+  c.settled_total = impl_->published[8];
+  c.join_velocity_inits_total = impl_->published[9];
+  c.uninitialised_cycles_total = impl_->published[10];
+  c.join_velocity_rejected_total = impl_->published[11];
+  c.rejoins_total = impl_->published[12];
   return c;
 }
 

@@ -30,6 +30,23 @@ struct ImuEstimatorSettings {
   double truth_velocity_noise_mps = 2e-3;  ///< ... and velocity (source ground_truth)
   std::uint64_t seed = 1;                  ///< of that noise
   double input_timeout_s = 0.05;           ///< lockstep give-up, wall time since the cycle's first input
+  // A start inside a running system (the first cable lengths put the tip more than join_offset_m
+  // from the rest tip): the filter restarts at the cable lengths' tip with a wide prior, applies
+  // its corrections ungated and withholds TIP_VALID until it has settled.
+  double join_offset_m = 0.005;            ///< tip offset from the rest tip that counts as "running"
+  double join_position_sigma_m = 0.02;     ///< prior sigma of that position (the nominal model's error)
+  double join_velocity_sigma_mps = 0.5;    ///< prior sigma of the velocity (starts at zero; the tip may move)
+  /// After this many cycles the velocity is re-initialised from the change of the cable lengths' tip
+  /// over them (IMU accelerations accounted for), with sigma estimator.initial_velocity_sigma_mps.
+  std::uint32_t join_velocity_cycles = 20;
+  std::uint32_t settle_window_corrections = 100;  ///< corrections applied ungated after the join
+  /// Then this many consecutive corrections with NIS <= estimator.gate_chi2 before TIP_VALID and the
+  /// gate return (until then corrections stay ungated).
+  std::uint32_t settle_nis_count = 20;
+  /// A gated correction with a NIS above this after settling: the estimate has run away from the
+  /// cable lengths (centimetres at this NIS), so the filter starts over as at a join (re-settles,
+  /// no TIP_VALID meanwhile) instead of feeding the controllers a diverging tip.
+  double rejoin_nis = 1000.0;
 };
 
 /// Everything the service reads from a configuration file: `imu_estimator:`, `estimator:`, `model:`.
@@ -52,6 +69,18 @@ struct ImuEstimatorCounters {
   /// Started inside a running system: the first cable lengths put the tip more than 3 initial
   /// sigmas from the rest tip, so the filter was reset there (at most once per start).
   std::uint64_t joined_running_total = 0;
+  std::uint64_t settling_cycles_total = 0;   ///< cycles published without TIP_VALID while settling
+  /// Cycles published without TIP_VALID because no motor state (cable lengths) had arrived since the
+  /// start: the filter does not know where the tip is (a restarted estimator may be anywhere).
+  std::uint64_t uninitialised_cycles_total = 0;
+  std::uint64_t settling_ungated_total = 0;  ///< corrections applied ungated while settling
+  std::uint64_t settled_total = 0;           ///< settlings completed (TIP_VALID from then on)
+  /// Velocity re-initialisations from the cable lengths after a join (0 or 1 per join; a missing
+  /// input during join_velocity_cycles starts that window again).
+  std::uint64_t join_velocity_inits_total = 0;
+  /// Such velocities beyond 3 join_velocity_sigma_mps, not used (the EKF keeps its own).
+  std::uint64_t join_velocity_rejected_total = 0;
+  std::uint64_t rejoins_total = 0;   ///< restarts from the cable lengths on a NIS above rejoin_nis
 };
 
 /// The cycle computation without DDS (unit-testable, real-time safe after construction).
@@ -66,7 +95,10 @@ class ImuEstimatorCore {
   /// Source ekf: cycle k from its IMU sample and motor state; either may be null (given up on):
   /// no IMU -> no prediction, TIP_IMU_STALE; no motor state -> prediction only, TIP_ENCODER_STALE.
   /// The first motor state re-initialises the filter from the cable lengths when they put the tip
-  /// far from the rest pose (a restarted estimator in a running system; counted).
+  /// far from the rest pose (a restarted estimator in a running system; counted): then the filter
+  /// settles (settle_window_corrections ungated, then settle_nis_count NIS under the gate in a row)
+  /// before TIP_VALID is set. Until a first motor state with finite cable lengths the tip is not
+  /// known (a restarted estimator may be anywhere): no TIP_VALID (counted).
   void compute_ekf(std::uint64_t cycle, const msg::ImuRaw* imu, const msg::MotorState* motor,
                    msg::TipState& out) noexcept;
   /// Source ground_truth: truth + white noise; no truth -> the last published state, TIP_IMU_STALE.
@@ -80,16 +112,32 @@ class ImuEstimatorCore {
   ImuEstimatorCounters& counters() noexcept { return counters_; }
   const TipEkf& ekf() const noexcept { return ekf_; }
   const model::NominalModel& model() const noexcept { return model_; }
+  /// Started inside a running system and not settled yet (TIP_VALID withheld).
+  bool settling() const noexcept { return settling_; }
   /// Tip of the nominal model at the straight rest pose: the EKF's initial position.
   Vec3 rest_tip_m() const noexcept;
 
  private:
   void initialise_from(const msg::MotorState& motor) noexcept;
+  void begin_settling(const Vec3& p_WT_m, double t_s) noexcept;
+  /// Cable lengths' tip through the nominal model (NaN when the lengths are not finite).
+  Vec3 cable_tip_m(const msg::MotorState& motor) const noexcept;
+  void track_join_velocity(const msg::MotorState* motor, bool have_a, const Vec3& a_W) noexcept;
 
   ImuEstimatorConfig config_;
   model::NominalModel model_;   // before ekf_: the filter keeps a reference to it
   TipEkf ekf_;
   bool initialised_ = false;   // the first motor state was looked at
+  bool settling_ = false;
+  std::uint32_t settle_applied_ = 0;     // corrections applied since the join
+  std::uint32_t settle_under_gate_ = 0;  // consecutive ones of those with NIS <= gate_chi2
+  // The velocity from the cable lengths after a join: p(t) = p0 + v0 t + double integral of a_W.
+  bool velocity_pending_ = false;
+  std::uint32_t velocity_cycles_ = 0;
+  Vec3 velocity_p0_m_ = Vec3::Zero();
+  Vec3 velocity_dv_mps_ = Vec3::Zero();   // integral of a_W since the join
+  Vec3 velocity_dp_m_ = Vec3::Zero();     // double integral of a_W since the join
+  double velocity_t0_s_ = 0.0, velocity_t_s_ = 0.0;
   bool have_last_imu_t_ = false;
   double last_imu_t_s_ = 0.0;
   std::mt19937_64 rng_;
