@@ -174,7 +174,7 @@ estimator:
 
 # ---- from plant_service.yaml ----
 # (plant/service/plant_service_config.hpp). The rig itself is the `plant:` section
-# (deploy/config/plant_rig.yaml; pass a file holding both, e.g. deploy/config/system.yaml).
+# (deploy/config/plant_rig.yaml; deploy/config/system.yaml holds every section of the system).
 plant_service:
   period_s: 1.0e-3          # s, one control cycle = one plant step (>= plant.substep_s)
   water: true               # under water (overrides plant.water.enabled): the paper's condition
@@ -230,6 +230,8 @@ imu_estimator:
                                      # (+ IMU), sigma estimator.initial_velocity_sigma_mps (2 .. window)
   settle_window_corrections: 100     # corrections applied ungated after the start (1 .. 100000)
   settle_nis_count: 20               # then consecutive NIS under the gate before TIP_VALID (1 .. 100000)
+  rejoin_nis: 1000.0                 # after settling, a gated correction above this NIS (the estimate ran
+                                     # away, centimetres): start over as at a join, counted (1 .. 1e12)
 
 # ---- from controller_service.yaml ----
 # keys are an error. The service also reads `controllers:` (gains, same format as controllers.yaml,

@@ -8,8 +8,11 @@
 #   build/bin/cdcr-launch deploy/launch/sim_demo.yaml --dry-run      # what it would start
 #
 # Logs (one per process) and the recording land in cdcr-logs/sim_demo-<time>-<pid>/ (--log-dir).
-# Every service runs with its built-in defaults; add `--config deploy/config/<file>.yaml` to its args
-# to change them (paths are relative to where cdcr-launch is started).
+# Start it from the source tree: config paths are relative to where cdcr-launch is started. The
+# services run with their built-in defaults except for lockstep_deterministic.yaml (every controller
+# a lockstep member from cycle 1, give-up timeouts long enough for a loaded machine); add sections
+# to a copy of it to change more. Lockstep runs are deterministic (two runs print the same table):
+# with that file, the run starting at a named cycle and the switch at a named trajectory time.
 
 environment:
   CDCR_CLOCK: lockstep        # --clock wall on the command line wins
@@ -24,16 +27,19 @@ processes:
     args: [--out, "{recording}"]
   - name: plant
     command: cdcr-plant
+    args: [--config, deploy/launch/lockstep_deterministic.yaml]   # lockstep only: members, timeouts
   - name: motor_bridge
     command: cdcr-motor-bridge
+    args: [--config, deploy/launch/lockstep_deterministic.yaml]
   - name: imu_estimator
     command: cdcr-imu-estimator
+    args: [--config, deploy/launch/lockstep_deterministic.yaml]
   - name: fnitsmc-a
     command: cdcr-controller
-    args: [--id, fnitsmc-a, --algorithm, fnitsmc]
+    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
   - name: ann-b
     command: cdcr-controller
-    args: [--id, ann-b, --algorithm, ann-fnitsmc]
+    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
   - name: supervisor
     command: cdcr-supervisor
     # Named, not "the first controller seen" (which depends on start-up timing).
@@ -44,16 +50,21 @@ processes:
 script:
   - run: [cdcr-supervisor, wait, --state, idle, --timeout-s, "20"]
     timeout_s: 30
-  # Approach (about 6 s of simulated time), then the 5 s circle, then hold. The supervisor refuses
-  # (exit 4) until the estimator's first valid tip_state reached it, which can follow "idle" by a
-  # few hundred cycles: try again meanwhile.
-  - run: [cdcr-supervisor, run, circle, --timeout-s, "10"]
+  # From cycle 3000 (3 s of simulated time after start-up, whenever this request came before it:
+  # the reply says it was accepted, not that it started): approach (6 s), the 5 s circle, then hold.
+  # The supervisor refuses (exit 4) until the estimator's first valid tip_state reached it, which
+  # can follow "idle" by a few hundred cycles: try again meanwhile. In wall mode 3000 cycles are 3 s.
+  - run: [cdcr-supervisor, run, circle, --at-cycle, "3000", --timeout-s, "10"]
     timeout_s: 20
     attempts: 40
     retry_delay_s: 0.25
-  # Effective at the cycle where the trajectory reaches 2.5 s; the reply comes once the bridge applies ann-b.
+  # Effective at the cycle where the trajectory reaches 2.5 s (planned against the pending run, from
+  # its start cycle); the reply comes once the bridge applies ann-b.
   - run: [cdcr-supervisor, switch, ann-b, --at-s, "2.5", --timeout-s, "60", --switch-wait-s, "300"]
     timeout_s: 310
+    # Refused (exit 4) while the supervisor has seen fewer than two cycles (no period yet): again.
+    attempts: 20
+    retry_delay_s: 0.25
   - run: [cdcr-supervisor, wait, --state, hold, --timeout-s, "300"]
     timeout_s: 310
   - run: [cdcr-supervisor, status]

@@ -79,6 +79,10 @@ int supervisor_main(int argc, char** argv) {
   auto* duration_opt = run_cmd->add_option("--duration-s", duration_s,
                                            "duration of circle/spiral (default: supervisor.trajectory_duration_s, 5 s)")
                            ->check(CLI::PositiveNumber);
+  std::uint64_t at_cycle = 0;
+  run_cmd->add_option("--at-cycle", at_cycle,
+                      "start at this control cycle (deterministic in lockstep; refused if already past). The reply "
+                      "comes when the run is accepted, not when it starts (default 0: now)");
 
   CLI::App* hold_cmd = app.add_subcommand("hold", "hold the current reference position");
   add_client(hold_cmd, 2.0);
@@ -132,7 +136,7 @@ int supervisor_main(int argc, char** argv) {
         if (!ec && std::filesystem::exists(absolute)) argument = absolute.lexically_normal().string();
       }
       return print_reply(send_request(participant, msg::COMMAND_RUN, argument,
-                                      duration_opt->count() > 0 ? duration_s : -1.0, client));
+                                      duration_opt->count() > 0 ? duration_s : -1.0, client, at_cycle));
     }
     if (hold_cmd->parsed()) return print_reply(send_request(participant, msg::COMMAND_HOLD, "", -1.0, client));
     if (estop_cmd->parsed()) return print_reply(send_request(participant, msg::COMMAND_ESTOP, "", -1.0, client));

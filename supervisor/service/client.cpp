@@ -58,7 +58,7 @@ std::uint32_t make_client_id() noexcept {
 }
 
 ClientReply send_request(const dds::Participant& participant, std::uint32_t command, std::string_view argument,
-                         double time_s, const ClientOptions& options) {
+                         double time_s, const ClientOptions& options, std::uint64_t at_cycle) {
   static std::atomic<std::uint64_t> next_request_id{0};
   static const std::uint32_t client_id = make_client_id();
   msg::SupervisorRequest request;
@@ -76,11 +76,13 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
   request.request_id(++next_request_id);
   request.at_trajectory_time_s(command == msg::COMMAND_SWITCH ? time_s : -1.0);
   request.duration_s(command == msg::COMMAND_RUN ? time_s : -1.0);
+  request.at_cycle(command == msg::COMMAND_RUN ? at_cycle : 0);
   dds::copy_to_field(request.argument(), argument);
 
   std::uint64_t deadline = start + to_ns(options.timeout_s);
   bool matched = false;
   std::uint64_t sent_ns = 0;
+  std::uint64_t unmatched_since = 0;
   msg::SupervisorReply reply;
   for (;;) {
     const std::uint64_t now = dds::monotonic_ns();
@@ -103,9 +105,18 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
       out.stamp_ns = reply.header().stamp_ns();
       return out;
     }
-    if (matched && sent_ns != 0 && reader.matched_writers() == 0)
-      return {dds::exit_code::kNoAnswer, msg::RESULT_FAILED,
-              fmt::format("the supervisor on domain {} went away before answering", participant.domain_id())};
+    // A supervisor that is gone: no reply writer for --timeout-s. Not at the first unmatch: on a
+    // loaded machine a match can drop and come back (a late participant announcement) while the
+    // supervisor is fine, and a client waiting for a switch to take effect waits long.
+    if (matched && sent_ns != 0 && reader.matched_writers() == 0) {
+      if (unmatched_since == 0) unmatched_since = now;
+      if (now - unmatched_since >= to_ns(options.timeout_s))
+        return {dds::exit_code::kNoAnswer, msg::RESULT_FAILED,
+                fmt::format("the supervisor on domain {} went away before answering (no reply writer for {:g} s)",
+                            participant.domain_id(), options.timeout_s)};
+    } else {
+      unmatched_since = 0;
+    }
     if (now >= deadline) {
       const double waited_s = static_cast<double>(deadline - start) / kNsPerS;
       return {dds::exit_code::kNoAnswer, msg::RESULT_FAILED,

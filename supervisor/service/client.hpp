@@ -37,8 +37,9 @@ std::uint32_t make_client_id() noexcept;
 /// twice): the first write can precede the supervisor's match with this client's reader.
 /// `argument` longer than 127 characters throws std::invalid_argument. `time_s`: for COMMAND_SWITCH
 /// the trajectory time it takes effect at, for COMMAND_RUN the trajectory's duration (< 0: none).
+/// `at_cycle`: COMMAND_RUN only, the control cycle the run starts at (0: now).
 ClientReply send_request(const dds::Participant& participant, std::uint32_t command, std::string_view argument,
-                         double time_s, const ClientOptions& options);
+                         double time_s, const ClientOptions& options, std::uint64_t at_cycle = 0);
 
 /// What `wait` waits for: every condition given must hold in one cdcr/system_status sample.
 struct WaitCondition {

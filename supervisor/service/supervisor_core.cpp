@@ -234,7 +234,7 @@ void SupervisorCore::handle_new_request(const msg::SupervisorRequest& request, C
     case msg::COMMAND_SWITCH: request_switch(client, argument, request.at_trajectory_time_s(), now_ns); return;
     case msg::COMMAND_RUN: {
       const double d = request.duration_s();
-      request_run(client, argument, d > 0.0 ? d : settings_.trajectory_duration_s);
+      request_run(client, argument, d > 0.0 ? d : settings_.trajectory_duration_s, request.at_cycle());
       return;
     }
     case msg::COMMAND_HOLD: request_hold(client); return;
@@ -252,6 +252,8 @@ std::string SupervisorCore::status_summary() const {
   text += fmt::format(", cycle {}, active {}, standby {}", cycle_, display_name(active_id_), display_name(standby_id_));
   if (pending_.active)
     text += fmt::format(", switch to {} at cycle {}", display_name(pending_.target_id), pending_.effective_cycle);
+  if (pending_run_.active)
+    text += fmt::format(", run {} at cycle {}", pending_run_.track->name(), pending_run_.start_cycle);
   text += fmt::format("; last event: {}", last_event());
   return text;
 }
@@ -280,13 +282,25 @@ std::string SupervisorCore::check_reachable(const Trajectory& trajectory) const 
   return {};
 }
 
-void SupervisorCore::request_run(ClientEntry& client, std::string_view argument, double duration_s) {
+void SupervisorCore::request_run(ClientEntry& client, std::string_view argument, double duration_s,
+                                 std::uint64_t at_cycle) {
   if (state_ == msg::SYSTEM_ESTOP || state_ == msg::SYSTEM_FAULT) {
     reply(client, msg::RESULT_REJECTED, fmt::format("run refused in state {}: reset first", state_name(state_)));
     return;
   }
   if (argument.empty()) {
     reply(client, msg::RESULT_INVALID_ARGUMENT, "run needs a trajectory: circle, spiral or a CSV file");
+    return;
+  }
+  if (pending_run_.active) {
+    // One planned start at a time: a second one would make the first's cycle meaningless.
+    reply(client, msg::RESULT_BUSY, fmt::format("a run of {} at cycle {} is pending", pending_run_.track->name(),
+                                                pending_run_.start_cycle));
+    return;
+  }
+  if (at_cycle != 0 && at_cycle <= cycle_) {
+    reply(client, msg::RESULT_REJECTED,
+          fmt::format("run at cycle {} refused: cycle {} is already past (now cycle {})", at_cycle, at_cycle, cycle_));
     return;
   }
   std::unique_ptr<Trajectory> track;
@@ -310,8 +324,43 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
           fmt::format("the tip at {} is outside the workspace: no approach from there", cm_text(tip_p_m_)));
     return;
   }
+  if (at_cycle != 0) {
+    // The approach is planned at the start from the tip of then; this one only gives its duration
+    // (ramp + hold, the same from any tip) for switches planned against the pending run.
+    reachable(track->sample(0.0).p_m, q_to);   // checked above with the whole trajectory
+    const double approach_s =
+        make_configuration_blend(model_, q_from, q_to, settings_.approach_ramp_s, settings_.approach_hold_s)->duration_s();
+    const std::string name(track->name());
+    const double track_s = track->duration_s();
+    pending_run_.track = std::move(track);
+    pending_run_.start_cycle = at_cycle;
+    pending_run_.approach_s = approach_s;
+    pending_run_.active = true;
+    set_event(fmt::format("run {} planned at cycle {}", name, at_cycle));
+    reply(client, msg::RESULT_OK,
+          fmt::format("run {} accepted: starts at cycle {} (now cycle {}) with a {:.1f} s approach from the tip "
+                      "of then, then {:.3f} s tracked",
+                      name, at_cycle, cycle_, approach_s, track_s));
+    return;
+  }
+  const Vec3 from_m = tip_p_m_;
+  if (std::string why = start_run(track); !why.empty()) {
+    reply(client, msg::RESULT_INVALID_ARGUMENT, why);
+    return;
+  }
+  reply(client, msg::RESULT_OK,
+        fmt::format("running {} as trajectory {}: approach {:.1f} s from {} to {}, then {:.3f} s tracked",
+                    track_->name(), run_id_, approach_->duration_s(), cm_text(from_m),
+                    cm_text(track_->sample(0.0).p_m), track_->duration_s()));
+}
+
+std::string SupervisorCore::start_run(std::unique_ptr<Trajectory>& track) {
+  Vec3 q_from, q_to;
+  if (!have_tip_) return "no valid cdcr/tip_state from the estimator: cannot plan the approach";
+  if (!reachable(tip_p_m_, q_from))
+    return fmt::format("the tip at {} is outside the workspace: no approach from there", cm_text(tip_p_m_));
   const Vec3 start_m = track->sample(0.0).p_m;
-  reachable(start_m, q_to);   // checked above with the whole trajectory
+  reachable(start_m, q_to);   // the caller checked the whole trajectory
   approach_ = make_configuration_blend(model_, q_from, q_to, settings_.approach_ramp_s, settings_.approach_hold_s);
   track_ = std::move(track);
   if (++last_trajectory_id_ == 0) ++last_trajectory_id_;
@@ -323,16 +372,68 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
   seen_applying_in_run_ = false;
   in_failsafe_ = false;
   trajectory_time_s_ = -approach_->duration_s();
-  const std::string text =
-      fmt::format("running {} as trajectory {}: approach {:.1f} s from {} to {}, then {:.3f} s tracked", track_->name(),
-                  run_id_, approach_->duration_s(), cm_text(tip_p_m_), cm_text(start_m), track_->duration_s());
   set_event(fmt::format("run {} (trajectory {})", track_->name(), run_id_));
-  reply(client, msg::RESULT_OK, text);
+  spdlog::info("running {} as trajectory {} from cycle {}: approach {:.1f} s from {} to {}, then {:.3f} s tracked",
+               track_->name(), run_id_, cycle_ + 1, approach_->duration_s(), cm_text(tip_p_m_), cm_text(start_m),
+               track_->duration_s());
+  return {};
+}
+
+void SupervisorCore::start_pending_run(std::uint64_t k) noexcept {
+  pending_run_.active = false;
+  if (k != pending_run_.start_cycle)   // wall mode: motor_state of the start cycle overwritten
+    spdlog::warn("run {} planned at cycle {} starts at cycle {} (the planned cycle's motor_state was not seen)",
+                 pending_run_.track->name(), pending_run_.start_cycle, k);
+  // The estimate of cycle k-1; else the newest older one (logged: then the start depends on timing).
+  const TipRecord* from = nullptr;
+  for (const TipRecord& r : tip_history_) {
+    if (r.cycle == 0 || r.cycle >= k) continue;
+    if (from == nullptr || r.cycle > from->cycle) from = &r;
+  }
+  if (from != nullptr) {
+    tip_p_m_ = from->p_m;   // the newest estimate (maybe of cycle k) comes back with the next tip_state
+    tip_cycle_ = from->cycle;
+  }
+  if (have_tip_ && (from == nullptr || from->cycle + 1 != k)) {
+    ++runs_started_from_old_tip_total_;
+    spdlog::warn("run {} at cycle {}: approach planned from the tip estimate of cycle {}, not {} (not received in "
+                 "time): this run depends on message timing ({} such starts)",
+                 pending_run_.track->name(), k, tip_cycle_, k - 1, runs_started_from_old_tip_total_);
+  }
+  // cycle_ is still k-1 here: start_run's "from cycle" is then k, as for an immediate run.
+  std::string why;
+  try {
+    why = start_run(pending_run_.track);
+  } catch (const std::exception& e) {   // the approach's allocation: once per run
+    why = e.what();
+  }
+  if (!why.empty()) {
+    set_event(fmt::format("run planned at cycle {} failed", pending_run_.start_cycle));
+    spdlog::error("run {} planned at cycle {} did not start: {}", pending_run_.track ? pending_run_.track->name() : "",
+                  pending_run_.start_cycle, why);
+  }
+  pending_run_.track.reset();
+}
+
+void SupervisorCore::cancel_pending_run(std::string_view why) noexcept {
+  if (!pending_run_.active) return;
+  pending_run_.active = false;
+  spdlog::warn("run {} planned at cycle {} cancelled: {}", pending_run_.track->name(), pending_run_.start_cycle, why);
+  pending_run_.track.reset();
 }
 
 void SupervisorCore::request_switch(ClientEntry& client, std::string_view name, double at_s, std::uint64_t now_ns) {
   if (state_ == msg::SYSTEM_ESTOP) {
     reply(client, msg::RESULT_REJECTED, "switch refused during an e-stop: reset first");
+    return;
+  }
+  if (pending_.active && pending_.target_id == dds::controller_id_of(name)) {
+    // The same switch again (a client that lost its first one, e.g. a retried script step): this
+    // client gets the confirmation instead; the plan is unchanged.
+    spdlog::info("client {:08x} waits for the pending switch to {} at cycle {} (was client {:08x})", client.client_id,
+                 display_name(pending_.target_id), pending_.effective_cycle, pending_.client_id);
+    pending_.client_id = client.client_id;
+    pending_.request_id = client.request_id;
     return;
   }
   if (pending_.active) {
@@ -361,7 +462,22 @@ void SupervisorCore::request_switch(ClientEntry& client, std::string_view name, 
     return;
   }
   std::uint64_t effective = cycle_ + settings_.switch_lead_cycles;
-  if (at_s >= 0.0) {
+  if (at_s >= 0.0 && pending_run_.active) {
+    // Against the run that starts at its planned cycle: the cycle where its track reaches at_s, from
+    // the planned cycle alone, so a lockstep run's switch cycle does not depend on when this came.
+    if (!(period_s_ > 0.0)) {
+      reply(client, msg::RESULT_REJECTED, "the control period is not known yet (fewer than two cycles seen)");
+      return;
+    }
+    if (at_s > pending_run_.track->duration_s()) {
+      reply(client, msg::RESULT_INVALID_ARGUMENT, fmt::format("--at-s {} is beyond the planned trajectory's end ({} s)",
+                                                              at_s, pending_run_.track->duration_s()));
+      return;
+    }
+    // The start cycle has trajectory time -approach_s.
+    effective = pending_run_.start_cycle +
+                static_cast<std::uint64_t>(std::ceil((at_s + pending_run_.approach_s) / period_s_ - 1e-9));
+  } else if (at_s >= 0.0) {
     if (state_ != msg::SYSTEM_RUNNING || !track_) {
       reply(client, msg::RESULT_REJECTED,
             fmt::format("--at-s needs a running trajectory (state {})", state_name(state_)));
@@ -390,8 +506,16 @@ void SupervisorCore::request_switch(ClientEntry& client, std::string_view name, 
   }
   const std::uint32_t previous = active_id_;
   const std::uint32_t standby = previous != 0 ? previous : pick_standby(id, 0, now_ns);
-  set_decision(id, standby, effective);
-  pending_ = PendingSwitch{true, client.client_id, client.request_id, id, effective, 0.0, false};
+  pending_ = PendingSwitch{true, client.client_id, client.request_id, id, effective, 0.0, false, true, standby};
+  if (pending_run_.active && last_applied_id_ != previous) {
+    // Nothing applies the current active controller yet (idle before the planned run): a controller
+    // is active when named from the effective cycle on or when the bridge applies it, so a decision
+    // naming the new one now would leave the current one in shadow until then and the run without
+    // commands. The decision goes out once the bridge applies the current one (on_motor_state).
+    pending_.published = false;
+  } else {
+    set_decision(id, standby, effective);
+  }
   set_event(fmt::format("switch from {} to {} planned at cycle {}", display_name(previous), name, effective));
   spdlog::info("switch from {} to {} planned at cycle {} (now {})", display_name(previous), name, effective, cycle_);
 }
@@ -401,6 +525,7 @@ void SupervisorCore::request_hold(ClientEntry& client) {
     reply(client, msg::RESULT_REJECTED, fmt::format("hold refused in state {}: reset first", state_name(state_)));
     return;
   }
+  cancel_pending_run("hold requested");
   if (state_ == msg::SYSTEM_HOLD) {
     reply(client, msg::RESULT_OK, fmt::format("already holding at {}", cm_text(hold_p_m_)));
     return;
@@ -442,6 +567,7 @@ void SupervisorCore::request_estop(ClientEntry& client) {
   segment_ = msg::SEGMENT_NONE;
   if (have_reference_p_) hold_p_m_ = last_reference_p_m_;
   fail_pending_switch("e-stop");
+  cancel_pending_run("e-stop");
   decision_dirty_ = true;   // the flag changes
   set_event(fmt::format("e-stop at cycle {}", cycle_));
   spdlog::warn("E-STOP at cycle {}", cycle_);
@@ -477,6 +603,7 @@ bool SupervisorCore::trajectory_active() const noexcept {
 void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept {
   const std::uint64_t k = sample.header().cycle();
   const double t_s = sample.t_s();
+  if (pending_run_.active && k >= pending_run_.start_cycle) start_pending_run(k);
   if (have_cycle_ && k == cycle_ + 1 && t_s > cycle_t_s_) period_s_ = t_s - cycle_t_s_;
   const bool first = !have_cycle_;
   cycle_ = k;
@@ -492,6 +619,17 @@ void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t
     last_applied_id_ = sample.applied_controller_id();
   } else {
     check_fallback(sample, now_ns);
+  }
+  if (pending_.active && !pending_.published &&
+      (sample.applied_controller_id() == active_id_ || k + settings_.switch_lead_cycles >= pending_.effective_cycle)) {
+    pending_.published = true;
+    if (sample.applied_controller_id() != active_id_)
+      spdlog::warn("switch to {} at cycle {}: the bridge does not apply {} yet {} cycles before it; deciding now",
+                   display_name(pending_.target_id), pending_.effective_cycle, display_name(active_id_),
+                   pending_.effective_cycle - k);
+    set_decision(pending_.target_id, pending_.standby_id, pending_.effective_cycle);
+    spdlog::info("switch to {} at cycle {} published at cycle {}", display_name(pending_.target_id),
+                 pending_.effective_cycle, k);
   }
   check_switch(sample);
   check_failsafe(sample);
@@ -624,6 +762,7 @@ void SupervisorCore::enter_fault(std::string_view why) noexcept {
   segment_ = msg::SEGMENT_NONE;
   if (have_reference_p_) hold_p_m_ = last_reference_p_m_;
   fail_pending_switch("fault");
+  cancel_pending_run("fault");
   set_event(fmt::format("fault at cycle {}: {}", cycle_, why));
   spdlog::error("FAULT at cycle {}: {} (reference trajectory_id 0: the bridge's failsafe holds; `reset` to leave)",
                 cycle_, why);
@@ -694,6 +833,9 @@ void SupervisorCore::on_tip_state(const msg::TipState& sample, std::uint64_t now
   if ((sample.status_flags() & msg::TIP_VALID) != 0 && p.allFinite()) {
     have_tip_ = true;
     tip_p_m_ = p;
+    tip_cycle_ = sample.header().cycle();
+    tip_history_[tip_history_next_] = TipRecord{tip_cycle_, p};
+    tip_history_next_ = (tip_history_next_ + 1) % kTipHistory;
   }
 }
 

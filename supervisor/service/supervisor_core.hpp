@@ -128,6 +128,12 @@ class SupervisorCore {
   /// A name for logs and messages: the reported name, or the id in hex.
   std::string display_name(std::uint32_t id) const;
   bool switch_pending() const noexcept { return pending_.active; }
+  /// A run accepted with SupervisorRequest.at_cycle that has not started yet, and its start cycle.
+  bool run_pending() const noexcept { return pending_run_.active; }
+  std::uint64_t pending_run_cycle() const noexcept { return pending_run_.start_cycle; }
+  /// Runs whose start cycle k was planned from a tip estimate older than cycle k-1 (the approach then
+  /// depends on message timing: logged).
+  std::uint64_t runs_started_from_old_tip_total() const noexcept { return runs_started_from_old_tip_total_; }
   std::uint64_t pending_switch_cycle() const noexcept { return pending_.effective_cycle; }
   const SupervisorSettings& settings() const noexcept { return settings_; }
   const model::NominalModel& model() const noexcept { return model_; }
@@ -166,6 +172,15 @@ class SupervisorCore {
     bool answered = false;
     msg::SupervisorReply reply;
   };
+  // A run accepted for a later cycle (SupervisorRequest.at_cycle). Its approach is planned at the
+  // start cycle k from the tip estimate of cycle k-1, so in lockstep the whole run is a function of
+  // k only, not of when the request arrived.
+  struct PendingRun {
+    bool active = false;
+    std::uint64_t start_cycle = 0;
+    std::unique_ptr<Trajectory> track;
+    double approach_s = 0.0;               // the approach's duration (ramp + hold, whatever the tip)
+  };
   struct PendingSwitch {
     bool active = false;
     std::uint32_t client_id = 0;
@@ -174,12 +189,21 @@ class SupervisorCore {
     std::uint64_t effective_cycle = 0;
     double fail_at_t_s = 0.0;              // plant time; set when the effective cycle is reached
     bool deadline_set = false;
+    // Planned against a pending run: the decision goes out once the bridge applies the current
+    // active controller (see request_switch), with this standby.
+    bool published = true;
+    std::uint32_t standby_id = 0;
   };
 
   // requests
   void handle_new_request(const msg::SupervisorRequest& request, ClientEntry& client, std::uint64_t now_ns);
   void reply(ClientEntry& client, std::uint32_t result, std::string_view message) noexcept;
-  void request_run(ClientEntry& client, std::string_view argument, double duration_s);
+  void request_run(ClientEntry& client, std::string_view argument, double duration_s, std::uint64_t at_cycle);
+  /// Plans the approach from the current tip and makes `track` the running trajectory; empty on
+  /// success, else why not (nothing changed then).
+  std::string start_run(std::unique_ptr<Trajectory>& track);
+  void start_pending_run(std::uint64_t k) noexcept;
+  void cancel_pending_run(std::string_view why) noexcept;
   void request_switch(ClientEntry& client, std::string_view name, double at_s, std::uint64_t now_ns);
   void request_hold(ClientEntry& client);
   void request_estop(ClientEntry& client);
@@ -247,6 +271,16 @@ class SupervisorCore {
   // tip
   bool have_tip_ = false;
   Vec3 tip_p_m_ = Vec3::Zero();
+  std::uint64_t tip_cycle_ = 0;            // header.cycle of the tip estimate in tip_p_m_
+  // The last valid estimates by cycle: a run planned at cycle k starts from the one of k-1, though
+  // the estimator may already have sent k's (it runs in parallel with this process).
+  struct TipRecord {
+    std::uint64_t cycle = 0;
+    Vec3 p_m = Vec3::Zero();
+  };
+  static constexpr std::size_t kTipHistory = 16;
+  std::array<TipRecord, kTipHistory> tip_history_{};
+  std::size_t tip_history_next_ = 0;
   std::uint64_t last_tip_ns_ = 0;
 
   // decision
@@ -256,6 +290,8 @@ class SupervisorCore {
   bool decision_dirty_ = false;
   bool auto_assign_ = true;                // no default_active: first seen controllers are assigned
   PendingSwitch pending_;
+  PendingRun pending_run_;
+  std::uint64_t runs_started_from_old_tip_total_ = 0;
 
   // controllers and services
   std::array<ControllerEntry, kMaxControllers> controllers_{};

@@ -31,7 +31,10 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
                                const model::NominalParams& model, dds::ClockMode clock)
     : core_(std::move(settings), model),
       motor_state_(participant, dds::topics::kMotorState),
-      tip_state_(participant, dds::topics::kTipState),
+      // Deep history (the recorder's profile): a run planned at cycle k starts from tip_state(k-1),
+      // which a KEEP_LAST 1 reader loses when the estimator's tip_state(k) overwrites it while this
+      // process is descheduled (measured on a loaded machine: the run then depends on timing).
+      tip_state_(participant, dds::topics::kTipState.name, dds::qos::kRecordReader),
       cable_cmd_(participant, dds::topics::kCableCmd),
       controller_status_(participant, dds::topics::kControllerStatus),
       requests_(participant, dds::topics::kSupervisorRequest),
@@ -78,7 +81,7 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
   while (controller_status_.take(controller_status_sample_) == dds::Result::kOk)
     core_.on_controller_status(controller_status_sample_, now_ns);
   while (cable_cmd_.take(cable_cmd_sample_) == dds::Result::kOk) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
-  if (tip_state_.take_latest(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
+  while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
   if (ground_truth_.take_latest(ground_truth_sample_) == dds::Result::kOk) core_.on_ground_truth(now_ns);
   while (requests_.take(request_sample_) == dds::Result::kOk) {
     core_.handle_request(request_sample_, now_ns);
@@ -88,6 +91,10 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
   // Every cycle in order (KEEP_LAST 1: in lockstep there is one; in wall mode an older one may have
   // been overwritten, which the cycle numbers show).
   while (motor_state_.take(motor_state_sample_) == dds::Result::kOk) {
+    // Every estimate up to this cycle: a run starting at cycle k plans its approach from
+    // tip_state(k-1), written before the plant started k, so it is here unless delivery lagged (the
+    // core logs that).
+    while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
     core_.on_motor_state(motor_state_sample_, now_ns, reference_sample_);
     count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
     publish_outputs();

@@ -18,7 +18,7 @@ foreach(pair "cdcr-plant:PLANT" "cdcr-motor-bridge:MOTOR_BRIDGE" "cdcr-imu-estim
   endif()
 endforeach()
 
-set(cdcr_mp_libs cdcr::launch cdcr::services)
+set(cdcr_mp_libs cdcr::launch cdcr::services nlohmann_json::nlohmann_json)
 if(TARGET cdcr_study)
   # The offline result the distributed loop is compared with (same controller, trajectory, feedback).
   list(APPEND cdcr_mp_libs cdcr::study)

@@ -34,8 +34,9 @@ struct Harness {
     ms.bridge_mode(msg::BRIDGE_FAILSAFE_PRETENSION);
   }
 
-  void tip(const Vec3& p) {
+  void tip(const Vec3& p, std::uint64_t cycle = 0) {
     msg::TipState t;
+    t.header().cycle(cycle);
     t.p_WT_m({p.x(), p.y(), p.z()});
     t.status_flags(msg::TIP_VALID);
     core.on_tip_state(t, now_ns);
@@ -74,8 +75,10 @@ struct Harness {
     core.on_motor_state(ms, now_ns, ref);
     return ref;
   }
-  msg::SupervisorReply request(std::uint32_t command, const std::string& argument = "", double at_s = -1.0) {
+  msg::SupervisorReply request(std::uint32_t command, const std::string& argument = "", double at_s = -1.0,
+                               std::uint64_t at_cycle = 0) {
     msg::SupervisorRequest r;
+    r.at_cycle(at_cycle);
     r.client_id(77);
     r.request_id(++request_id);
     r.command(command);
@@ -160,6 +163,118 @@ TEST(SupervisorCore, RunApproachesTracksThenHoldsTheEnd) {
   ASSERT_EQ(h.request(msg::COMMAND_RUN, "spiral", 2.0).result(), msg::RESULT_OK);
   EXPECT_NE(h.step().trajectory_id(), id);
   EXPECT_EQ(h.ref.segment(), msg::SEGMENT_APPROACH);
+}
+
+// run --at-cycle N: accepted at once, idle until N, then the approach starts at exactly N from the
+// tip estimate of cycle N-1 (not the one at the request); a switch --at-s planned before the start
+// lands on the cycle where the track reaches that time; a past cycle is refused naming it.
+TEST(SupervisorCore, RunAtCycleStartsAtExactlyThatCycleFromTheTipOfTheCycleBefore) {
+  Harness h;
+  h.add_controller("a");
+  const std::uint32_t b = h.add_controller("b");
+  const Vec3 tip0(0.0, 0.0, 0.30);
+  h.tip(tip0);
+  for (int i = 0; i < 25; ++i) h.step();   // the health update at cycle 20 names a active
+  ASSERT_EQ(h.core.active_id(), dds::controller_id_of("a"));
+  const std::uint64_t start = h.k + 30;
+  ASSERT_NE(start % 20, 0u) << "the harness's own tip samples (every 20 cycles) would replace the test's";
+  auto reply = h.request(msg::COMMAND_RUN, "circle", -1.0, start);
+  ASSERT_EQ(reply.result(), msg::RESULT_OK) << h.text(reply);
+  EXPECT_NE(h.text(reply).find("cycle " + std::to_string(start)), std::string::npos) << h.text(reply);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  EXPECT_TRUE(h.core.run_pending());
+  EXPECT_EQ(h.core.pending_run_cycle(), start);
+  reply = h.request(msg::COMMAND_RUN, "spiral", -1.0, start + 5);
+  EXPECT_EQ(reply.result(), msg::RESULT_BUSY) << h.text(reply);
+  reply = h.request(msg::COMMAND_RUN, "spiral");
+  EXPECT_EQ(reply.result(), msg::RESULT_BUSY) << "an immediate run would pre-empt the planned one: " << h.text(reply);
+
+  // A switch against the pending run: effective where its track reaches 0.5 s.
+  const double at_s = 0.5;
+  const SupervisorSettings s = short_settings();
+  const double approach_s = s.approach_ramp_s + s.approach_hold_s;
+  reply = h.request(msg::COMMAND_SWITCH, "b", at_s);
+  EXPECT_EQ(reply.result(), 9999u) << h.text(reply);
+  ASSERT_TRUE(h.core.switch_pending());
+  const std::uint64_t effective = h.core.pending_switch_cycle();
+  EXPECT_EQ(effective, start + static_cast<std::uint64_t>(std::llround((at_s + approach_s) / h.dt_s)));
+  // The same switch again (a retried client): no second plan, the new request gets the confirmation.
+  reply = h.request(msg::COMMAND_SWITCH, "b", at_s);
+  EXPECT_EQ(reply.result(), 9999u) << h.text(reply);
+  EXPECT_EQ(h.core.pending_switch_cycle(), effective);
+  const std::uint64_t retried_request = h.request_id;
+  // Not published while nothing applies the current active controller (it would stay in shadow).
+  msg::ActiveController ac;
+  while (h.core.take_active_controller(ac)) EXPECT_NE(ac.active_id(), b) << "decision naming b before the run";
+
+  while (h.k + 2 < start) {
+    const msg::Reference& r = h.step();
+    EXPECT_EQ(r.trajectory_id(), 0u) << "cycle " << h.k << " is before the planned start " << start;
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  }
+  // The estimator's estimate moved since the request: the approach starts from the one of start - 1.
+  const Vec3 tip1 = tip0 + Vec3(0.002, -0.001, -0.001);
+  h.tip(tip0, h.k);
+  EXPECT_EQ(h.step().trajectory_id(), 0u);
+  h.tip(tip1, h.k);
+  // The estimator runs in parallel: its estimate of the start cycle itself may come first. Not used.
+  h.tip(tip1 + Vec3(0.003, 0.0, 0.0), h.k + 1);
+  const msg::Reference& first = h.step();
+  ASSERT_EQ(h.k, start);
+  EXPECT_NE(first.trajectory_id(), 0u);
+  EXPECT_EQ(first.segment(), msg::SEGMENT_APPROACH);
+  EXPECT_NEAR(first.t_s(), -approach_s, 1e-12);
+  EXPECT_LT((vec(first.p_WT_m()) - tip1).norm(), 1e-9);
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  EXPECT_FALSE(h.core.run_pending());
+  EXPECT_EQ(h.core.runs_started_from_old_tip_total(), 0u);
+
+  EXPECT_FALSE(h.core.take_active_controller(ac));
+  std::uint64_t first_track = 0, reached = 0;
+  bool decided = false;
+  while (reached == 0) {
+    h.ms.applied_controller_id(h.k + 1 >= effective ? b : dds::controller_id_of("a"));
+    const msg::Reference& r = h.step();
+    if (!decided && h.core.take_active_controller(ac)) {
+      // Once the bridge applies a: b from the planned cycle on.
+      decided = true;
+      EXPECT_EQ(h.k, start + 1);
+      EXPECT_EQ(ac.active_id(), b);
+      EXPECT_EQ(ac.effective_cycle(), effective);
+    }
+    if (r.segment() == msg::SEGMENT_TRACK && first_track == 0) first_track = h.k;
+    if (r.segment() == msg::SEGMENT_TRACK && r.t_s() >= at_s - 1e-9) reached = h.k;
+    ASSERT_LT(h.k, start + 10'000);
+  }
+  EXPECT_EQ(first_track, start + static_cast<std::uint64_t>(std::llround(approach_s / h.dt_s)));
+  EXPECT_EQ(reached, effective);
+  EXPECT_TRUE(decided);
+  reply = h.take_reply();   // the switch's confirmation
+  EXPECT_EQ(reply.result(), msg::RESULT_OK) << h.text(reply);
+  EXPECT_EQ(reply.request_id(), retried_request);
+  EXPECT_NE(h.text(reply).find("cycle " + std::to_string(effective)), std::string::npos) << h.text(reply);
+
+  // A cycle already past, or the current one, is refused naming it; nothing is planned.
+  for (const std::uint64_t past : {h.k, h.k - 7}) {
+    reply = h.request(msg::COMMAND_RUN, "circle", -1.0, past);
+    EXPECT_EQ(reply.result(), msg::RESULT_REJECTED) << h.text(reply);
+    EXPECT_NE(h.text(reply).find("cycle " + std::to_string(past) + " is already past"), std::string::npos)
+        << h.text(reply);
+    EXPECT_FALSE(h.core.run_pending());
+  }
+}
+
+TEST(SupervisorCore, RunAtCycleIsCancelledByEstopAndHold) {
+  for (const std::uint32_t command : {msg::COMMAND_ESTOP, msg::COMMAND_HOLD}) {
+    Harness h;
+    h.tip({0.0, 0.0, 0.30});
+    for (int i = 0; i < 5; ++i) h.step();
+    ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle", -1.0, h.k + 10).result(), msg::RESULT_OK);
+    ASSERT_EQ(h.request(command).result(), msg::RESULT_OK);
+    EXPECT_FALSE(h.core.run_pending());
+    for (int i = 0; i < 30; ++i) h.step();
+    EXPECT_NE(h.core.state(), msg::SYSTEM_RUNNING) << "command " << command;
+  }
 }
 
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
