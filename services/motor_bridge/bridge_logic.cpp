@@ -71,9 +71,12 @@ Offer BridgeLogic::offer(const CableCommand& cmd) noexcept {
     ++counters_.commands_ignored_total;
     return Offer::kIgnored;
   }
-  if (cmd.cycle <= out_.cycle) {
+  // A command of a cycle already completed is late. Wall clock: still kept when it may stand in for
+  // the next cycle's (command_max_age_cycles), as the newest one of its controller.
+  const bool late = cmd.cycle <= out_.cycle;
+  if (late) {
     ++counters_.stale_commands_total;
-    return Offer::kStale;
+    if (cmd.cycle + static_cast<std::uint64_t>(params_.command_max_age_cycles) <= out_.cycle) return Offer::kStale;
   }
   Slot* target = nullptr;
   for (Slot& s : slots_) {
@@ -96,10 +99,10 @@ Offer BridgeLogic::offer(const CableCommand& cmd) noexcept {
       if (s.cmd.cycle < target->cmd.cycle) target = &s;
   }
   if (target->used && target->cmd.controller_id == cmd.controller_id && target->cmd.cycle > cmd.cycle)
-    return Offer::kStored;   // an older one arriving after a newer one: keep the newer
+    return late ? Offer::kStale : Offer::kStored;   // an older one arriving after a newer one: keep the newer
   target->used = true;
   target->cmd = cmd;
-  return Offer::kStored;
+  return late ? Offer::kStale : Offer::kStored;
 }
 
 const CableCommand* BridgeLogic::command_of(std::uint32_t id, std::uint64_t k) const noexcept {
@@ -107,6 +110,17 @@ const CableCommand* BridgeLogic::command_of(std::uint32_t id, std::uint64_t k) c
   for (const Slot& s : slots_)
     if (s.used && s.cmd.controller_id == id && s.cmd.cycle == k) return &s.cmd;
   return nullptr;
+}
+
+const CableCommand* BridgeLogic::recent_command_of(std::uint32_t id, std::uint64_t k, int max_age) const noexcept {
+  if (id == 0) return nullptr;
+  const CableCommand* best = nullptr;
+  for (const Slot& s : slots_) {
+    if (!s.used || s.cmd.controller_id != id || s.cmd.cycle > k) continue;
+    if (s.cmd.cycle + static_cast<std::uint64_t>(max_age) < k) continue;
+    if (best == nullptr || s.cmd.cycle > best->cycle) best = &s.cmd;
+  }
+  return best;
 }
 
 bool BridgeLogic::ready(std::uint64_t k) const noexcept {
@@ -185,7 +199,8 @@ const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
   out_.clamped_mask = 0;
 
   const std::uint32_t applied = out_.applied_controller_id;
-  const CableCommand* a = command_of(applied, k);
+  const CableCommand* a = recent_command_of(applied, k, params_.command_max_age_cycles);
+  if (a != nullptr && a->cycle != k) ++counters_.stale_applied_total;
   const Decision& d = current_;
   const std::uint32_t candidate = !decision_overridden_ && d.active_id != applied ? d.active_id : 0;
   const CableCommand* b = command_of(candidate, k);

@@ -21,6 +21,12 @@ struct BridgeParams {
   double pretension_N = 2.0;         ///< failsafe target; equals the controllers' allocation floor
   double max_tension_N = 360.0;      ///< commands with a tension outside [0, max] are refused
   int fallback_after_cycles = 3;     ///< consecutive missing cycles of the applied controller
+  /// Wall clock only (the service sets 0 in lockstep): when the applied controller's command of cycle k
+  /// is not there when k is given up, its newest command of the last this-many cycles is applied
+  /// instead (counted as stale). A 1 kHz chain of four hops on a shared 2-core host often misses
+  /// the one-period budget by a cycle; holding that command is what the motors would do anyway, and
+  /// it keeps such a miss from counting towards a fallback.
+  int command_max_age_cycles = 2;
   double failsafe_hold_s = 0.5;      ///< hold the last tensions this long (plant time) ...
   double failsafe_ramp_s = 2.0;      ///< ... then ramp linearly to the pretension over this long
 };
@@ -81,7 +87,8 @@ struct BridgeCounters {
   std::uint64_t fallbacks_total = 0;
   std::uint64_t switches_total = 0;
   std::uint64_t torque_clamps_total = 0;    ///< setpoints (one per motor) clamped at the limit
-  std::uint64_t late_handovers_total = 0;   ///< cycles >= effective_cycle still on the old controller
+  std::uint64_t late_handovers_total = 0;
+  std::uint64_t stale_applied_total = 0;    ///< wall clock: a previous cycle's command applied (command_max_age_cycles)   ///< cycles >= effective_cycle still on the old controller
   std::uint64_t stale_commands_total = 0;   ///< commands that arrived after their cycle was decided
   std::uint64_t not_applicable_total = 0;   ///< applied controller said NOT_ACTIVE/INVALID_INPUT/UNREACHABLE
 };
@@ -145,6 +152,8 @@ class BridgeLogic {
     CableCommand cmd;
   };
   const CableCommand* command_of(std::uint32_t id, std::uint64_t k) const noexcept;
+  /// The command of cycle k, else the newest of cycles [k - max_age, k) (nullptr if none).
+  const CableCommand* recent_command_of(std::uint32_t id, std::uint64_t k, int max_age) const noexcept;
   static bool applicable(const CableCommand& cmd) noexcept;
   bool known_id(std::uint32_t id) const noexcept;
   void promote(std::uint64_t k) noexcept;

@@ -83,6 +83,12 @@ CableCommand to_command(const msg::CableCmd& s) noexcept {
 
 }  // namespace
 
+/// Lockstep: a cycle's command is the command of that cycle, never an older one (determinism).
+BridgeParams params_for(BridgeParams params, dds::ClockMode clock) {
+  if (clock == dds::ClockMode::kLockstep) params.command_max_age_cycles = 0;
+  return params;
+}
+
 struct MotorBridgeService::Impl {
   Impl(const dds::NodeOptions& options, const BridgeConfig& cfg)
       : config(cfg),
@@ -94,7 +100,7 @@ struct MotorBridgeService::Impl {
         torque_writer(participant, dds::topics::kMotorTorqueCmd),
         state_writer(participant, dds::topics::kMotorState),
         acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
-        logic(cfg.logic) {
+        logic(params_for(cfg.logic, options.clock)) {
     loop.attach(motor_raw);
     loop.attach(cable_cmd);
     loop.attach(active);

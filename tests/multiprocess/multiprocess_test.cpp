@@ -128,7 +128,7 @@ constexpr double kTorqueLimit_Nm = 6.0;   // motor_bridge torque_limit_Nm defaul
 // Rogue references carry this trajectory id so the observer keeps them out of the statistics.
 constexpr std::uint32_t kRogueTrajectoryId = 0x7e57;
 // A lockstep run can be slower than real time on a loaded machine: wall-time budget for one circle.
-constexpr auto kRunBudget = 600s;
+constexpr auto kRunBudget = 180s;   // a lockstep run takes 10-40 s here: fail in bounded time
 
 const std::uint32_t kIdA = dds::controller_id_of("fnitsmc-a");
 const std::uint32_t kIdB = dds::controller_id_of("ann-b");

@@ -51,9 +51,44 @@ class BridgeLogicTest : public ::testing::Test {
       logic.complete(k, time_of(k));
     }
   }
-  BridgeParams params;
-  BridgeLogic logic;
+  /// Exact cycle semantics (lockstep): command_max_age_cycles = 0; its wall-clock use has its own test.
+  static BridgeParams exact() {
+    BridgeParams p;
+    p.command_max_age_cycles = 0;
+    return p;
+  }
+  BridgeParams params = exact();
+  BridgeLogic logic{params};
 };
+
+// Wall clock: a command at most command_max_age_cycles old stands in for a missing one (no fallback
+// from a late chain), but a silent controller still falls back once its newest command is too old.
+TEST_F(BridgeLogicTest, WallClockAppliesARecentCommandThenFallsBackWhenItIsTooOld) {
+  BridgeParams wall;   // the default: command_max_age_cycles = 2
+  ASSERT_EQ(wall.command_max_age_cycles, 2);
+  BridgeLogic bridge(wall);
+  bridge.set_decision({kA, kB, 1, false});
+  bridge.offer(command(kA, 1, 20.0));
+  ASSERT_EQ(bridge.complete(1, time_of(1)).source_controller_id, kA);
+  // A's command of cycle 2 arrives only after cycle 2 was given up: it still stands in for cycle 3.
+  EXPECT_EQ(bridge.complete(2, time_of(2)).mode, Mode::kApplying);   // cycle 1's command, 1 old
+  bridge.offer(command(kA, 2, 22.0));
+  const CycleOutput& three = bridge.complete(3, time_of(3));
+  EXPECT_EQ(three.mode, Mode::kApplying);
+  EXPECT_DOUBLE_EQ(three.tension_N[0], 22.0);
+  EXPECT_EQ(bridge.counters().fallbacks_total, 0u);
+  EXPECT_EQ(bridge.counters().stale_applied_total, 2u);
+  // Then A is silent: cycles 4 (2 old) applied, 5.. missing; fallback after fallback_after_cycles more.
+  std::uint64_t k = 4;
+  EXPECT_EQ(bridge.complete(k, time_of(k)).mode, Mode::kApplying);
+  for (int missing = 1; missing <= wall.fallback_after_cycles; ++missing) {
+    ++k;
+    bridge.offer(command(kB, k, 50.0, kRoleShadow));
+    const CycleOutput& out = bridge.complete(k, time_of(k));
+    EXPECT_EQ(out.fell_back, missing == wall.fallback_after_cycles) << k;
+  }
+  EXPECT_EQ(bridge.counters().fallbacks_total, 1u);
+}
 
 TEST_F(BridgeLogicTest, StartsAtPretensionAndConvertsTensionToTorque) {
   EXPECT_EQ(logic.last().mode, Mode::kFailsafePretension);

@@ -272,7 +272,11 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
       << "wrote cycle " << k + 1 << " before giving up";
   peers.send_raw(k + 2, 0.0);
   ASSERT_TRUE(take_cycle(peers.torque, torque, k + 1, 2s));
-  EXPECT_EQ(torque.bridge_mode(), msg::BRIDGE_FAILSAFE_HOLD);
+  // Given up: cycle k's command is at most command_max_age_cycles old, so it stands in (the same
+  // torque, still from A) and the miss does not count towards a fallback.
+  ASSERT_GE(config.logic.command_max_age_cycles, 1);
+  EXPECT_EQ(torque.bridge_mode(), msg::BRIDGE_APPLYING);
+  EXPECT_EQ(torque.source_controller_id(), kA);
   EXPECT_NEAR(torque.torque_Nm()[3], 33.0 * torque_per_newton, 1e-12);
   peers.send_cmd(kA, k + 2, 30.0, msg::ROLE_ACTIVE);
   ASSERT_TRUE(take_cycle(peers.torque, torque, k + 2, 2s));
