@@ -195,6 +195,7 @@ motor_bridge:
   pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N
   max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
   fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
+  command_max_age_cycles: 2    # wall clock only: a command this many cycles old still counts (0 in lockstep)
   failsafe:                    # nobody commands: hold the last tensions, then ramp to pretension
     hold_s: 0.5                # s of plant time
     ramp_s: 2.0                # s of plant time, linear
