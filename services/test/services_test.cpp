@@ -25,25 +25,18 @@
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
 #include "shm_tracker.hpp"
+#include "services/test/dds_test_support.hpp"
 
 namespace cdcr::dds {
 namespace {
+
+using test::wait_until;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
-  while (!pred()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(1ms);
-  }
-  return true;
 }
 
 /// A fork+exec'd child with its stdout on a pipe; SIGKILLed and reaped on destruction if still there.

@@ -11,21 +11,14 @@
 
 #include "services/test/child_process.hpp"
 #include "cycle_harness.hpp"
+#include "services/test/dds_test_support.hpp"
 
 namespace cdcr::control::service_test {
 namespace {
 
-using namespace std::chrono_literals;
+using dds::test::wait_until;
 
-template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(200us);
-  }
-  return pred();
-}
+using namespace std::chrono_literals;
 
 class RunningController {
  public:

@@ -16,29 +16,14 @@
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"
 #include "services/wait_loop.hpp"
+#include "services/test/dds_test_support.hpp"
 
 namespace cdcr::estimation {
 namespace {
 
+using dds::test::wait_until;
+
 using namespace std::chrono_literals;
-
-template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(1ms);
-  }
-  return pred();
-}
-
-dds::NodeOptions options_for(std::uint32_t domain, dds::ClockMode clock) {
-  dds::NodeOptions o;
-  o.domain_id = domain;
-  o.qos_file = CDCR_QOS_FILE;
-  o.clock = clock;
-  return o;
-}
 
 constexpr double kMotorEfficiency = 0.9;   // tension -> torque as tools/sim/closed_loop.cpp
 
@@ -181,7 +166,7 @@ class RunningService {
  public:
   RunningService(std::uint32_t domain, const ImuEstimatorConfig& config,
                  dds::ClockMode clock = dds::ClockMode::kLockstep)
-      : service_(options_for(domain, clock), config), thread_([this] { code_ = service_.run(); }) {}
+      : service_(dds::test::node_options(domain, clock), config), thread_([this] { code_ = service_.run(); }) {}
   ~RunningService() {
     service_.request_stop();
     thread_.join();

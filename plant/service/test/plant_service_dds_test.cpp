@@ -8,31 +8,15 @@
 #include <yaml-cpp/yaml.h>
 
 #include "plant/service/plant_service.hpp"
+#include "services/test/dds_test_support.hpp"
 
 namespace cdcr::plant_service {
 namespace {
 
+using dds::test::wait_until;
+
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
-  while (!pred()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(200us);
-  }
-  return true;
-}
-
-dds::NodeOptions options_for(std::uint32_t domain, dds::ClockMode clock) {
-  dds::NodeOptions o;
-  o.domain_id = domain;
-  o.qos_file = CDCR_QOS_FILE;
-  o.participant_profile = "cdcr_local";
-  o.clock = clock;
-  return o;
-}
 
 PlantServiceConfig config_of(const char* yaml) { return PlantServiceConfig::from_yaml(YAML::Load(yaml), "test"); }
 
@@ -117,7 +101,7 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
   const PlantServiceConfig config = config_of(
       "plant_service: {water: false, lockstep: {require: [motor_bridge, supervisor], min_controllers: 0}}");
   Peers peers(13);
-  RunningPlant plant(options_for(13, dds::ClockMode::kLockstep), config);
+  RunningPlant plant(dds::test::node_options(13, dds::ClockMode::kLockstep), config);
   ASSERT_TRUE(wait_until([&] { return peers.matched(true); }, 5s));
 
   peers.ack(kBridge, 0);
@@ -166,7 +150,7 @@ TEST(PlantServiceDds, LockstepDropsAMemberThatNeverAcksAfterTheTimeout) {
       "plant_service: {water: false, lockstep: {require: [motor_bridge, supervisor], min_controllers: 0, "
       "ack_timeout_s: 0.3}}");
   Peers peers(14);
-  RunningPlant plant(options_for(14, dds::ClockMode::kLockstep), config);
+  RunningPlant plant(dds::test::node_options(14, dds::ClockMode::kLockstep), config);
   ASSERT_TRUE(wait_until([&] { return peers.matched(true); }, 5s));
   peers.ack(kEstimator, 0);   // says hello, then never acknowledges a step
   peers.ack(kBridge, 0);
@@ -207,7 +191,7 @@ TEST(PlantServiceDds, WallModeRunsAtAboutOneKilohertzAndStopsAfterItsDuration) {
   const PlantServiceConfig config = config_of("plant_service: {water: false, duration_s: 1.0}");
   Peers peers(15);
   const auto t0 = Clock::now();
-  RunningPlant plant(options_for(15, dds::ClockMode::kWall), config);
+  RunningPlant plant(dds::test::node_options(15, dds::ClockMode::kWall), config);
   ASSERT_TRUE(wait_until([&] { return plant.finished(); }, 10s)) << "did not stop after duration_s";
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   EXPECT_EQ(plant.stop(), dds::exit_code::kOk);

@@ -9,36 +9,20 @@
 #include <yaml-cpp/yaml.h>
 
 #include "services/motor_bridge/motor_bridge_service.hpp"
+#include "services/test/dds_test_support.hpp"
 
 namespace cdcr::bridge {
 namespace {
 
+using dds::test::wait_until;
+
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-template <class Pred>
-bool wait_until(Pred pred, std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
-  while (!pred()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(200us);
-  }
-  return true;
-}
 
 /// Takes from `reader` until a sample of `cycle` arrives (older ones are skipped).
 template <class T>
 bool take_cycle(dds::Reader<T>& reader, T& out, std::uint64_t cycle, std::chrono::milliseconds timeout) {
   return wait_until([&] { return reader.take(out) == dds::Result::kOk && out.header().cycle() == cycle; }, timeout);
-}
-
-dds::NodeOptions options_for(std::uint32_t domain, dds::ClockMode clock) {
-  dds::NodeOptions o;
-  o.domain_id = domain;
-  o.qos_file = CDCR_QOS_FILE;
-  o.participant_profile = "cdcr_local";
-  o.clock = clock;
-  return o;
 }
 
 /// The bridge on its own thread.
@@ -129,7 +113,7 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
   const BridgeConfig config = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
   const BridgeParams& p = config.logic;
   Peers peers(11);
-  RunningBridge bridge(options_for(11, dds::ClockMode::kLockstep), config);
+  RunningBridge bridge(dds::test::node_options(11, dds::ClockMode::kLockstep), config);
   ASSERT_TRUE(wait_until([&] { return peers.matched(); }, 5s));
 
   msg::ActiveController decision;
@@ -241,7 +225,7 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
   const BridgeConfig config = BridgeConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
   const double torque_per_newton = config.logic.spool_radius_m / config.logic.motor_efficiency;
   Peers peers(12);
-  RunningBridge bridge(options_for(12, dds::ClockMode::kWall), config);
+  RunningBridge bridge(dds::test::node_options(12, dds::ClockMode::kWall), config);
   ASSERT_TRUE(wait_until([&] { return peers.matched(); }, 5s));
   // Before the decision: with nobody to wait for, every cycle's torque comes back at once.
   const std::uint64_t first = peers.handshake(1);
