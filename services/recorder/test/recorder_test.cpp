@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -108,26 +109,42 @@ TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
   while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_GT(writer.matched_readers(), 0);
+  // The writer may see the reader before the reader sees the writer; a sample written then is lost.
+  // Warm-up samples (cycle 0) until one is recorded, so the series below starts on a matched pair.
+  std::uint64_t seq = 0;
+  while (recorder.counters().samples == 0 && std::chrono::steady_clock::now() < deadline) {
+    msg::MotorState warm = motor_state(0);
+    warm.header().seq(++seq);
+    ASSERT_EQ(writer.write(warm), dds::Result::kOk);
+    // Long enough for a delivered sample to be counted before the next warm-up is written.
+    const auto patience = std::chrono::steady_clock::now() + std::chrono::milliseconds(100);
+    while (recorder.counters().samples == 0 && std::chrono::steady_clock::now() < patience)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_GT(recorder.counters().samples, 0u);
+  const std::uint64_t warm_received = recorder.counters().samples;
   // Cycles 1..50, with the writer's seq skipping 10 numbers once (a simulated loss on the way).
   for (std::uint64_t k = 1; k <= 50; ++k) {
     msg::MotorState s = motor_state(k);
-    s.header().seq(k <= 20 ? k : k + 10);
+    s.header().seq(seq + (k <= 20 ? k : k + 10));
     ASSERT_EQ(writer.write(s), dds::Result::kOk);
     std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
-  while (recorder.counters().samples < 50 && std::chrono::steady_clock::now() < deadline)
+  while (recorder.counters().samples < warm_received + 50 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   recorder.loop().request_stop();
   thread.join();
-  EXPECT_EQ(recorder.counters().samples, 50u);
+  EXPECT_EQ(recorder.counters().samples, warm_received + 50);
   EXPECT_EQ(recorder.counters().sequence_gaps, 10u);
   const Recording r = read_recording(file);
   const Table* t = r.find("cdcr/motor_state");
   ASSERT_NE(t, nullptr);
-  ASSERT_EQ(t->rows(), 50u);
-  for (std::size_t row = 0; row < 50; ++row)
-    EXPECT_EQ(t->unsigned_integer(row, t->column("header.cycle")), row + 1);
-  EXPECT_NE(r.end_summary.find("samples=50"), std::string::npos) << r.end_summary;
+  std::vector<std::uint64_t> cycles;
+  for (std::size_t row = 0; row < t->rows(); ++row)
+    if (const std::uint64_t c = t->unsigned_integer(row, t->column("header.cycle")); c > 0) cycles.push_back(c);
+  ASSERT_EQ(cycles.size(), 50u);
+  for (std::size_t i = 0; i < 50; ++i) EXPECT_EQ(cycles[i], i + 1);
+  EXPECT_NE(r.end_summary.find("samples=" + std::to_string(warm_received + 50)), std::string::npos) << r.end_summary;
   std::filesystem::remove(file);
 }
 
