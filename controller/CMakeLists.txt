@@ -24,4 +24,4 @@ cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
     test/reading_test.cpp
     test/sliding_math_test.cpp)
 # Replaces the global operator new to count allocations: kept out of the other tests' binary.
-cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp)
+cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp test/allocation_counter.cpp)

@@ -1,38 +1,12 @@
 // The hot path allocates nothing: 1000 update() calls per algorithm with Eigen's malloc check off AND
 // a global operator new counter. Its own executable, so the replaced operator new affects nothing else.
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
+#include "controller/test/allocation_counter.hpp"
 #include "model/nominal_model.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-namespace {
-void* counted_malloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void counted_free(void* p) noexcept {
-  if (p != nullptr) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
-}  // namespace
-
-void* operator new(std::size_t size) { return counted_malloc(size); }
-void* operator new[](std::size_t size) { return counted_malloc(size); }
-void operator delete(void* p) noexcept { counted_free(p); }
-void operator delete[](void* p) noexcept { counted_free(p); }
-void operator delete(void* p, std::size_t) noexcept { counted_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { counted_free(p); }
 
 namespace cdcr::control {
 namespace {
@@ -53,7 +27,7 @@ TEST(ControllerRealTime, UpdateDoesNotAllocate) {
       return ctrl->export_state();
     }();
 
-    const long before = g_allocations.load();
+    const long before = cdcr::test::allocation_count();
     Eigen::internal::set_is_malloc_allowed(false);
     ctrl->deactivate();
     ctrl->activate(in, &handover);
@@ -66,7 +40,7 @@ TEST(ControllerRealTime, UpdateDoesNotAllocate) {
     }
     const ControllerState s = ctrl->export_state();
     Eigen::internal::set_is_malloc_allowed(true);
-    const long after = g_allocations.load();
+    const long after = cdcr::test::allocation_count();
     EXPECT_EQ(after - before, 0) << algo;
     EXPECT_EQ(ok, 1000) << algo;
     EXPECT_TRUE(s.valid);

@@ -3,34 +3,12 @@
 // no_alloc_test) and Eigen's malloc check off. Its own executable: the replaced operator new
 // affects nothing else.
 
-#include <atomic>
-#include <cstdlib>
 #include <limits>
-#include <new>
 
 #include <gtest/gtest.h>
 
+#include "controller/test/allocation_counter.hpp"
 #include "cycle_harness.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-void* counted_malloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void counted_free(void* p) noexcept {
-  if (p != nullptr) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
-}  // namespace
-
-void* operator new(std::size_t size) { return counted_malloc(size); }
-void* operator new[](std::size_t size) { return counted_malloc(size); }
-void operator delete(void* p) noexcept { counted_free(p); }
-void operator delete[](void* p) noexcept { counted_free(p); }
-void operator delete(void* p, std::size_t) noexcept { counted_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { counted_free(p); }
 
 namespace cdcr::control::service_test {
 namespace {
@@ -58,7 +36,7 @@ TEST(ControllerCycleRealTime, StepDoesNotAllocate) {
       rig.inputs(k, tip, ref, motor);
       if (k == 800) ref.p_WT_m()[0] = std::numeric_limits<double>::quiet_NaN();   // rogue reference
       const bool gap = k == 900;   // the cycle never reaches the controllers
-      const long before = g_allocations.load();
+      const long before = cdcr::test::allocation_count();
       Eigen::internal::set_is_malloc_allowed(false);
       if (!gap) {
         a.step(k, &tip, &ref, &motor, &rig.active(), cmd_a);
@@ -66,7 +44,7 @@ TEST(ControllerCycleRealTime, StepDoesNotAllocate) {
         steps += 2;
       }
       Eigen::internal::set_is_malloc_allowed(true);
-      allocations += g_allocations.load() - before;
+      allocations += cdcr::test::allocation_count() - before;
       const bool use_b = k >= 500 && cmd_b.role() == msg::ROLE_ACTIVE;
       if (gap)
         rig.hold(k);
