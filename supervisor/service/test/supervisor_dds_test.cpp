@@ -66,6 +66,7 @@ class FakeSystem {
 
   std::atomic<std::uint64_t> cycle{0};
   std::atomic<std::uint64_t> references_ok{0};
+  std::atomic<std::uint64_t> first_missing_cycle{0};
   std::atomic<std::uint64_t> references_missing{0};
   std::atomic<std::uint64_t> references_wrong{0};
   std::atomic<std::uint32_t> applied{0};
@@ -145,10 +146,14 @@ class FakeSystem {
           got = true;
           ++references_ok;
           last_trajectory_id = ref.trajectory_id();
-          tip.p_WT_m(ref.p_WT_m());
+          // The tip follows a tracked reference only: an idle one repeats the supervisor's own view of
+          // the tip, which is the origin before the first tip_state reached it (a loop of zeros).
+          if (ref.segment() != msg::SEGMENT_NONE) tip.p_WT_m(ref.p_WT_m());
         }
       }
-      if (!got && !loop_.stop_requested()) ++references_missing;
+      // Before the first answer, the supervisor's reader may not have matched this writer yet (the
+      // match is not symmetric in time): those cycles are discovery, not a missed answer.
+      if (!got && !loop_.stop_requested() && references_ok > 0 && references_missing++ == 0) first_missing_cycle = k;
       std::this_thread::sleep_until(next);
     }
   }
@@ -188,7 +193,9 @@ SupervisorSettings quick_settings() {
   SupervisorSettings s;
   s.approach_ramp_s = 0.2;
   s.approach_hold_s = 0.1;
-  s.trajectory_duration_s = 0.5;
+  // Long enough that a status of the track segment (every 0.1 s) reaches a `wait` whose new reader
+  // is still being discovered on a loaded host: the fake runs up to 2x real time.
+  s.trajectory_duration_s = 3.0;
   s.default_active = "a";
   s.default_standby = "b";
   return s;
@@ -234,7 +241,7 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   EXPECT_NE(fake.last_trajectory_id, 0u);
   WaitCondition held;
   held.state = msg::SYSTEM_HOLD;
-  held.trajectory_time_s = 0.5;
+  held.trajectory_time_s = 3.0;
   const WaitResult done = wait_for_status(client, held, 20.0);
   ASSERT_EQ(done.exit_code, dds::exit_code::kOk) << done.message;
   ASSERT_TRUE(done.status.has_value());
@@ -260,7 +267,7 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
 
   // Every motor_state(k) got reference(k), with the origin stamp carried over.
   EXPECT_GT(fake.references_ok, 500u);
-  EXPECT_EQ(fake.references_missing, 0u);
+  EXPECT_EQ(fake.references_missing, 0u) << "first at cycle " << fake.first_missing_cycle;
   EXPECT_EQ(fake.references_wrong, 0u);
   EXPECT_TRUE(supervisor.ok());
 }
