@@ -41,6 +41,9 @@ NodeOptions NodeOptions::from_environment() {
   if (const char* profile = env_or_null("CDCR_QOS_PROFILE")) options.participant_profile = profile;
   if (const char* file = env_or_null(kProfilesFileEnv)) options.qos_file = file;
   else options.qos_file = default_qos_file();
+  if (const char* file = env_or_null("CDCR_QOS_HOST_FILE")) options.host_qos_file = file;
+  if (const char* dir = env_or_null("CDCR_SECURITY_DIR")) options.security_dir = dir;
+  if (const char* identity = env_or_null("CDCR_IDENTITY")) options.identity = identity;
   return options;
 }
 
@@ -64,8 +67,21 @@ void add_node_options(CLI::App& app, NodeOptions& options) {
   app.add_option("--qos", options.qos_file, "Fast DDS XML profile file (env FASTRTPS_DEFAULT_PROFILES_FILE)")
       ->capture_default_str()
       ->check(CLI::ExistingFile);
+  app.add_option("--qos-host", options.host_qos_file,
+                 "a host's own profile file, loaded after --qos (deploy/hosts/*.xml) (env CDCR_QOS_HOST_FILE)")
+      ->capture_default_str()
+      ->check(CLI::ExistingFile);
   app.add_option("--qos-profile", options.participant_profile,
-                 "participant profile of the QoS file: cdcr_local_udp (UDP loopback) or cdcr_local (SHM + UDP) (env CDCR_QOS_PROFILE)")
+                 "participant profile: cdcr_local_udp (UDP loopback), cdcr_local (SHM + UDP), or one of the "
+                 "--qos-host file (env CDCR_QOS_PROFILE)")
+      ->capture_default_str();
+  app.add_option("--security", options.security_dir,
+                 "DDS Security on, with the CA, governance and identities in this directory "
+                 "(deploy/security/make_pki.sh) (env CDCR_SECURITY_DIR)")
+      ->capture_default_str()
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--identity", options.identity,
+                 "the identity (a subdirectory of --security) this process runs as (env CDCR_IDENTITY)")
       ->capture_default_str();
   app.add_option_function<std::string>(
          "--clock", [&options](const std::string& text) { options.clock = parse_clock_mode(text); },
@@ -89,7 +105,9 @@ void setup_logging(std::string_view service_name, const std::string& level) {
 }
 
 Participant make_participant(const NodeOptions& options) {
-  return Participant(options.domain_id, options.participant_profile, options.qos_file);
+  return Participant(options.domain_id,
+                     ParticipantConfig{options.participant_profile, options.qos_file, options.host_qos_file,
+                                       SecurityFiles{options.security_dir, options.identity}});
 }
 
 int run_guarded(std::string_view service_name, const std::function<int()>& body) {

@@ -5,8 +5,8 @@
 /// ids, and the lockstep acknowledgement.
 ///
 /// Defaults come from the environment so that a launcher (or a test) sets them once for all
-/// processes: CDCR_DOMAIN, CDCR_CLOCK, CDCR_QOS_PROFILE, FASTRTPS_DEFAULT_PROFILES_FILE. A command-line
-/// flag wins over the environment.
+/// processes: CDCR_DOMAIN, CDCR_CLOCK, CDCR_QOS_PROFILE, FASTRTPS_DEFAULT_PROFILES_FILE,
+/// CDCR_QOS_HOST_FILE, CDCR_SECURITY_DIR, CDCR_IDENTITY. A command-line flag wins over the environment.
 
 #include <array>
 #include <cstdint>
@@ -50,6 +50,9 @@ struct NodeOptions {
   /// reader that never receives again; "Interprocess mutex timeout ... owner died" aborts), and SHM
   /// buys nothing measurable here (one hop p50 ~46 us either way). cdcr_local adds SHM.
   std::string participant_profile = "cdcr_local_udp";
+  std::string host_qos_file;                   ///< CDCR_QOS_HOST_FILE: a host's own profiles (deploy/hosts/)
+  std::string security_dir;                    ///< CDCR_SECURITY_DIR: DDS Security on with these files
+  std::string identity;                        ///< CDCR_IDENTITY: the identity in security_dir
   ClockMode clock = ClockMode::kWall;          ///< CDCR_CLOCK, else wall
   std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
 
@@ -62,7 +65,8 @@ struct NodeOptions {
 /// deploy/qos/cdcr_qos.xml when it exists, else the installed share/cdcr/qos/cdcr_qos.xml.
 std::string default_qos_file();
 
-/// Adds --config, --domain, --qos, --qos-profile, --clock and --log-level to `app`, bound to `options`
+/// Adds --config, --domain, --qos, --qos-host, --qos-profile, --security, --identity, --clock and
+/// --log-level to `app`, bound to `options`
 /// (whose current values, e.g. from_environment(), are the defaults shown in --help).
 void add_node_options(CLI::App& app, NodeOptions& options);
 
@@ -70,7 +74,8 @@ void add_node_options(CLI::App& app, NodeOptions& options);
 /// std::invalid_argument for an unknown level name.
 void setup_logging(std::string_view service_name, const std::string& level);
 
-/// The participant of `options` (domain, profile, QoS file). Throws as Participant's constructor.
+/// The participant of `options` (domain, profile, QoS and host files, security). Throws as
+/// Participant's constructor.
 Participant make_participant(const NodeOptions& options);
 
 /// Runs a service's main body with the exit-code convention: returns body()'s code; maps

@@ -1,6 +1,7 @@
 #include "services/participant.hpp"
 
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -41,31 +42,71 @@ std::mutex& factory_mutex() {
   return m;
 }
 
+// The builtin plugins' properties (Fast DDS security docs) on the identity's files.
+void add_security_properties(const SecurityFiles& security, fdds::DomainParticipantQos& qos) {
+  namespace fs = std::filesystem;
+  if (security.identity.empty())
+    throw std::invalid_argument("dds: security directory '" + security.dir +
+                                "' given without an identity (--identity NAME, env CDCR_IDENTITY)");
+  const fs::path dir(security.dir);
+  const auto required = [](const fs::path& file) {
+    if (!fs::is_regular_file(file))
+      throw std::invalid_argument("dds: security file '" + file.string() +
+                                  "' does not exist (make it with deploy/security/make_pki.sh)");
+    return "file:" + fs::absolute(file).string();
+  };
+  auto& properties = qos.properties().properties();
+  const auto set = [&properties](const std::string& name, const std::string& value) {
+    properties.emplace_back(name, value);
+  };
+  const fs::path identity = dir / security.identity;
+  const std::string auth = "dds.sec.auth.builtin.PKI-DH.";
+  const std::string access = "dds.sec.access.builtin.Access-Permissions.";
+  set("dds.sec.auth.plugin", "builtin.PKI-DH");
+  set(auth + "identity_ca", required(dir / "identity_ca.pem"));
+  set(auth + "identity_certificate", required(identity / "cert.pem"));
+  set(auth + "private_key", required(identity / "key.pem"));
+  if (fs::exists(dir / "crl.pem")) set(auth + "identity_crl", required(dir / "crl.pem"));
+  set("dds.sec.access.plugin", "builtin.Access-Permissions");
+  set(access + "permissions_ca", required(dir / "permissions_ca.pem"));
+  set(access + "governance", required(dir / "governance.p7s"));
+  set(access + "permissions", required(identity / "permissions.p7s"));
+  set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
 }  // namespace
 
-ParticipantCore::ParticipantCore(std::uint32_t domain_id, const std::string& participant_profile,
-                                 const std::string& profiles_file)
-    : domain_id_(domain_id), profiles_file_(resolve_profiles_file(profiles_file)) {
+ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfig& config)
+    : domain_id_(domain_id), profiles_file_(resolve_profiles_file(config.profiles_file)) {
   if (domain_id > kMaxDomainId) {
     throw std::invalid_argument("dds: domain_id = " + std::to_string(domain_id) +
                                 " is above the maximum " + std::to_string(kMaxDomainId));
   }
+  const std::string& participant_profile = config.profile;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   std::lock_guard lock(factory_mutex());
-  if (factory->load_XML_profiles_file(profiles_file_) != ReturnCode_t::RETCODE_OK) {
-    throw std::invalid_argument("dds: QoS profile file '" + profiles_file_ +
-                                "' cannot be read or does not parse (Fast DDS logged why)");
+  for (const std::string& file : {profiles_file_, config.host_profiles_file}) {
+    if (file.empty()) continue;
+    if (factory->load_XML_profiles_file(file) != ReturnCode_t::RETCODE_OK) {
+      throw std::invalid_argument("dds: QoS profile file '" + file +
+                                  "' cannot be read or does not parse (Fast DDS logged why)");
+    }
   }
-  fdds::DomainParticipantQos probe;
-  if (factory->get_participant_qos_from_profile(participant_profile, probe) != ReturnCode_t::RETCODE_OK) {
+  fdds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(participant_profile, qos) != ReturnCode_t::RETCODE_OK) {
     throw std::invalid_argument("dds: participant profile '" + participant_profile + "' is not in '" +
-                                profiles_file_ + "'");
+                                profiles_file_ + "'" +
+                                (config.host_profiles_file.empty() ? "" : " nor in '" + config.host_profiles_file + "'"));
   }
-  participant_ = factory->create_participant_with_profile(static_cast<fdds::DomainId_t>(domain_id),
-                                                          participant_profile);
+  if (!config.security.dir.empty()) {
+    add_security_properties(config.security, qos);
+    secure_ = true;
+  }
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("dds: cannot create participant '" + participant_profile + "' in domain " +
-                             std::to_string(domain_id));
+                             std::to_string(domain_id) +
+                             (secure_ ? " (security on: Fast DDS logged why the certificates or permissions were refused)" : ""));
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -125,12 +166,17 @@ fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
 
 Participant::Participant(std::uint32_t domain_id, const std::string& participant_profile,
                          const std::string& profiles_file)
-    : core_(std::make_shared<detail::ParticipantCore>(domain_id, participant_profile, profiles_file)) {}
+    : Participant(domain_id, ParticipantConfig{participant_profile, profiles_file, {}, {}}) {}
+
+Participant::Participant(std::uint32_t domain_id, const ParticipantConfig& config)
+    : core_(std::make_shared<detail::ParticipantCore>(domain_id, config)) {}
 
 Participant::~Participant() = default;
 
 std::uint32_t Participant::domain_id() const noexcept { return core_->domain_id(); }
 
 const std::string& Participant::profiles_file() const noexcept { return core_->profiles_file(); }
+
+bool Participant::secure() const noexcept { return core_->secure(); }
 
 }  // namespace cdcr::dds

@@ -20,6 +20,26 @@ inline constexpr std::uint32_t kMaxDomainId = 232;
 /// Environment variable Fast DDS itself reads for the XML profile file; used when no path is given.
 inline constexpr const char* kProfilesFileEnv = "FASTRTPS_DEFAULT_PROFILES_FILE";
 
+/// DDS Security of one participant (docs/security.md): the files of identity `identity` in a
+/// directory laid out by deploy/security/make_pki.sh:
+///   <dir>/identity_ca.pem, <dir>/permissions_ca.pem, <dir>/governance.p7s, <dir>/crl.pem (optional),
+///   <dir>/<identity>/cert.pem, <dir>/<identity>/key.pem, <dir>/<identity>/permissions.p7s.
+/// With `dir` empty the participant is not secured.
+struct SecurityFiles {
+  std::string dir;
+  std::string identity;
+};
+
+/// Everything a participant is made from besides its domain.
+struct ParticipantConfig {
+  std::string profile;              ///< participant profile name in the loaded files
+  std::string profiles_file;        ///< the project's QoS file; empty: FASTRTPS_DEFAULT_PROFILES_FILE
+  /// Optional second file, loaded after profiles_file: a host's own participant profiles (its
+  /// interface, its discovery server or peers; deploy/hosts/). Empty: none.
+  std::string host_profiles_file;
+  SecurityFiles security;
+};
+
 /// One DomainParticipant with one Publisher and one Subscriber, and the topics its endpoints use.
 ///
 /// Not real-time safe (construction and destruction allocate and talk to the network); create it at
@@ -35,6 +55,11 @@ class Participant {
   /// std::runtime_error if Fast DDS refuses to create an entity.
   Participant(std::uint32_t domain_id, const std::string& participant_profile,
               const std::string& profiles_file = {});
+  /// As above, with the optional host file loaded after the QoS file and, when config.security.dir
+  /// is set, the builtin PKI-DH authentication, Access-Permissions and AES-GCM-GMAC plugins on the
+  /// identity's files. Throws std::invalid_argument naming a missing security file or an empty
+  /// identity.
+  Participant(std::uint32_t domain_id, const ParticipantConfig& config);
   ~Participant();
 
   Participant(const Participant&) = delete;
@@ -45,6 +70,8 @@ class Participant {
   std::uint32_t domain_id() const noexcept;
   /// The XML file the profiles came from (after the environment fallback).
   const std::string& profiles_file() const noexcept;
+  /// True when the participant runs with DDS Security.
+  bool secure() const noexcept;
 
   /// For Writer/Reader: the shared entity owner.
   const std::shared_ptr<detail::ParticipantCore>& core() const noexcept { return core_; }

@@ -16,12 +16,15 @@ class Topic;
 class TopicDataType;
 }  // namespace eprosima::fastdds::dds
 
+namespace cdcr::dds {
+struct ParticipantConfig;
+}
+
 namespace cdcr::dds::detail {
 
 class ParticipantCore {
  public:
-  ParticipantCore(std::uint32_t domain_id, const std::string& participant_profile,
-                  const std::string& profiles_file);
+  ParticipantCore(std::uint32_t domain_id, const ParticipantConfig& config);
   ~ParticipantCore();
   ParticipantCore(const ParticipantCore&) = delete;
   ParticipantCore& operator=(const ParticipantCore&) = delete;
@@ -35,12 +38,14 @@ class ParticipantCore {
   eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
   const std::string& profiles_file() const noexcept { return profiles_file_; }
   std::uint32_t domain_id() const noexcept { return domain_id_; }
+  bool secure() const noexcept { return secure_; }
 
  private:
   void destroy() noexcept;
 
   std::uint32_t domain_id_;
   std::string profiles_file_;
+  bool secure_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

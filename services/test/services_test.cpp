@@ -12,6 +12,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <optional>
 #include <random>
 #include <stdexcept>
@@ -225,6 +227,30 @@ TEST_F(DdsTest, ConfigurationErrorsNameTheValueAndTheLimit) {
     EXPECT_EQ(from_env.profiles_file(), CDCR_QOS_FILE);
     ::unsetenv(kProfilesFileEnv);
   }
+  // Security: an identity is required, and a missing file is named (before Fast DDS sees anything).
+  const std::string no_pki = ::testing::TempDir() + "cdcr_no_pki";
+  std::filesystem::create_directories(no_pki);
+  const auto secure = [&](const std::string& identity) {
+    Participant p(1, ParticipantConfig{"cdcr_local_udp", CDCR_QOS_FILE, {}, SecurityFiles{no_pki, identity}});
+  };
+  EXPECT_NE(invalid_argument_message([&] { secure(""); }).find("without an identity"), std::string::npos);
+  EXPECT_NE(invalid_argument_message([&] { secure("plant"); }).find(no_pki + "/identity_ca.pem"), std::string::npos);
+  // A host file adds profiles (using the main file's transports); a profile in neither file names both.
+  const std::string host_file = ::testing::TempDir() + "cdcr_host_profiles.xml";
+  {
+    std::ofstream out(host_file);
+    out << R"(<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+  <participant profile_name="cdcr_test_host_only"><rtps><useBuiltinTransports>false</useBuiltinTransports>
+    <userTransports><transport_id>cdcr_udp_loopback</transport_id></userTransports></rtps></participant>
+</profiles></dds>)";
+  }
+  EXPECT_NO_THROW(Participant(domain_, ParticipantConfig{"cdcr_test_host_only", CDCR_QOS_FILE, host_file, {}}));
+  EXPECT_NE(invalid_argument_message([&] {
+              Participant p(domain_, ParticipantConfig{"cdcr_not_anywhere", CDCR_QOS_FILE, host_file, {}});
+            }).find("nor in '" + host_file + "'"),
+            std::string::npos);
+
   Participant p = participant();
   EXPECT_NE(invalid_argument_message([&] { Writer<msg::TipState> w(p, topic("t"), "no_such_writer"); })
                 .find("'no_such_writer'"),
