@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "services/node.hpp"
 #include "services/stop_signals.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
@@ -28,16 +29,14 @@ struct Options {
   std::string role;
   std::size_t samples = 5000;
   double rate_hz = 1000.0;
-  std::uint32_t domain = 42;
-  std::string qos_file = "deploy/qos/cdcr_qos.xml";
-  std::string participant = std::string(dds::qos::kParticipantLocal);
+  dds::NodeOptions node;   // domain, QoS and host files, participant profile, security
   std::string topic = std::string(dds::topics::kTipState.name);
   std::string writer_profile = std::string(dds::qos::kControlWriter);
   std::string reader_profile = std::string(dds::qos::kControlReader);
 };
 
 int publish(const Options& o) {
-  dds::Participant participant(o.domain, o.participant, o.qos_file);
+  const dds::Participant participant = dds::make_participant(o.node);
   dds::Writer<msg::TipState> writer(participant, o.topic, o.writer_profile);
   const auto give_up = std::chrono::steady_clock::now() + 20s;
   while (writer.matched_readers() == 0) {
@@ -69,7 +68,7 @@ double percentile(const std::vector<double>& sorted, double q) {
 }
 
 int subscribe(const Options& o) {
-  dds::Participant participant(o.domain, o.participant, o.qos_file);
+  const dds::Participant participant = dds::make_participant(o.node);
   dds::Reader<msg::TipState> reader(participant, o.topic, o.reader_profile);
   dds::WaitLoop loop;
   loop.attach(reader);
@@ -106,7 +105,7 @@ int subscribe(const Options& o) {
   for (double v : sorted) sum += v;
   std::printf("sub: %zu samples (%llu lost), participant '%s', reader '%s', one-hop latency [us]: "
               "p50 %.1f  p90 %.1f  p99 %.1f  max %.1f  mean %.1f\n",
-              sorted.size(), static_cast<unsigned long long>(gaps), o.participant.c_str(),
+              sorted.size(), static_cast<unsigned long long>(gaps), o.node.participant_profile.c_str(),
               o.reader_profile.c_str(),
               percentile(sorted, 0.50), percentile(sorted, 0.90), percentile(sorted, 0.99), sorted.back(),
               sum / static_cast<double>(sorted.size()));
@@ -122,9 +121,8 @@ int main(int argc, char** argv) {
   app.add_option("--samples", o.samples, "samples measured (after 200 warm-up samples)")
       ->check(CLI::Range(std::size_t{1}, std::size_t{10'000'000}));
   app.add_option("--rate-hz", o.rate_hz, "publishing rate")->check(CLI::Range(1.0, 100000.0));
-  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0u, dds::kMaxDomainId));
-  app.add_option("--qos", o.qos_file, "XML profile file");
-  app.add_option("--participant", o.participant, "participant profile (cdcr_local: SHM, cdcr_local_udp)");
+  o.node = dds::NodeOptions::from_environment();
+  dds::add_node_options(app, o.node);
   app.add_option("--topic", o.topic, "topic name");
   app.add_option("--writer-profile", o.writer_profile, "data_writer profile (pub)");
   app.add_option("--reader-profile", o.reader_profile, "data_reader profile (sub)");
