@@ -60,7 +60,8 @@ add_subdirectory(bench)
 option(CDCR_SERVICES "build the service executables" ON)
 if(CDCR_SERVICES)
 foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
-                    supervisor/service tools/launch tests/multiprocess)
+                    supervisor/service tools/launch tests/support tests/multiprocess tests/multihost
+                    tests/security tests/deploy)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()

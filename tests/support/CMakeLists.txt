@@ -1,0 +1,39 @@
+# The multi-process test harness (tests/support/harness.hpp): the real service executables, found
+# through compile definitions set here, started with cdcr::launch's ProcessGroup. A service whose target
+# does not exist leaves its path nullptr: the tests that need it skip (REQUIRE_SERVICES).
+set(harness_definitions
+  CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"
+  CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CDCR_MP_LOG_DIR="${CMAKE_BINARY_DIR}/multiprocess-logs")  # per test, per process: kept for the post-mortem
+set(harness_dependencies)
+foreach(pair "cdcr-plant:PLANT" "cdcr-motor-bridge:MOTOR_BRIDGE" "cdcr-imu-estimator:IMU_ESTIMATOR"
+             "cdcr-controller:CONTROLLER" "cdcr-supervisor:SUPERVISOR" "cdcr-recorder:RECORDER"
+             "cdcr-sim:SIM" "cdcr-launch:LAUNCH")
+  string(REPLACE ":" ";" pair "${pair}")
+  list(GET pair 0 exe_target)
+  list(GET pair 1 macro)
+  if(TARGET ${exe_target})
+    list(APPEND harness_definitions CDCR_${macro}_EXE="$<TARGET_FILE:${exe_target}>")
+    list(APPEND harness_dependencies ${exe_target})
+  endif()
+endforeach()
+set(CDCR_HARNESS_DEPENDENCIES ${harness_dependencies} CACHE INTERNAL "executables the harness tests run")
+
+add_library(cdcr_test_harness STATIC harness.cpp ${PROJECT_SOURCE_DIR}/services/test/shm_tracker.cpp)
+add_library(cdcr::test_harness ALIAS cdcr_test_harness)
+target_link_libraries(cdcr_test_harness PUBLIC cdcr::launch cdcr::services nlohmann_json::nlohmann_json GTest::gtest)
+target_compile_definitions(cdcr_test_harness PUBLIC ${harness_definitions})
+if(TARGET cdcr_study)
+  # The offline result a distributed loop is compared with (same controller, trajectory, feedback).
+  target_link_libraries(cdcr_test_harness PRIVATE cdcr::study)
+  target_compile_definitions(cdcr_test_harness PRIVATE CDCR_HAVE_STUDY=1)
+endif()
+
+# cdcr_harness_test(NAME LABEL SOURCES...): a SERIAL GoogleTest executable on the harness that is rebuilt
+# with, and runs, the current service executables.
+function(cdcr_harness_test name label)
+  cdcr_add_tests(${name} SERIAL LIBS cdcr::test_harness LABELS ${label} SOURCES ${ARGN})
+  if(CDCR_HARNESS_DEPENDENCIES)
+    add_dependencies(${name} ${CDCR_HARNESS_DEPENDENCIES})
+  endif()
+endfunction()
