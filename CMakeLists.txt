@@ -67,3 +67,15 @@ foreach(service_dir plant/service services/motor_bridge estimator/service contro
   endif()
 endforeach()
 endif()
+
+# Install: the executables to bin/, deploy/ (QoS, configuration presets, launch files, trajectories,
+# host profiles, security scripts) to share/cdcr/, where the services look for the QoS file when the
+# source tree is not there (services/node.hpp default_qos_file). Used by the Dockerfile's run image.
+include(GNUInstallDirs)
+foreach(exe cdcr-plant cdcr-motor-bridge cdcr-imu-estimator cdcr-controller cdcr-supervisor cdcr-recorder
+            cdcr-launch cdcr-sim cdcr-bench cdcr-dds-latency)
+  if(TARGET ${exe})
+    install(TARGETS ${exe} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endforeach()
+install(DIRECTORY deploy/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cdcr USE_SOURCE_PERMISSIONS)
