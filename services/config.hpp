@@ -17,6 +17,13 @@ namespace cdcr::dds {
 /// if it cannot be read or parsed, or its root is not a map.
 YAML::Node load_config_file(const std::filesystem::path& path);
 
+/// A service's configuration from its --config file (built-in defaults without one):
+/// Config::from_yaml(root, source), source being the file's path or "defaults". Throws as from_yaml.
+template <class Config>
+Config load_service_config(const std::string& config_file) {
+  return Config::from_yaml(load_config_file(config_file), config_file.empty() ? "defaults" : config_file);
+}
+
 /// One section of a configuration (may be undefined: every getter then returns its default).
 /// Every getter throws std::invalid_argument naming "file: section.key", the value and the limit.
 class ConfigSection {

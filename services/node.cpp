@@ -1,5 +1,6 @@
 #include "services/node.hpp"
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
@@ -138,6 +139,19 @@ int run_service_main(CLI::App& app, int argc, char** argv, std::string_view serv
     return exit_code::kUsage;
   }
   return run_guarded(service_name, body);
+}
+
+int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
+                 const std::function<int(const NodeOptions&)>& body) {
+  NodeOptions options;
+  try {
+    options = NodeOptions::from_environment();
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s: %s\n", std::string(executable).c_str(), e.what());
+    return exit_code::kUsage;
+  }
+  add_node_options(app, options);
+  return run_service_main(app, argc, argv, executable, [&] { return body(options); });
 }
 
 std::uint32_t controller_id_of(std::string_view name) noexcept {

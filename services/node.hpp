@@ -88,6 +88,12 @@ int run_guarded(std::string_view service_name, const std::function<int()>& body)
 int run_service_main(CLI::App& app, int argc, char** argv, std::string_view service_name,
                      const std::function<int()>& body);
 
+/// The whole frame of a service's main(): NodeOptions from the environment (a malformed variable:
+/// its message and kUsage), the node options added to `app` after the service's own, the command line
+/// parsed, then `body(options)` as run_service_main runs it. `executable` names the program in errors.
+int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
+                 const std::function<int(const NodeOptions&)>& body);
+
 /// A controller's wire id from its --id NAME: FNV-1a of the name with the top bit set, so it never
 /// collides with the SERVICE_ID_* constants (all < 2^31). Names are case-sensitive.
 std::uint32_t controller_id_of(std::string_view name) noexcept;

@@ -1,8 +1,5 @@
 // cdcr-imu-estimator: the tip EKF service (docs/services.md). Logic in imu_estimator.cpp.
-#include <cstdio>
-
 #include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
 
 #include "estimator/service/imu_estimator.hpp"
 #include "services/config.hpp"
@@ -14,19 +11,10 @@ int main(int argc, char** argv) {
   CLI::App app{"cdcr-imu-estimator: rig/imu_raw + cdcr/motor_state -> cdcr/tip_state (tip EKF), or "
                "sim/ground_truth + noise (imu_estimator.source: ground_truth). Config sections: "
                "imu_estimator, estimator, model."};
-  dds::NodeOptions options;
-  try {
-    options = dds::NodeOptions::from_environment();
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "cdcr-imu-estimator: %s\n", e.what());
-    return dds::exit_code::kUsage;
-  }
-  dds::add_node_options(app, options);
-  return dds::run_service_main(app, argc, argv, "cdcr-imu-estimator", [&] {
+  return dds::service_main(app, argc, argv, "cdcr-imu-estimator", [](const dds::NodeOptions& options) {
     dds::setup_logging("imu_estimator", options.log_level);
-    const auto config = estimation::ImuEstimatorConfig::from_yaml(
-        dds::load_config_file(options.config_file), options.config_file.empty() ? "defaults" : options.config_file);
-    estimation::ImuEstimatorService service(options, config);
+    estimation::ImuEstimatorService service(
+        options, dds::load_service_config<estimation::ImuEstimatorConfig>(options.config_file));
     dds::StopOnSignals stop(service.loop());
     return service.run();
   });

@@ -1,7 +1,4 @@
 // cdcr-plant: the simulated rig as a service (docs/services.md).
-#include <cstdio>
-#include <stdexcept>
-
 #include <CLI/CLI.hpp>
 
 #include "plant/service/plant_service.hpp"
@@ -10,24 +7,14 @@
 
 int main(int argc, char** argv) {
   using namespace cdcr;
-  dds::NodeOptions options;
-  try {
-    options = dds::NodeOptions::from_environment();
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "cdcr-plant: %s\n", e.what());
-    return dds::exit_code::kUsage;
-  }
   CLI::App app{"cdcr-plant: the simulated rig. Publishes rig/imu_raw, rig/motor_raw, sim/ground_truth and "
                "sim/clock every cycle and applies rig/motor_torque_cmd: on a 1 ms timer (--clock wall) or "
                "once every lockstep member acknowledged the cycle (--clock lockstep). Configuration: the "
                "plant_service: and plant: sections (deploy/config/plant_service.yaml, plant_rig.yaml)."};
-  dds::add_node_options(app, options);
-  return dds::run_service_main(app, argc, argv, "plant", [&] {
+  return dds::service_main(app, argc, argv, "cdcr-plant", [](const dds::NodeOptions& options) {
     dds::setup_logging("plant", options.log_level);
-    const YAML::Node root = dds::load_config_file(options.config_file);
-    const plant_service::PlantServiceConfig config = plant_service::PlantServiceConfig::from_yaml(
-        root, options.config_file.empty() ? "defaults" : options.config_file);
-    plant_service::PlantService service(options, config);
+    plant_service::PlantService service(
+        options, dds::load_service_config<plant_service::PlantServiceConfig>(options.config_file));
     dds::StopOnSignals stop([&service](int) { service.request_stop(); });
     return service.run();
   });

@@ -1,5 +1,7 @@
 // cdcr-recorder: writes every cdcr/* topic, the motor torque commands and the ground truth to a file
 // that `cdcr-sim --recording FILE` turns into the study's tables and figures.
+#include <string>
+
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -8,16 +10,14 @@
 
 int main(int argc, char** argv) {
   using namespace cdcr;
-  dds::NodeOptions node = dds::NodeOptions::from_environment();
   std::string out = "cdcr_recording.csv";
   double duration_s = 0;
   CLI::App app{"Records the distributed system's topics to a file for cdcr-sim --recording.", "cdcr-recorder"};
-  dds::add_node_options(app, node);
   app.add_option("--out,-o", out, "recording file to write (replaced if it exists)")->capture_default_str();
   app.add_option("--duration-s", duration_s, "stop after this much wall time (0: until SIGINT/SIGTERM)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  return dds::run_service_main(app, argc, argv, "recorder", [&] {
+  return dds::service_main(app, argc, argv, "cdcr-recorder", [&](const dds::NodeOptions& node) {
     dds::setup_logging("recorder", node.log_level);
     const dds::Participant participant = dds::make_participant(node);
     recording::Recorder recorder(participant, out);

@@ -15,6 +15,8 @@ foreach(pair "cdcr-plant:PLANT" "cdcr-motor-bridge:MOTOR_BRIDGE" "cdcr-imu-estim
   if(TARGET ${exe_target})
     list(APPEND harness_definitions CDCR_${macro}_EXE="$<TARGET_FILE:${exe_target}>")
     list(APPEND harness_dependencies ${exe_target})
+  else()
+    list(APPEND harness_definitions CDCR_${macro}_EXE="")
   endif()
 endforeach()
 set(CDCR_HARNESS_DEPENDENCIES ${harness_dependencies} CACHE INTERNAL "executables the harness tests run")

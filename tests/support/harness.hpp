@@ -49,46 +49,16 @@ using launch::ProcessGroup;
 using launch::ProcessSpec;
 using Clock = std::chrono::steady_clock;
 
-#ifdef CDCR_PLANT_EXE
-inline constexpr const char* kPlantExe = CDCR_PLANT_EXE;
-#else
-inline constexpr const char* kPlantExe = nullptr;
-#endif
-#ifdef CDCR_MOTOR_BRIDGE_EXE
-inline constexpr const char* kBridgeExe = CDCR_MOTOR_BRIDGE_EXE;
-#else
-inline constexpr const char* kBridgeExe = nullptr;
-#endif
-#ifdef CDCR_IMU_ESTIMATOR_EXE
-inline constexpr const char* kEstimatorExe = CDCR_IMU_ESTIMATOR_EXE;
-#else
-inline constexpr const char* kEstimatorExe = nullptr;
-#endif
-#ifdef CDCR_CONTROLLER_EXE
-inline constexpr const char* kControllerExe = CDCR_CONTROLLER_EXE;
-#else
-inline constexpr const char* kControllerExe = nullptr;
-#endif
-#ifdef CDCR_SUPERVISOR_EXE
-inline constexpr const char* kSupervisorExe = CDCR_SUPERVISOR_EXE;
-#else
-inline constexpr const char* kSupervisorExe = nullptr;
-#endif
-#ifdef CDCR_RECORDER_EXE
-inline constexpr const char* kRecorderExe = CDCR_RECORDER_EXE;
-#else
-inline constexpr const char* kRecorderExe = nullptr;
-#endif
-#ifdef CDCR_SIM_EXE
-inline constexpr const char* kSimExe = CDCR_SIM_EXE;
-#else
-inline constexpr const char* kSimExe = nullptr;
-#endif
-#ifdef CDCR_LAUNCH_EXE
-inline constexpr const char* kLaunchExe = CDCR_LAUNCH_EXE;
-#else
-inline constexpr const char* kLaunchExe = nullptr;
-#endif
+// The executables' paths ("" for one not built: then nullptr, and REQUIRE_SERVICES skips).
+constexpr const char* exe_or_null(const char* path) { return path[0] != '\0' ? path : nullptr; }
+inline constexpr const char* kPlantExe = exe_or_null(CDCR_PLANT_EXE);
+inline constexpr const char* kBridgeExe = exe_or_null(CDCR_MOTOR_BRIDGE_EXE);
+inline constexpr const char* kEstimatorExe = exe_or_null(CDCR_IMU_ESTIMATOR_EXE);
+inline constexpr const char* kControllerExe = exe_or_null(CDCR_CONTROLLER_EXE);
+inline constexpr const char* kSupervisorExe = exe_or_null(CDCR_SUPERVISOR_EXE);
+inline constexpr const char* kRecorderExe = exe_or_null(CDCR_RECORDER_EXE);
+inline constexpr const char* kSimExe = exe_or_null(CDCR_SIM_EXE);
+inline constexpr const char* kLaunchExe = exe_or_null(CDCR_LAUNCH_EXE);
 
 // Line-buffered stdout: the figures of a test killed by a timeout are not lost in a buffer.
 inline const int kStdoutLineBuffered = std::setvbuf(stdout, nullptr, _IOLBF, 0);
@@ -562,8 +532,14 @@ class SystemTest : public ::testing::Test {
     EXPECT_EQ(bad, 0u) << "torque commands non-finite or beyond " << kTorqueLimit_Nm << " N m";
   }
 
-  void expect_tracks_like_offline(std::uint32_t domain, const std::string& trajectory) {
-    start_system(domain, "lockstep");
+  /// `configure` runs on the new System before its services start (e.g. set_env/set_extra_for for
+  /// DDS Security, tests/security); `observer_config`: the observer's participant.
+  void expect_tracks_like_offline(std::uint32_t domain, const std::string& trajectory,
+                                  const std::function<void(System&)>& configure = {},
+                                  const dds::ParticipantConfig& observer_config = {
+                                      std::string(dds::qos::kParticipantLocal), CDCR_QOS_FILE, {}, {}}) {
+    start_system(domain, "lockstep", observer_config);
+    if (configure) configure(*system_);
     system_->start_default(/*by_hand=*/false, /*deterministic=*/true);
     wait_idle();
     run_until(trajectory, 0.0);
