@@ -12,6 +12,7 @@ packages=(
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   gnuplot-nox
   libfastrtps-dev fastddsgen fastdds-tools
+  docker-compose
   openssl iproute2
 )
 
