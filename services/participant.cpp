@@ -53,7 +53,7 @@ void add_security_properties(const SecurityFiles& security, fdds::DomainParticip
     if (!fs::is_regular_file(file))
       throw std::invalid_argument("dds: security file '" + file.string() +
                                   "' does not exist (make it with deploy/security/make_pki.sh)");
-    return "file:" + fs::absolute(file).string();
+    return "file://" + fs::absolute(file).string();   // Fast DDS 2.9 accepts only file:// URIs
   };
   auto& properties = qos.properties().properties();
   const auto set = [&properties](const std::string& name, const std::string& value) {

@@ -14,8 +14,9 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdcr-launch: starts the processes of a launch file (deploy/launch/*.yaml), runs its script or,\n"
       "without one, runs until SIGINT/SIGTERM, then stops everything (SIGTERM, grace, SIGKILL).\n"
-      "--domain, --clock, --qos and --qos-profile, when given, reach every child through CDCR_DOMAIN,\n"
-      "CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE and CDCR_QOS_PROFILE (over the file's environment).\n"
+      "--domain, --clock, --qos, --qos-host, --qos-profile and --security, when given, reach every child\n"
+      "through CDCR_DOMAIN, CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE, CDCR_QOS_HOST_FILE, CDCR_QOS_PROFILE\n"
+      "and CDCR_SECURITY_DIR (over the file's environment); each process names its own --identity.\n"
       "Exit: 0 done or stopped, 1 a required process or a script step failed, 2 bad launch file or flag."};
   app.set_help_flag("-h,--help", "print this help and exit");
   dds::NodeOptions node = dds::NodeOptions::from_environment();
@@ -34,11 +35,16 @@ int main(int argc, char** argv) {
     if (app.count("--config") > 0) {
       throw std::invalid_argument("--config: cdcr-launch takes none; give each process its --config in the launch file's args");
     }
+    if (app.count("--identity") > 0) {
+      throw std::invalid_argument("--identity: cdcr-launch takes none; give each process its --identity in the launch file's args");
+    }
     launch::LaunchOptions options;
     if (app.count("--domain") > 0) options.domain_id = node.domain_id;
     if (app.count("--clock") > 0) options.clock = std::string(dds::to_string(node.clock));
     if (app.count("--qos") > 0) options.qos_file = node.qos_file;
     if (app.count("--qos-profile") > 0) options.qos_profile = node.participant_profile;
+    if (app.count("--qos-host") > 0) options.host_qos_file = node.host_qos_file;
+    if (app.count("--security") > 0) options.security_dir = node.security_dir;
     if (stop_grace_s >= 0.0) options.stop_grace_s = stop_grace_s;
     options.log_dir = log_dir;
 

@@ -251,6 +251,19 @@ TEST(Launcher, FlagsOverrideTheFilesEnvironmentAndPlaceholdersAreSubstituted) {
   EXPECT_EQ(r.status.code, 0) << r.output;
   EXPECT_NE(r.output.find("D=42 C=wall"), std::string::npos) << r.output;
   EXPECT_TRUE(std::filesystem::exists(logs / "p.log"));
+  // The host profile file and the security directory reach the children too (each names its identity).
+  write_file(dir / "host.xml", "<dds/>\n");
+  std::filesystem::create_directories(dir / "pki");
+  write_file(dir / "h.yaml", "processes:\n" + sh_process("p", "exec sleep 30") +
+                                 "script:\n  - run: [/bin/sh, -c, 'echo \"H=$CDCR_QOS_HOST_FILE S=$CDCR_SECURITY_DIR\"']\n");
+  r = launch(dir / "h.yaml", {"--log-dir", logs.string(), "--qos-host", (dir / "host.xml").string(), "--security",
+                              (dir / "pki").string()});
+  EXPECT_EQ(r.status.code, 0) << r.output;
+  EXPECT_NE(r.output.find("H=" + (dir / "host.xml").string() + " S=" + (dir / "pki").string()), std::string::npos)
+      << r.output;
+  r = launch(dir / "h.yaml", {"--log-dir", logs.string(), "--identity", "plant"});
+  EXPECT_EQ(r.status.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--identity: cdcr-launch takes none"), std::string::npos) << r.output;
 }
 
 TEST(Launcher, DryRunStartsNothing) {
