@@ -5,6 +5,7 @@ add_library(cdcr_controller
   controller_params.cpp
   estimation_study.cpp
   fnitsmc.cpp
+  nominal_dynamics.cpp
   pid.cpp
   task_space_controller.cpp
   tension_allocator.cpp
@@ -21,7 +22,11 @@ cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
     test/config_test.cpp
     test/controller_test.cpp
     test/estimation_test.cpp
+    test/nominal_dynamics_test.cpp
     test/reading_test.cpp
     test/sliding_math_test.cpp)
 # Replaces the global operator new to count allocations: kept out of the other tests' binary.
 cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp test/allocation_counter.cpp)
+# Profiling driver for callgrind (a fixed number of updates; not a test, not installed).
+add_executable(cdcr-controller-profile test/update_profile.cpp)
+target_link_libraries(cdcr-controller-profile PRIVATE cdcr::controller yaml-cpp)

@@ -6,6 +6,7 @@
 
 #include "controller/controller_params.hpp"
 #include "controller/rbf_network.hpp"
+#include "controller/sliding_math.hpp"
 #include "controller/task_space_controller.hpp"
 
 namespace cdcr::control {
@@ -38,7 +39,9 @@ class TsmcController final : public TaskSpaceController {
 class FnitsmcLaw {
  public:
   FnitsmcLaw() = default;
-  explicit FnitsmcLaw(const FnitsmcParams& params) noexcept : params_(params), gamma1_(params.gamma1()) {}
+  explicit FnitsmcLaw(const FnitsmcParams& params) noexcept
+      : params_(params), lambda1_(params.gamma1(), params.rho1, params.eps1_cm),
+        lambda2_(params.gamma2, params.rho2, params.eps2_cmps) {}
 
   /// s(t0) = 0: z = -e_dot(t0), no pending integrand.
   void reset(const Vec3& e_dot_cmps) noexcept;
@@ -58,7 +61,8 @@ class FnitsmcLaw {
   Vec3 power_terms(const Vec3& e_cm, const Vec3& e_dot_cmps) const noexcept;
 
   FnitsmcParams params_;
-  double gamma1_ = FnitsmcParams{}.gamma1();
+  FnitsmcLambda lambda1_{FnitsmcParams{}.gamma1(), FnitsmcParams{}.rho1, FnitsmcParams{}.eps1_cm};  ///< of e
+  FnitsmcLambda lambda2_{FnitsmcParams{}.gamma2, FnitsmcParams{}.rho2, FnitsmcParams{}.eps2_cmps};  ///< of e_dot
   Vec3 integral_cmps_ = Vec3::Zero();
   Vec3 pending_cmps2_ = Vec3::Zero();
 };

@@ -14,8 +14,7 @@ Vec3 FnitsmcLaw::power_terms(const Vec3& e_cm, const Vec3& e_dot_cmps) const noe
   const FnitsmcParams& p = params_;
   Vec3 terms;
   for (int i = 0; i < 3; ++i)
-    terms(i) = p.phi1 * fnitsmc_lambda(e_cm(i), gamma1_, p.rho1, p.eps1_cm) +
-               p.phi2 * fnitsmc_lambda(e_dot_cmps(i), p.gamma2, p.rho2, p.eps2_cmps);
+    terms(i) = p.phi1 * lambda1_(e_cm(i)) + p.phi2 * lambda2_(e_dot_cmps(i));
   return terms;
 }
 

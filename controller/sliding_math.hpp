@@ -21,6 +21,36 @@ inline double fnitsmc_lambda(double x, double gamma, double rho, double eps) noe
   return sig(x, gamma);
 }
 
+/// fnitsmc_lambda with its constants hoisted out of the control cycle: eps^(gamma - rho) is computed
+/// once, and an integral rho (the paper's 5) is raised by multiplication, so a call costs at most one
+/// pow (the fractional branch) instead of three. Equal to fnitsmc_lambda to a few ulp.
+class FnitsmcLambda {
+ public:
+  FnitsmcLambda() = default;
+  /// gamma in (0, 1), rho >= 1, eps > 0 (the caller validates).
+  FnitsmcLambda(double gamma, double rho, double eps) noexcept
+      : gamma_(gamma), rho_(rho), eps_(eps), inner_scale_(std::pow(eps, gamma - rho)),
+        integer_rho_(rho == std::floor(rho) && rho >= 1.0 && rho <= 32.0 ? static_cast<int>(rho) : 0) {}
+
+  double operator()(double x) const noexcept {
+    const double a = std::abs(x);
+    if (a > eps_) return std::copysign(std::pow(a, gamma_), x);
+    return std::copysign(inner_scale_ * (integer_rho_ > 0 ? integer_power(a, integer_rho_) : std::pow(a, rho_)), x);
+  }
+
+ private:
+  static double integer_power(double a, int k) noexcept {
+    double result = 1.0;
+    for (; k > 0; k >>= 1, a *= a)
+      if (k & 1) result *= a;
+    return result;
+  }
+
+  double gamma_ = 0.2, rho_ = 5.0, eps_ = 0.1;
+  double inner_scale_ = 1.0;
+  int integer_rho_ = 5;  ///< rho when it is an integer in [1, 32], else 0 (use pow)
+};
+
 /// The smooth replacement of sgn in the reaching law (eq. 15): s / (|s| + delta), delta > 0.
 inline double sigmoid(double s, double delta) noexcept { return s / (std::abs(s) + delta); }
 

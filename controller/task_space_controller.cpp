@@ -35,6 +35,7 @@ void TaskSpaceController::configure(const model::NominalModel& model, const YAML
   configure_algorithm(child(controllers, own.c_str()));
   allocator_.configure(model, AllocationParams::from_yaml(child(controllers, "allocation")));
   model_ = &model;
+  dynamics_ = NominalDynamics(model);
   active_ = initialised_ = has_handover_ = has_output_ = false;
   saturation_count_ = 0;
   last_output_ = ControlOutput{};
@@ -71,17 +72,15 @@ void TaskSpaceController::initialise(const CycleState& c) noexcept {
 
 bool TaskSpaceController::prepare(const ControlInput& in, CycleState& c) const noexcept {
   if (!model_->configuration_from_tip(in.p_WT_m, c.q)) return false;
-  c.tip_jacobian = model_->tip_jacobian(c.q);
-  Mat3 jac_inv;
-  bool invertible = false;
-  c.tip_jacobian.computeInverseWithCheck(jac_inv, invertible, 1e-12);
-  if (!invertible) return false;
-  c.q_dot = jac_inv * in.v_WT_mps;
-  c.dyn = model_->task_dynamics(c.q, c.q_dot);
+  NominalCycle cycle;
+  if (!dynamics_.evaluate(c.q, in.v_WT_mps, cycle)) return false;  // singular J or non-finite dynamics
+  c.tip_jacobian = cycle.tip_jacobian;
+  c.q_dot = cycle.q_dot;
+  c.dyn = cycle.dyn;
   c.e_cm = kCmPerM * (in.reference.p_m - in.p_WT_m);
   c.e_dot_cmps = kCmPerM * (in.reference.v_mps - in.v_WT_mps);
   c.a_d_ddot_cmps2 = kCmPerM * in.reference.a_mps2;
-  return c.dyn.I_hat.allFinite() && c.dyn.K_hat_a_dot_N.allFinite() && c.dyn.G_hat_N.allFinite();
+  return true;
 }
 
 Vec3 TaskSpaceController::acceleration_for_force(const CycleState& c, const Vec3& force_N) noexcept {

@@ -8,6 +8,7 @@
 
 #include "controller/controller.hpp"
 #include "controller/controller_params.hpp"
+#include "controller/nominal_dynamics.hpp"
 #include "controller/tension_allocator.hpp"
 
 namespace cdcr::control {
@@ -68,6 +69,7 @@ class TaskSpaceController : public Controller {
   void initialise(const CycleState& c) noexcept;
 
   const model::NominalModel* model_ = nullptr;
+  NominalDynamics dynamics_;  ///< the model's task-space dynamics in closed form (one sin/cos per cycle)
   TensionAllocator allocator_;
   bool active_ = false;
   bool initialised_ = false;

@@ -14,15 +14,17 @@ Vec3 TsmcController::law(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a
   Vec3 a_cmd;
   for (int i = 0; i < 3; ++i) {
     const double e = e_cm(i), ed = e_dot_cmps(i);
-    const double s = ed + p.beta1 * sig(e, mn) + p.beta2 * sig(ed, pq);
+    // |x|^k = |x|^(k-1) |x|: two pow calls per axis instead of four (both exponents minus one are > 0).
+    const double e_pow = std::pow(std::abs(e), mn - 1.0), ed_pow = std::pow(std::abs(ed), pq - 1.0);
+    const double s = ed + p.beta1 * std::copysign(e_pow * std::abs(e), e) + p.beta2 * std::copysign(ed_pow * std::abs(ed), ed);
     s_cmps(i) = s;
     // s_dot = e_ddot + beta1 (m/n) |e|^(m/n-1) e_dot + beta2 (p/q) |e_dot|^(p/q-1) e_ddot
     // (both exponents minus one are positive, so the derivative is finite at e = 0 and e_dot = 0).
     // Setting s_dot = -k_m s - k_n sgn(s) and solving for e_ddot:
     //   e_ddot = (-k_m s - k_n sgn(s) - beta1 (m/n) |e|^(m/n-1) e_dot) / (1 + beta2 (p/q) |e_dot|^(p/q-1)),
     // and a_ddot_cmd = a_d_ddot - e_ddot. The denominator is >= 1: no singularity.
-    const double numerator = -p.k_m * s - p.k_n * sgn(s) - p.beta1 * mn * std::pow(std::abs(e), mn - 1.0) * ed;
-    const double e_ddot = numerator / (1.0 + p.beta2 * pq * std::pow(std::abs(ed), pq - 1.0));
+    const double numerator = -p.k_m * s - p.k_n * sgn(s) - p.beta1 * mn * e_pow * ed;
+    const double e_ddot = numerator / (1.0 + p.beta2 * pq * ed_pow);
     a_cmd(i) = a_d_ddot_cmps2(i) - e_ddot;
   }
   return a_cmd;

@@ -1,5 +1,6 @@
 // lambda continuity and monotonicity, sig() properties, the closed-form inverse of the reaching term.
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -45,6 +46,29 @@ TEST(SlidingMath, LambdaIsContinuousAtEpsAndMonotone) {
       EXPECT_LT(fnitsmc_lambda(h, gamma, p.rho1, eps) / h, 1.0);
     }
   }
+}
+
+// The hoisted form the control cycle uses against the reference definition, for integral rho (the
+// multiplication path, paper's 5) and non-integral rho (the pow path), on both branches and at eps.
+TEST(SlidingMath, HoistedLambdaEqualsReference) {
+  for (double rho : {1.0, 2.0, 5.0, 7.5}) {
+    for (double gamma : {1.0 / 9.0, 0.2, 0.7}) {
+      for (double eps : {0.05, 0.1, 1.0}) {
+        const FnitsmcLambda lambda(gamma, rho, eps);
+        double worst = 0.0;
+        for (double x = -3.0; x <= 3.0; x += 0.0037) {
+          for (double y : {x, eps, -eps, std::nextafter(eps, 0.0), std::nextafter(eps, 1.0), 0.0, 1e-300}) {
+            const double ref = fnitsmc_lambda(y, gamma, rho, eps);
+            worst = std::max(worst, std::abs(lambda(y) - ref) / (std::abs(ref) + 1e-300));
+            ASSERT_EQ(std::signbit(lambda(y)), std::signbit(ref)) << y;
+          }
+        }
+        // Repeated squaring rounds at most ~2 log2(rho) times: a few ulp.
+        EXPECT_LT(worst, 1e-14) << "gamma " << gamma << " rho " << rho << " eps " << eps;
+      }
+    }
+  }
+  EXPECT_EQ(FnitsmcLambda(0.2, 5.0, 0.1)(0.0), 0.0);
 }
 
 TEST(SlidingMath, ReachingTermInverseSolvesTheEquation) {
