@@ -259,7 +259,11 @@ class System {
     for (const auto& [key, value] : extra.env) e[key] = value;
     ids_[name] = group_.start(ProcessSpec{name, argv, e, log_dir_ / (name + ".log")});
     exes_.insert(exe);
+    if (start_gap_.count() > 0) std::this_thread::sleep_for(start_gap_);
   }
+  /// A pause after every start() from now on (tests/security: with DDS Security, Fast DDS 2.9.1
+  /// sometimes never matches a pair of services that authenticate at the same time on a loaded host).
+  void set_start_gap(std::chrono::milliseconds gap) { start_gap_ = gap; }
 
   /// plant, motor bridge, estimator, fnitsmc-a (fnitsmc), ann-b (ann-fnitsmc), supervisor serve;
   /// `by_hand`: exactly the "started by hand" line, no option beyond --id/--algorithm/serve.
@@ -358,6 +362,7 @@ class System {
   std::set<std::string> exes_;
   std::map<std::string, std::string> extra_env_;
   std::function<Extra(const std::string&)> extra_for_;
+  std::chrono::milliseconds start_gap_{0};
 };
 
 /// Live processes running one of `exes` with CDCR_DOMAIN=domain in their environment.
@@ -532,14 +537,8 @@ class SystemTest : public ::testing::Test {
     EXPECT_EQ(bad, 0u) << "torque commands non-finite or beyond " << kTorqueLimit_Nm << " N m";
   }
 
-  /// `configure` runs on the new System before its services start (e.g. set_env/set_extra_for for
-  /// DDS Security, tests/security); `observer_config`: the observer's participant.
-  void expect_tracks_like_offline(std::uint32_t domain, const std::string& trajectory,
-                                  const std::function<void(System&)>& configure = {},
-                                  const dds::ParticipantConfig& observer_config = {
-                                      std::string(dds::qos::kParticipantLocal), CDCR_QOS_FILE, {}, {}}) {
-    start_system(domain, "lockstep", observer_config);
-    if (configure) configure(*system_);
+  void expect_tracks_like_offline(std::uint32_t domain, const std::string& trajectory) {
+    start_system(domain, "lockstep");
     system_->start_default(/*by_hand=*/false, /*deterministic=*/true);
     wait_idle();
     run_until(trajectory, 0.0);
