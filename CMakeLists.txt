@@ -54,7 +54,6 @@ add_subdirectory(estimator)
 add_subdirectory(supervisor)
 add_subdirectory(services/recorder)
 add_subdirectory(tools/sim)
-add_subdirectory(bench)
 
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
 option(CDCR_SERVICES "build the service executables" ON)
@@ -67,6 +66,8 @@ foreach(service_dir plant/service services/motor_bridge estimator/service contro
   endif()
 endforeach()
 endif()
+# After the services: the loop benchmark starts their executables (and cdcr::launch).
+add_subdirectory(bench)
 
 # Install: the executables to bin/, deploy/ (QoS, configuration presets, launch files, trajectories,
 # host profiles, security scripts) to share/cdcr/, where the services look for the QoS file when the

@@ -4,7 +4,6 @@ find_package(benchmark REQUIRED)
 add_library(cdcr_bench micro_benchmarks.cpp loop.cpp ${PROJECT_SOURCE_DIR}/estimator/test/malloc_counter.cpp)
 add_library(cdcr::bench ALIAS cdcr_bench)
 target_include_directories(cdcr_bench PUBLIC ${PROJECT_SOURCE_DIR})
-# cdcr::launch is defined after this folder (tools/launch): names resolve at generate time.
 target_link_libraries(cdcr_bench PUBLIC benchmark::benchmark PRIVATE cdcr::controller cdcr::estimator cdcr::plant
                       cdcr::services cdcr::launch nlohmann_json::nlohmann_json fastrtps)
 

@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <pthread.h>
+#include <sched.h>
 #include <filesystem>
 #include <stdexcept>
 
@@ -45,6 +48,13 @@ NodeOptions NodeOptions::from_environment() {
   if (const char* file = env_or_null("CDCR_QOS_HOST_FILE")) options.host_qos_file = file;
   if (const char* dir = env_or_null("CDCR_SECURITY_DIR")) options.security_dir = dir;
   if (const char* identity = env_or_null("CDCR_IDENTITY")) options.identity = identity;
+  if (const char* priority = env_or_null("CDCR_RT_PRIORITY")) {
+    char* end = nullptr;
+    const long value = std::strtol(priority, &end, 10);
+    if (*end != '\0' || value < 0 || value > 99)
+      throw std::invalid_argument(std::string("CDCR_RT_PRIORITY = '") + priority + "' is not a priority in 0..99");
+    options.rt_priority = static_cast<int>(value);
+  }
   return options;
 }
 
@@ -84,6 +94,11 @@ void add_node_options(CLI::App& app, NodeOptions& options) {
   app.add_option("--identity", options.identity,
                  "the identity (a subdirectory of --security) this process runs as (env CDCR_IDENTITY)")
       ->capture_default_str();
+  app.add_option("--rt-priority", options.rt_priority,
+                 "SCHED_FIFO priority 1-99 for this process and its DDS threads (root, CAP_SYS_NICE or "
+                 "LimitRTPRIO); 0: normal scheduling (env CDCR_RT_PRIORITY)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 99));
   app.add_option_function<std::string>(
          "--clock", [&options](const std::string& text) { options.clock = parse_clock_mode(text); },
          "wall (real time) or lockstep (the plant waits for every service each step) (env CDCR_CLOCK)")
@@ -106,6 +121,16 @@ void setup_logging(std::string_view service_name, const std::string& level) {
 }
 
 Participant make_participant(const NodeOptions& options) {
+  if (options.rt_priority > 0) {
+    sched_param param{};
+    param.sched_priority = options.rt_priority;
+    if (const int error = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param); error != 0) {
+      throw std::runtime_error("--rt-priority " + std::to_string(options.rt_priority) +
+                               ": SCHED_FIFO refused (" + std::strerror(error) +
+                               "; needs root, CAP_SYS_NICE or the unit's LimitRTPRIO)");
+    }
+    spdlog::info("SCHED_FIFO priority {} for this process's DDS threads", options.rt_priority);
+  }
   return Participant(options.domain_id,
                      ParticipantConfig{options.participant_profile, options.qos_file, options.host_qos_file,
                                        SecurityFiles{options.security_dir, options.identity}});

@@ -53,6 +53,10 @@ struct NodeOptions {
   std::string host_qos_file;                   ///< CDCR_QOS_HOST_FILE: a host's own profiles (deploy/hosts/)
   std::string security_dir;                    ///< CDCR_SECURITY_DIR: DDS Security on with these files
   std::string identity;                        ///< CDCR_IDENTITY: the identity in security_dir
+  /// CDCR_RT_PRIORITY: SCHED_FIFO at this priority (1-99) for the process and every thread it creates
+  /// from make_participant on (Fast DDS's included); 0: the default scheduler. docs/performance.md
+  /// measured why the 1 kHz loop needs it on a busy host.
+  int rt_priority = 0;
   ClockMode clock = ClockMode::kWall;          ///< CDCR_CLOCK, else wall
   std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
 
@@ -65,8 +69,8 @@ struct NodeOptions {
 /// deploy/qos/cdcr_qos.xml when it exists, else the installed share/cdcr/qos/cdcr_qos.xml.
 std::string default_qos_file();
 
-/// Adds --config, --domain, --qos, --qos-host, --qos-profile, --security, --identity, --clock and
-/// --log-level to `app`, bound to `options`
+/// Adds --config, --domain, --qos, --qos-host, --qos-profile, --security, --identity, --rt-priority,
+/// --clock and --log-level to `app`, bound to `options`
 /// (whose current values, e.g. from_environment(), are the defaults shown in --help).
 void add_node_options(CLI::App& app, NodeOptions& options);
 
@@ -74,8 +78,11 @@ void add_node_options(CLI::App& app, NodeOptions& options);
 /// std::invalid_argument for an unknown level name.
 void setup_logging(std::string_view service_name, const std::string& level);
 
-/// The participant of `options` (domain, profile, QoS and host files, security). Throws as
-/// Participant's constructor.
+/// The participant of `options` (domain, profile, QoS and host files, security). With
+/// options.rt_priority > 0 it first switches the calling thread to SCHED_FIFO, so that the
+/// participant's threads inherit it; throws std::runtime_error naming the priority and the reason
+/// when the system refuses (no root, CAP_SYS_NICE or LimitRTPRIO). Otherwise throws as Participant's
+/// constructor.
 Participant make_participant(const NodeOptions& options);
 
 /// Runs a service's main body with the exit-code convention: returns body()'s code; maps

@@ -113,6 +113,7 @@ void visit(V& v, const msg::MotorState& s) {
   v.value("cycles_without_command_total", u(s.cycles_without_command_total()));
   v.value("fallbacks_total", u(s.fallbacks_total()));
   v.value("switches_total", u(s.switches_total()));
+  v.value("late_handovers_total", u(s.late_handovers_total()));
   v.value("torque_clamps_total", u(s.torque_clamps_total()));
 }
 template <class V>

@@ -6,10 +6,13 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include "services/config.hpp"
 #include "services/node.hpp"
+#include "services/participant.hpp"
 
 namespace cdcr::dds {
 namespace {
@@ -50,6 +53,39 @@ TEST(Node, EnvironmentSetsDefaultsAndBadValuesAreRefused) {
   EXPECT_EQ(o.domain_id, 0u);
   EXPECT_EQ(o.clock, ClockMode::kWall);
   EXPECT_TRUE(std::filesystem::exists(o.qos_file)) << o.qos_file;
+}
+
+TEST(Node, RealTimePriorityFromTheEnvironmentIsCheckedAndApplied) {
+  ::setenv("CDCR_RT_PRIORITY", "20", 1);
+  EXPECT_EQ(NodeOptions::from_environment().rt_priority, 20);
+  ::setenv("CDCR_RT_PRIORITY", "100", 1);
+  EXPECT_THROW(NodeOptions::from_environment(), std::invalid_argument);
+  ::unsetenv("CDCR_RT_PRIORITY");
+  EXPECT_EQ(NodeOptions::from_environment().rt_priority, 0);
+
+  // make_participant switches the calling thread (whose policy DDS's threads inherit) to SCHED_FIFO,
+  // or says why not. On a thread of its own, so the test process keeps its scheduler.
+  NodeOptions o = NodeOptions::from_environment();
+  o.domain_id = 23;
+  o.rt_priority = 7;
+  int policy = -1;
+  sched_param param{};
+  std::string error;
+  std::thread([&] {
+    try {
+      const Participant p = make_participant(o);
+      pthread_getschedparam(pthread_self(), &policy, &param);
+    } catch (const std::runtime_error& e) {
+      error = e.what();
+    }
+  }).join();
+  if (error.empty()) {
+    EXPECT_EQ(policy, SCHED_FIFO);
+    EXPECT_EQ(param.sched_priority, 7);
+  } else {
+    EXPECT_NE(::geteuid(), 0u) << "root was refused SCHED_FIFO: " << error;
+    EXPECT_NE(error.find("--rt-priority 7"), std::string::npos) << error;
+  }
 }
 
 TEST(Node, CharFieldsAreTruncatedAndTerminated) {
