@@ -19,6 +19,11 @@ environment:
 
 recording: "{log_dir}/recording.csv"
 stop_grace_s: 5
+# One process a second: Fast DDS 2.9.1 sometimes never completes the matching of a pair of secure
+# participants that authenticate at the same moment (docs/security.md: 3 starts in 4 failed with
+# every process at once, about 1 in 6 with one a second). If the script's first steps time out,
+# run the demo again.
+start_gap_s: 1
 
 processes:
   # First, so that it records from the plant's first cycle on (it does not take part in lockstep).

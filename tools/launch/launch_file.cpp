@@ -213,7 +213,7 @@ LaunchFile LaunchFile::parse(const std::string& text, const Path& file) {
     ctx.fail("", std::string("YAML syntax: ") + e.what());
   }
   if (!root.IsMap()) ctx.fail("", "expected a map with processes (and environment, script)");
-  ctx.only_keys(root, "", {"environment", "processes", "script", "recording", "stop_grace_s"});
+  ctx.only_keys(root, "", {"environment", "processes", "script", "recording", "stop_grace_s", "start_gap_s"});
 
   LaunchFile lf;
   lf.file = file;
@@ -238,6 +238,7 @@ LaunchFile LaunchFile::parse(const std::string& text, const Path& file) {
     }
     if (root["recording"]) lf.recording = ctx.scalar(root["recording"], "recording");
     if (root["stop_grace_s"]) lf.stop_grace_s = ctx.number(root["stop_grace_s"], "stop_grace_s", 0.0, 600.0);
+    if (root["start_gap_s"]) lf.start_gap_s = ctx.number(root["start_gap_s"], "start_gap_s", 0.0, 60.0);
     if (root["script"]) {
       const YAML::Node script = root["script"];
       if (!script.IsSequence()) ctx.fail("script", "expected a list of steps");

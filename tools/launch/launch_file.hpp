@@ -5,6 +5,7 @@
 /// ```yaml
 /// recording: "{log_dir}/recording.csv"   # optional: what {recording} stands for
 /// stop_grace_s: 5                         # optional: SIGTERM -> SIGKILL grace when stopping
+/// start_gap_s: 0                          # optional: pause between the starts of the processes
 /// environment: {CDCR_CLOCK: lockstep}     # optional: added to every child's environment
 /// processes:
 ///   - name: plant                         # unique; the log is <log_dir>/<name>.log
@@ -90,6 +91,7 @@ struct LaunchFile {
   std::vector<ScriptStep> script;
   std::string recording = "{log_dir}/recording.csv";
   double stop_grace_s = 5.0;
+  double start_gap_s = 0.0;
 
   /// Reads and checks `file`. Throws LaunchFileError (unreadable file, YAML syntax, unknown or
   /// missing key, wrong type, duplicate name, a step naming an unknown process).

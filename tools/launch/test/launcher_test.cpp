@@ -1,6 +1,8 @@
 // The launcher end to end: the real cdcr-launch executable with /bin/sh "services".
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "tools/launch/launch_file.hpp"
 #include "tools/launch/launcher.hpp"
 #include "tools/launch/process_group.hpp"
@@ -264,6 +266,28 @@ TEST(Launcher, FlagsOverrideTheFilesEnvironmentAndPlaceholdersAreSubstituted) {
   r = launch(dir / "h.yaml", {"--log-dir", logs.string(), "--identity", "plant"});
   EXPECT_EQ(r.status.code, 2) << r.output;
   EXPECT_NE(r.output.find("--identity: cdcr-launch takes none"), std::string::npos) << r.output;
+}
+
+TEST(Launcher, StartGapSpacesTheStartsOfTheProcesses) {
+  TempDir dir;
+  // Each process writes its start time (ns since the epoch) to a file of its own.
+  const auto stamp = [&](const std::string& name) {
+    return sh_process(name, "date +%s%N > " + (dir / name).string() + "; exec sleep 30");
+  };
+  write_file(dir / "l.yaml", "start_gap_s: 0.4\nprocesses:\n" + stamp("first") + stamp("second") +
+                                 "script:\n  - sleep_s: 0.5\n");
+  const CommandResult r = launch(dir / "l.yaml", {"--log-dir", (dir / "logs").string()});
+  ASSERT_EQ(r.status.code, 0) << r.output;
+  const auto read_ns = [&](const std::string& name) {
+    std::ifstream in(dir / name);
+    long long ns = 0;
+    in >> ns;
+    return ns;
+  };
+  const long long first = read_ns("first"), second = read_ns("second");
+  ASSERT_GT(first, 0);
+  ASSERT_GT(second, 0);
+  EXPECT_GE(second - first, 400'000'000LL) << "the second process started " << (second - first) << " ns after the first";
 }
 
 TEST(Launcher, DryRunStartsNothing) {
