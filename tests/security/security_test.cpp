@@ -509,26 +509,7 @@ TEST_F(Security, SecureLoopTracksTheCircleLikeTheOfflineStudy) {
   if (HasFatalFailure()) return;
   wait_hold();
   if (HasFatalFailure()) return;
-  observer_->poll();
-  const auto range = observer_->track_cycles();
-  ASSERT_TRUE(range.has_value());
-  const Stats e = stats(observer_->track_errors_cm());
-  std::printf("[ figures ] secure lockstep circle, fnitsmc, estimate feedback: mean %.4f cm, peak %.4f cm over %zu "
-              "cycles (%llu..%llu)\n",
-              e.mean, e.max, e.n, static_cast<unsigned long long>(range->first),
-              static_cast<unsigned long long>(range->second));
-  EXPECT_GE(static_cast<double>(e.n), 0.5 * static_cast<double>(range->second - range->first + 1));
-  const auto check = check_commands(range->first, range->second);
-  EXPECT_TRUE(check.not_from_controller.empty()) << check.not_from_controller.size()
-                                                 << " track cycles without a controller command";
-  EXPECT_EQ(motor_state_at(range->second).cycles_without_command_total(),
-            motor_state_at(range->first).cycles_without_command_total());
-  expect_torques_sane();
-  const std::optional<OfflineResult> offline = offline_reference("fnitsmc", "circle");
-  if (!offline) GTEST_SKIP() << "cdcr::study not built: the numeric comparison with the offline study is left out";
-  std::printf("[ figures ] offline fnitsmc circle water estimate 1 kHz: mean %.4f cm; secure/offline mean %.3f\n",
-              offline->mean_cm, e.mean / offline->mean_cm);
-  EXPECT_LE(e.mean, kOfflineFactor * offline->mean_cm);
+  expect_track_like_offline("secure lockstep", "circle");
 }
 
 }  // namespace

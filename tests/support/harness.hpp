@@ -553,13 +553,21 @@ class SystemTest : public ::testing::Test {
     }
     wait_hold();
     if (HasFatalFailure()) return;
+    expect_track_like_offline("lockstep", trajectory);
+  }
+
+  /// After the hold: the track segment's mean error (reference vs ground truth, fnitsmc, estimate
+  /// feedback) within kOfflineFactor of the offline study's, every track cycle commanded by the active
+  /// controller (the test's view and the bridge's counter), torques sane. `label` names the run in the
+  /// printed figures.
+  void expect_track_like_offline(const std::string& label, const std::string& trajectory) {
     observer_->poll();
     const auto range = observer_->track_cycles();
     ASSERT_TRUE(range.has_value());
     const Stats e = stats(observer_->track_errors_cm());
-    std::printf("[ figures ] lockstep %s, fnitsmc, estimate feedback: mean %.4f cm, peak %.4f cm over %zu cycles "
+    std::printf("[ figures ] %s %s, fnitsmc, estimate feedback: mean %.4f cm, peak %.4f cm over %zu cycles "
                 "(%llu..%llu)\n",
-                trajectory.c_str(), e.mean, e.max, e.n, static_cast<unsigned long long>(range->first),
+                label.c_str(), trajectory.c_str(), e.mean, e.max, e.n, static_cast<unsigned long long>(range->first),
                 static_cast<unsigned long long>(range->second));
     // The statistics cover most of the track (the test may miss samples, see check_commands).
     EXPECT_GE(static_cast<double>(e.n), 0.5 * static_cast<double>(range->second - range->first + 1));
@@ -575,9 +583,9 @@ class SystemTest : public ::testing::Test {
     EXPECT_TRUE(std::isfinite(e.mean));
     const std::optional<OfflineResult> offline = offline_reference("fnitsmc", trajectory);
     if (!offline) GTEST_SKIP() << "cdcr::study not built: the numeric comparison with the offline study is left out";
-    std::printf("[ figures ] offline fnitsmc %s water estimate 1 kHz: mean %.4f cm, peak %.4f cm; distributed/offline "
+    std::printf("[ figures ] offline fnitsmc %s water estimate 1 kHz: mean %.4f cm, peak %.4f cm; %s/offline "
                 "mean %.3f\n",
-                trajectory.c_str(), offline->mean_cm, offline->peak_cm, e.mean / offline->mean_cm);
+                trajectory.c_str(), offline->mean_cm, offline->peak_cm, label.c_str(), e.mean / offline->mean_cm);
     EXPECT_LE(e.mean, kOfflineFactor * offline->mean_cm);
   }
   std::unique_ptr<System> system_;
