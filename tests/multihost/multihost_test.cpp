@@ -20,6 +20,8 @@
 //     the kill comes from a controller. Not wall clock: on this shared 2-core machine (load average
 //     ~10 while other builds ran) the 1 kHz loop across the two namespaces missed so many cycles that
 //     the bridge was in its failsafe (even ramping) before the kill, which would prove nothing.
+// (3) TwoHosts.SecureInitialPeersDemoTracksTheCircleAndSwitches: (1) with DDS Security on both hosts
+//     (make_pki.sh, every process its own identity), initial peers, one process started a second.
 // TwoHostProfiles.*: the committed deploy/hosts/lab/ files are the generator's output, and both
 // files parse in Fast DDS with the profiles the launch files name (no root needed).
 // TwoHostUnits.*: systemd-analyze verify on both units, install.sh --dry-run (no root needed).
@@ -73,6 +75,8 @@ constexpr std::uint64_t kSwitchLateCycles = 2;
 // about a minute; fail in bounded time.
 constexpr auto kDemoBudget = 420s;
 constexpr auto kFailsafeBudget = 180s;
+// Starts of the secure demo before it counts as failed (each ~1 in 6 on this machine: docs/security.md).
+constexpr int kSecureAttempts = 3;
 // The hold lasts failsafe.hold_s of plant time (1 cycle = 1 ms): give or take the cycle the bridge
 // notices the missing command and the plant's overrun handling in wall mode (the timer restarts).
 constexpr double kHoldToleranceFactor = 0.2;
@@ -392,6 +396,121 @@ class TwoHosts : public ::testing::Test {
     return group_->wait(id, 30s);
   }
 
+  /// rig_sim_demo.yaml and workstation_sim_demo.yaml on the two hosts with `extra` launcher flags, until
+  /// the workstation's demo ends (at most `attempts` starts: a failed one is printed, both sides
+  /// stopped and started again), then the checks: the rig stops cleanly, every cycle crossed the link,
+  /// the switch fnitsmc-a -> ann-b at its effective cycle with no cycle without a command, the mean
+  /// error within kOfflineFactor of the offline study.
+  void run_demo_and_check(const std::vector<std::string>& extra, int attempts) {
+    const test_harness::SourceDirCwd cwd;   // the demo files' config paths are relative to the source tree
+    const fs::path src(CDCR_SOURCE_DIR);
+    ProcessGroup::Id rig{}, ws{};
+    ExitStatus ws_status;
+    const auto t0 = Clock::now();
+    for (int attempt = 1;; ++attempt) {
+      rig = start_side("rig", net_->rig(), (src / "deploy/launch/rig_sim_demo.yaml").string(), extra);
+      ws = start_side("workstation", net_->ws(), (src / "deploy/launch/workstation_sim_demo.yaml").string(), extra);
+      ASSERT_TRUE(wait_until([&] { return !group_->running(ws); }, kDemoBudget, rig, "rig"))
+          << "the workstation's demo did not end within " << kDemoBudget.count() << " s\n"
+          << tail(logs_ / "workstation-launcher.log");
+      ws_status = group_->poll(ws);
+      if (ws_status.success() || attempt >= attempts) break;
+      std::printf("[ attempt ] start %d of %d failed (%s): stopping both sides and starting again\n%s", attempt,
+                  attempts, ws_status.describe().c_str(), tail(logs_ / "workstation-launcher.log", 8).c_str());
+      interrupt(rig);
+      std::error_code ec;
+      for (const char* side : {"rig", "workstation"}) {
+        fs::remove_all(logs_ / side, ec);
+        fs::remove(logs_ / (std::string(side) + "-launcher.log"), ec);
+      }
+    }
+    const double demo_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const std::string ws_log = file_text(logs_ / "workstation-launcher.log");
+    EXPECT_TRUE(ws_status.success()) << ws_status.describe() << "\n" << tail(logs_ / "workstation-launcher.log", 40)
+                                     << "rig:\n" << tail(logs_ / "rig-launcher.log");
+    EXPECT_NE(ws_log.find("script done"), std::string::npos) << tail(logs_ / "workstation-launcher.log", 40);
+    // The rig side runs until stopped; it stops cleanly on SIGINT.
+    ASSERT_TRUE(group_->running(rig)) << tail(logs_ / "rig-launcher.log");
+    const ExitStatus rig_status = interrupt(rig);
+    EXPECT_TRUE(rig_status.success()) << rig_status.describe() << "\n" << tail(logs_ / "rig-launcher.log");
+    const std::string rig_log = file_text(logs_ / "rig-launcher.log");
+    EXPECT_EQ(rig_log.find("stopped with"), std::string::npos) << tail(logs_ / "rig-launcher.log", 40);
+    std::printf("[ figures ] two-host lockstep demo: %.1f s of wall time\n", demo_s);
+    const auto link_bytes = net_->rig_link_bytes();
+
+    const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.csv");
+    const auto range = run.track();
+    ASSERT_TRUE(range.has_value()) << "no track segment in the recording";
+    const auto errors = run.track_errors_cm();
+    const test_harness::Stats e = test_harness::stats(errors);
+    const std::uint64_t track_cycles = range->second - range->first + 1;
+    std::printf("[ figures ] track cycles %llu..%llu: mean %.4f cm, peak %.4f cm over %zu cycles\n",
+                static_cast<unsigned long long>(range->first), static_cast<unsigned long long>(range->second), e.mean,
+                e.max, e.n);
+    // The recorder is not a lockstep member: it may miss a sample now and then, not the run.
+    EXPECT_GE(static_cast<double>(e.n), 0.95 * static_cast<double>(track_cycles));
+
+    // Every cycle crossed the link both ways (the only path between the namespaces): at least one
+    // datagram each way per plant cycle (rig -> workstation: motor_state to the controllers,
+    // supervisor and recorder; workstation -> rig: cable_cmd, step acks), each at least the Ethernet,
+    // IP, UDP and RTPS headers.
+    ASSERT_TRUE(link_bytes.has_value()) << "cannot read the veth's counters";
+    constexpr std::uint64_t kMinDatagram_B = 14 + 20 + 8 + 20;
+    const std::uint64_t cycles = run.torque.rbegin()->first;
+    std::printf("[ figures ] rig's end of the link: %llu bytes sent, %llu received over %llu cycles (%.0f / %.0f per cycle)\n",
+                static_cast<unsigned long long>(link_bytes->first), static_cast<unsigned long long>(link_bytes->second),
+                static_cast<unsigned long long>(cycles), static_cast<double>(link_bytes->first) / static_cast<double>(cycles),
+                static_cast<double>(link_bytes->second) / static_cast<double>(cycles));
+    EXPECT_GE(link_bytes->first, cycles * kMinDatagram_B);
+    EXPECT_GE(link_bytes->second, cycles * kMinDatagram_B);
+
+    // The switch: one change of the applied controller, fnitsmc-a -> ann-b, at its effective cycle.
+    std::optional<Decision> decision;
+    for (const auto& d : run.decisions) {
+      if (d.active_id == kIdB) decision = d;
+    }
+    ASSERT_TRUE(decision.has_value()) << "no active_controller naming ann-b in the recording";
+    EXPECT_EQ(decision->standby_id, kIdA);
+    std::optional<std::uint64_t> first_b;
+    std::size_t changes = 0, not_from_controller = 0, recorded = 0;
+    std::uint32_t previous = 0;
+    for (auto it = run.torque.lower_bound(range->first); it != run.torque.end() && it->first <= range->second; ++it) {
+      ++recorded;
+      const Torque& t = it->second;
+      if (t.bridge_mode != msg::BRIDGE_APPLYING || (t.source_controller_id != kIdA && t.source_controller_id != kIdB))
+        ++not_from_controller;
+      if (previous != 0 && t.source_controller_id != previous) ++changes;
+      if (t.source_controller_id == kIdB && !first_b) first_b = it->first;
+      previous = t.source_controller_id;
+    }
+    ASSERT_TRUE(first_b.has_value()) << "the bridge never applied ann-b";
+    std::printf("[ figures ] switch: effective cycle %llu, first ann-b torque %llu; %zu torque commands recorded on "
+                "the track, %zu not from a controller\n",
+                static_cast<unsigned long long>(decision->effective_cycle), static_cast<unsigned long long>(*first_b),
+                recorded, not_from_controller);
+    EXPECT_GE(*first_b, decision->effective_cycle);
+    EXPECT_LE(*first_b - decision->effective_cycle, kSwitchLateCycles);
+    EXPECT_EQ(changes, 1u);
+    EXPECT_EQ(not_from_controller, 0u);
+    // The bridge's own counters (authoritative: the recorder is not a lockstep member).
+    const BridgeCounts& at_start = run.bridge_at(range->first);
+    const BridgeCounts& at_end = run.bridge_at(range->second);
+    EXPECT_EQ(at_end.cycles_without_command_total, at_start.cycles_without_command_total);
+    EXPECT_EQ(at_end.switches_total - at_start.switches_total, 1u);
+    EXPECT_EQ(at_end.fallbacks_total, at_start.fallbacks_total);
+
+    // Tracking like the offline study (the larger of the two controllers' offline means: the track is
+    // FNITSMC's before the switch and ANN-FNITSMC's after it).
+    const auto offline_a = test_harness::offline_reference("fnitsmc", "circle");
+    const auto offline_b = test_harness::offline_reference("ann-fnitsmc", "circle");
+    if (!offline_a || !offline_b) GTEST_SKIP() << "cdcr::study not built: the comparison with the offline study is left out";
+    const double reference_cm = std::max(offline_a->mean_cm, offline_b->mean_cm);
+    std::printf("[ figures ] offline circle (water, estimate, 1 kHz): fnitsmc mean %.4f cm, ann-fnitsmc mean %.4f cm; "
+                "two-host/offline %.3f (bound %.2f)\n",
+                offline_a->mean_cm, offline_b->mean_cm, e.mean / reference_cm, kOfflineFactor);
+    EXPECT_LE(e.mean, kOfflineFactor * reference_cm);
+  }
+
   std::uint32_t domain_ = 0;
   std::unique_ptr<NetnsPair> net_;
   std::unique_ptr<ProcessGroup> group_;
@@ -401,100 +520,24 @@ class TwoHosts : public ::testing::Test {
 TEST_F(TwoHosts, DiscoveryServerLockstepTracksTheCircleAndSwitches) {
   set_up(60);
   if (IsSkipped() || HasFatalFailure()) return;
-  const test_harness::SourceDirCwd cwd;   // the demo files' config paths are relative to the source tree
-  const fs::path src(CDCR_SOURCE_DIR);
-  const auto rig = start_side("rig", net_->rig(), (src / "deploy/launch/rig_sim_demo.yaml").string());
-  const auto ws = start_side("workstation", net_->ws(), (src / "deploy/launch/workstation_sim_demo.yaml").string());
-  const auto t0 = Clock::now();
-  ASSERT_TRUE(wait_until([&] { return !group_->running(ws); }, kDemoBudget, rig, "rig"))
-      << "the workstation's demo did not end within " << kDemoBudget.count() << " s\n"
-      << tail(logs_ / "workstation-launcher.log");
-  const ExitStatus ws_status = group_->poll(ws);
-  const double demo_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  const std::string ws_log = file_text(logs_ / "workstation-launcher.log");
-  EXPECT_TRUE(ws_status.success()) << ws_status.describe() << "\n" << tail(logs_ / "workstation-launcher.log", 40)
-                                   << "rig:\n" << tail(logs_ / "rig-launcher.log");
-  EXPECT_NE(ws_log.find("script done"), std::string::npos) << tail(logs_ / "workstation-launcher.log", 40);
-  // The rig side runs until stopped; it stops cleanly on SIGINT.
-  ASSERT_TRUE(group_->running(rig)) << tail(logs_ / "rig-launcher.log");
-  const ExitStatus rig_status = interrupt(rig);
-  EXPECT_TRUE(rig_status.success()) << rig_status.describe() << "\n" << tail(logs_ / "rig-launcher.log");
-  const std::string rig_log = file_text(logs_ / "rig-launcher.log");
-  EXPECT_EQ(rig_log.find("stopped with"), std::string::npos) << tail(logs_ / "rig-launcher.log", 40);
-  std::printf("[ figures ] two-host lockstep demo: %.1f s of wall time\n", demo_s);
-  const auto link_bytes = net_->rig_link_bytes();
+  run_demo_and_check({}, 1);
+}
 
-  const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.csv");
-  const auto range = run.track();
-  ASSERT_TRUE(range.has_value()) << "no track segment in the recording";
-  const auto errors = run.track_errors_cm();
-  const test_harness::Stats e = test_harness::stats(errors);
-  const std::uint64_t track_cycles = range->second - range->first + 1;
-  std::printf("[ figures ] track cycles %llu..%llu: mean %.4f cm, peak %.4f cm over %zu cycles\n",
-              static_cast<unsigned long long>(range->first), static_cast<unsigned long long>(range->second), e.mean,
-              e.max, e.n);
-  // The recorder is not a lockstep member: it may miss a sample now and then, not the run.
-  EXPECT_GE(static_cast<double>(e.n), 0.95 * static_cast<double>(track_cycles));
-
-  // Every cycle crossed the link both ways (the only path between the namespaces): at least one
-  // datagram each way per plant cycle (rig -> workstation: motor_state to the controllers,
-  // supervisor and recorder; workstation -> rig: cable_cmd, step acks), each at least the Ethernet,
-  // IP, UDP and RTPS headers.
-  ASSERT_TRUE(link_bytes.has_value()) << "cannot read the veth's counters";
-  constexpr std::uint64_t kMinDatagram_B = 14 + 20 + 8 + 20;
-  const std::uint64_t cycles = run.torque.rbegin()->first;
-  std::printf("[ figures ] rig's end of the link: %llu bytes sent, %llu received over %llu cycles (%.0f / %.0f per cycle)\n",
-              static_cast<unsigned long long>(link_bytes->first), static_cast<unsigned long long>(link_bytes->second),
-              static_cast<unsigned long long>(cycles), static_cast<double>(link_bytes->first) / static_cast<double>(cycles),
-              static_cast<double>(link_bytes->second) / static_cast<double>(cycles));
-  EXPECT_GE(link_bytes->first, cycles * kMinDatagram_B);
-  EXPECT_GE(link_bytes->second, cycles * kMinDatagram_B);
-
-  // The switch: one change of the applied controller, fnitsmc-a -> ann-b, at its effective cycle.
-  std::optional<Decision> decision;
-  for (const auto& d : run.decisions) {
-    if (d.active_id == kIdB) decision = d;
-  }
-  ASSERT_TRUE(decision.has_value()) << "no active_controller naming ann-b in the recording";
-  EXPECT_EQ(decision->standby_id, kIdA);
-  std::optional<std::uint64_t> first_b;
-  std::size_t changes = 0, not_from_controller = 0, recorded = 0;
-  std::uint32_t previous = 0;
-  for (auto it = run.torque.lower_bound(range->first); it != run.torque.end() && it->first <= range->second; ++it) {
-    ++recorded;
-    const Torque& t = it->second;
-    if (t.bridge_mode != msg::BRIDGE_APPLYING || (t.source_controller_id != kIdA && t.source_controller_id != kIdB))
-      ++not_from_controller;
-    if (previous != 0 && t.source_controller_id != previous) ++changes;
-    if (t.source_controller_id == kIdB && !first_b) first_b = it->first;
-    previous = t.source_controller_id;
-  }
-  ASSERT_TRUE(first_b.has_value()) << "the bridge never applied ann-b";
-  std::printf("[ figures ] switch: effective cycle %llu, first ann-b torque %llu; %zu torque commands recorded on "
-              "the track, %zu not from a controller\n",
-              static_cast<unsigned long long>(decision->effective_cycle), static_cast<unsigned long long>(*first_b),
-              recorded, not_from_controller);
-  EXPECT_GE(*first_b, decision->effective_cycle);
-  EXPECT_LE(*first_b - decision->effective_cycle, kSwitchLateCycles);
-  EXPECT_EQ(changes, 1u);
-  EXPECT_EQ(not_from_controller, 0u);
-  // The bridge's own counters (authoritative: the recorder is not a lockstep member).
-  const BridgeCounts& at_start = run.bridge_at(range->first);
-  const BridgeCounts& at_end = run.bridge_at(range->second);
-  EXPECT_EQ(at_end.cycles_without_command_total, at_start.cycles_without_command_total);
-  EXPECT_EQ(at_end.switches_total - at_start.switches_total, 1u);
-  EXPECT_EQ(at_end.fallbacks_total, at_start.fallbacks_total);
-
-  // Tracking like the offline study (the larger of the two controllers' offline means: the track is
-  // FNITSMC's before the switch and ANN-FNITSMC's after it).
-  const auto offline_a = test_harness::offline_reference("fnitsmc", "circle");
-  const auto offline_b = test_harness::offline_reference("ann-fnitsmc", "circle");
-  if (!offline_a || !offline_b) GTEST_SKIP() << "cdcr::study not built: the comparison with the offline study is left out";
-  const double reference_cm = std::max(offline_a->mean_cm, offline_b->mean_cm);
-  std::printf("[ figures ] offline circle (water, estimate, 1 kHz): fnitsmc mean %.4f cm, ann-fnitsmc mean %.4f cm; "
-              "two-host/offline %.3f (bound %.2f)\n",
-              offline_a->mean_cm, offline_b->mean_cm, e.mean / reference_cm, kOfflineFactor);
-  EXPECT_LE(e.mean, kOfflineFactor * reference_cm);
+// (3) The same demo with DDS Security on both hosts (deploy/security/make_pki.sh, every process with its
+// identity, the launchers' --security), discovery by initial peers (fast-discovery-server is not a
+// secure participant: docs/security.md), one process a second (--start-gap-s 1: Fast DDS 2.9.1's
+// secure matching of simultaneous starts, docs/security.md). A start whose pair never matched is
+// retried (printed), at most kSecureAttempts times.
+TEST_F(TwoHosts, SecureInitialPeersDemoTracksTheCircleAndSwitches) {
+  set_up(62);
+  if (IsSkipped() || HasFatalFailure()) return;
+  const fs::path pki = logs_ / "pki";
+  const auto made = run_tool({"bash", (fs::path(CDCR_SOURCE_DIR) / "deploy/security/make_pki.sh").string(), "--out",
+                              pki.string(), "--force"},
+                             120s);
+  ASSERT_TRUE(made.status.success()) << made.output;
+  run_demo_and_check({"--qos-profile", "cdcr_net_peers", "--security", pki.string(), "--start-gap-s", "1"},
+                     kSecureAttempts);
 }
 
 TEST_F(TwoHosts, InitialPeersControllersKilledLeaveTheRigInFailsafe) {

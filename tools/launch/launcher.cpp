@@ -375,7 +375,7 @@ int Launcher::run(const std::atomic<bool>& stop_requested, std::ostream& out) {
     if (stop_requested.load()) break;
     if (&m != &managed_.front()) {
       // One after the other (DDS Security's handshakes, docs/security.md); still stoppable.
-      const auto gap_end = Clock::now() + to_ms(file_.start_gap_s);
+      const auto gap_end = Clock::now() + to_ms(options_.start_gap_s.value_or(file_.start_gap_s));
       while (Clock::now() < gap_end && !stop_requested.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     if (!start(m, true, stop_requested)) {

@@ -29,6 +29,7 @@ struct LaunchOptions {
   std::filesystem::path log_dir;               ///< empty: cdcr-logs/<file stem>-<UTC time> in the cwd
   std::filesystem::path executable_dir;        ///< searched before PATH; empty: own_executable_dir()
   std::optional<double> stop_grace_s;          ///< overrides the file's stop_grace_s
+  std::optional<double> start_gap_s;           ///< overrides the file's start_gap_s
   std::size_t tail_lines = 20;                 ///< log lines shown for a failed process
 };
 

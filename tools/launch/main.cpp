@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
   app.add_option("--log-dir", log_dir, "directory for the per-process logs (default: cdcr-logs/<file>-<time>-<pid>)");
   bool dry_run = false;
   app.add_flag("--dry-run", dry_run, "print what would be started and exit");
+  double start_gap_s = -1.0;
+  app.add_option("--start-gap-s", start_gap_s, "pause between the starts of the processes (default: the file's start_gap_s, 0)")
+      ->check(CLI::Range(0.0, 60.0));
   double stop_grace_s = -1.0;
   app.add_option("--stop-grace-s", stop_grace_s, "SIGTERM -> SIGKILL grace (default: the file's stop_grace_s, 5)")
       ->check(CLI::Range(0.0, 600.0));
@@ -48,6 +51,7 @@ int main(int argc, char** argv) {
     if (app.count("--security") > 0) options.security_dir = node.security_dir;
     if (app.count("--rt-priority") > 0) options.rt_priority = node.rt_priority;
     if (stop_grace_s >= 0.0) options.stop_grace_s = stop_grace_s;
+    if (start_gap_s >= 0.0) options.start_gap_s = start_gap_s;
     options.log_dir = log_dir;
 
     launch::Launcher launcher(launch::LaunchFile::load(file), options, dry_run);

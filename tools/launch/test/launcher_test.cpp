@@ -288,6 +288,10 @@ TEST(Launcher, StartGapSpacesTheStartsOfTheProcesses) {
   ASSERT_GT(first, 0);
   ASSERT_GT(second, 0);
   EXPECT_GE(second - first, 400'000'000LL) << "the second process started " << (second - first) << " ns after the first";
+  // The flag overrides the file.
+  const CommandResult r2 = launch(dir / "l.yaml", {"--log-dir", (dir / "logs").string(), "--start-gap-s", "1.2"});
+  ASSERT_EQ(r2.status.code, 0) << r2.output;
+  EXPECT_GE(read_ns("second") - read_ns("first"), 1'200'000'000LL);
 }
 
 TEST(Launcher, DryRunStartsNothing) {
