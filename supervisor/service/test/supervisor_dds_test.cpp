@@ -281,10 +281,19 @@ TEST(SupervisorDds, BridgeFallbackIsRecordedAndTheDecisionRepublished) {
   const std::uint32_t a = dds::controller_id_of("a");
   const std::uint32_t b = dds::controller_id_of("b");
   ASSERT_TRUE(eventually([&] { return fake.applied == a && fake.decision_standby == b && fake.cycle > 100; }, 5000ms));
+  // The default decision comes before the supervisor has heard from the controllers: fall back only
+  // once its status lists both (else "a" is no live standby yet, rightly).
+  msg::SystemStatus last;
+  const auto lists = [&](std::uint32_t id) {
+    for (std::uint32_t i = 0; i < last.service_count() && i < msg::MAX_SERVICES; ++i)
+      if (last.services()[i].service_id() == id && last.services()[i].last_seen_ns() != 0) return true;
+    return false;
+  };
+  ASSERT_TRUE(eventually([&] { status.take_latest(last); return lists(a) && lists(b); }, 5000ms))
+      << "the supervisor never listed both controllers";
   fake.fall_back = true;
   EXPECT_TRUE(eventually([&] { return fake.decision_active == b; }, 5000ms)) << "no republished decision";
   EXPECT_EQ(fake.decision_standby, a) << "a's status is still fresh: it stays the standby";
-  msg::SystemStatus last;
   EXPECT_TRUE(eventually(
       [&] {
         status.take_latest(last);
