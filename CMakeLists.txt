@@ -65,9 +65,9 @@ foreach(service_dir plant/service services/motor_bridge estimator/service contro
     add_subdirectory(${service_dir})
   endif()
 endforeach()
-endif()
 # After the services: the loop benchmark starts their executables (and cdcr::launch).
 add_subdirectory(bench)
+endif()
 
 # Install: the executables to bin/, deploy/ (QoS, configuration presets, launch files, trajectories,
 # host profiles, security scripts) to share/cdcr/, where the services look for the QoS file when the

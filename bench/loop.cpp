@@ -657,7 +657,9 @@ LoopResult run_loop(const LoopOptions& o) {
       bridge = (*std::prev(after)->second)[2] - (*before->second)[2];
     return std::max(recorded, bridge);
   };
-  if (r.switch_first_cycle != 0 && r.switch_first_cycle >= r.switch_effective_cycle) {
+  // Only a switch the supervisor acknowledged: otherwise the decision found above would be the
+  // kill's fallback naming the same controller.
+  if (r.switch_reply_ok && r.switch_first_cycle != 0 && r.switch_first_cycle >= r.switch_effective_cycle) {
     r.switch_measured = true;
     for (std::uint64_t k = r.switch_effective_cycle; k < r.switch_first_cycle; ++k) {
       const auto it = torque.find(k);

@@ -234,6 +234,7 @@ int main(int argc, char** argv) {
       loop = cdcr::bench::run_loop(lo);
       hop_bound_us = 3.0 * loop->path_hops * loop->raw_one_hop_us.p50;
       print_loop(*loop, hop_bound_us);
+      if (!loop->switch_measured || !loop->fallback_measured) failed = true;   // with or without --json
     } catch (const std::exception& e) {
       std::cout << "FAIL: loop measurement: " << e.what() << "\n";
       failed = true;
@@ -343,7 +344,6 @@ int main(int argc, char** argv) {
                        {"standby_first_command_cycle", count_or_null(r.fallback_measured, r.fallback_first_cycle)},
                        {"cycles_not_held", count_or_null(r.fallback_measured, r.fallback_failsafe_cycles)}};
       j["rt_priority"] = rt_priority;
-      if (!r.switch_measured || !r.fallback_measured) failed = true;
     } else {
       for (const char* key : {"p50_us", "p99_us", "p999_us", "max_us", "deadline_misses", "period_jitter_us"})
         l[key] = nullptr;

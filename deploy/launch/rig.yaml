@@ -7,12 +7,12 @@
 #     build/bin/cdcr-launch deploy/launch/rig.yaml [--qos-profile cdcr_net_peers] [--clock lockstep]
 #
 # Addresses are in the host profile file only (deploy/hosts/make_host_profiles.sh), named by
-# CDCR_QOS_HOST_FILE (cdcr-launch does not forward --qos-host to its children: use the variable).
+# CDCR_QOS_HOST_FILE (or cdcr-launch --qos-host FILE, passed on to every child).
 # Participant profile cdcr_net_ds (every process a client of the discovery server below);
 # --qos-profile cdcr_net_peers on this launcher and on the workstation's selects initial peers
 # instead (the server then runs unused). Every service names its DDS Security identity (deploy/security/make_pki.sh):
-# it takes effect only when CDCR_SECURITY_DIR is set (security with the discovery server is not
-# supported yet: use cdcr_net_peers with security, docs/deployment.md).
+# it takes effect only when CDCR_SECURITY_DIR is set (with security use cdcr_net_peers: the discovery
+# server is not a secure participant; docs/deployment.md).
 # Wall clock (real time, 1 kHz) by default: the rig's mode. The estimator is restarted when it
 # crashes; plant and bridge are not: their end stops this side (exit 1, naming it), and systemd's
 # Restart=on-failure restarts the whole side.

@@ -240,7 +240,12 @@ int main(int argc, char** argv) {
   app.add_option("--samples", o.samples, "samples measured (after 200 warm-up samples)")
       ->check(CLI::Range(std::size_t{1}, std::size_t{10'000'000}));
   app.add_option("--rate-hz", o.rate_hz, "publishing (ping) rate")->check(CLI::Range(1.0, 100000.0));
-  o.node = dds::NodeOptions::from_environment();
+  try {
+    o.node = dds::NodeOptions::from_environment();
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "cdcr-dds-latency: %s\n", e.what());
+    return 2;
+  }
   dds::add_node_options(app, o.node);
   app.add_option("--topic", o.topic, "topic name (ping topic in pingpong mode)")->capture_default_str();
   app.add_option("--echo-topic", o.echo_topic, "pingpong: the topic the echo goes back on")->capture_default_str();

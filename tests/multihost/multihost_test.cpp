@@ -418,11 +418,15 @@ class TwoHosts : public ::testing::Test {
       std::printf("[ attempt ] start %d of %d failed (%s): stopping both sides and starting again\n%s", attempt,
                   attempts, ws_status.describe().c_str(), tail(logs_ / "workstation-launcher.log", 8).c_str());
       interrupt(rig);
+      // The failed attempt's logs stay for the post-mortem, under attempt-N/.
+      const fs::path kept = logs_ / ("attempt-" + std::to_string(attempt));
       std::error_code ec;
-      for (const char* side : {"rig", "workstation"}) {
-        fs::remove_all(logs_ / side, ec);
-        fs::remove(logs_ / (std::string(side) + "-launcher.log"), ec);
+      fs::create_directories(kept, ec);
+      for (const std::string side : {"rig", "workstation"}) {
+        fs::rename(logs_ / side, kept / side, ec);
+        fs::rename(logs_ / (side + "-launcher.log"), kept / (side + "-launcher.log"), ec);
       }
+      std::printf("[ attempt ] its logs: %s\n", kept.c_str());
     }
     const double demo_s = std::chrono::duration<double>(Clock::now() - t0).count();
     const std::string ws_log = file_text(logs_ / "workstation-launcher.log");

@@ -20,7 +20,13 @@ int main(int argc, char** argv) {
       "names its own --identity.\n"
       "Exit: 0 done or stopped, 1 a required process or a script step failed, 2 bad launch file or flag."};
   app.set_help_flag("-h,--help", "print this help and exit");
-  dds::NodeOptions node = dds::NodeOptions::from_environment();
+  dds::NodeOptions node;
+  try {
+    node = dds::NodeOptions::from_environment();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cdcr-launch: " << e.what() << "\n";
+    return dds::exit_code::kUsage;
+  }
   dds::add_node_options(app, node);
   std::string file;
   app.add_option("file", file, "launch file (YAML)")->required()->check(CLI::ExistingFile);
