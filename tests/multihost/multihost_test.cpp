@@ -63,7 +63,10 @@ using namespace std::chrono_literals;
 using launch::ExitStatus;
 using launch::ProcessGroup;
 using launch::ProcessSpec;
+using test_harness::describe;
+using test_harness::file_text;
 using test_harness::kIdA;
+using test_harness::run_tool;
 using test_harness::kIdB;
 using Clock = std::chrono::steady_clock;
 
@@ -80,27 +83,6 @@ constexpr int kSecureAttempts = 3;
 // The hold lasts failsafe.hold_s of plant time (1 cycle = 1 ms): give or take the cycle the bridge
 // notices the missing command and the plant's overrun handling in wall mode (the timer restarts).
 constexpr double kHoldToleranceFactor = 0.2;
-
-std::string describe(const std::vector<std::string>& argv) {
-  std::string text;
-  for (const auto& a : argv) text += (text.empty() ? "" : " ") + a;
-  return text;
-}
-
-/// Runs a short command (ip, the generator); returns its exit status and output.
-launch::CommandResult run_tool(const std::vector<std::string>& argv, std::chrono::milliseconds timeout = 20s) {
-  const auto exe = launch::resolve_executable(argv.front(), {});
-  if (!exe) {
-    launch::CommandResult r;
-    r.status.kind = ExitStatus::Kind::kExited;
-    r.status.code = 127;
-    r.output = argv.front() + ": not found in PATH";
-    return r;
-  }
-  std::vector<std::string> full = argv;
-  full.front() = exe->string();
-  return launch::run_command(ProcessSpec{describe(argv), full, {}, {}}, timeout);
-}
 
 /// Two network namespaces joined by a veth pair, removed (with the pair) on destruction, also when
 /// the test fails. Names carry the test's tag (its domain) so that a crashed earlier run's leftovers
@@ -295,13 +277,6 @@ struct RunRecord {
     return std::prev(it)->second;
   }
 };
-
-std::string file_text(const fs::path& file) {
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 std::string tail(const fs::path& file, std::size_t lines = 25) {
   std::string text;

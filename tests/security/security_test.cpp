@@ -40,22 +40,10 @@ std::string identity_of(const std::string& process) {
 // run in another working directory).
 std::string security_dir_arg(const fs::path& dir) { return fs::absolute(dir).string(); }
 
-// Runs a command, returns its exit code (-1 if it did not exit normally) and its output.
+// Runs a shell command line, returns its exit code (-1 if it did not exit normally) and its output.
 std::pair<int, std::string> run_shell(const std::string& command) {
-  std::string output;
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return {-1, "popen failed"};
-  char buffer[512];
-  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output += buffer;
-  const int status = ::pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
-
-std::string file_text(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
+  const launch::CommandResult r = test_harness::run_tool({"/bin/sh", "-c", command}, 300s);
+  return {r.status.kind == launch::ExitStatus::Kind::kExited ? r.status.code : -1, r.output};
 }
 
 const fs::path kScript = fs::path(CDCR_SOURCE_DIR) / "deploy/security/make_pki.sh";
@@ -186,6 +174,7 @@ class Security : public SystemTest {
       return System::Extra{{{"CDCR_IDENTITY", identity_of(name)}}, {}};
     });
     system.set_start_gap(std::chrono::milliseconds(1000));
+    system.set_client_attempts(3);
   }
 
   /// Waits until the loop has run `cycles` cycles (it does so in idle too).

@@ -61,4 +61,31 @@ std::optional<OfflineResult> offline_reference(const std::string& algorithm, con
 #endif
 }
 
+std::string describe(const std::vector<std::string>& argv) {
+  std::string text;
+  for (const auto& a : argv) text += (text.empty() ? "" : " ") + a;
+  return text;
+}
+
+launch::CommandResult run_tool(const std::vector<std::string>& argv, std::chrono::milliseconds timeout) {
+  const auto exe = launch::resolve_executable(argv.front(), {});
+  if (!exe) {
+    launch::CommandResult r;
+    r.status.kind = launch::ExitStatus::Kind::kExited;
+    r.status.code = 127;
+    r.output = argv.front() + ": not found in PATH";
+    return r;
+  }
+  std::vector<std::string> full = argv;
+  full.front() = exe->string();
+  return launch::run_command(launch::ProcessSpec{describe(argv), full, {}, {}}, timeout);
+}
+
+std::string file_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 }  // namespace cdcr::test_harness

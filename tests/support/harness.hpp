@@ -301,13 +301,22 @@ class System {
     argv.insert(argv.end(), args.begin(), args.end());
     std::string text = "cdcr-supervisor";
     for (const auto& a : args) text += " " + a;
-    CommandResult r = launch::run_command(ProcessSpec{text, argv, env(), {}}, timeout, [obs] {
-      if (obs != nullptr) obs->poll();
-      return true;
-    });
-    std::printf("[ client  ] %s -> %s\n%s", text.c_str(), r.status.describe().c_str(), r.output.c_str());
-    return r;
+    for (int attempt = 1;; ++attempt) {
+      CommandResult r = launch::run_command(ProcessSpec{text, argv, env(), {}}, timeout, [obs] {
+        if (obs != nullptr) obs->poll();
+        return true;
+      });
+      std::printf("[ client  ] %s -> %s\n%s", text.c_str(), r.status.describe().c_str(), r.output.c_str());
+      const bool no_answer = r.status.kind == launch::ExitStatus::Kind::kExited && r.status.code == dds::exit_code::kNoAnswer;
+      if (!no_answer || attempt >= client_attempts_) return r;
+      std::printf("[ attempt ] client attempt %d of %d got no answer: again, with a new participant\n", attempt,
+                  client_attempts_);
+    }
   }
+  /// Client commands that get no answer at all (exit 3) are run again, up to `attempts` in all. With
+  /// DDS Security, Fast DDS 2.9.1 sometimes never matches a new participant with a running one
+  /// (docs/security.md); each attempt is a new client participant.
+  void set_client_attempts(int attempts) { client_attempts_ = attempts; }
 
   /// Every process still running (for diagnostics: which one died, with its log's end).
   std::string report() {
@@ -363,6 +372,7 @@ class System {
   std::map<std::string, std::string> extra_env_;
   std::function<Extra(const std::string&)> extra_for_;
   std::chrono::milliseconds start_gap_{0};
+  int client_attempts_ = 1;
 };
 
 /// Live processes running one of `exes` with CDCR_DOMAIN=domain in their environment.
@@ -390,6 +400,14 @@ struct OfflineResult {
   double peak_cm = 0;
 };
 std::optional<OfflineResult> offline_reference(const std::string& algorithm, const std::string& trajectory);
+
+/// The words of `argv` joined by spaces (for logs).
+std::string describe(const std::vector<std::string>& argv);
+/// Runs a short command to completion (argv[0] looked up in PATH; exit code 127 and a message if it
+/// is not there); stdout and stderr in the result's output.
+launch::CommandResult run_tool(const std::vector<std::string>& argv, std::chrono::milliseconds timeout = 20s);
+/// The whole content of `file` (empty if it cannot be read).
+std::string file_text(const fs::path& file);
 
 // ---- the fixture -----------------------------------------------------------------------------------
 
