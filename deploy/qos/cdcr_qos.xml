@@ -107,7 +107,13 @@
          Data-sharing OFF, preallocated history: data-sharing would save one copy of a sample of at
          most 0.6 KiB (nothing measurable here: SHM and UDP loopback one-hop p50 are both ~46 us), but
          its segments (/dev/shm/fast_datasharing_*) outlive a process killed with SIGKILL, even on the
-         UDP-only profile; the SHM transport, where it is used, is the one shared-memory mechanism. -->
+         UDP-only profile; the SHM transport, where it is used, is the one shared-memory mechanism.
+         TRANSIENT_LOCAL (depth 1, so only the current cycle's sample per instance): discovery is not
+         symmetric in time, a service says its lockstep hello once its readers matched, but the
+         writer on the other side may match that reader a moment later, and the one sample of
+         cycle 1 written in between was lost (a lockstep run stalled at cycle 1 once in ~10 suite
+         runs). A late-matching reader now gets the current sample; readers stay compatible with
+         VOLATILE ones (the recorder's). -->
     <data_writer profile_name="control_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
@@ -118,7 +124,7 @@
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>0</sec><nanosec>1000000</nanosec></max_blocking_time>
         </reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
@@ -140,7 +146,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>

@@ -14,6 +14,9 @@
 ///   after it had been applying (the active controller died and no standby took over). In FAULT the
 ///   reference keeps the last position with trajectory_id 0: controllers stop commanding and the
 ///   bridge's failsafe holds, then ramps to pretension. Only `reset` leaves FAULT (to IDLE).
+///   Also in any state: a drive reporting MOTOR_DRIVE_FAULT in motor_state (on the rig: an alarm or a
+///   lost heartbeat, services/motor_bridge hardware backend); while it persists, `reset` re-enters FAULT
+///   on the next cycle (one cable less cannot be controlled).
 /// - E-stop: active_controller carries ACTIVE_ESTOP, reference trajectory_id 0; only `reset` leaves.
 
 #include <array>
@@ -218,6 +221,7 @@ class SupervisorCore {
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void check_failsafe(const msg::MotorState& sample) noexcept;
+  void check_drive_faults(const msg::MotorState& sample) noexcept;
   void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
   void enter_fault(std::string_view why) noexcept;
   void fail_pending_switch(std::string_view why) noexcept;

@@ -566,6 +566,46 @@ TEST(SupervisorCore, FaultWhenTheBridgeStaysInFailsafeOrTheEstimatorIsLost) {
   }
 }
 
+TEST(SupervisorCore, DriveFaultInAnyStateIsAFaultThatResetCannotClearWhileItLasts) {
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  for (int i = 0; i < 50; ++i) h.step();
+  ASSERT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  // Torque-limit and timeout bits of other cables are no drive fault.
+  h.ms.fault_flags((msg::MOTOR_TORQUE_LIMIT << 8) | msg::MOTOR_CMD_TIMEOUT);
+  h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  h.ms.fault_flags(msg::MOTOR_DRIVE_FAULT << (8 * 2));
+  h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_EQ(h.ref.trajectory_id(), 0u);
+  msg::SystemStatus st;
+  h.core.fill_status(st);
+  EXPECT_NE(std::string(dds::field_view(st.last_event())).find("drive fault (alarm or lost heartbeat) on cable 2"),
+            std::string::npos)
+      << dds::field_view(st.last_event());
+  // Reset while the drive still reports it: FAULT again on the next cycle.
+  ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+  h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_EQ(h.core.faults_total(), 2u);
+  // Cleared: reset holds, and a fault while idle is one as well.
+  h.ms.fault_flags(0);
+  ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+  h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+  h.ms.fault_flags(msg::MOTOR_DRIVE_FAULT | (msg::MOTOR_DRIVE_FAULT << 24));
+  h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  h.core.fill_status(st);
+  EXPECT_NE(std::string(dds::field_view(st.last_event())).find("on cable 0,3"), std::string::npos)
+      << dds::field_view(st.last_event());
+}
+
 TEST(SupervisorCore, HealthTableAndCounters) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");
