@@ -54,13 +54,15 @@ add_subdirectory(estimator)
 add_subdirectory(supervisor)
 add_subdirectory(services/recorder)
 add_subdirectory(tools/sim)
+# Drivers for the real rig (before the motor bridge, which links the motor driver).
+add_subdirectory(hardware)
 
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
 option(CDCR_SERVICES "build the service executables" ON)
 if(CDCR_SERVICES)
 foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
                     supervisor/service tools/launch tests/support tests/multiprocess tests/multihost
-                    tests/security tests/deploy)
+                    tests/security tests/deploy tests/hardware)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()
@@ -74,7 +76,8 @@ endif()
 # source tree is not there (services/node.hpp default_qos_file). Used by the Dockerfile's run image.
 include(GNUInstallDirs)
 foreach(exe cdcr-plant cdcr-motor-bridge cdcr-imu-estimator cdcr-controller cdcr-supervisor cdcr-recorder
-            cdcr-launch cdcr-sim cdcr-bench cdcr-dds-latency)
+            cdcr-launch cdcr-sim cdcr-bench cdcr-dds-latency cdcr-imu-driver cdcr-mti-emulator
+            cdcr-motor-tool cdcr-innfos-emulator)
   if(TARGET ${exe})
     install(TARGETS ${exe} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()

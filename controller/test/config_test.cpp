@@ -119,5 +119,20 @@ TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
   }
 }
 
+TEST(ControllerConfig, FirstMotionPresetIsValidSlowerAndWeakerThanTheDefaults) {
+  // docs/hardware.md, step 6: the rig's first closed-loop move.
+  const YAML::Node section = YAML::LoadFile("deploy/config/controllers_first_motion.yaml")["controllers"];
+  ASSERT_NO_THROW(validate_controllers_section(section));
+  const PidParams p = PidParams::from_yaml(section["pid"]), d;
+  // A triple real pole at -w: kp = 3 w^2, kd = 3 w, ki = w^3 with one w, smaller than the default's.
+  const double w = p.kd_per_s / 3.0, w_default = d.kd_per_s / 3.0;
+  EXPECT_NEAR(p.kp_per_s2, 3.0 * w * w, 1e-12);
+  EXPECT_NEAR(p.ki_per_s3, w * w * w, 1e-12);
+  EXPECT_LE(w, w_default / 4.0);
+  const AllocationParams a = AllocationParams::from_yaml(section["allocation"]), ad;
+  EXPECT_EQ(a.pretension_N, ad.pretension_N);   // the bridge's pretension is unchanged
+  EXPECT_LE(a.max_tension_N, ad.max_tension_N / 10.0);
+}
+
 }  // namespace
 }  // namespace cdcr::control

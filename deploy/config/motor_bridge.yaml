@@ -12,6 +12,8 @@ motor_bridge:
     hold_s: 0.5                # s of plant time
     ramp_s: 2.0                # s of plant time, linear
   input_timeout_s: 0.05        # s of wall time, lockstep only: give up on a cycle's cable_cmd
-  backend: sim                 # sim: the rig/* topics of cdcr-plant (hardware comes later)
+  backend: sim                 # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:`
+  period_s: 0.001              # s, backend hardware only: the bridge numbers the cycles at this period
+  # hardware: {...}            # the drives (hardware/innfos/motor_group.hpp): see deploy/config/rig_hardware.yaml
 # The encoder -> cable length map uses model.rest_length_m (model::NominalParams, default 0.30 m):
 # cable_length_m = rest_length_m - spool_radius_m * angle_rad, as TipEkf::correct_encoders.

@@ -47,7 +47,7 @@ Options:
   --force               remove DIR first if it is not empty
   -h, --help            this text
 
-Identities: plant, motor_bridge, imu_estimator, supervisor, recorder, operator (the cdcr-supervisor
+Identities: plant, motor_bridge, imu_estimator, imu_driver (the MTi on the rig), supervisor, recorder, operator (the cdcr-supervisor
 client commands), controller-NAME per controller. Start a service with
   --security DIR --identity NAME   (or CDCR_SECURITY_DIR=DIR CDCR_IDENTITY=NAME)
 
@@ -115,7 +115,7 @@ if (( only_revoke == 0 )); then
   for name in "${revoke[@]+"${revoke[@]}"}"; do add_controller_if_needed "${name}"; done
 fi
 
-identities=(plant motor_bridge imu_estimator supervisor recorder operator)
+identities=(plant motor_bridge imu_estimator imu_driver supervisor recorder operator)
 for c in "${controller_names[@]}"; do identities+=("controller-${c}"); done
 
 is_identity() {
@@ -131,8 +131,10 @@ is_identity() {
 publish_topics() {
   case "$1" in
     plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock" ;;
-    motor_bridge) echo "rig/motor_torque_cmd cdcr/motor_state sim/step_ack" ;;
+    # rig/motor_raw: on the rig the bridge's hardware backend numbers the cycles (docs/hardware.md).
+    motor_bridge) echo "rig/motor_raw rig/motor_torque_cmd cdcr/motor_state sim/step_ack" ;;
     imu_estimator) echo "cdcr/tip_state sim/step_ack" ;;
+    imu_driver) echo "rig/imu_raw" ;;
     supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack" ;;
     recorder) echo "" ;;
     operator) echo "cdcr/supervisor_request" ;;
@@ -145,6 +147,7 @@ subscribe_topics() {
     plant) echo "rig/motor_torque_cmd sim/step_ack" ;;
     motor_bridge) echo "rig/motor_raw cdcr/cable_cmd cdcr/active_controller" ;;
     imu_estimator) echo "rig/imu_raw cdcr/motor_state sim/ground_truth" ;;
+    imu_driver) echo "rig/motor_raw" ;;
     supervisor) echo "cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth" ;;
     recorder) echo "rig/* cdcr/* sim/*" ;;
     operator) echo "cdcr/supervisor_reply cdcr/system_status cdcr/controller_status" ;;

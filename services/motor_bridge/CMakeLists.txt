@@ -7,7 +7,7 @@ add_library(cdcr_motor_bridge
 )
 add_library(cdcr::motor_bridge ALIAS cdcr_motor_bridge)
 target_include_directories(cdcr_motor_bridge PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_motor_bridge PUBLIC cdcr::services cdcr::model yaml-cpp spdlog::spdlog)
+target_link_libraries(cdcr_motor_bridge PUBLIC cdcr::services cdcr::model cdcr::innfos yaml-cpp spdlog::spdlog)
 
 add_executable(cdcr-motor-bridge main.cpp)
 target_link_libraries(cdcr-motor-bridge PRIVATE cdcr::motor_bridge CLI11::CLI11)
@@ -20,5 +20,11 @@ set(test_qos_file ${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml)
 cdcr_add_tests(cdcr_motor_bridge_dds_tests SERIAL LIBS cdcr::motor_bridge LABELS dds
                SOURCES test/motor_bridge_dds_test.cpp)
 target_compile_definitions(cdcr_motor_bridge_dds_tests PRIVATE
+  CDCR_QOS_FILE="${test_qos_file}"
+  CDCR_MOTOR_BRIDGE_YAML="${PROJECT_SOURCE_DIR}/deploy/config/motor_bridge.yaml")
+# Backend hardware against the INNFOS drive emulator (UDP loopback) and a DDS peer.
+cdcr_add_tests(cdcr_motor_bridge_hardware_tests SERIAL LIBS cdcr::motor_bridge cdcr::innfos_emulator LABELS hardware
+               SOURCES test/motor_bridge_hardware_test.cpp)
+target_compile_definitions(cdcr_motor_bridge_hardware_tests PRIVATE
   CDCR_QOS_FILE="${test_qos_file}"
   CDCR_MOTOR_BRIDGE_YAML="${PROJECT_SOURCE_DIR}/deploy/config/motor_bridge.yaml")

@@ -12,7 +12,7 @@ namespace cdcr::bridge {
 BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "motor_bridge", origin);
   s.allow_only({"spool_radius_m", "motor_efficiency", "torque_limit_Nm", "pretension_N", "max_tension_N",
-                "fallback_after_cycles", "command_max_age_cycles", "failsafe", "input_timeout_s", "backend"});
+                "fallback_after_cycles", "command_max_age_cycles", "failsafe", "input_timeout_s", "backend", "period_s", "hardware"});
   BridgeConfig c;
   BridgeParams& p = c.logic;
   p.spool_radius_m = s.number("spool_radius_m", p.spool_radius_m, 1e-4, 1.0);
@@ -23,7 +23,10 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
   p.fallback_after_cycles = static_cast<int>(s.integer("fallback_after_cycles", p.fallback_after_cycles, 1, 100000));
   p.command_max_age_cycles = static_cast<int>(s.integer("command_max_age_cycles", p.command_max_age_cycles, 0, 1000));
   c.input_timeout_s = s.number("input_timeout_s", c.input_timeout_s, 1e-4, 60.0);
-  c.backend = s.choice("backend", c.backend, {"sim"});
+  c.backend = s.choice("backend", c.backend, {"sim", "hardware"});
+  c.period_s = s.number("period_s", c.period_s, 1e-4, 0.1);
+  // Read (and checked) also with backend sim, so a rig file is validated on the workstation too.
+  c.hardware = innfos::MotorGroupConfig::from_yaml(s.has("hardware") ? s.node("hardware") : YAML::Node(), origin);
 
   // failsafe: {hold_s, ramp_s} as a section of its own, so messages read "motor_bridge.failsafe.hold_s".
   YAML::Node wrapper(YAML::NodeType::Map);

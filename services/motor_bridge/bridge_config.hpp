@@ -7,6 +7,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "hardware/innfos/motor_group.hpp"
 #include "services/motor_bridge/bridge_logic.hpp"
 
 namespace cdcr::bridge {
@@ -14,7 +15,12 @@ namespace cdcr::bridge {
 struct BridgeConfig {
   BridgeParams logic;
   double input_timeout_s = 0.05;   ///< lockstep: give up on a cycle this long after motor_raw(k)
-  std::string backend = "sim";     ///< only "sim" for now (the hardware driver comes later)
+  /// "sim": rig/motor_raw in, rig/motor_torque_cmd out (cdcr-plant). "hardware": the INNFOS drives
+  /// of `hardware` (wall clock only); the bridge then numbers the cycles itself every period_s and
+  /// still publishes rig/motor_raw and rig/motor_torque_cmd (the IMU driver and the recorder read them).
+  std::string backend = "sim";
+  double period_s = 1e-3;           ///< hardware: the control cycle
+  innfos::MotorGroupConfig hardware;
   double rest_length_m = 0.30;     ///< model::NominalParams::rest_length_m: cable length at angle 0
 
   /// From a configuration root (an empty map: every default). Throws std::invalid_argument naming

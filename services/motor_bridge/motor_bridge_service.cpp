@@ -4,6 +4,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <stdexcept>
 
 #include <spdlog/spdlog.h>
 
@@ -89,19 +91,37 @@ BridgeParams params_for(BridgeParams params, dds::ClockMode clock) {
   return params;
 }
 
+/// The hardware backend runs on the wall clock: it numbers the cycles itself.
+const BridgeConfig& checked(const BridgeConfig& cfg, dds::ClockMode clock) {
+  if (cfg.backend == "hardware" && clock == dds::ClockMode::kLockstep)
+    throw std::invalid_argument("motor_bridge.backend = hardware needs --clock wall (the drives do not wait for a "
+                                "simulation step), got --clock lockstep");
+  return cfg;
+}
+
 struct MotorBridgeService::Impl {
   Impl(const dds::NodeOptions& options, const BridgeConfig& cfg)
-      : config(cfg),
+      : config(checked(cfg, options.clock)),
         lockstep(options.clock == dds::ClockMode::kLockstep),
+        hardware(cfg.backend == "hardware"),
         participant(dds::make_participant(options)),
-        motor_raw(participant, dds::topics::kMotorRaw),
         cable_cmd(participant, dds::topics::kCableCmd),
         active(participant, dds::topics::kActiveController),
         torque_writer(participant, dds::topics::kMotorTorqueCmd),
         state_writer(participant, dds::topics::kMotorState),
         acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
         logic(params_for(cfg.logic, options.clock)) {
-    loop.attach(motor_raw);
+    if (hardware) {
+      // Before the drives are enabled: a DDS failure must not leave them powered.
+      motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
+      drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
+      drives->enable_current_mode();
+      spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s", drives->transport().describe(),
+                   cfg.period_s);
+    } else {
+      motor_raw.emplace(participant, dds::topics::kMotorRaw);
+      loop.attach(*motor_raw);
+    }
     loop.attach(cable_cmd);
     loop.attach(active);
   }
@@ -112,11 +132,16 @@ struct MotorBridgeService::Impl {
   void on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept;
   void finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept;
   void log_status(std::uint64_t now_ns) noexcept;
+  void hardware_tick(std::uint64_t now_ns) noexcept;
+  void apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept;
 
   BridgeConfig config;
   bool lockstep;
+  bool hardware;
   dds::Participant participant;
-  dds::Reader<msg::MotorRaw> motor_raw;
+  std::optional<dds::Reader<msg::MotorRaw>> motor_raw;         // backend sim
+  std::optional<dds::Writer<msg::MotorRaw>> motor_raw_writer;  // backend hardware
+  std::unique_ptr<innfos::MotorGroup> drives;                   // backend hardware
   dds::Reader<msg::CableCmd> cable_cmd;
   dds::Reader<msg::ActiveController> active;
   dds::Writer<msg::MotorTorqueCmd> torque_writer;
@@ -146,7 +171,16 @@ struct MotorBridgeService::Impl {
   Mode last_mode = Mode::kFailsafePretension;
   std::uint32_t last_applied_id = 0;
 
-  RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log;
+  // Backend hardware: the cycle clock and the drives' state.
+  std::uint64_t hw_start_ns = 0;
+  std::uint64_t hw_next_tick_ns = 0;
+  std::uint64_t hw_cycle = 0;
+  std::uint64_t hw_overruns_total = 0;
+  std::uint64_t hw_reenable_failures_total = 0;
+  std::uint64_t hw_last_reenable_ns = 0;
+  std::uint32_t hw_last_faults = 0;
+
+  RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
   PerIdRateLimit rejected_log;
 };
 
@@ -190,6 +224,7 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
   for (int i = 0; i < kCables; ++i) torque_sample.torque_Nm()[i] = out.torque_Nm[i];
   torque_sample.source_controller_id(out.source_controller_id);
   torque_sample.bridge_mode(static_cast<std::uint32_t>(out.mode));
+  if (hardware) apply_to_drives(out, now_ns);
   const dds::Result written = torque_writer.write_stamped(torque_sample);
   acker.ack(out.cycle);
 
@@ -282,6 +317,72 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   opened_ns = now_ns;
 }
 
+void MotorBridgeService::Impl::hardware_tick(std::uint64_t now_ns) noexcept {
+  const auto period_ns = static_cast<std::uint64_t>(std::llround(config.period_s * 1e9));
+  if (now_ns > hw_next_tick_ns + period_ns) {
+    // More than a period late: count, log, and restart the clock instead of bursting to catch up.
+    ++hw_overruns_total;
+    if (hw_log.allow(now_ns))
+      spdlog::warn("hardware cycle {}: {:.3f} ms late ({} overruns)", hw_cycle + 1,
+                   static_cast<double>(now_ns - hw_next_tick_ns) * 1e-6, hw_overruns_total);
+    hw_next_tick_ns = now_ns;
+  }
+  const std::uint64_t tick_ns = hw_next_tick_ns;
+  hw_next_tick_ns += period_ns;
+  drives->poll(now_ns);
+  msg::MotorRaw& raw = raw_sample;
+  raw.header().cycle(++hw_cycle);
+  // The tick's scheduled time: k * period_s while no tick overran (the simulation's plant clock).
+  raw.t_s(static_cast<double>(tick_ns - hw_start_ns) * 1e-9);
+  const auto& fb = drives->feedback();
+  for (int i = 0; i < kCables; ++i) {
+    raw.angle_rad()[i] = fb[i].angle_rad;
+    raw.speed_radps()[i] = fb[i].speed_radps;
+    raw.torque_Nm()[i] = fb[i].torque_Nm;
+  }
+  const std::uint32_t faults = drives->fault_flags();
+  raw.drive_fault_flags(faults);
+  if (faults != hw_last_faults) {
+    // Changes only (a fault lasts many cycles); the supervisor sees every cycle's flags in motor_state.
+    spdlog::log(faults != 0 ? spdlog::level::err : spdlog::level::info,
+                "hardware cycle {}: drive fault flags 0x{:08x} -> 0x{:08x} (alarms {} {} {} {}; heartbeat losses {}, "
+                "alarms {}, position timeouts {})",
+                hw_cycle, hw_last_faults, faults, drives->alarm_code(0), drives->alarm_code(1), drives->alarm_code(2),
+                drives->alarm_code(3), drives->counters().heartbeat_losses, drives->counters().alarms,
+                drives->counters().timeouts);
+    hw_last_faults = faults;
+  }
+  const dds::Result written = motor_raw_writer->write_stamped(raw);
+  if (written != dds::Result::kOk && hw_log.allow(now_ns))
+    spdlog::error("hardware cycle {}: motor_raw write failed: {}", hw_cycle, dds::to_string(written));
+  on_motor_raw(raw, now_ns);
+}
+
+void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept {
+  if (out.mode == Mode::kEstop) {
+    if (drives->enabled()) {
+      spdlog::warn("cycle {}: e-stop: disabling the drives", out.cycle);
+      drives->disable_all();
+    }
+    return;
+  }
+  if (!drives->enabled()) {
+    // The e-stop was reset: enable again (blocking for the drives' replies, at most once a second).
+    if (hw_last_reenable_ns != 0 && now_ns - hw_last_reenable_ns < kSecondNs) return;
+    hw_last_reenable_ns = now_ns;
+    try {
+      drives->enable_current_mode();
+      spdlog::info("cycle {}: e-stop left: drives enabled in current mode again", out.cycle);
+    } catch (const std::exception& e) {
+      ++hw_reenable_failures_total;
+      spdlog::error("cycle {}: enabling the drives again failed ({} times): {}", out.cycle, hw_reenable_failures_total,
+                    e.what());
+      return;
+    }
+  }
+  drives->command_torque(out.torque_Nm);
+}
+
 void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   if (!status_log.allow(now_ns)) return;
   const BridgeCounters& n = logic.counters();
@@ -292,6 +393,14 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
                n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total, give_ups_total,
                raw_gaps_total, raw_out_of_order_total);
+  if (hardware) {
+    const innfos::MotorGroup::Counters& d = drives->counters();
+    spdlog::info("drives {}: replies {} bad {} send errors {} position timeouts {} current clamps {} rejected "
+                 "setpoints {} heartbeat losses {} alarms {}; cycle overruns {}, re-enable failures {}",
+                 drives->enabled() ? "enabled" : "DISABLED", d.replies, d.bad_replies, d.send_errors, d.timeouts,
+                 d.clamps, d.rejected_setpoints, d.heartbeat_losses, d.alarms, hw_overruns_total,
+                 hw_reenable_failures_total);
+  }
 }
 
 int MotorBridgeService::Impl::run() {
@@ -302,8 +411,13 @@ int MotorBridgeService::Impl::run() {
                lockstep ? "lockstep" : "wall", config.backend, participant.domain_id(), config.logic.spool_radius_m,
                config.logic.motor_efficiency, config.logic.torque_limit_Nm, config.logic.pretension_N,
                config.logic.fallback_after_cycles, config.logic.failsafe_hold_s, config.logic.failsafe_ramp_s);
+  if (hardware) hw_start_ns = hw_next_tick_ns = dds::monotonic_ns();
   for (;;) {
     nanoseconds timeout{100'000'000};
+    if (hardware) {
+      const std::uint64_t now = dds::monotonic_ns();
+      timeout = nanoseconds(hw_next_tick_ns > now ? hw_next_tick_ns - now : 0);
+    }
     if (lockstep && cycle_open) {
       const std::uint64_t now = dds::monotonic_ns();
       const std::uint64_t due = opened_ns + input_timeout_ns;
@@ -317,17 +431,30 @@ int MotorBridgeService::Impl::run() {
       return dds::exit_code::kRuntimeError;
     }
     const std::uint64_t now = dds::monotonic_ns();
-    acker.poll_hello(motor_raw.matched_writers() > 0 && cable_cmd.matched_writers() > 0 && active.matched_writers() > 0);
+    if (!hardware)
+      acker.poll_hello(motor_raw->matched_writers() > 0 && cable_cmd.matched_writers() > 0 &&
+                       active.matched_writers() > 0);
     take_decisions();
     take_commands(now);
-    while (motor_raw.take(raw_sample) == dds::Result::kOk) {
-      on_motor_raw(raw_sample, now);
-      // Commands of the new cycle may already be queued behind it.
-      take_commands(now);
+    if (hardware) {
+      if (now >= hw_next_tick_ns) {
+        hardware_tick(now);
+        take_commands(now);
+      }
+    } else {
+      while (motor_raw->take(raw_sample) == dds::Result::kOk) {
+        on_motor_raw(raw_sample, now);
+        // Commands of the new cycle may already be queued behind it.
+        take_commands(now);
+      }
     }
     if (cycle_open && logic.ready(open_cycle)) finish_cycle(now, false);
     if (cycle_open && lockstep && now - opened_ns >= input_timeout_ns) finish_cycle(now, true);
     log_status(now);
+  }
+  if (hardware) {
+    drives->disable_all();
+    spdlog::info("hardware: drives disabled");
   }
   spdlog::info("motor bridge stopped at cycle {}", logic.last_decided_cycle());
   return dds::exit_code::kOk;

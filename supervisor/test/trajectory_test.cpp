@@ -261,5 +261,21 @@ TEST(TrajectoryFactory, ExampleSquareLoads) {
   std::printf("square.csv: largest |x| or |y| on the spline = %.5f m (half side 0.01 m)\n", max_abs_m);
 }
 
+TEST(TrajectoryFactory, FirstMotionOfTheRigIsSmallAndSlow) {
+  // docs/hardware.md, step 6: the first closed-loop move on the rig must be stoppable by hand.
+  const auto fm = make_trajectory((fs::path(CDCR_SOURCE_DIR) / "deploy/trajectories/first_motion.csv").string());
+  const Vec3 start = fm->sample(0.0).p_m;
+  double max_offset_m = 0.0, max_speed_mps = 0.0;
+  for (double t = 0.0; t <= fm->duration_s(); t += 0.01) {
+    const ReferenceSample s = fm->sample(t);
+    max_offset_m = std::max(max_offset_m, (s.p_m - start).norm());
+    max_speed_mps = std::max(max_speed_mps, s.v_mps.norm());
+  }
+  EXPECT_LT((fm->sample(fm->duration_s()).p_m - start).norm(), 1e-12);   // ends where it started
+  EXPECT_LT(max_offset_m, 0.011);      // 1 cm, a little spline overshoot at most
+  EXPECT_LT(max_speed_mps, 0.002);     // 2 mm/s: 10 s for the centimetre
+  std::printf("first_motion.csv: largest offset %.4f m, top speed %.5f m/s\n", max_offset_m, max_speed_mps);
+}
+
 }  // namespace
 }  // namespace cdcr::supervisor

@@ -192,7 +192,7 @@ TEST_F(Security, MakePkiLayoutAndOptions) {
   for (const char* file : {"identity_ca.pem", "permissions_ca.pem", "governance.p7s", "crl.pem"}) {
     EXPECT_TRUE(fs::is_regular_file(p.system / file)) << file;
   }
-  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "supervisor", "recorder", "operator",
+  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "imu_driver", "supervisor", "recorder", "operator",
                          "controller-fnitsmc-a", "controller-ann-b", "controller-expired", "controller-revoked"}) {
     for (const char* file : {"cert.pem", "key.pem", "permissions.p7s"}) {
       EXPECT_TRUE(fs::is_regular_file(p.system / id / file)) << id << "/" << file;
@@ -221,7 +221,7 @@ TEST_F(Security, MakePkiLayoutAndOptions) {
                 .first,
             0);
   // Only controller identities may write cdcr/cable_cmd (the permissions documents as written).
-  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "supervisor", "recorder", "operator"}) {
+  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "imu_driver", "supervisor", "recorder", "operator"}) {
     const std::string xml = file_text(p.system / id / "permissions.xml");
     const auto publish = xml.find("<publish>");
     const std::string published = publish == std::string::npos ? "" : xml.substr(publish, xml.find("</publish>") - publish);

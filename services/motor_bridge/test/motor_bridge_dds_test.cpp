@@ -9,6 +9,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "services/motor_bridge/motor_bridge_service.hpp"
+#include "services/motor_bridge/test/running_bridge.hpp"
 #include "services/test/dds_test_support.hpp"
 
 namespace cdcr::bridge {
@@ -25,25 +26,7 @@ bool take_cycle(dds::Reader<T>& reader, T& out, std::uint64_t cycle, std::chrono
   return wait_until([&] { return reader.take(out) == dds::Result::kOk && out.header().cycle() == cycle; }, timeout);
 }
 
-/// The bridge on its own thread.
-class RunningBridge {
- public:
-  RunningBridge(const dds::NodeOptions& options, const BridgeConfig& config)
-      : service_(options, config), thread_([this] { rc_ = service_.run(); }) {}
-  ~RunningBridge() { stop(); }
-  int stop() {
-    if (thread_.joinable()) {
-      service_.request_stop();
-      thread_.join();
-    }
-    return rc_;
-  }
-
- private:
-  MotorBridgeService service_;
-  int rc_ = -1;
-  std::thread thread_;
-};
+using test::RunningBridge;
 
 /// The bridge's peers in one participant.
 struct Peers {

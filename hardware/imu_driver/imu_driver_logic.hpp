@@ -1,0 +1,64 @@
+#pragma once
+/// @file
+/// The IMU driver's decisions without DDS: the t_s rule, the MTi sample -> rig/imu_raw mapping, and
+/// the slot that hands the newest sample from the serial thread to the DDS loop.
+
+#include <cstdint>
+#include <mutex>
+
+#include "hardware/xbus/mti_device.hpp"
+#include "idl/cdcr_msgs.h"
+
+namespace cdcr::imu_driver {
+
+/// Status word bits (Xsens XsStatusFlag, as in Scottapotamas/xsens-mti xsens_constants.h).
+namespace status {
+inline constexpr std::uint32_t kFilterValid = 1u << 1;
+inline constexpr std::uint32_t kClipAccGyr = 0x3Fu << 8;   ///< clipping of acc x, y, z and gyr x, y, z
+}  // namespace status
+
+/// t_s of an IMU sample on the motor bridge's clock: motor_raw(k).t_s plus the monotonic time from
+/// motor_raw(k)'s stamp to the host's receive time of the sample (negative when the sample came first).
+inline double bridge_time_s(double motor_t_s, std::uint64_t motor_stamp_ns, std::uint64_t receive_ns) noexcept {
+  return motor_t_s + static_cast<double>(static_cast<std::int64_t>(receive_ns - motor_stamp_ns)) * 1e-9;
+}
+
+/// IMU_* flags of a sample: IMU_CLIPPING for any acc/gyr clipping bit, IMU_FILTER_INVALID when the
+/// filter-valid bit is clear or the sample has no status word.
+std::uint32_t imu_flags(const xbus::MtData2Sample& sample) noexcept;
+
+/// True when the sample carries what imu_raw needs (acceleration, rate of turn, quaternion).
+bool complete(const xbus::MtData2Sample& sample) noexcept;
+
+/// Fills `out` (all but the header) from `sample`, with t_s by bridge_time_s.
+void fill_imu_raw(const xbus::MtiSample& sample, double t_s, msg::ImuRaw& out) noexcept;
+
+/// The newest sample, written by the serial thread, read by the DDS loop. Mutex-protected (the
+/// critical sections are a copy of ~300 bytes); no allocation.
+class SampleSlot {
+ public:
+  /// Stores a sample; returns true when it replaced one nobody took (superseded).
+  bool put(const xbus::MtiSample& sample) noexcept {
+    std::lock_guard lock(mutex_);
+    const bool superseded = seq_ != taken_seq_;
+    sample_ = sample;
+    ++seq_;
+    return superseded;
+  }
+  /// Copies the sample into `out` if one arrived since the last take (true).
+  bool take_fresh(xbus::MtiSample& out) noexcept {
+    std::lock_guard lock(mutex_);
+    if (seq_ == taken_seq_) return false;
+    out = sample_;
+    taken_seq_ = seq_;
+    return true;
+  }
+
+ private:
+  std::mutex mutex_;
+  xbus::MtiSample sample_;
+  std::uint64_t seq_ = 0;
+  std::uint64_t taken_seq_ = 0;
+};
+
+}  // namespace cdcr::imu_driver

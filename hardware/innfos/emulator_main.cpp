@@ -1,0 +1,64 @@
+// cdcr-innfos-emulator: INNFOS drives behind an emulated ECB gateway on loopback UDP, for rehearsing the motor
+// bridge and the launch file without hardware. Written from the public protocol pages, not checked on a device.
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "hardware/innfos/emulator.hpp"
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  cdcr::innfos::EmulatorConfig config;
+  CLI::App app{"cdcr-innfos-emulator: emulated INNFOS QDD drives behind an ECB gateway (UDP, ECB framing) on\n"
+               "loopback. Point motor_bridge.hardware.gateway_host/gateway_port (or cdcr-motor-tool) at it.\n"
+               "Exit codes: 0 stopped by SIGINT/SIGTERM, 1 runtime failure, 2 bad flag."};
+  app.add_option("--port", config.port, "UDP port (0: ephemeral, printed)")->check(CLI::Range(0, 65535));
+  app.add_option("--host", config.host, "IPv4 address to bind (loopback)");
+  std::string can_interface;
+  app.add_option("--can-interface", can_interface, "also serve this SocketCAN interface (vcan0, ...)");
+  app.add_option("--addresses", config.addresses, "device ids, e.g. 1,2,3,4")->delimiter(',')
+      ->check(CLI::Range(1, 254));
+  app.add_option("--current-full-scale", config.current_full_scale_A, "A at IQ24 1.0")->check(CLI::PositiveNumber);
+  app.add_option("--gear-ratio", config.gear_ratio, "device revolutions per output revolution")
+      ->check(CLI::PositiveNumber);
+  std::string level = "info";
+  app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints the help or the error
+    return rc == 0 ? 0 : 2;
+  }
+  spdlog::set_level(spdlog::level::from_str(level));
+  try {
+    cdcr::innfos::Emulator emulator(config);
+    emulator.start();
+    if (!can_interface.empty()) {
+      emulator.start_can(can_interface);
+      spdlog::info("cdcr-innfos-emulator: also on CAN interface {}", can_interface);
+    }
+    spdlog::info("cdcr-innfos-emulator: {} drives on udp {}:{}", config.addresses.size(), config.host,
+                 emulator.port());
+    std::printf("port: %d\n", emulator.port());
+    std::fflush(stdout);
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    while (g_stop == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    emulator.stop();
+    return 0;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,140 @@
+#pragma once
+/// @file
+/// The four INNFOS drives of the rig, as the motor bridge's hardware backend uses them once per control
+/// cycle: enable in current mode, torque setpoints -> current setpoints, position/speed/current read back,
+/// heartbeat and alarm supervision, disable on shutdown and e-stop (docs/hardware_motors.md).
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "hardware/innfos/transport.hpp"
+#include "services/rate_limit.hpp"
+
+namespace cdcr::innfos {
+
+/// Section `hardware:` of motor_bridge.
+struct MotorGroupConfig {
+  std::string transport = "udp";                     ///< udp | socketcan
+  std::string gateway_host = "192.168.1.30";         ///< ECB factory address (Ethernet page)
+  int gateway_port = 2000;
+  std::string can_interface = "can0";
+  std::array<int, 4> addresses{1, 2, 3, 4};          ///< device ids of cables 0..3 (distinct, 1..254)
+  std::array<int, 4> direction{1, 1, 1, 1};          ///< +1/-1: positive output angle winds the cable in
+  std::array<double, 4> zero_position_rev{};         ///< device position (revolutions as reported) at rest
+  double gear_ratio = 6.0;                           ///< device revolutions per output revolution (unverified)
+  double torque_constant_Nm_per_A = 0.6;             ///< output side (QDD-NU80-6: 19.8 N m peak = 33 A x 0.6)
+  double current_full_scale_A = kNu80CurrentFullScale_A;  ///< IQ24 1.0 <-> this current
+  double max_current_A = 10.0;                       ///< setpoints beyond it are clamped, counted (6 N m)
+  double heartbeat_period_s = 0.05;
+  double heartbeat_timeout_s = 0.2;                  ///< also the position-reply timeout (encoder stale)
+  double alarm_poll_period_s = 0.1;
+  double feedback_period_s = 0.0;                    ///< reads at most this often (0: every poll)
+  double response_timeout_s = 0.1;                   ///< configuration step replies
+  double handshake_timeout_s = 0.5;                  ///< ECB handshake at open
+  /// From the motor_bridge `hardware` node (may be undefined: defaults). Throws std::invalid_argument
+  /// "origin: motor_bridge.hardware.key ..." naming the value and the limit.
+  static MotorGroupConfig from_yaml(const YAML::Node& section, const std::string& origin);
+};
+
+/// Opens the transport the configuration names (the ECB handshake included). Throws std::runtime_error.
+std::unique_ptr<Transport> open_transport(const MotorGroupConfig& config);
+
+/// One cable's drive, output side, direction applied.
+struct DriveFeedback {
+  double angle_rad = 0.0;    ///< from the rest pose (zero_position_rev)
+  double speed_radps = 0.0;
+  double torque_Nm = 0.0;    ///< measured current x torque constant
+};
+
+class MotorGroup {
+ public:
+  struct Counters {
+    std::uint64_t replies = 0;
+    std::uint64_t bad_replies = 0;           ///< wrong length, unknown command
+    std::uint64_t bad_frames = 0;            ///< rejected by the transport's framing (CRC, terminator, ...)
+    std::uint64_t unknown_address = 0;       ///< replies from a device not in the group
+    std::uint64_t send_errors = 0;
+    std::uint64_t timeouts = 0;              ///< position replies missing past the timeout (per onset)
+    std::uint64_t clamps = 0;                ///< current setpoints clamped at max_current_A
+    std::uint64_t rejected_setpoints = 0;    ///< not finite, or not encodable (nothing sent)
+    std::uint64_t commands_while_disabled = 0;
+    std::uint64_t heartbeat_losses = 0;      ///< onsets of a missing heartbeat
+    std::uint64_t alarms = 0;                ///< onsets of a non-zero alarm code
+    std::uint64_t failed_acks = 0;           ///< disable/enable replies missing or 0x00
+  };
+
+  /// Not RT. Throws std::invalid_argument for a bad configuration (duplicate address, ...).
+  MotorGroup(std::unique_ptr<Transport> transport, const MotorGroupConfig& config);
+  /// Disables every drive (best effort) and logs.
+  ~MotorGroup();
+  MotorGroup(const MotorGroup&) = delete;
+  MotorGroup& operator=(const MotorGroup&) = delete;
+
+  /// Not RT. Heartbeat each drive, read its alarm (a set alarm throws: clear it deliberately with
+  /// cdcr-motor-tool clear-alarms), enable, mode = current, current 0, first feedback read; verifies every
+  /// reply; throws std::runtime_error naming the drive (address) and what failed.
+  void enable_current_mode();
+  /// Current 0 and disable every drive, waiting up to response_timeout_s for the acknowledgements (missing
+  /// ones counted and logged). Idempotent.
+  void disable_all() noexcept;
+  bool enabled() const noexcept { return enabled_; }
+
+  /// RT, once per cycle; now_ns on CLOCK_MONOTONIC (std::chrono::steady_clock). Drains the replies, updates
+  /// feedback / heartbeat / alarm state, sends the reads (position, speed, current) and, when due, heartbeat
+  /// and alarm reads. Non-blocking, no allocation.
+  void poll(std::uint64_t now_ns) noexcept;
+  /// RT: output torque -> current setpoint (torque / torque constant, direction applied, clamped at
+  /// max_current_A, counted); no-op (counted) while disabled.
+  void command_torque(const std::array<double, 4>& torque_Nm) noexcept;
+
+  const std::array<DriveFeedback, 4>& feedback() const noexcept { return feedback_; }
+  /// Per cable c, bits << (8*c): 0x4 MOTOR_DRIVE_FAULT (alarm, or heartbeat missing for heartbeat_timeout_s),
+  /// 0x10 MOTOR_ENCODER_STALE (no position reply within heartbeat_timeout_s).
+  std::uint32_t fault_flags() const noexcept;
+  std::uint32_t alarm_code(int cable) const noexcept;
+  /// Current setpoint last sent to cable c, amperes at the device (direction applied).
+  double commanded_current_A(int cable) const noexcept;
+  const Counters& counters() const noexcept { return counters_; }
+  const MotorGroupConfig& config() const noexcept { return config_; }
+  Transport& transport() noexcept { return *transport_; }
+
+  static constexpr std::uint32_t kDriveFault = 0x4;      // = MOTOR_DRIVE_FAULT (idl/cdcr_msgs.idl)
+  static constexpr std::uint32_t kEncoderStale = 0x10;   // = MOTOR_ENCODER_STALE
+  static constexpr int kMaxRepliesPerPoll = 256;
+
+ private:
+  struct Drive {
+    std::uint8_t address = 0;
+    double position_rev = 0.0, speed_rpm = 0.0, current_A = 0.0;
+    std::uint64_t last_heartbeat_ns = 0, last_position_ns = 0;  // 0: never
+    bool heartbeat_lost = true, stale = true;
+    std::uint32_t alarm = 0;
+    double commanded_A = 0.0;
+    // Acknowledgement of the last configuration request (command byte, success) seen by dispatch().
+    std::uint8_t ack_command = 0xFF;
+    bool ack_seen = false, ack_success = false;
+  };
+
+  int index_of(std::uint8_t address) const noexcept;
+  void dispatch(const Message& m, std::uint64_t now_ns) noexcept;
+  void update_feedback(int c) noexcept;
+  void send_counted(const Message& m) noexcept;
+  bool request_ack(int c, const Message& request, double timeout_s) noexcept;
+  void read_blocking(int c, std::uint8_t command, const char* what);
+
+  std::unique_ptr<Transport> transport_;
+  MotorGroupConfig config_;
+  std::array<Drive, 4> drives_{};
+  std::array<DriveFeedback, 4> feedback_{};
+  Counters counters_;
+  bool enabled_ = false;
+  std::uint64_t next_heartbeat_ns_ = 0, next_alarm_ns_ = 0, next_feedback_ns_ = 0;
+  std::uint64_t heartbeat_period_ns_, heartbeat_timeout_ns_, alarm_period_ns_, feedback_period_ns_;
+  dds::RateLimit log_limit_{1'000'000'000};
+};
+
+}  // namespace cdcr::innfos
