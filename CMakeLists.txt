@@ -83,3 +83,7 @@ foreach(exe cdcr-plant cdcr-motor-bridge cdcr-imu-estimator cdcr-controller cdcr
   endif()
 endforeach()
 install(DIRECTORY deploy/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cdcr USE_SOURCE_PERMISSIONS)
+# share/cdcr/deploy -> . : the launch files' source-tree paths (--config deploy/config/...) resolve
+# from the working directory share/cdcr (the systemd units', the container's).
+install(CODE "execute_process(COMMAND \${CMAKE_COMMAND} -E create_symlink .
+  \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/cdcr/deploy\")")

@@ -21,9 +21,9 @@ RUN ./tools/setup.sh
 ARG CDCR_EXECUTABLES="cdcr-plant cdcr-motor-bridge cdcr-imu-estimator cdcr-controller cdcr-supervisor cdcr-recorder cdcr-launch cdcr-sim"
 # The install step (top-level CMakeLists.txt): executables to /usr/local/bin, deploy/'s contents to
 # /usr/local/share/cdcr/ (qos/cdcr_qos.xml there is the services' fallback QoS file). Then only
-# CDCR_EXECUTABLES stay (cdcr-bench would need libbenchmark), and share/cdcr/deploy -> . lets the
-# launch files' and docker-compose.yml's source-tree paths (--config deploy/launch/...) resolve
-# from the working directory /usr/local/share/cdcr.
+# CDCR_EXECUTABLES stay (cdcr-bench would need libbenchmark); the install's share/cdcr/deploy -> .
+# lets the launch files' and docker-compose.yml's source-tree paths (--config deploy/launch/...)
+# resolve from the working directory /usr/local/share/cdcr.
 RUN set -eu; \
     stage=/stage; prefix=/usr/local; share="$stage$prefix/share/cdcr"; \
     DESTDIR="$stage" cmake --install build --prefix "$prefix"; \
@@ -34,7 +34,7 @@ RUN set -eu; \
       [ -x "$stage$prefix/bin/$exe" ] || { echo "Dockerfile: cmake --install did not install '$exe'" >&2; exit 1; }; \
     done; \
     [ -f "$share/qos/cdcr_qos.xml" ] || { echo "Dockerfile: no $share/qos/cdcr_qos.xml installed" >&2; exit 1; }; \
-    ln -s . "$share/deploy"; \
+    [ -L "$share/deploy" ] || { echo "Dockerfile: cmake --install made no $share/deploy link" >&2; exit 1; }; \
     strip --strip-unneeded "$stage$prefix"/bin/cdcr-*
 
 FROM ${DEBIAN_IMAGE} AS run
