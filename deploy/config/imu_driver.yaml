@@ -12,3 +12,6 @@ imu_driver:
   configure_retries: 3         # GoToConfig attempts (a streaming device may miss the first)
   max_payload_bytes: 2048      # longer Xbus payloads are counted as oversized and dropped
   stats_period_s: 5.0          # s between info log lines with every counter
+  mounting:                    # how the MTi sits on the robot (docs/hardware.md, bring-up step 2), w x y z
+    q_WE: [1.0, 0.0, 0.0, 0.0] # ENU -> W (the base frame): its heading from east and its tilt
+    q_BS: [1.0, 0.0, 0.0, 0.0] # sensor S (the case's axes) -> B (the tip disk: z along the backbone)

@@ -41,3 +41,6 @@ imu_driver:
   output_rate_hz: 400
   reconnect_period_s: 1.0
   read_timeout_s: 0.5
+  mounting:                    # MEASURE AT BRING-UP (docs/hardware.md, step 2); w x y z
+    q_WE: [1.0, 0.0, 0.0, 0.0] # ENU -> the base frame W (x_W towards cable 0)
+    q_BS: [1.0, 0.0, 0.0, 0.0] # the MTi's case axes -> the tip disk frame B

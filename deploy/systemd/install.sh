@@ -23,6 +23,7 @@ host_args=()
 dry_run=0
 force=0
 enable=0
+hardware=0
 
 usage() {
   cat <<EOF
@@ -42,6 +43,8 @@ Options:
   --rig-ip A             the rig computer's address (default: make_host_profiles.sh's lab default)
   --workstation-ip B     the workstation's address (default: make_host_profiles.sh's lab default)
   --user NAME            system user the service runs as (default ${user}; created if absent)
+  --hardware             rig only: the real drives and MTi (launch/rig_hardware.yaml) and no automatic
+                         restart, as the drop-in cdcr-rig.service.d/hardware.conf (docs/hardware.md)
   --force                overwrite an existing environment file
   --enable               then systemctl daemon-reload and enable --now the unit
   --dry-run              print every action, change nothing
@@ -72,6 +75,7 @@ while [[ $# -gt 0 ]]; do
       [[ $# -ge 2 ]] || die_usage "$1 needs an address"; host_args+=("$1" "$2"); shift 2 ;;
     --user) [[ $# -ge 2 ]] || die_usage "--user needs a name"; user="$2"; shift 2 ;;
     --force) force=1; shift ;;
+    --hardware) hardware=1; shift ;;
     --enable) enable=1; shift ;;
     --dry-run) dry_run=1; shift ;;
     -h|--help) usage; exit 0 ;;
@@ -84,6 +88,7 @@ case "${role}" in
   "") die_usage "--role is required (rig or workstation)" ;;
   *) die_usage "--role '${role}' is neither rig nor workstation" ;;
 esac
+[[ ${hardware} == 0 || "${role}" == rig ]] || die_usage "--hardware is for --role rig (the drives are on the rig computer)"
 for dir_var in prefix sysconfdir unitdir; do
   [[ "${!dir_var}" == /* ]] || die_usage "--${dir_var} '${!dir_var}' is not an absolute path"
 done
@@ -138,6 +143,10 @@ else
   render "${script_dir}/${role}.env" "${env_file}"
 fi
 render "${script_dir}/${unit}" "${unitdir}/${unit}"
+if [[ ${hardware} == 1 ]]; then
+  run mkdir -p "${unitdir}/${unit}.d"
+  render "${script_dir}/cdcr-rig-hardware.conf" "${unitdir}/${unit}.d/hardware.conf"
+fi
 
 if id -u "${user}" > /dev/null 2>&1; then
   echo "install.sh: user ${user} exists"

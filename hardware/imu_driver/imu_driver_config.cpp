@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <string_view>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -37,10 +38,32 @@ std::size_t ImuDriverConfig::frame_bytes() {
   return xbus::frame_size(payload);
 }
 
+namespace {
+/// Four numbers w, x, y, z of norm 1 (within 1e-3, then normalised: hand-typed values).
+std::array<double, 4> unit_quaternion(const dds::ConfigSection& s, std::string_view key,
+                                      const std::array<double, 4>& fallback) {
+  if (!s.has(key)) return fallback;
+  const YAML::Node n = s.node(key);
+  std::array<double, 4> q{};
+  try {
+    if (!n.IsSequence() || n.size() != 4) throw YAML::Exception(YAML::Mark::null_mark(), "");
+    for (std::size_t i = 0; i < 4; ++i) q[i] = n[i].as<double>();
+  } catch (const YAML::Exception&) {
+    throw std::invalid_argument(s.where(key) + " must be four numbers [w, x, y, z]");
+  }
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3)
+    throw std::invalid_argument(fmt::format("{} = [{}, {}, {}, {}] has norm {}, not 1 (within 1e-3)", s.where(key), q[0],
+                                            q[1], q[2], q[3], norm));
+  for (double& v : q) v /= norm;
+  return q;
+}
+}  // namespace
+
 ImuDriverConfig ImuDriverConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "imu_driver", origin);
   s.allow_only({"device", "baud_rate", "output_rate_hz", "reconnect_period_s", "read_timeout_s", "ack_timeout_s",
-                "configure_retries", "max_payload_bytes", "stats_period_s"});
+                "configure_retries", "max_payload_bytes", "stats_period_s", "mounting"});
   ImuDriverConfig c;
   c.device = s.text("device", c.device);
   if (c.device.empty()) throw std::invalid_argument(s.where("device") + " is empty");
@@ -55,11 +78,19 @@ ImuDriverConfig ImuDriverConfig::from_yaml(const YAML::Node& root, const std::st
   c.configure_retries = static_cast<int>(s.integer("configure_retries", c.configure_retries, 1, 100));
   c.max_payload_bytes = static_cast<std::uint32_t>(s.integer("max_payload_bytes", c.max_payload_bytes, 64, 65535));
   c.stats_period_s = s.number("stats_period_s", c.stats_period_s, 0.1, 3600.0);
+  // mounting: {q_WE, q_BS} as a section of its own, so messages read "imu_driver.mounting.q_BS".
+  YAML::Node wrapper(YAML::NodeType::Map);
+  if (s.has("mounting")) wrapper["imu_driver.mounting"] = s.node("mounting");
+  const dds::ConfigSection m(wrapper, "imu_driver.mounting", origin);
+  m.allow_only({"q_WE", "q_BS"});
+  c.mounting.q_WE = unit_quaternion(m, "q_WE", c.mounting.q_WE);
+  c.mounting.q_BS = unit_quaternion(m, "q_BS", c.mounting.q_BS);
   const double needed_baud = 1.1 * 10.0 * static_cast<double>(frame_bytes()) * c.output_rate_hz;
   if (c.baud_rate < needed_baud)
-    throw std::invalid_argument(fmt::format("{}: baud_rate = {} cannot carry output_rate_hz = {} ({} bytes per "
+    throw std::invalid_argument(fmt::format("{} = {} cannot carry output_rate_hz = {} ({} bytes per "
                                             "sample need at least {:.0f} baud)",
-                                            origin, c.baud_rate, c.output_rate_hz, frame_bytes(), needed_baud));
+                                            s.where("baud_rate"), c.baud_rate, c.output_rate_hz, frame_bytes(),
+                                            needed_baud));
   if (c.read_timeout_s * c.output_rate_hz < 2.0)
     throw std::invalid_argument(fmt::format("{} = {} s is shorter than two sample periods at {} Hz",
                                             s.where("read_timeout_s"), c.read_timeout_s, c.output_rate_hz));

@@ -7,6 +7,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "hardware/imu_driver/imu_driver_logic.hpp"
 #include "hardware/xbus/mti_device.hpp"
 
 namespace cdcr::imu_driver {
@@ -21,6 +22,7 @@ struct ImuDriverConfig {
   int configure_retries = 3;             ///< GoToConfig attempts
   std::uint32_t max_payload_bytes = 2048;
   double stats_period_s = 5.0;           ///< periodic info log with every counter
+  Mounting mounting;                     ///< `mounting: {q_WE, q_BS}` (bring-up: docs/hardware.md)
 
   /// The device session's configuration.
   xbus::MtiDeviceConfig device_config() const;

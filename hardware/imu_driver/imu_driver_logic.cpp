@@ -1,5 +1,7 @@
 #include "hardware/imu_driver/imu_driver_logic.hpp"
 
+#include <Eigen/Geometry>
+
 namespace cdcr::imu_driver {
 
 std::uint32_t imu_flags(const xbus::MtData2Sample& sample) noexcept {
@@ -16,14 +18,24 @@ bool complete(const xbus::MtData2Sample& sample) noexcept {
   return sample.has(kAcceleration) && sample.has(kRateOfTurn) && sample.has(kQuaternion);
 }
 
-void fill_imu_raw(const xbus::MtiSample& sample, double t_s, msg::ImuRaw& out) noexcept {
+namespace {
+Eigen::Quaterniond quat(const std::array<double, 4>& q) noexcept { return {q[0], q[1], q[2], q[3]}; }
+template <class A>
+Eigen::Vector3d vec(const A& a) noexcept { return {a[0], a[1], a[2]}; }
+}  // namespace
+
+void fill_imu_raw(const xbus::MtiSample& sample, double t_s, const Mounting& mounting, msg::ImuRaw& out) noexcept {
   const xbus::MtData2Sample& d = sample.data;
   out.t_s(t_s);
+  const Eigen::Quaterniond q_BS = quat(mounting.q_BS);
+  const Eigen::Vector3d f_B = q_BS * vec(d.acceleration_S_mps2);
+  const Eigen::Vector3d w_B = q_BS * vec(d.rate_of_turn_S_radps);
+  const Eigen::Quaterniond q_WB = (quat(mounting.q_WE) * quat(d.q_EnuS) * q_BS.conjugate()).normalized();
   for (int i = 0; i < 3; ++i) {
-    out.specific_force_B_mps2()[i] = d.acceleration_S_mps2[i];
-    out.rate_of_turn_B_radps()[i] = d.rate_of_turn_S_radps[i];
+    out.specific_force_B_mps2()[i] = f_B[i];
+    out.rate_of_turn_B_radps()[i] = w_B[i];
   }
-  for (int i = 0; i < 4; ++i) out.q_WB()[i] = d.q_EnuS[i];
+  out.q_WB({q_WB.w(), q_WB.x(), q_WB.y(), q_WB.z()});
   out.counter(d.packet_counter);
   out.status_flags(imu_flags(d));
 }

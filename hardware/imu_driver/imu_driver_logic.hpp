@@ -3,6 +3,7 @@
 /// The IMU driver's decisions without DDS: the t_s rule, the MTi sample -> rig/imu_raw mapping, and
 /// the slot that hands the newest sample from the serial thread to the DDS loop.
 
+#include <array>
 #include <cstdint>
 #include <mutex>
 
@@ -30,8 +31,18 @@ std::uint32_t imu_flags(const xbus::MtData2Sample& sample) noexcept;
 /// True when the sample carries what imu_raw needs (acceleration, rate of turn, quaternion).
 bool complete(const xbus::MtData2Sample& sample) noexcept;
 
-/// Fills `out` (all but the header) from `sample`, with t_s by bridge_time_s.
-void fill_imu_raw(const xbus::MtiSample& sample, double t_s, msg::ImuRaw& out) noexcept;
+/// How the MTi sits on the robot. The MTi gives its vectors in its sensor frame S (the case's axes)
+/// and its orientation from S to ENU (local East-North-Up); rig/imu_raw carries them in the IMU body
+/// frame B the estimator expects (the tip disk's frame: z along the backbone) and the orientation
+/// from B to the world W (the backbone's base). Quaternions w, x, y, z, unit norm.
+struct Mounting {
+  std::array<double, 4> q_WE{1.0, 0.0, 0.0, 0.0};   ///< ENU -> W: the base frame's heading and tilt
+  std::array<double, 4> q_BS{1.0, 0.0, 0.0, 0.0};   ///< S -> B: the sensor on the tip disk
+};
+
+/// Fills `out` (all but the header) from `sample`, with t_s by bridge_time_s: f_B = R_BS f_S,
+/// w_B = R_BS w_S, q_WB = q_WE q_ES q_BS^-1.
+void fill_imu_raw(const xbus::MtiSample& sample, double t_s, const Mounting& mounting, msg::ImuRaw& out) noexcept;
 
 /// The newest sample, written by the serial thread, read by the DDS loop. Mutex-protected (the
 /// critical sections are a copy of ~300 bytes); no allocation.

@@ -175,7 +175,8 @@ void ImuDriverService::Impl::on_motor_raw(const msg::MotorRaw& m) noexcept {
                    k, k, total);
     return;
   }
-  fill_imu_raw(taken, bridge_time_s(m.t_s(), m.header().stamp_ns(), taken.receive_ns), imu_sample);
+  fill_imu_raw(taken, bridge_time_s(m.t_s(), m.header().stamp_ns(), taken.receive_ns), config.mounting,
+               imu_sample);
   const std::uint64_t now = dds::monotonic_ns();
   imu_sample.header().stamp_ns(now);
   imu_sample.header().seq(++imu_seq);
@@ -212,6 +213,10 @@ void ImuDriverService::Impl::log_stats(bool force) noexcept {
                d.parser.checksum_errors, d.parser.oversized, d.parser.garbage_bytes, d.parser.resyncs,
                d.corrupt_packets, d.unknown_items, d.device_errors, t.connects, t.connect_failures, t.disconnects,
                t.read_timeouts);
+  // The newest sample's own orientation (S -> ENU): what the mounting's q_WE is measured from.
+  const auto& q = taken.data.q_EnuS;
+  spdlog::info("MTi {}: newest orientation q_ES [{:.5f}, {:.5f}, {:.5f}, {:.5f}] (w x y z; imu_driver.mounting in "
+               "docs/hardware.md)", config.device, q[0], q[1], q[2], q[3]);
 }
 
 ImuDriverService::ImuDriverService(const dds::NodeOptions& options, const ImuDriverConfig& config)

@@ -1,5 +1,6 @@
 #include "hardware/innfos/motor_group.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -132,11 +133,11 @@ void MotorGroup::send_counted(const Message& m) noexcept {
   if (transport_->send(m) != Status::ok) ++counters_.send_errors;
 }
 
-void MotorGroup::dispatch(const Message& m, std::uint64_t now_ns) noexcept {
+bool MotorGroup::dispatch(const Message& m, std::uint64_t now_ns) noexcept {
   const int c = index_of(m.address);
   if (c < 0) {
     ++counters_.unknown_address;
-    return;
+    return false;
   }
   Reply r;
   if (decode_reply(m, config_.current_full_scale_A, r) != Status::ok) {
@@ -145,7 +146,7 @@ void MotorGroup::dispatch(const Message& m, std::uint64_t now_ns) noexcept {
     if (log_limit_.should_log(now_ns, suppressed))
       spdlog::warn("innfos: drive {}: undecodable reply command 0x{:02X} length {} ({} more log lines suppressed)",
                    m.address, m.command, m.length, suppressed);
-    return;
+    return false;
   }
   ++counters_.replies;
   Drive& d = drives_[c];
@@ -180,6 +181,7 @@ void MotorGroup::dispatch(const Message& m, std::uint64_t now_ns) noexcept {
       break;
   }
   update_feedback(c);
+  return m.command != cmd::heartbeat || r.success;
 }
 
 void MotorGroup::update_feedback(int c) noexcept {
@@ -207,23 +209,38 @@ bool MotorGroup::request_ack(int c, const Message& request, double timeout_s) no
     Message m;
     const Status s = transport_->receive(m, left);
     if (s != Status::ok) return false;
-    dispatch(m, steady_now_ns());
-    // The heartbeat and the alarm read are handled by dispatch, not as acks: check them here.
+    const bool valid = dispatch(m, steady_now_ns());
+    // The heartbeat and the reads are handled by dispatch, not as acks: their reply counts only when it
+    // decoded (a malformed alarm reply must not pass for "no alarm").
     if (m.address == request.address && m.command == request.command &&
         (request.command == cmd::heartbeat || request.command == cmd::read_alarm || request.command == cmd::read_position ||
          request.command == cmd::read_speed || request.command == cmd::read_current))
-      return true;
+      return valid;
   }
 }
 
 void MotorGroup::read_blocking(int c, std::uint8_t command, const char* what) {
   if (!request_ack(c, make_read(drives_[c].address, command), config_.response_timeout_s))
-    throw std::runtime_error(fmt::format("innfos: drive {} (cable {}) via {}: no reply to the {} read (0x{:02X}) "
+    throw std::runtime_error(fmt::format("innfos: drive {} (cable {}) via {}: no valid reply to the {} read (0x{:02X}) "
                                          "within {} s", drives_[c].address, c, transport_->describe(), what,
                                          command, config_.response_timeout_s));
 }
 
 void MotorGroup::enable_current_mode() {
+  try {
+    enable_each();
+  } catch (...) {
+    // The drives enabled before the one that failed must not stay powered.
+    disable_all();
+    throw;
+  }
+  for (Drive& d : drives_) d.fault_latched = false;
+  enabled_ = true;
+  const std::uint64_t now = steady_now_ns();
+  next_heartbeat_ns_ = next_alarm_ns_ = next_feedback_ns_ = now;
+}
+
+void MotorGroup::enable_each() {
   const double t = config_.response_timeout_s;
   for (int c = 0; c < 4; ++c) {
     Drive& d = drives_[c];
@@ -249,22 +266,34 @@ void MotorGroup::enable_current_mode() {
     read_blocking(c, cmd::read_current, "current");
     spdlog::info("innfos: drive {} (cable {}) enabled in current mode at {:.4f} rev", d.address, c, d.position_rev);
   }
-  enabled_ = true;
-  const std::uint64_t now = steady_now_ns();
-  next_heartbeat_ns_ = next_alarm_ns_ = next_feedback_ns_ = now;
 }
 
 void MotorGroup::disable_all() noexcept {
   const bool was_enabled = enabled_;
   enabled_ = false;  // first: command_torque stops sending at once
-  int failed = 0;
-  for (int c = 0; c < 4; ++c) {
-    Drive& d = drives_[c];
+  // Zero current and disable to every drive first, then the acknowledgements: a silent drive must
+  // not keep the others powered while its reply times out.
+  for (Drive& d : drives_) {
     Message zero;
     (void)make_current(d.address, 0.0, zero);
     send_counted(zero);
     d.commanded_A = 0.0;
-    if (!request_ack(c, make_enable(d.address, false), config_.response_timeout_s)) {
+    d.ack_seen = false;
+    send_counted(make_enable(d.address, false));
+  }
+  const auto acknowledged = [](const Drive& d) { return d.ack_seen && d.ack_command == cmd::enable && d.ack_success; };
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::nanoseconds(static_cast<std::int64_t>(config_.response_timeout_s * 1e9));
+  while (!std::all_of(drives_.begin(), drives_.end(), acknowledged)) {
+    const auto left = deadline - std::chrono::steady_clock::now();
+    Message m;
+    if (left <= std::chrono::nanoseconds::zero() || transport_->receive(m, left) != Status::ok) break;
+    dispatch(m, steady_now_ns());
+  }
+  int failed = 0;
+  for (int c = 0; c < 4; ++c) {
+    const Drive& d = drives_[c];
+    if (!acknowledged(d)) {
       ++counters_.failed_acks;
       ++failed;
       spdlog::error("innfos: drive {} (cable {}): disable (0x2A 00) not acknowledged within {} s", d.address, c,
@@ -295,6 +324,9 @@ void MotorGroup::poll(std::uint64_t now_ns) noexcept {
     const bool hb_lost = d.last_heartbeat_ns == 0 || now_ns - d.last_heartbeat_ns > heartbeat_timeout_ns_;
     if (hb_lost && !d.heartbeat_lost) {
       ++counters_.heartbeat_losses;
+      // The drive may have lost power or its mode meanwhile: it stays a fault until enable_current_mode()
+      // has checked it again (e-stop + reset), even when its heartbeat comes back.
+      if (enabled_) d.fault_latched = true;
       std::uint64_t suppressed = 0;
       if (log_limit_.should_log(now_ns, suppressed))
         spdlog::error("innfos: drive {} (cable {}): no heartbeat reply for {} s ({} more log lines suppressed)",
@@ -307,7 +339,10 @@ void MotorGroup::poll(std::uint64_t now_ns) noexcept {
   }
 
   if (now_ns >= next_feedback_ns_) {
-    next_feedback_ns_ = now_ns + feedback_period_ns_;
+    // From the planned time, not from now: at a feedback period of two cycles a late tick must not
+    // push the reads to every third cycle.
+    next_feedback_ns_ += feedback_period_ns_;
+    if (next_feedback_ns_ <= now_ns) next_feedback_ns_ = now_ns + feedback_period_ns_;
     for (const Drive& d : drives_) {
       send_counted(make_read(d.address, cmd::read_position));
       send_counted(make_read(d.address, cmd::read_speed));
@@ -355,7 +390,7 @@ std::uint32_t MotorGroup::fault_flags() const noexcept {
   for (int c = 0; c < 4; ++c) {
     const Drive& d = drives_[c];
     std::uint32_t bits = 0;
-    if (d.heartbeat_lost || d.alarm != 0) bits |= kDriveFault;
+    if (d.heartbeat_lost || d.fault_latched || d.alarm != 0) bits |= kDriveFault;
     if (d.stale) bits |= kEncoderStale;
     flags |= bits << (8 * c);
   }

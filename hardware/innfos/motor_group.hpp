@@ -76,7 +76,8 @@ class MotorGroup {
 
   /// Not RT. Heartbeat each drive, read its alarm (a set alarm throws: clear it deliberately with
   /// cdcr-motor-tool clear-alarms), enable, mode = current, current 0, first feedback read; verifies every
-  /// reply; throws std::runtime_error naming the drive (address) and what failed.
+  /// reply; throws std::runtime_error naming the drive (address) and what failed, after disabling every
+  /// drive again. Clears the latched faults of lost heartbeats (the drives were checked again).
   void enable_current_mode();
   /// Current 0 and disable every drive, waiting up to response_timeout_s for the acknowledgements (missing
   /// ones counted and logged). Idempotent.
@@ -92,7 +93,8 @@ class MotorGroup {
   void command_torque(const std::array<double, 4>& torque_Nm) noexcept;
 
   const std::array<DriveFeedback, 4>& feedback() const noexcept { return feedback_; }
-  /// Per cable c, bits << (8*c): 0x4 MOTOR_DRIVE_FAULT (alarm, or heartbeat missing for heartbeat_timeout_s),
+  /// Per cable c, bits << (8*c): 0x4 MOTOR_DRIVE_FAULT (alarm, or heartbeat missing for heartbeat_timeout_s;
+  /// a heartbeat lost while enabled latches it until enable_current_mode()),
   /// 0x10 MOTOR_ENCODER_STALE (no position reply within heartbeat_timeout_s).
   std::uint32_t fault_flags() const noexcept;
   std::uint32_t alarm_code(int cable) const noexcept;
@@ -112,6 +114,7 @@ class MotorGroup {
     double position_rev = 0.0, speed_rpm = 0.0, current_A = 0.0;
     std::uint64_t last_heartbeat_ns = 0, last_position_ns = 0;  // 0: never
     bool heartbeat_lost = true, stale = true;
+    bool fault_latched = false;   // heartbeat lost while enabled: a fault until enabled again
     std::uint32_t alarm = 0;
     double commanded_A = 0.0;
     // Acknowledgement of the last configuration request (command byte, success) seen by dispatch().
@@ -120,7 +123,9 @@ class MotorGroup {
   };
 
   int index_of(std::uint8_t address) const noexcept;
-  void dispatch(const Message& m, std::uint64_t now_ns) noexcept;
+  /// False for an undecodable reply (counted) or a heartbeat that did not say success.
+  bool dispatch(const Message& m, std::uint64_t now_ns) noexcept;
+  void enable_each();
   void update_feedback(int c) noexcept;
   void send_counted(const Message& m) noexcept;
   bool request_ack(int c, const Message& request, double timeout_s) noexcept;

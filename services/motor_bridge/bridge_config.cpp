@@ -1,5 +1,6 @@
 #include "services/motor_bridge/bridge_config.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -8,6 +9,25 @@
 #include "services/config.hpp"
 
 namespace cdcr::bridge {
+
+namespace {
+constexpr double kMaxCanBusLoad = 0.8;
+// Bits of a CAN 2.0A frame with n data bytes before stuffing, and the stuffing allowance.
+constexpr double frame_bits(int data_bytes) { return 47.0 + 8.0 * data_bytes; }
+constexpr double kStuffing = 1.2;
+}  // namespace
+
+double BridgeConfig::can_bus_load() const noexcept {
+  const innfos::MotorGroupConfig& h = hardware;
+  const double read_period_s = std::max(h.feedback_period_s, period_s);
+  // Command byte + IQ24 parameter = 5 bytes; requests are the command byte alone; the heartbeat reply
+  // carries 1 parameter byte, the alarm reply 2.
+  const double bits_per_s = 4.0 / period_s * frame_bits(5) +
+                            3.0 * 4.0 / read_period_s * (frame_bits(1) + frame_bits(5)) +
+                            4.0 / h.heartbeat_period_s * (frame_bits(1) + frame_bits(2)) +
+                            4.0 / h.alarm_poll_period_s * (frame_bits(1) + frame_bits(3));
+  return bits_per_s * kStuffing / 1e6;
+}
 
 BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "motor_bridge", origin);
@@ -44,6 +64,12 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
     throw std::invalid_argument(fmt::format(
         "{}: motor_bridge.pretension_N = {} needs {} N m, above torque_limit_Nm = {}", origin, p.pretension_N,
         pretension_torque_Nm, p.torque_limit_Nm));
+
+  if (c.backend == "hardware" && c.can_bus_load() > kMaxCanBusLoad)
+    throw std::invalid_argument(fmt::format(
+        "{}: motor_bridge.period_s = {} s with motor_bridge.hardware.feedback_period_s = {} s needs ~{:.2f} of the "
+        "1 Mbit/s CAN bus, above {}: raise feedback_period_s (reads) or period_s", origin, c.period_s,
+        c.hardware.feedback_period_s, c.can_bus_load(), kMaxCanBusLoad));
 
   const YAML::Node model_section = root && root.IsMap() ? root["model"] : YAML::Node();
   c.rest_length_m = model::NominalParams::from_yaml(model_section).rest_length_m;

@@ -23,9 +23,14 @@ struct BridgeConfig {
   innfos::MotorGroupConfig hardware;
   double rest_length_m = 0.30;     ///< model::NominalParams::rest_length_m: cable length at angle 0
 
+  /// Backend hardware: the estimated share of the 1 Mbit/s CAN bus (behind the ECB gateway too) the
+  /// bridge's traffic takes: current setpoints every period_s, three reads per drive every
+  /// max(feedback_period_s, period_s), heartbeats and alarm reads (docs/hardware_motors.md, "Bus budget").
+  double can_bus_load() const noexcept;
+
   /// From a configuration root (an empty map: every default). Throws std::invalid_argument naming
   /// "origin: motor_bridge.key", the value and the limit, also for combinations that cannot work
-  /// (a pretension whose torque exceeds the limit).
+  /// (a pretension whose torque exceeds the limit; backend hardware: a CAN bus load above 0.8).
   static BridgeConfig from_yaml(const YAML::Node& root, const std::string& origin);
 };
 

@@ -116,8 +116,8 @@ struct MotorBridgeService::Impl {
       motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
       drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
       drives->enable_current_mode();
-      spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s", drives->transport().describe(),
-                   cfg.period_s);
+      spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
+                   drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
     } else {
       motor_raw.emplace(participant, dds::topics::kMotorRaw);
       loop.attach(*motor_raw);
@@ -179,6 +179,8 @@ struct MotorBridgeService::Impl {
   std::uint64_t hw_reenable_failures_total = 0;
   std::uint64_t hw_last_reenable_ns = 0;
   std::uint32_t hw_last_faults = 0;
+  bool hw_estop_disabled = false;
+  std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
   PerIdRateLimit rejected_log;
@@ -200,6 +202,18 @@ void MotorBridgeService::Impl::take_decisions() noexcept {
 void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
   while (cable_cmd.take(cmd_sample) == dds::Result::kOk) {
     const CableCommand c = to_command(cmd_sample);
+    // A command can only answer a motor_state this bridge published (cycle <= the newest motor_raw).
+    // One for a later cycle is from before a restart (the drives count from 1 again; durable writers
+    // replay their last sample to a new reader) or forged: kept, it would displace every real command
+    // of its controller until the cycles caught up with it.
+    if (c.cycle > last_raw_cycle + 1) {
+      ++commands_ahead_total;
+      if (rejected_log.allow(c.controller_id, now_ns))
+        spdlog::warn("cable_cmd of controller {} for cycle {} ignored: the newest cycle is {} (a command from before "
+                     "a restart, or forged; {} so far)",
+                     c.controller_id, c.cycle, last_raw_cycle, commands_ahead_total);
+      continue;
+    }
     const Offer result = logic.offer(c);
     if (result == Offer::kRejected && rejected_log.allow(c.controller_id, now_ns)) {
       spdlog::warn("cable_cmd of controller {} cycle {} refused: tensions [{}, {}, {}, {}] N must be finite and "
@@ -360,12 +374,16 @@ void MotorBridgeService::Impl::hardware_tick(std::uint64_t now_ns) noexcept {
 
 void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept {
   if (out.mode == Mode::kEstop) {
-    if (drives->enabled()) {
+    // Once per e-stop, whatever enabled() says: a drive that did not acknowledge an earlier disable
+    // gets another one.
+    if (!hw_estop_disabled) {
       spdlog::warn("cycle {}: e-stop: disabling the drives", out.cycle);
       drives->disable_all();
+      hw_estop_disabled = true;
     }
     return;
   }
+  hw_estop_disabled = false;
   if (!drives->enabled()) {
     // The e-stop was reset: enable again (blocking for the drives' replies, at most once a second).
     if (hw_last_reenable_ns != 0 && now_ns - hw_last_reenable_ns < kSecondNs) return;
@@ -388,11 +406,11 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   const BridgeCounters& n = logic.counters();
   const CycleOutput& o = logic.last();
   spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
-               "clamps {} late-handovers {} stale {} give-ups {} motor_raw gaps {} out-of-order {}",
+               "clamps {} late-handovers {} stale {} ahead {} give-ups {} motor_raw gaps {} out-of-order {}",
                o.cycle, mode_name(o.mode), o.applied_controller_id, n.commands_applied_total,
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
-               n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total, give_ups_total,
-               raw_gaps_total, raw_out_of_order_total);
+               n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total,
+               commands_ahead_total, give_ups_total, raw_gaps_total, raw_out_of_order_total);
   if (hardware) {
     const innfos::MotorGroup::Counters& d = drives->counters();
     spdlog::info("drives {}: replies {} bad {} send errors {} position timeouts {} current clamps {} rejected "

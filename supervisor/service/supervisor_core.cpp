@@ -642,12 +642,13 @@ void SupervisorCore::check_drive_faults(const msg::MotorState& sample) noexcept 
   std::array<char, 2 * msg::NUM_CABLES> cables{};
   std::size_t n = 0;
   for (std::uint32_t c = 0; c < msg::NUM_CABLES; ++c)
-    if (((sample.fault_flags() >> (8 * c)) & msg::MOTOR_DRIVE_FAULT) != 0) {
+    if (((sample.fault_flags() >> (8 * c)) & (msg::MOTOR_DRIVE_FAULT | msg::MOTOR_ENCODER_STALE)) != 0) {
       if (n > 0) cables[n++] = ',';
       cables[n++] = static_cast<char>('0' + c);
     }
   if (n == 0) return;
-  enter_fault(fmt::format("drive fault (alarm or lost heartbeat) on cable {}", std::string_view(cables.data(), n)));
+  enter_fault(fmt::format("drive fault (alarm, lost heartbeat or stale encoder) on cable {}",
+                          std::string_view(cables.data(), n)));
 }
 
 void SupervisorCore::check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept {

@@ -14,9 +14,10 @@
 ///   after it had been applying (the active controller died and no standby took over). In FAULT the
 ///   reference keeps the last position with trajectory_id 0: controllers stop commanding and the
 ///   bridge's failsafe holds, then ramps to pretension. Only `reset` leaves FAULT (to IDLE).
-///   Also in any state: a drive reporting MOTOR_DRIVE_FAULT in motor_state (on the rig: an alarm or a
-///   lost heartbeat, services/motor_bridge hardware backend); while it persists, `reset` re-enters FAULT
-///   on the next cycle (one cable less cannot be controlled).
+///   Also in any state: a drive reporting MOTOR_DRIVE_FAULT or MOTOR_ENCODER_STALE in motor_state (on the
+///   rig: an alarm, a lost heartbeat, no position replies; services/motor_bridge hardware backend); while
+///   it persists, `reset` re-enters FAULT on the next cycle (one cable less cannot be controlled, frozen
+///   encoders would feed the estimator a wrong tip).
 /// - E-stop: active_controller carries ACTIVE_ESTOP, reference trajectory_id 0; only `reset` leaves.
 
 #include <array>

@@ -754,6 +754,20 @@ TEST(TwoHostUnits, InstallScriptDryRunNamesEveryStepAndRefusesBadValues) {
                                  "systemd-analyze verify"})
     EXPECT_NE(r.output.find(step), std::string::npos) << "no '" << step << "' in\n" << r.output;
   EXPECT_FALSE(fs::exists(prefix)) << "--dry-run changed something";
+  // --hardware: the drop-in with the hardware launch file and no automatic restart (rig only).
+  const auto hw = run_tool({"bash", script.string(), "--role", "rig", "--hardware", "--dry-run", "--build-dir",
+                            CDCR_BINARY_DIR, "--prefix", prefix.string(), "--sysconfdir", (prefix / "etc").string(),
+                            "--unitdir", (prefix / "units").string()});
+  ASSERT_TRUE(hw.status.success()) << hw.output;
+  EXPECT_NE(hw.output.find("cdcr-rig.service.d/hardware.conf"), std::string::npos) << hw.output;
+  const std::string dropin = file_text(fs::path(CDCR_SOURCE_DIR) / "deploy/systemd/cdcr-rig-hardware.conf");
+  EXPECT_NE(dropin.find("\nExecStart=\n"), std::string::npos) << "the unit's ExecStart must be reset first";
+  EXPECT_NE(dropin.find("/usr/local/share/cdcr/launch/rig_hardware.yaml"), std::string::npos) << dropin;
+  EXPECT_TRUE(fs::is_regular_file(fs::path(CDCR_SOURCE_DIR) / "deploy/launch/rig_hardware.yaml"));
+  EXPECT_NE(dropin.find("\nRestart=no\n"), std::string::npos) << dropin;
+  const auto hw_workstation = run_tool({"bash", script.string(), "--role", "workstation", "--hardware", "--dry-run"});
+  EXPECT_EQ(hw_workstation.status.code, 2) << hw_workstation.output;
+  EXPECT_NE(hw_workstation.output.find("--hardware is for --role rig"), std::string::npos) << hw_workstation.output;
   const auto bad_role = run_tool({"bash", script.string(), "--role", "robot", "--dry-run"});
   EXPECT_EQ(bad_role.status.code, 2) << bad_role.output;
   EXPECT_NE(bad_role.output.find("'robot'"), std::string::npos) << bad_role.output;

@@ -50,7 +50,7 @@ TEST(ImuDriverLogic, FillFromGoldenPacket1) {
   ASSERT_EQ(xbus::decode_mtdata2(xbus::test::golden_1(), s.data).status, xbus::DecodeStatus::kOk);
   ASSERT_TRUE(complete(s.data));
   msg::ImuRaw out;
-  fill_imu_raw(s, 1.25, out);
+  fill_imu_raw(s, 1.25, Mounting{}, out);
   EXPECT_EQ(out.t_s(), 1.25);
   EXPECT_EQ(out.counter(), 42581u);
   for (int i = 0; i < 3; ++i) {
@@ -63,6 +63,57 @@ TEST(ImuDriverLogic, FillFromGoldenPacket1) {
   xbus::MtData2Sample partial;
   partial.present = xbus::field::kAcceleration | xbus::field::kQuaternion;
   EXPECT_FALSE(complete(partial));
+}
+
+TEST(ImuDriverLogic, MountingRotatesIntoTheBodyAndWorldFrames) {
+  // By hand: the sensor turned +90 deg about z on the disk, the base turned +90 deg about the vertical
+  // from ENU. f_B = R_z(90) f_S = (-f_y, f_x, f_z); with the MTi level and facing east (q_ES = 1),
+  // q_WB = R_z(90) * 1 * R_z(90)^-1 = 1.
+  const double h = std::sqrt(0.5);
+  Mounting m;
+  m.q_BS = {h, 0.0, 0.0, h};   // R_z(+90): v_B = R v_S
+  m.q_WE = {h, 0.0, 0.0, h};   // R_z(+90): v_W = R v_Enu
+  xbus::MtiSample s;
+  s.data.acceleration_S_mps2 = {1.0, 2.0, 3.0};
+  s.data.rate_of_turn_S_radps = {0.1, -0.2, 0.3};
+  s.data.q_EnuS = {1.0, 0.0, 0.0, 0.0};
+  msg::ImuRaw out;
+  fill_imu_raw(s, 0.0, m, out);
+  EXPECT_NEAR(out.specific_force_B_mps2()[0], -2.0, 1e-12);
+  EXPECT_NEAR(out.specific_force_B_mps2()[1], 1.0, 1e-12);
+  EXPECT_NEAR(out.specific_force_B_mps2()[2], 3.0, 1e-12);
+  EXPECT_NEAR(out.rate_of_turn_B_radps()[0], 0.2, 1e-12);
+  EXPECT_NEAR(out.rate_of_turn_B_radps()[1], 0.1, 1e-12);
+  EXPECT_NEAR(std::abs(out.q_WB()[0]), 1.0, 1e-12);
+  // The invariant whatever the rotations: a vector seen in W is the same through either path,
+  // R_WB f_B = R_WE R_ES f_S (rotation matrices built from the quaternions by hand).
+  const auto R = [](const std::array<double, 4>& q) {
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    return std::array<std::array<double, 3>, 3>{{{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+                                                 {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+                                                 {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}}};
+  };
+  const auto apply = [](const std::array<std::array<double, 3>, 3>& r, const std::array<double, 3>& v) {
+    std::array<double, 3> o{};
+    for (int i = 0; i < 3; ++i) o[i] = r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2];
+    return o;
+  };
+  const auto unit = [](std::array<double, 4> q) {
+    const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (double& v : q) v /= n;
+    return q;
+  };
+  m.q_BS = unit({0.9, 0.1, -0.3, 0.2});
+  m.q_WE = unit({0.7, -0.2, 0.1, 0.6});
+  s.data.q_EnuS = unit({0.5, 0.5, -0.4, 0.3});
+  fill_imu_raw(s, 0.0, m, out);
+  std::array<double, 4> q_WB{};
+  for (int i = 0; i < 4; ++i) q_WB[i] = out.q_WB()[i];
+  std::array<double, 3> f_B{};
+  for (int i = 0; i < 3; ++i) f_B[i] = out.specific_force_B_mps2()[i];
+  const auto via_body = apply(R(q_WB), f_B);
+  const auto via_enu = apply(R(m.q_WE), apply(R(s.data.q_EnuS), s.data.acceleration_S_mps2));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(via_body[i], via_enu[i], 1e-12) << i;
 }
 
 TEST(ImuDriverLogic, SlotHandsOverTheNewestOnce) {
@@ -93,6 +144,8 @@ TEST(ImuDriverConfig, TheDocumentedFileHoldsTheDefaults) {
   EXPECT_EQ(file.configure_retries, code.configure_retries);
   EXPECT_EQ(file.max_payload_bytes, code.max_payload_bytes);
   EXPECT_EQ(file.stats_period_s, code.stats_period_s);
+  EXPECT_EQ(file.mounting.q_WE, code.mounting.q_WE);
+  EXPECT_EQ(file.mounting.q_BS, code.mounting.q_BS);
   const ImuDriverConfig defaults = ImuDriverConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
   EXPECT_EQ(defaults.baud_rate, code.baud_rate);
 }
@@ -108,6 +161,14 @@ TEST(ImuDriverConfig, ErrorsNameTheKeyAndTheLimit) {
   EXPECT_NE(slow.find("cannot carry output_rate_hz = 200"), std::string::npos) << slow;
   EXPECT_EQ(error_of("imu_driver: {baud_rate: 115200, output_rate_hz: 100}"), "");
   EXPECT_NE(error_of("imu_driver: {read_timeout_s: 0.01, output_rate_hz: 100}").find("two sample periods"),
+            std::string::npos);
+  EXPECT_NE(error_of("imu_driver: {mounting: {q_BS: [1, 0, 0, 0.5]}}").find("imu_driver.mounting.q_BS = [1, 0, 0, 0.5] has norm"),
+            std::string::npos)
+      << error_of("imu_driver: {mounting: {q_BS: [1, 0, 0, 0.5]}}");
+  EXPECT_NE(error_of("imu_driver: {mounting: {q_WE: [1, 0, 0]}}").find("imu_driver.mounting.q_WE must be four numbers"),
+            std::string::npos);
+  EXPECT_NE(error_of("imu_driver: {mounting: {q_SB: [1, 0, 0, 0]}}").find("q_SB"), std::string::npos);
+  EXPECT_NE(error_of("imu_driver: {baud_rate: 115200, output_rate_hz: 200}").find("imu_driver.baud_rate = 115200"),
             std::string::npos);
 }
 

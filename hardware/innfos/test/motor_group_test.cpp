@@ -132,7 +132,9 @@ TEST_F(MotorGroupTest, FeedbackAppliesZeroGearAndDirection) {
   }
 }
 
-TEST_F(MotorGroupTest, DroppedGatewayIsADriveFaultAndRecovers) {
+constexpr std::uint32_t kAllDriveFaults = MotorGroup::kDriveFault * 0x01010101u;
+
+TEST_F(MotorGroupTest, DroppedGatewayIsADriveFaultUntilTheDrivesAreEnabledAgain) {
   auto g = make_group();
   g->enable_current_mode();
   ASSERT_GE(poll_until(*g, [&] { return g->fault_flags() == 0; }, 1.0), 0.0);
@@ -147,7 +149,14 @@ TEST_F(MotorGroupTest, DroppedGatewayIsADriveFaultAndRecovers) {
   EXPECT_GE(t, config_.heartbeat_timeout_s - config_.heartbeat_period_s);
   EXPECT_GE(g->counters().heartbeat_losses, 4u);
   emulator_->set_dropped(false);
-  EXPECT_GE(poll_until(*g, [&] { return g->fault_flags() == 0; }, 2.0), 0.0) << "no recovery";
+  // The heartbeats and the positions come back, the drive fault stays latched: the drives may have lost
+  // power or their mode meanwhile. Only enabling them again (which checks each) clears it.
+  ASSERT_GE(poll_until(*g, [&] { return (g->fault_flags() & all_faults & ~kAllDriveFaults) == 0; }, 2.0), 0.0)
+      << "positions did not come back";
+  EXPECT_EQ(g->fault_flags(), kAllDriveFaults);
+  g->disable_all();
+  g->enable_current_mode();
+  EXPECT_GE(poll_until(*g, [&] { return g->fault_flags() == 0; }, 2.0), 0.0) << "no recovery after enabling again";
 }
 
 TEST_F(MotorGroupTest, AlarmIsAFaultWithItsCode) {
@@ -189,7 +198,8 @@ TEST_F(MotorGroupTest, EnableRefusesADriveInAlarm) {
     EXPECT_NE(std::string(e.what()).find("0x0008"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(g->enabled());
-  EXPECT_FALSE(emulator_->drive(kAddresses[2]).enabled);
+  // The drives before the one in alarm were enabled on the way: they are disabled again.
+  for (const int a : kAddresses) EXPECT_FALSE(emulator_->drive(a).enabled) << a;
 }
 
 TEST_F(MotorGroupTest, EnableNamesADriveThatDoesNotAnswer) {

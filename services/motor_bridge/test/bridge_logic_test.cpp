@@ -397,7 +397,11 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   EXPECT_NE(message("motor_bridge: {motor_efficiency: 0}").find("motor_bridge.motor_efficiency"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {failsafe: {hold_s: -1}}").find("motor_bridge.failsafe.hold_s"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {failsafe: {hodl_s: 1}}").find("hodl_s"), std::string::npos);
-  EXPECT_NE(message("motor_bridge: {backend: hardware}").find("backend"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {backend: can}").find("motor_bridge.backend"), std::string::npos);
+  // Backend hardware at the 1 ms default with reads every cycle: over the CAN bus budget.
+  EXPECT_NE(message("motor_bridge: {backend: hardware}").find("CAN bus"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {hardware: {addresses: [1, 2, 2, 4]}}").find("motor_bridge.hardware.addresses"),
+            std::string::npos);
   EXPECT_NE(message("motor_bridge: {pretension_N: 500}").find("pretension_N"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {spool_radius: 1}").find("spool_radius"), std::string::npos);
   // deploy/config/motor_bridge.yaml mirrors the code defaults one to one.

@@ -4,6 +4,7 @@
 // disables and its reset enables again, shutdown disables. Domain 13 (the bridge's range is 10-19).
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <thread>
 
@@ -32,6 +33,7 @@ YAML::Node hardware_root(int port, double pretension_N) {
   YAML::Node mb = root["motor_bridge"];
   mb["backend"] = "hardware";
   mb["pretension_N"] = pretension_N;
+  mb["period_s"] = 0.0025;   // the rig's (a CAN bus budget the configuration accepts)
   YAML::Node hw(YAML::NodeType::Map);
   hw["transport"] = "udp";
   hw["gateway_host"] = "127.0.0.1";
@@ -41,9 +43,10 @@ YAML::Node hardware_root(int port, double pretension_N) {
     hw["direction"].push_back(kDirection[c]);
     hw["zero_position_rev"].push_back(0.25 * c);
   }
-  hw["heartbeat_period_s"] = 0.02;
+  hw["feedback_period_s"] = 0.005;
+  hw["heartbeat_period_s"] = 0.05;
   hw["heartbeat_timeout_s"] = 0.2;
-  hw["alarm_poll_period_s"] = 0.02;
+  hw["alarm_poll_period_s"] = 0.05;
   hw["response_timeout_s"] = 0.5;   // generous: a loaded 2-core machine
   hw["handshake_timeout_s"] = 1.0;
   mb["hardware"] = hw;
@@ -206,9 +209,39 @@ TEST(MotorBridgeHardware, DrivesTheEmulatedMotorsAndReportsTheirState) {
       5s))
       << "fault flags 0x" << std::hex << peers.last_state.fault_flags();
   emulator.set_dropped(false);
+  // The gateway answers again: the positions come back, the drive fault stays (latched) until an
+  // e-stop and its reset have enabled, and so checked, every drive again.
+  EXPECT_TRUE(peers.state_until(
+      [](const msg::MotorState& s) { return (s.fault_flags() & (msg::MOTOR_ENCODER_STALE * 0x01010101u)) == 0; }, 5s))
+      << "fault flags 0x" << std::hex << peers.last_state.fault_flags();
+  EXPECT_EQ(peers.last_state.fault_flags() & (msg::MOTOR_DRIVE_FAULT * 0x01010101u), msg::MOTOR_DRIVE_FAULT * 0x01010101u);
+  peers.decide(true);
+  ASSERT_TRUE(wait_until([&] { return !emulator.drive(kAddresses[0]).enabled; }, 5s));
+  peers.decide(false);
   EXPECT_TRUE(peers.state_until(
       [](const msg::MotorState& s) { return (s.fault_flags() & (msg::MOTOR_DRIVE_FAULT * 0x01010101u)) == 0; }, 5s))
       << "fault flags 0x" << std::hex << peers.last_state.fault_flags();
+
+  // A command for a cycle the drives have not reached (the previous run's, replayed to a restarted
+  // bridge, or forged) is ignored: it must not displace the active controller's real commands.
+  {
+    msg::CableCmd stale;
+    stale.controller_id(kA);
+    stale.header().cycle(peers.last_state.header().cycle() + 100000);
+    stale.role(msg::ROLE_ACTIVE);
+    stale.update_status(msg::UPDATE_OK);
+    stale.tension_N({1.0, 1.0, 1.0, 1.0});
+    ASSERT_EQ(peers.cable_cmd.write_stamped(stale), dds::Result::kOk);
+  }
+  const std::array<double, 4> later_N{12.0, 14.0, 16.0, 18.0};
+  bool applied = false;
+  for (int attempt = 0; attempt < 20 && !applied; ++attempt) {
+    peers.command_for(later_N, 100ms);
+    const double torque0_Nm = later_N[0] * config.logic.spool_radius_m / config.logic.motor_efficiency;
+    applied = std::abs(emulator.drive(kAddresses[0]).current_fraction -
+                       torque0_Nm / hw.torque_constant_Nm_per_A / hw.current_full_scale_A) < 1e-6;
+  }
+  EXPECT_TRUE(applied) << "the real commands after a future-cycle one were not applied";
 
   // Shutdown disables every drive.
   EXPECT_EQ(bridge->stop(), dds::exit_code::kOk);
@@ -240,6 +273,17 @@ TEST(MotorBridgeHardware, ConfigurationErrorsNameTheKeyAndTheHardwareNeedsTheWal
               std::string::npos)
         << e.what();
   }
+  // Reads every 1 ms cycle: far beyond the 1 Mbit/s bus (the estimate names both periods).
+  YAML::Node busy = hardware_root(emulator.port(), 2.0);
+  busy["motor_bridge"]["period_s"] = 0.001;
+  busy["motor_bridge"]["hardware"]["feedback_period_s"] = 0.0;
+  try {
+    (void)BridgeConfig::from_yaml(busy, "rig.yaml");
+    ADD_FAILURE() << "reads every millisecond were accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("motor_bridge.hardware.feedback_period_s"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("CAN bus"), std::string::npos) << e.what();
+  }
   YAML::Node unknown = hardware_root(emulator.port(), 2.0);
   unknown["motor_bridge"]["backend"] = "can";
   EXPECT_THROW((void)BridgeConfig::from_yaml(unknown, "rig.yaml"), std::invalid_argument);
@@ -260,6 +304,8 @@ TEST(MotorBridgeHardware, RigPresetSelectsTheDrivesAndItsLimitsAgree) {
   // A missing heartbeat is noticed within a few cycles' worth of heartbeats, not after seconds.
   EXPECT_LT(c.hardware.heartbeat_timeout_s, c.logic.failsafe_hold_s);
   EXPECT_GE(c.hardware.feedback_period_s, c.period_s);
+  EXPECT_LT(c.can_bus_load(), 0.7);
+  std::printf("rig_hardware.yaml: CAN bus load ~%.2f of 1 Mbit/s\n", c.can_bus_load());
 }
 
 }  // namespace

@@ -585,7 +585,7 @@ TEST(SupervisorCore, DriveFaultInAnyStateIsAFaultThatResetCannotClearWhileItLast
   EXPECT_EQ(h.ref.trajectory_id(), 0u);
   msg::SystemStatus st;
   h.core.fill_status(st);
-  EXPECT_NE(std::string(dds::field_view(st.last_event())).find("drive fault (alarm or lost heartbeat) on cable 2"),
+  EXPECT_NE(std::string(dds::field_view(st.last_event())).find("drive fault (alarm, lost heartbeat or stale encoder) on cable 2"),
             std::string::npos)
       << dds::field_view(st.last_event());
   // Reset while the drive still reports it: FAULT again on the next cycle.
@@ -598,7 +598,7 @@ TEST(SupervisorCore, DriveFaultInAnyStateIsAFaultThatResetCannotClearWhileItLast
   ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
   h.step();
   EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
-  h.ms.fault_flags(msg::MOTOR_DRIVE_FAULT | (msg::MOTOR_DRIVE_FAULT << 24));
+  h.ms.fault_flags(msg::MOTOR_DRIVE_FAULT | (msg::MOTOR_ENCODER_STALE << 24));
   h.step();
   EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
   h.core.fill_status(st);
