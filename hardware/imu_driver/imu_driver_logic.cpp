@@ -1,5 +1,7 @@
 #include "hardware/imu_driver/imu_driver_logic.hpp"
 
+#include <algorithm>
+
 #include <Eigen/Geometry>
 
 namespace cdcr::imu_driver {
@@ -23,6 +25,30 @@ Eigen::Quaterniond quat(const std::array<double, 4>& q) noexcept { return {q[0],
 template <class A>
 Eigen::Vector3d vec(const A& a) noexcept { return {a[0], a[1], a[2]}; }
 }  // namespace
+
+std::uint64_t DeviceClock::host_ns(std::uint32_t ticks, std::uint64_t receive_ns) noexcept {
+  constexpr std::int64_t kTickNs = 100'000;   // 10 kHz
+  if (!started_) {
+    started_ = true;
+    device_ns_ = 0;
+    const auto delay = static_cast<std::int64_t>(receive_ns);
+    previous_min_ns_ = current_min_ns_ = delay;
+    window_start_ns_ = receive_ns;
+  } else {
+    // Unsigned difference: wraps (every 4.97 days of ticks) come out right.
+    device_ns_ += static_cast<std::int64_t>(static_cast<std::uint32_t>(ticks - last_ticks_)) * kTickNs;
+  }
+  last_ticks_ = ticks;
+  const std::int64_t delay_ns = static_cast<std::int64_t>(receive_ns) - device_ns_;
+  if (receive_ns - window_start_ns_ >= window_ns_) {
+    previous_min_ns_ = current_min_ns_;
+    current_min_ns_ = delay_ns;
+    window_start_ns_ = receive_ns;
+  }
+  current_min_ns_ = std::min(current_min_ns_, delay_ns);
+  const std::int64_t offset_ns = std::min(previous_min_ns_, current_min_ns_);
+  return static_cast<std::uint64_t>(device_ns_ + offset_ns);
+}
 
 void fill_imu_raw(const xbus::MtiSample& sample, double t_s, const Mounting& mounting, msg::ImuRaw& out) noexcept {
   const xbus::MtData2Sample& d = sample.data;

@@ -44,6 +44,30 @@ struct Mounting {
 /// w_B = R_BS w_S, q_WB = q_WE q_ES q_BS^-1.
 void fill_imu_raw(const xbus::MtiSample& sample, double t_s, const Mounting& mounting, msg::ImuRaw& out) noexcept;
 
+/// Maps the MTi's SampleTimeFine (u32, 10 kHz ticks) onto the host's monotonic clock. A USB-serial
+/// adapter hands samples over in bursts (an FTDI's latency timer: up to 16 ms), so a sample's receive
+/// time can be late by a burst; its device time is not. The host time of a sample is its unwrapped
+/// device time plus the smallest receive delay seen over the current and the previous window (the
+/// earliest arrivals are the closest to the transmit time; two windows follow the clocks' drift).
+/// Never later than the receive time. Real-time safe.
+class DeviceClock {
+ public:
+  explicit DeviceClock(std::uint64_t window_ns = 2'000'000'000) noexcept : window_ns_(window_ns) {}
+  /// Host time of a sample of device time `ticks` received at `receive_ns`.
+  std::uint64_t host_ns(std::uint32_t ticks, std::uint64_t receive_ns) noexcept;
+  /// A new connection: the device's time starts again.
+  void reset() noexcept { started_ = false; }
+
+ private:
+  std::uint64_t window_ns_;
+  bool started_ = false;
+  std::uint32_t last_ticks_ = 0;
+  std::int64_t device_ns_ = 0;          // unwrapped, from the first sample of the connection
+  std::int64_t previous_min_ns_ = 0;    // smallest receive - device delay of the previous window
+  std::int64_t current_min_ns_ = 0;     // ... of the current one
+  std::uint64_t window_start_ns_ = 0;
+};
+
 /// The newest sample, written by the serial thread, read by the DDS loop. Mutex-protected (the
 /// critical sections are a copy of ~300 bytes); no allocation.
 class SampleSlot {

@@ -55,6 +55,7 @@ struct ImuDriverService::Impl {
   void disconnect(const char* why) noexcept;
 
   ImuDriverConfig config;
+  DeviceClock device_clock;   // serial thread only
   dds::Participant participant;
   dds::Reader<msg::MotorRaw> motor_reader;
   dds::Writer<msg::ImuRaw> imu_writer;
@@ -98,6 +99,7 @@ void ImuDriverService::Impl::serial_thread() noexcept {
       try {
         device.open();
         device.configure(outputs);
+        device_clock.reset();
         spdlog::info("MTi {} at {} baud: configured (device id {:08X}), measuring at {} Hz", config.device,
                      config.baud_rate, device.device_id().value_or(0), config.output_rate_hz);
         std::lock_guard lock(stats_mutex);
@@ -120,6 +122,8 @@ void ImuDriverService::Impl::serial_thread() noexcept {
     const xbus::ReadStatus r = device.read_sample(read_timeout, sample);
     switch (r) {
       case xbus::ReadStatus::kOk: {
+        if (sample.data.has(xbus::field::kSampleTimeFine))
+          sample.receive_ns = device_clock.host_ns(sample.data.sample_time_fine, sample.receive_ns);
         const bool ok = complete(sample.data);
         const bool superseded = ok && slot.put(sample);
         std::lock_guard lock(stats_mutex);

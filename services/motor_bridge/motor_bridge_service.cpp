@@ -85,6 +85,9 @@ CableCommand to_command(const msg::CableCmd& s) noexcept {
 
 }  // namespace
 
+/// How far a cable_cmd's cycle may be ahead of the newest motor_raw (0.1 s at 1 kHz).
+constexpr std::uint64_t kMaxCommandLeadCycles = 100;
+
 /// Lockstep: a cycle's command is the command of that cycle, never an older one (determinism).
 BridgeParams params_for(BridgeParams params, dds::ClockMode clock) {
   if (clock == dds::ClockMode::kLockstep) params.command_max_age_cycles = 0;
@@ -202,11 +205,12 @@ void MotorBridgeService::Impl::take_decisions() noexcept {
 void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
   while (cable_cmd.take(cmd_sample) == dds::Result::kOk) {
     const CableCommand c = to_command(cmd_sample);
-    // A command can only answer a motor_state this bridge published (cycle <= the newest motor_raw).
-    // One for a later cycle is from before a restart (the drives count from 1 again; durable writers
-    // replay their last sample to a new reader) or forged: kept, it would displace every real command
-    // of its controller until the cycles caught up with it.
-    if (c.cycle > last_raw_cycle + 1) {
+    // A command answers a cycle this bridge has seen, or one a little ahead (wall clock: a controller
+    // gives up on a late motor_state and computes the newer cycle of its other inputs). One far ahead
+    // is from before a restart (the drives count from 1 again; durable writers replay their last
+    // sample to a new reader) or forged: kept, it would displace every real command of its
+    // controller until the cycles caught up with it.
+    if (c.cycle > last_raw_cycle + kMaxCommandLeadCycles) {
       ++commands_ahead_total;
       if (rejected_log.allow(c.controller_id, now_ns))
         spdlog::warn("cable_cmd of controller {} for cycle {} ignored: the newest cycle is {} (a command from before "

@@ -1,4 +1,8 @@
 // The IMU driver without DDS: the t_s rule, the status mapping, the sample slot, the configuration.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include <stdexcept>
@@ -114,6 +118,36 @@ TEST(ImuDriverLogic, MountingRotatesIntoTheBodyAndWorldFrames) {
   const auto via_body = apply(R(q_WB), f_B);
   const auto via_enu = apply(R(m.q_WE), apply(R(s.data.q_EnuS), s.data.acceleration_S_mps2));
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(via_body[i], via_enu[i], 1e-12) << i;
+}
+
+TEST(ImuDriverLogic, DeviceClockTakesTheBurstsOfAUsbAdapterOut) {
+  // 400 Hz samples sent at T_i = T0 + i * 2.5 ms, 1 ms on the wire, handed over by an adapter in
+  // bursts every 16 ms (an FTDI latency timer); the device clock is 30 ppm fast.
+  DeviceClock clock(2'000'000'000);
+  const std::uint64_t t0_ns = 5'000'000'000;
+  double worst_raw_ms = 0.0, worst_mapped_ms = 0.0;
+  const std::uint32_t first_ticks = 0xFFFFFF00u;   // wraps after ~26 ms: the unwrap is exercised
+  for (int i = 0; i < 4000; ++i) {
+    const std::uint64_t sent_ns = t0_ns + static_cast<std::uint64_t>(i) * 2'500'000;
+    // The device's own clock, 30 ppm fast, in 10 kHz ticks.
+    const auto ticks = static_cast<std::uint32_t>(
+        first_ticks + static_cast<std::uint64_t>(std::llround(static_cast<double>(sent_ns - t0_ns) * (1 + 30e-6) / 1e5)));
+    const std::uint64_t arrived_ns = sent_ns + 1'000'000;
+    const std::uint64_t receive_ns = (arrived_ns / 16'000'000 + 1) * 16'000'000;
+    const std::uint64_t host_ns = clock.host_ns(ticks, receive_ns);
+    EXPECT_LE(host_ns, receive_ns);
+    if (i < 400) continue;   // the first second: the minimum delay is being found
+    // The drift moves the mapped time by 30 ppm of up to two windows (0.12 ms) at most.
+    const double truth_ms = static_cast<double>(arrived_ns) * 1e-6;
+    worst_raw_ms = std::max(worst_raw_ms, static_cast<double>(receive_ns) * 1e-6 - truth_ms);
+    worst_mapped_ms = std::max(worst_mapped_ms, std::abs(static_cast<double>(host_ns) * 1e-6 - truth_ms));
+  }
+  EXPECT_GT(worst_raw_ms, 10.0);    // what the bursts do to the receive times
+  EXPECT_LT(worst_mapped_ms, 1.0);  // what is left after the mapping
+  std::printf("receive time late by up to %.2f ms, mapped time off by up to %.3f ms\n", worst_raw_ms, worst_mapped_ms);
+  // A new connection starts the device time again.
+  clock.reset();
+  EXPECT_EQ(clock.host_ns(7, 9'000'000'000), 9'000'000'000u);
 }
 
 TEST(ImuDriverLogic, SlotHandsOverTheNewestOnce) {
