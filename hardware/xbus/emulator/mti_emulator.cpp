@@ -325,13 +325,18 @@ void MtiEmulator::tick() {
     if (options_.accel_noise_mps2 > 0) an[i] = accel(rng_);
     if (options_.gyro_noise_radps > 0) gn[i] = gyro(rng_);
   }
+  // SampleTimeFine (10 kHz ticks) from the emulator's clock at sending, as a device's crystal would
+  // count it: a send that comes late (a loaded host) is late in device time too, not squeezed into
+  // the nominal period (the driver maps device time onto host time).
+  const auto elapsed = std::chrono::steady_clock::now() - clock_origin_;
+  sample_time_fine_ = static_cast<std::uint32_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(elapsed).count() / 100);
   const auto payload = still_payload(outputs_, stats_.next_counter, sample_time_fine_, stats_.rate_hz,
                                      options_.gravity_mps2, an, gn, packet_index_);
   write_bytes(encode_frame(mid::kMtData2, payload));
   ++stats_.packets_streamed;
   ++packet_index_;
   stats_.next_counter = static_cast<std::uint16_t>(stats_.next_counter + 1);
-  sample_time_fine_ += 10000u / stats_.rate_hz;   // SampleTimeFine counts 10 kHz ticks
 }
 
 void MtiEmulator::run() noexcept {

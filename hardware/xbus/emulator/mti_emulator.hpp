@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <mutex>
@@ -115,6 +116,7 @@ class MtiEmulator {
   std::vector<OutputSetting> outputs_;
   EmulatorStats stats_;
   std::uint32_t sample_time_fine_ = 0;
+  std::chrono::steady_clock::time_point clock_origin_ = std::chrono::steady_clock::now();   ///< device time 0
   std::uint64_t packet_index_ = 0;
   std::mt19937 rng_;
 };
