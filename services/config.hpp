@@ -4,8 +4,11 @@
 /// system (deploy/config/system.yaml): each service reads its own sections and ignores the others;
 /// within its own section an unknown key is an error (a typo must not silently keep a default).
 
+#include <array>
+#include <cstddef>
 #include <filesystem>
 #include <initializer_list>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 
@@ -41,6 +44,24 @@ class ConfigSection {
   /// A string that must be one of `choices`.
   std::string choice(std::string_view key, const std::string& fallback,
                      std::initializer_list<std::string_view> choices) const;
+  /// Exactly N values of type T under `key` (`fallback` when absent). Throws "file: section.key must
+  /// be <what>" for another shape and "file: section.key[i] = 'v' is not a number" for a bad entry.
+  template <class T, std::size_t N>
+  std::array<T, N> list(std::string_view key, const std::array<T, N>& fallback, std::string_view what) const {
+    if (!has(key)) return fallback;
+    const YAML::Node n = node(key);
+    if (!n.IsSequence() || n.size() != N) throw std::invalid_argument(where(key) + " must be " + std::string(what));
+    std::array<T, N> out{};
+    for (std::size_t i = 0; i < N; ++i) {
+      try {
+        out[i] = n[i].as<T>();
+      } catch (const YAML::Exception&) {
+        throw std::invalid_argument(where(key) + "[" + std::to_string(i) + "] = '" + YAML::Dump(n[i]) +
+                                    "' is not a number");
+      }
+    }
+    return out;
+  }
   /// The raw node of `key` (undefined when absent), for nested structures.
   YAML::Node node(std::string_view key) const;
   bool has(std::string_view key) const;

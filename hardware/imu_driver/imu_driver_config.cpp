@@ -43,14 +43,7 @@ namespace {
 std::array<double, 4> unit_quaternion(const dds::ConfigSection& s, std::string_view key,
                                       const std::array<double, 4>& fallback) {
   if (!s.has(key)) return fallback;
-  const YAML::Node n = s.node(key);
-  std::array<double, 4> q{};
-  try {
-    if (!n.IsSequence() || n.size() != 4) throw YAML::Exception(YAML::Mark::null_mark(), "");
-    for (std::size_t i = 0; i < 4; ++i) q[i] = n[i].as<double>();
-  } catch (const YAML::Exception&) {
-    throw std::invalid_argument(s.where(key) + " must be four numbers [w, x, y, z]");
-  }
+  std::array<double, 4> q = s.list<double, 4>(key, fallback, "four numbers [w, x, y, z]");
   const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3)
     throw std::invalid_argument(fmt::format("{} = [{}, {}, {}, {}] has norm {}, not 1 (within 1e-3)", s.where(key), q[0],

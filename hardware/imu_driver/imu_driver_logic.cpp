@@ -1,6 +1,7 @@
 #include "hardware/imu_driver/imu_driver_logic.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #include <Eigen/Geometry>
 
@@ -31,8 +32,7 @@ std::uint64_t DeviceClock::host_ns(std::uint32_t ticks, std::uint64_t receive_ns
   if (!started_) {
     started_ = true;
     device_ns_ = 0;
-    const auto delay = static_cast<std::int64_t>(receive_ns);
-    previous_min_ns_ = current_min_ns_ = delay;
+    previous_min_ns_ = current_min_ns_ = std::numeric_limits<std::int64_t>::max();
     window_start_ns_ = receive_ns;
   } else {
     // Unsigned difference: wraps (every 4.97 days of ticks) come out right.

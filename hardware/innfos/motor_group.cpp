@@ -10,34 +10,21 @@
 #include <spdlog/spdlog.h>
 
 #include "services/config.hpp"
+#include "services/endpoint.hpp"
 
 namespace cdcr::innfos {
 
 namespace {
-std::uint64_t steady_now_ns() noexcept {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-          .count());
-}
+using dds::monotonic_ns;
 std::uint64_t to_ns(double s) noexcept { return static_cast<std::uint64_t>(std::llround(s * 1e9)); }
 
 // A list of exactly 4 numbers under `key`, each checked by `check` (which throws naming the entry).
 template <class T, class Check>
 std::array<T, 4> four(const dds::ConfigSection& s, std::string_view key, const std::array<T, 4>& fallback,
                       Check check) {
-  if (!s.has(key)) return fallback;
-  const YAML::Node n = s.node(key);
-  if (!n.IsSequence() || n.size() != 4)
-    throw std::invalid_argument(fmt::format("{} must be a list of 4 values (cables 0..3)", s.where(key)));
-  std::array<T, 4> out{};
-  for (std::size_t i = 0; i < 4; ++i) {
-    try {
-      out[i] = n[i].as<T>();
-    } catch (const YAML::Exception&) {
-      throw std::invalid_argument(fmt::format("{}[{}] = '{}' is not a number", s.where(key), i, YAML::Dump(n[i])));
-    }
-    check(out[i], fmt::format("{}[{}]", s.where(key), i));
-  }
+  const std::array<T, 4> out = s.list<T, 4>(key, fallback, "a list of 4 values (cables 0..3)");
+  if (s.has(key))
+    for (std::size_t i = 0; i < 4; ++i) check(out[i], fmt::format("{}[{}]", s.where(key), i));
   return out;
 }
 }  // namespace
@@ -209,7 +196,7 @@ bool MotorGroup::request_ack(int c, const Message& request, double timeout_s) no
     Message m;
     const Status s = transport_->receive(m, left);
     if (s != Status::ok) return false;
-    const bool valid = dispatch(m, steady_now_ns());
+    const bool valid = dispatch(m, monotonic_ns());
     // The heartbeat and the reads are handled by dispatch, not as acks: their reply counts only when it
     // decoded (a malformed alarm reply must not pass for "no alarm").
     if (m.address == request.address && m.command == request.command &&
@@ -236,7 +223,7 @@ void MotorGroup::enable_current_mode() {
   }
   for (Drive& d : drives_) d.fault_latched = false;
   enabled_ = true;
-  const std::uint64_t now = steady_now_ns();
+  const std::uint64_t now = monotonic_ns();
   next_heartbeat_ns_ = next_alarm_ns_ = next_feedback_ns_ = now;
 }
 
@@ -288,7 +275,7 @@ void MotorGroup::disable_all() noexcept {
     const auto left = deadline - std::chrono::steady_clock::now();
     Message m;
     if (left <= std::chrono::nanoseconds::zero() || transport_->receive(m, left) != Status::ok) break;
-    dispatch(m, steady_now_ns());
+    dispatch(m, monotonic_ns());
   }
   int failed = 0;
   for (int c = 0; c < 4; ++c) {

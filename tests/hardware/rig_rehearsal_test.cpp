@@ -11,10 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <regex>
-#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -22,6 +20,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "services/node.hpp"
+#include "tests/support/harness.hpp"
 #include "tools/launch/process_group.hpp"
 
 namespace cdcr {
@@ -29,17 +28,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
+using test_harness::file_text;
 
 constexpr std::uint32_t kDomain = 92;
 
-std::string text_of(const fs::path& file) {
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
+  for (const char* exe : {test_harness::kLaunchExe, test_harness::kBridgeExe, test_harness::kEstimatorExe})
+    if (exe == nullptr) GTEST_SKIP() << "a service executable is not built";
   const fs::path source(CDCR_SOURCE_DIR);
   const YAML::Node cfg = YAML::LoadFile((source / "deploy/config/rig_hardware_emulated.yaml").string());
   const double period_s = cfg["motor_bridge"]["period_s"].as<double>();
@@ -58,7 +53,7 @@ TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
   launch::ProcessGroup group(5000ms);
   const auto id = group.start(launch::ProcessSpec{
       "launch",
-      {CDCR_LAUNCH_EXE, (source / "deploy/launch/rig_hardware_emulated.yaml").string(), "--domain",
+      {test_harness::kLaunchExe, (source / "deploy/launch/rig_hardware_emulated.yaml").string(), "--domain",
        std::to_string(kDomain)},
       {},
       launcher_log});
@@ -88,7 +83,7 @@ TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
     std::this_thread::sleep_for(2ms);
   }
   ASSERT_FALSE(tips.empty()) << "no tip_state within 30 s; launcher log " << launcher_log << ":\n"
-                             << text_of(launcher_log);
+                             << file_text(launcher_log);
   raws.clear();
   imus.clear();
   tips.clear();
@@ -98,10 +93,10 @@ TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
     std::this_thread::sleep_for(2ms);
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  ASSERT_TRUE(group.running(id)) << text_of(launcher_log);
+  ASSERT_TRUE(group.running(id)) << file_text(launcher_log);
   ASSERT_TRUE(group.signal(id, SIGINT));
   const launch::ExitStatus exit = group.wait(id, 20s);
-  EXPECT_TRUE(exit.success()) << exit.describe() << "\n" << text_of(launcher_log);
+  EXPECT_TRUE(exit.success()) << exit.describe() << "\n" << file_text(launcher_log);
 
   // The bridge's clock: cycles at period_s (an overrun restarts the clock and loses cycles: at most
   // 40 % of them on a loaded shared machine, never more than the wall time holds), t_s = k * period.
@@ -153,9 +148,9 @@ TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
 
   // The bridge disabled the drives on the way out (its log, in the launcher's log directory).
   std::smatch m;
-  const std::string launch_text = text_of(launcher_log);
+  const std::string launch_text = file_text(launcher_log);
   ASSERT_TRUE(std::regex_search(launch_text, m, std::regex("logs in (\\S+)"))) << launch_text;
-  const std::string bridge_log = text_of(fs::path(m[1].str()) / "motor_bridge.log");
+  const std::string bridge_log = file_text(fs::path(m[1].str()) / "motor_bridge.log");
   EXPECT_NE(bridge_log.find("innfos: disable sent to all drives (0 not acknowledged)"), std::string::npos)
       << bridge_log.substr(bridge_log.size() > 3000 ? bridge_log.size() - 3000 : 0);
 }
