@@ -20,8 +20,9 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 enable_testing()
 
-# Every target may assert "no heap allocation here" with Eigen::internal::set_is_malloc_allowed(false);
-# the check is one branch per Eigen allocation, so it stays on in every build type.
+# Every target may assert "no heap allocation here" with Eigen::internal::set_is_malloc_allowed(false).
+# Eigen checks it with eigen_assert, which NDEBUG compiles out: it only fires in builds with asserts, at
+# the allocating line. The tests' proof in every build type is tests/support/malloc_counter.hpp.
 add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
 add_compile_options(-Wall -Wextra -Wpedantic)
 

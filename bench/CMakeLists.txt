@@ -1,7 +1,7 @@
 # cdcr-bench: Google Benchmark (Debian's libbenchmark-dev) for the hot paths, and the closed loop of
 # the real service processes (loop.cpp, started with cdcr::launch); see docs/performance.md.
 find_package(benchmark REQUIRED)
-add_library(cdcr_bench micro_benchmarks.cpp loop.cpp ${PROJECT_SOURCE_DIR}/estimator/test/malloc_counter.cpp)
+add_library(cdcr_bench micro_benchmarks.cpp loop.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
 add_library(cdcr::bench ALIAS cdcr_bench)
 target_include_directories(cdcr_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cdcr_bench PUBLIC benchmark::benchmark PRIVATE cdcr::controller cdcr::estimator cdcr::plant

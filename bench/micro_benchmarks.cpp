@@ -11,7 +11,7 @@
 #include "controller/algorithms.hpp"
 #include "controller/controller.hpp"
 #include "estimator/tip_ekf.hpp"
-#include "estimator/test/malloc_counter.hpp"
+#include "tests/support/malloc_counter.hpp"
 #include "model/nominal_model.hpp"
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"

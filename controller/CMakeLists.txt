@@ -25,8 +25,8 @@ cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
     test/nominal_dynamics_test.cpp
     test/reading_test.cpp
     test/sliding_math_test.cpp)
-# Replaces the global operator new to count allocations: kept out of the other tests' binary.
-cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp test/allocation_counter.cpp)
+# Interposes malloc to count allocations (tests/support/malloc_counter.hpp): kept out of the other tests' binary.
+cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
 # Profiling driver for callgrind (a fixed number of updates; not a test, not installed).
 add_executable(cdcr-controller-profile test/update_profile.cpp)
 target_link_libraries(cdcr-controller-profile PRIVATE cdcr::controller yaml-cpp)

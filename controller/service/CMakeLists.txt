@@ -9,8 +9,8 @@ target_link_libraries(cdcr-controller PRIVATE cdcr::controller_service CLI11::CL
 
 # The cycle logic without DDS: role, handover, switch, fallback, reference checks.
 cdcr_add_tests(cdcr_controller_service_tests LIBS cdcr::controller_service SOURCES test/controller_cycle_test.cpp)
-# Replaces the global operator new to count allocations: its own executable.
-cdcr_add_tests(cdcr_controller_service_rt_tests LIBS cdcr::controller_service SOURCES test/cycle_no_alloc_test.cpp ${PROJECT_SOURCE_DIR}/controller/test/allocation_counter.cpp)
+# Interposes malloc to count allocations (tests/support/malloc_counter.hpp): its own executable.
+cdcr_add_tests(cdcr_controller_service_rt_tests LIBS cdcr::controller_service SOURCES test/cycle_no_alloc_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
 # In-process peers over DDS (domains 25-29). SERIAL: several participants in one process.
 cdcr_add_tests(cdcr_controller_service_dds_tests SERIAL LIBS cdcr::controller_service LABELS dds
                SOURCES test/controller_service_dds_test.cpp)

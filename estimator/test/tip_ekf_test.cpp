@@ -15,7 +15,7 @@
 #include <random>
 #include <vector>
 
-#include "malloc_counter.hpp"
+#include "tests/support/malloc_counter.hpp"
 
 namespace cdcr::estimation {
 namespace {

@@ -3,33 +3,17 @@
 
 #include <Eigen/Core>
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
-#include <new>
 #include <numbers>
 #include <vector>
 
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"
 #include "plant/test/plant_test_util.hpp"
+#include "tests/support/malloc_counter.hpp"
 
-// Global allocation counter: step() must not touch the heap (checked together with Eigen's own
-// set_is_malloc_allowed(false), which only sees Eigen's allocations).
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cdcr::plant {
 namespace {
@@ -419,16 +403,19 @@ TEST(PlantRealTime, StepDoesNotAllocateAndIsFast) {
   Plant wet(pw, 1);
   plant.set_torque_command(Vec4(0.1, 0.05, 0.05, 0.05));
   wet.set_torque_command(Vec4(0.1, 0.05, 0.05, 0.05));
-  const long before = g_allocations.load();
-  Eigen::internal::set_is_malloc_allowed(false);
-  for (int i = 0; i < 100; ++i) {
-    plant.step(1e-3);
-    wet.step(1e-3);
-    (void)plant.read_imu();
-    (void)plant.read_motors();
+  ASSERT_TRUE(cdcr::test::malloc_counting_supported());
+  std::uint64_t allocations = 0;
+  {
+    cdcr::test::MallocCounter counter;  // every malloc of this thread, Eigen's and operator new's
+    for (int i = 0; i < 100; ++i) {
+      plant.step(1e-3);
+      wet.step(1e-3);
+      (void)plant.read_imu();
+      (void)plant.read_motors();
+    }
+    allocations = counter.count();
   }
-  Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(allocations, 0u);
 
   const int substeps = 50000;
   const auto t0 = std::chrono::steady_clock::now();

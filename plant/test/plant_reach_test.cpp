@@ -119,11 +119,16 @@ TEST(PlantReach, PaperCircleInAirWithinTorqueLimit) {
   check("circle 135 deg", circle(0.75 * kPi), false, 1e-3);
 }
 
-// Known gap, not shown: under water (buoyancy cancels most of the weight that helps the 127 deg bend in
-// air) this test's CC-based motor servo, and a quasi-static tension servo tried beside it, run away past
-// the constant-curvature arc's radial fold (2.33 rad; the pose needs 2.21). In the closed-loop study the
-// task-space PID holds the circle under water at 1.5 cm mean error with at most 0.22 N m of torque, the
-// outer cables at the 2 N pretension floor (docs/study.md). Run with --gtest_also_run_disabled_tests.
+// Known gap of the plant (issue 2), not shown: under water (buoyancy cancels most of the 1.08 N weight
+// that pulls the 127 deg bend down and out in air) this test's CC-based motor servo and a quasi-static
+// tension servo run away past the constant-curvature arc's radial fold (2.33 rad; the pose needs 2.21).
+// A third attempt, a damped Gauss-Newton solve on the plant's own settled equilibria (motor angles held
+// by stiff servos, Jacobian by finite differences on copies of the settled plant, every cable >= 2 N),
+// converges in air at both points (0.05 and 0.28 mm) but under water stalls with the tip 11 mm short of
+// the 20 cm radius at 0 deg in still water (no setpoint direction moves the settled tip further out)
+// and 7-19 mm off with the mean current. In the closed-loop study the task-space PID holds the circle
+// under water at 1.5 cm mean error with at most 0.22 N m of torque (docs/study.md, point 4).
+// Run with --gtest_also_run_disabled_tests.
 TEST(PlantReach, DISABLED_PaperCircleUnderWaterWithinTorqueLimit) {
   check("circle 0 deg", circle(0.0), true, 1e-3);
   check("circle 135 deg", circle(0.75 * kPi), true, 1e-3);

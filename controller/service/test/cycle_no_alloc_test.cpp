@@ -1,14 +1,13 @@
 // ControllerCycle::step() allocates nothing after start-up, across a switch (handover), a rejected
-// reference, an idle reference and a gap: global operator new counted (as controller/test's
-// no_alloc_test) and Eigen's malloc check off. Its own executable: the replaced operator new
-// affects nothing else.
+// reference, an idle reference and a gap: every malloc counted (tests/support/malloc_counter.hpp, as
+// controller/test's no_alloc_test). Its own executable: the interposed malloc affects nothing else.
 
 #include <limits>
 
 #include <gtest/gtest.h>
 
-#include "controller/test/allocation_counter.hpp"
 #include "cycle_harness.hpp"
+#include "tests/support/malloc_counter.hpp"
 
 namespace cdcr::control::service_test {
 namespace {
@@ -25,7 +24,7 @@ TEST(ControllerCycleRealTime, StepDoesNotAllocate) {
     msg::Reference ref;
     msg::MotorState motor;
     msg::CableCmd cmd_a, cmd_b;
-    long allocations = 0;
+    std::uint64_t allocations = 0;
     int steps = 0;
     for (std::uint64_t k = 1; k <= 1200; ++k) {
       if (k == 400) {
@@ -36,22 +35,20 @@ TEST(ControllerCycleRealTime, StepDoesNotAllocate) {
       rig.inputs(k, tip, ref, motor);
       if (k == 800) ref.p_WT_m()[0] = std::numeric_limits<double>::quiet_NaN();   // rogue reference
       const bool gap = k == 900;   // the cycle never reaches the controllers
-      const long before = cdcr::test::allocation_count();
-      Eigen::internal::set_is_malloc_allowed(false);
       if (!gap) {
+        cdcr::test::MallocCounter counter;
         a.step(k, &tip, &ref, &motor, &rig.active(), cmd_a);
         b.step(k, k == 1000 ? nullptr : &tip, &ref, &motor, &rig.active(), cmd_b);   // a given-up cycle
+        allocations += counter.count();
         steps += 2;
       }
-      Eigen::internal::set_is_malloc_allowed(true);
-      allocations += cdcr::test::allocation_count() - before;
       const bool use_b = k >= 500 && cmd_b.role() == msg::ROLE_ACTIVE;
       if (gap)
         rig.hold(k);
       else
         rig.apply(k, use_b ? cmd_b : cmd_a);
     }
-    EXPECT_EQ(allocations, 0) << algo;
+    EXPECT_EQ(allocations, 0u) << algo;
     EXPECT_EQ(steps, 2 * 1199);
     EXPECT_GE(b.counters().handovers_total, 2u) << algo;   // the switch and the gap
     EXPECT_EQ(a.counters().rejected_references_total, 1u) << algo;

@@ -1,4 +1,4 @@
-#include "malloc_counter.hpp"
+#include "tests/support/malloc_counter.hpp"
 
 #include <cstddef>
 
