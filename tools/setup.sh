@@ -14,6 +14,7 @@ packages=(
   libfastrtps-dev fastddsgen fastdds-tools
   docker-compose
   openssl iproute2
+  python3                    # the study and CLI tests check JSON and the docs with it
   clang libclang-rt-14-dev   # the Xbus parser's libFuzzer run (hardware/xbus/fuzz)
 )
 

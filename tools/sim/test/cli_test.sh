@@ -23,7 +23,7 @@ check "unknown config key is named" "grep -q duraton_s '$tmp/err.txt'"
 printf 't_s,x_m,y_m,z_m\n0,0.01,0,0.29\nzero,0.02,0,0.29\n' > "$tmp/bad.csv"
 "$sim" --trajectory "$tmp/bad.csv" --no-progress > /dev/null 2> "$tmp/err.txt"; rc=$?
 check "bad waypoint file exits non-zero" "[ $rc -ne 0 ]"
-check "bad waypoint file names line 3" "grep -q '3' '$tmp/err.txt'"
+check "bad waypoint file names line 3" "grep -q 'bad.csv:3:' '$tmp/err.txt'"
 
 "$sim" --controller pid,fnitsmc --trajectory spiral --condition water --feedback truth --period 0.001 \
   --duration 1 --no-progress --json "$tmp/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?

@@ -92,16 +92,36 @@ TEST(LongRun, AnnWeightsStayBoundedForTenMinutesUnderACurrent) {
   config.study.duration_s = 600.0;
   ClosedLoopStudy study(config);
   const std::string hold = std::string(CDCR_SOURCE_DIR) + "/deploy/trajectories/hold_spiral_start_10min.csv";
-  const RunResult r = study.run({"ann-fnitsmc", hold, true, Feedback::kTruth, 1e-3}, false);
+  const RunResult r = study.run({"ann-fnitsmc", hold, true, Feedback::kTruth, 1e-3}, true);
   const double bound = control::AnnFnitsmcParams::from_yaml(config.controllers["ann-fnitsmc"]).rbf.w_max;
-  std::printf("600 s ann-fnitsmc hold water: max ||W|| %.5f (bound %.3f), mean %.3f cm, peak %.3f cm, diverged %d\n",
-              r.max_weight_norm, bound, r.metrics.mean_abs_error_cm, r.metrics.peak_error_cm, r.diverged);
+  // RMS tracking error (cm) over [from_s, to_s) of the run.
+  const auto rms_cm = [&r](double from_s, double to_s) {
+    double sum = 0.0;
+    int n = 0;
+    for (const Sample& s : r.samples) {
+      if (s.t_s < from_s || s.t_s >= to_s) continue;
+      sum += (s.p_true_m - s.p_des_m).squaredNorm();
+      ++n;
+    }
+    return n > 0 ? 100.0 * std::sqrt(sum / n) : std::nan("");
+  };
+  const double t0 = r.samples.empty() ? 0.0 : r.samples.front().t_s;
+  const double first_min_cm = rms_cm(t0, t0 + 60.0), fifth_min_cm = rms_cm(t0 + 240.0, t0 + 300.0),
+               last_min_cm = rms_cm(t0 + 540.0, t0 + 600.0);
+  std::printf("600 s ann-fnitsmc hold water: max ||W|| %.5f (bound %.3f), mean %.3f cm, peak %.3f cm, RMS in minute "
+              "1 / 5 / 10: %.3f / %.3f / %.3f cm, diverged %d\n",
+              r.max_weight_norm, bound, r.metrics.mean_abs_error_cm, r.metrics.peak_error_cm, first_min_cm,
+              fifth_min_cm, last_min_cm, r.diverged);
   EXPECT_FALSE(r.diverged);
   EXPECT_GT(r.max_weight_norm, 0.0);  // the network did adapt
   EXPECT_LE(r.max_weight_norm, bound + 1e-12);
   EXPECT_LT(r.metrics.peak_error_cm, 3.0);
-  // No drift: the last minute is no worse than the run as a whole allows.
   EXPECT_LT(r.metrics.rms_error_cm, 2.0);
+  // The error settles: the weights drift to the projection bound in the first ~3 minutes (RMS grows
+  // from the first minute's, docs/study.md), then the second half is stationary: the last minute is
+  // within 10 % of the fifth (the current's noise moves a minute's RMS by ~1 %; FNITSMC alone stays flat).
+  EXPECT_LT(last_min_cm, 1.1 * fifth_min_cm);
+  EXPECT_GT(last_min_cm, 0.9 * fifth_min_cm);
   EXPECT_EQ(r.bad_updates, 0u);
 }
 
