@@ -3,7 +3,8 @@
 # trajectories, the mean and peak tracking error for
 #   - the PID baseline's pole placement (triple pole at -omega),
 #   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller),
-#   - the ANN's adaptation gain eta_f and its RBF width.
+#   - the ANN's adaptation gain eta_f and its RBF width,
+#   - TSMC's beta1 (weight of sig(e)^(m/n)) and switching gain k_n.
 # Usage: tools/sim/sweep.sh [path/to/cdcr-sim]   (default build/bin/cdcr-sim)
 set -euo pipefail
 sim="${1:-build/bin/cdcr-sim}"
@@ -38,4 +39,10 @@ done
 echo "ANN-FNITSMC RBF width (paper: 10; eta_f = 0.005), cm:"
 for width in 10 2 1; do
   run "  rbf_width = $width" ann-fnitsmc "controllers: {ann-fnitsmc: {rbf_width: $width}}"
+done
+echo "TSMC beta1 and k_n (ours: 10 and the paper's 5), cm:"
+for b1 in 10 3 1; do
+  for kn in 5 1; do
+    run "  beta1 = $b1, k_n = $kn" tsmc "controllers: {tsmc: {beta1: $b1, k_n: $kn}}"
+  done
 done
