@@ -27,7 +27,7 @@ struct AllocationParams {
 /// Conventional terminal sliding mode (eq. 10): s = e_dot + beta1 sig(e)^(m/n) + beta2 sig(e_dot)^(p/q),
 /// reaching law s_dot = -k_m s - k_n sgn(s).
 struct TsmcParams {
-  double beta1 = 10.0;   ///< our choice (paper gives none): cm^(1 - m/n) / s
+  double beta1 = 3.0;    ///< our choice (paper gives none), the best of tools/sim/sweep.sh: cm^(1 - m/n) / s
   double beta2 = 0.1;    ///< our choice: (cm/s)^(1 - p/q)
   int p = 5, q = 3;      ///< 1 < p/q < 2 (paper's constraint); 5/3 as the brief suggests
   int m = 7, n = 3;      ///< m/n > p/q (paper's constraint); 7/3

@@ -7,7 +7,7 @@ controllers:
     max_tension_N: 360.0     # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
 
   tsmc:                      # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)
-    beta1: 10.0              # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none)
+    beta1: 3.0               # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none; best of tools/sim/sweep.sh)
     beta2: 0.1               # weight of sig(e_dot)^(p/q), (cm/s)^(1-p/q) (ours)
     p: 5                     # p/q = 5/3 in (1, 2) (ours, within the paper's constraint)
     q: 3

@@ -40,7 +40,7 @@ echo "ANN-FNITSMC RBF width (paper: 10; eta_f = 0.005), cm:"
 for width in 10 2 1; do
   run "  rbf_width = $width" ann-fnitsmc "controllers: {ann-fnitsmc: {rbf_width: $width}}"
 done
-echo "TSMC beta1 and k_n (ours: 10 and the paper's 5), cm:"
+echo "TSMC beta1 and k_n (default now 3 and the paper's 5; 10 was our untuned first choice), cm:"
 for b1 in 10 3 1; do
   for kn in 5 1; do
     run "  beta1 = $b1, k_n = $kn" tsmc "controllers: {tsmc: {beta1: $b1, k_n: $kn}}"

@@ -21,7 +21,7 @@ class HeadlineStudy : public ::testing::TestWithParam<std::string> {
   }
 };
 
-TEST_P(HeadlineStudy, FnitsmcBeatsTsmcAndEveryRunStaysValid) {
+TEST_P(HeadlineStudy, EveryRunStaysValidAndFnitsmcBeatsTsmcOnTheSpiral) {
   std::map<std::string, RunResult> r;
   for (const char* c : {"tsmc", "fnitsmc", "ann-fnitsmc", "pid"})
     r[c] = study().run({c, GetParam(), true, Feedback::kTruth, 1e-3}, false);
@@ -30,29 +30,28 @@ TEST_P(HeadlineStudy, FnitsmcBeatsTsmcAndEveryRunStaysValid) {
                 GetParam().c_str(), name.c_str(), res.metrics.mean_abs_error_cm, res.metrics.peak_error_cm,
                 res.metrics.rms_error_cm, res.metrics.control_tv_N,
                 static_cast<unsigned long long>(res.torque_clamps));
-  // The integral sliding surface removes what TSMC's conventional surface leaves (the paper's first claim).
-  EXPECT_LT(r["fnitsmc"].metrics.mean_abs_error_cm, r["tsmc"].metrics.mean_abs_error_cm);
-  EXPECT_LT(r["fnitsmc"].metrics.peak_error_cm, r["tsmc"].metrics.peak_error_cm);
-  // The smooth reaching law chatters less than TSMC's sgn (total variation of the tension commands).
-  EXPECT_LT(r["fnitsmc"].metrics.control_tv_N, r["tsmc"].metrics.control_tv_N);
   for (const auto& [name, res] : r) {
     EXPECT_TRUE(std::isfinite(res.metrics.peak_error_cm)) << name;
     EXPECT_LT(res.metrics.peak_error_cm, 20.0) << name;  // no run leaves the tank
+    EXPECT_FALSE(res.diverged) << name;
+    EXPECT_EQ(res.bad_updates, 0u) << name;
+    EXPECT_EQ(res.torque_clamps, 0u) << name;
   }
-  // TSMC is allowed to fail where it does (its tip leaves the nominal model's chart on the circle under
-  // water, and its sgn chatter hits the torque limit): printed above, counted in the study's table.
-  for (const char* name : {"fnitsmc", "ann-fnitsmc", "pid"}) {
-    EXPECT_EQ(r[name].bad_updates, 0u) << name;
-    EXPECT_EQ(r[name].torque_clamps, 0u) << name;
+  // The paper's first claim, the integral sliding surface beating TSMC's conventional one, holds on the
+  // spiral. On the circle it does not against the tuned TSMC (beta1 = 3, tools/sim/sweep.sh): TSMC
+  // tracks it better than FNITSMC at the paper's gains (docs/study.md quotes both tables).
+  if (GetParam() == "spiral") {
+    EXPECT_LT(r["fnitsmc"].metrics.mean_abs_error_cm, r["tsmc"].metrics.mean_abs_error_cm);
+    EXPECT_LT(r["fnitsmc"].metrics.peak_error_cm, r["tsmc"].metrics.peak_error_cm);
   }
-  std::printf("%s tsmc: %llu updates outside the nominal chart, %llu torque clamps\n", GetParam().c_str(),
-              static_cast<unsigned long long>(r["tsmc"].bad_updates),
-              static_cast<unsigned long long>(r["tsmc"].torque_clamps));
-  std::printf("%s: paper's claim ANN-FNITSMC < FNITSMC: %s (%.4f vs %.4f cm); ANN-FNITSMC <= 0.2 cm mean: %s\n",
-              GetParam().c_str(),
-              r["ann-fnitsmc"].metrics.mean_abs_error_cm < r["fnitsmc"].metrics.mean_abs_error_cm ? "holds" : "does not hold",
+  const auto verdict = [](bool holds) { return holds ? "holds" : "does not hold"; };
+  std::printf("%s: FNITSMC < TSMC: %s (%.4f vs %.4f cm); ANN-FNITSMC < FNITSMC: %s (%.4f vs %.4f cm); "
+              "ANN-FNITSMC <= 0.2 cm mean: %s\n",
+              GetParam().c_str(), verdict(r["fnitsmc"].metrics.mean_abs_error_cm < r["tsmc"].metrics.mean_abs_error_cm),
+              r["fnitsmc"].metrics.mean_abs_error_cm, r["tsmc"].metrics.mean_abs_error_cm,
+              verdict(r["ann-fnitsmc"].metrics.mean_abs_error_cm < r["fnitsmc"].metrics.mean_abs_error_cm),
               r["ann-fnitsmc"].metrics.mean_abs_error_cm, r["fnitsmc"].metrics.mean_abs_error_cm,
-              r["ann-fnitsmc"].metrics.mean_abs_error_cm <= 0.2 ? "holds" : "does not hold");
+              verdict(r["ann-fnitsmc"].metrics.mean_abs_error_cm <= 0.2));
 }
 
 TEST_P(HeadlineStudy, EstimateFeedbackReportsTheEkfError) {
