@@ -442,17 +442,27 @@ TEST_F(MultiProcess, WallClockDefaultsRunAt1kHzTrackTheCircleAndStopCleanly) {
   ASSERT_TRUE(active == kIdA || active == kIdB) << "active controller " << active;
   // Tracking needs the chain (bridge -> controllers -> bridge) to fit in the 1 ms slot. When it
   // does not, the contract says what happens: the bridge falls back (3 cycles without the applied
-  // controller's command), and without a live controller the supervisor faults. Those are the
-  // bridge's counters, not a guess: then the tracking is not asserted (the figures are printed; the
-  // rate above still is). Measured on the shared machine at a load average of 7-8: 113 fallbacks,
+  // controller's command), and without a live controller it enters failsafe and the supervisor
+  // faults. Those are the bridge's counters and mode, not a guess: then the tracking is not asserted
+  // (the figures are printed; the rate above still is). Measured on the shared machine at a load average of 7-8: 113 fallbacks,
   // the plant missing the cycle's torque in 90 % of the cycles, a fault.
   const std::uint64_t fallbacks = ms_last.fallbacks_total() - fallbacks_before;
-  std::printf("[ figures ] wall clock: %llu fallbacks during the run, final state %u\n",
-              static_cast<unsigned long long>(fallbacks), observer_->status.state());
-  if (fallbacks > 0) {
-    RecordProperty("wall_tracking", "not asserted: the machine could not run the chain at 1 kHz (fallbacks)");
-    std::printf("[ note    ] wall clock: %llu fallbacks: the chain missed its 1 ms slot, tracking not asserted\n",
-                static_cast<unsigned long long>(fallbacks));
+  // The same overload with both controllers late shows as failsafe instead (the bridge's mode in the
+  // run's motor_state), and the supervisor faults once it lasts failsafe.hold_s. A few failsafe cycles
+  // happen in good runs too (58 in one here, tracked at 3.0 cm): only the fault counts.
+  std::uint64_t failsafe_cycles = 0;
+  for (auto it = first_ms; it != observer_->motor_state.end(); ++it)
+    failsafe_cycles += it->second.bridge_mode() == msg::BRIDGE_FAILSAFE_HOLD ||
+                       it->second.bridge_mode() == msg::BRIDGE_FAILSAFE_RAMP;
+  std::printf("[ figures ] wall clock: %llu fallbacks, %llu failsafe cycles during the run, final state %u\n",
+              static_cast<unsigned long long>(fallbacks), static_cast<unsigned long long>(failsafe_cycles),
+              observer_->status.state());
+  const bool failsafe_fault = failsafe_cycles > 0 && observer_->in_state(msg::SYSTEM_FAULT);
+  if (fallbacks > 0 || failsafe_fault) {
+    RecordProperty("wall_tracking", "not asserted: the machine could not run the chain at 1 kHz (fallbacks or a failsafe fault)");
+    std::printf("[ note    ] wall clock: the chain missed its 1 ms slot (%llu fallbacks, %llu failsafe cycles), "
+                "tracking not asserted\n",
+                static_cast<unsigned long long>(fallbacks), static_cast<unsigned long long>(failsafe_cycles));
     return;
   }
   EXPECT_TRUE(observer_->in_state(msg::SYSTEM_HOLD)) << dds::field_view(observer_->status.last_event());
