@@ -184,11 +184,12 @@ struct StaticResult {
   bool converged = false;
 };
 
-StaticResult solve_static(const Vec3& target_m, bool water) {
+StaticResult solve_static(const Vec3& target_m, bool water, bool still_water) {
   PlantParams p;
   p.water.enabled = water;
-  p.water.current.amplitude_mps.setZero();  // steady mean current only (see the file comment)
+  p.water.current.amplitude_mps.setZero();  // steady mean current only (see above)
   p.water.current.noise_sigma_mps = 0.0;
+  if (still_water) p.water.current.mean_mps.setZero();
   p.springs.damping_Ns_per_m *= 10.0;       // see above
   Plant plant(p, 17);
 
@@ -222,12 +223,12 @@ StaticResult solve_static(const Vec3& target_m, bool water) {
   return res;
 }
 
-void check_static(const char* name, const Vec3& target_m, bool water) {
-  const StaticResult r = solve_static(target_m, water);
+void check_static(const char* name, const Vec3& target_m, bool water, bool still_water = false) {
+  const StaticResult r = solve_static(target_m, water, still_water);
   const PlantParams p;
-  std::cout << "  " << name << (water ? " (water)" : " (air)") << " target " << (target_m * 100).transpose()
-            << " cm: error " << (r.eq.tip_m - target_m).norm() * 1e3 << " mm after " << r.iterations
-            << " Newton steps, tensions " << r.eq.tension_N.transpose() << " N, holding torques "
+  std::cout << "  " << name << (!water ? " (air)" : still_water ? " (still water)" : " (water)") << " target "
+            << (target_m * 100).transpose() << " cm: error " << (r.eq.tip_m - target_m).norm() * 1e3 << " mm (tip "
+            << (r.eq.tip_m * 100).transpose() << " cm) after " << r.iterations << " Newton steps, tensions " << r.eq.tension_N.transpose() << " N, holding torques "
             << r.eq.holding_torque_Nm.transpose() << " N m\n";
   EXPECT_TRUE(r.converged) << name;
   EXPECT_TRUE(r.eq.settled) << name << ": tip still moving at " << r.eq.tip_speed_mps << " m/s";
@@ -252,21 +253,24 @@ TEST(PlantReach, PaperCircleInAirWithinTorqueLimit) {
 // that pulls the 127 deg bend down and out in air) this test's CC-based motor servo and a quasi-static
 // tension servo run away past the constant-curvature arc's radial fold (2.33 rad; the pose needs 2.21).
 // A third attempt, a damped Gauss-Newton solve on the plant's own settled equilibria (motor angles held
-// by stiff servos, Jacobian by finite differences on copies of the settled plant, every cable >= 2 N),
-// converges in air at both points (0.05 and 0.28 mm) but under water stalls with the tip 11 mm short of
-// the 20 cm radius at 0 deg in still water (mean current zeroed; no setpoint direction moves the settled
-// tip further out) and, as the test below runs it with the mean current, ends 5.4 mm off at 0 deg with
-// three cables below 2 N and 29 mm off at 135 deg (DISABLED_PaperCircleUnderWaterStaticSolve). In the
-// closed-loop study the task-space PID holds the circle under water at 1.5 cm mean error with at most 0.22 N m of torque (docs/study.md, point 4).
+// by stiff servos, Jacobian by finite differences on copies of the settled plant, every cable >= 2 N;
+// DISABLED_PaperCircleStaticSolve) is not reliable either: in air it reaches 135 deg (0.27 mm) but ends
+// 2.7 mm off at 0 deg with a cable slack. Under water it stays 10.3 mm short of the 20 cm radius at 0 deg
+// in still water (tip at 18.98 cm, z 1.6 mm high, every cable >= 2.9 N), 5.4 mm off at 0 deg and 29 mm
+// at 135 deg with the mean current. In the closed-loop study the task-space PID holds the circle under
+// water at 1.5 cm mean error with at most 0.22 N m of torque (docs/study.md, point 4).
 // Run with --gtest_also_run_disabled_tests.
 TEST(PlantReach, DISABLED_PaperCircleUnderWaterWithinTorqueLimit) {
   check("circle 0 deg", circle(0.0), true, 1e-3);
   check("circle 135 deg", circle(0.75 * kPi), true, 1e-3);
 }
 
-TEST(PlantReach, DISABLED_PaperCircleUnderWaterStaticSolve) {
-  check_static("circle 0 deg", circle(0.0), true);
-  check_static("circle 135 deg", circle(0.75 * kPi), true);
+TEST(PlantReach, DISABLED_PaperCircleStaticSolve) {
+  for (const bool water : {false, true}) {
+    check_static("circle 0 deg", circle(0.0), water);
+    check_static("circle 135 deg", circle(0.75 * kPi), water);
+  }
+  check_static("circle 0 deg", circle(0.0), true, true);
 }
 
 TEST(PlantReach, PaperSpiralWithinTorqueLimit) {

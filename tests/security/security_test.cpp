@@ -417,7 +417,7 @@ TEST_F(Security, ParticipantWithoutValidCertificateCannotJoinOrMoveTheRobot) {
   for (const auto& ac : observer_->active) EXPECT_NE(ac.active_id(), active.active_id());
   // The plant: a 5 N m torque on one motor would bend the backbone by centimetres within these
   // cycles; at rest the tip moves no more than it did before (plus a margin for the settling that
-  // may still go on after start-up: 1 mm, since a clean-clone run measured 1.03 mm moved against 0.46 mm
+  // may still go on after start-up: 1 mm, since a local run measured 1.03 mm moved against 0.46 mm
   // before and failed the earlier 0.1 mm by 0.01 mm; the 5 N m torque's centimetres stay 10x beyond).
   EXPECT_LE(moved_m, 2.0 * settled_m + 1e-3);
 }
