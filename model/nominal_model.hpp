@@ -24,8 +24,8 @@ struct NominalParams {
   std::array<double, kNumCables> cable_angle_rad{0.0, std::numbers::pi / 2, std::numbers::pi,
                                                  3 * std::numbers::pi / 2};
   /// k_b: generalized bending torque = k_b * theta. Default from the rig's design: six gaps in series,
-  /// each the rubber's E I / 0.05 m plus four 600 N/m springs at 18 mm (0.418 N m/rad per gap) / 6.
-  double bending_stiffness_Nm_per_rad = 0.070;
+  /// each the rubber's E I / 0.05 m plus four 600 N/m springs at 24 mm (0.721 N m/rad per gap) / 6.
+  double bending_stiffness_Nm_per_rad = 0.120;
   /// k_a: axial force = k_a * (L0 - L); rubber E A / 0.05 m + 4 x 600 N/m per gap, six in series.
   double axial_stiffness_N_per_m = 1185.0;
   double bending_damping_Nms_per_rad = 0.01;

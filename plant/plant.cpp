@@ -43,6 +43,38 @@ double jacobian_inverse_coefficient(double a) {
   return 1.0 / (a * a) - (1.0 + std::cos(a)) / (2.0 * a * std::sin(a));
 }
 
+/// The rest chord of a rod segment of length h whose end frame is rotated by psi relative to its start,
+/// and `d_chord` = d chord / d psi: the chord of the arc that a segment of constant curvature and twist
+/// forms, h J_l(psi) e_z (J_l the left SO(3) Jacobian). Shear and axial strain are measured from it, so
+/// pure bending strains neither, the chord points along the segment's mid-tangent and is shorter than
+/// h by h psi^2 / 24. A rest chord fixed along the proximal disk's axis (h e_z) instead made every
+/// segment hinge at its distal disk: half a gap's bend lost in every gap, -6 % on a 24-disk cantilever,
+/// and the circle's strongly bent pose out of reach under water by 11 mm. The chord's shortening also
+/// lets the rod's compression soften its bending (P-delta), as in a real column.
+void arc_chord(const Vec3& psi, double h, Vec3& chord, Mat3& d_chord) {
+  const double t2 = psi.squaredNorm(), t = std::sqrt(t2);
+  double A, B, a1, b1;  // A = (1 - cos t)/t^2, B = (t - sin t)/t^3, a1 = A'(t)/t, b1 = B'(t)/t
+  if (t < 0.05) {
+    A = 0.5 - t2 / 24.0 + t2 * t2 / 720.0;
+    B = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0;
+    a1 = -1.0 / 12.0 + t2 / 180.0;
+    b1 = -1.0 / 60.0 + t2 / 1260.0;
+  } else {
+    const double c = std::cos(t), s = std::sin(t);
+    A = (1.0 - c) / t2;
+    B = (t - s) / (t2 * t);
+    a1 = s / (t2 * t) - 2.0 * (1.0 - c) / (t2 * t2);
+    b1 = (1.0 - c) / (t2 * t2) - 3.0 * (t - s) / (t2 * t2 * t);
+  }
+  const double x = psi.x(), y = psi.y(), z = psi.z();
+  chord = h * Vec3(A * y + B * x * z, -A * x + B * y * z, 1.0 - B * (x * x + y * y));
+  const Vec3 ex = Vec3::UnitX(), ey = Vec3::UnitY(), ez = Vec3::UnitZ();
+  d_chord.row(0) = (y * a1 + x * z * b1) * psi.transpose() + A * ey.transpose() + B * (z * ex + x * ez).transpose();
+  d_chord.row(1) = (-x * a1 + y * z * b1) * psi.transpose() - A * ex.transpose() + B * (z * ey + y * ez).transpose();
+  d_chord.row(2) = -(x * x + y * y) * b1 * psi.transpose() - 2.0 * B * (x * ex + y * ey).transpose();
+  d_chord *= h;
+}
+
 /// Tension-only cable force law; one function for step() and mechanical_energy_J(). The strain is
 /// referred to the cable's rest length (not the current free length, which winding shrinks towards
 /// zero), and a slack cable carries no force at all: its damper acts only while it is stretched.
@@ -213,8 +245,8 @@ struct Plant::Impl {
     }
     bodies[n - 1].force_W_N += external_tip_force_W;
 
-    // Rod segments: U = 1/2 psi^T K_r psi + 1/2 e^T K_t e, psi = log(R_a^T R_b), e = R_a^T (p_b - p_a) - h e_z.
-    const Vec3 rest(0.0, 0.0, gap_m);
+    // Rod segments: U = 1/2 psi^T K_r psi + 1/2 e^T K_t e, psi = log(R_a^T R_b), e = R_a^T (p_b - p_a) - c(psi),
+    // c(psi) the arc's chord (arc_chord); its dependence on psi adds -dc^T f to the moment.
     for (int k = 0; k < n; ++k) {
       Mat3 Ra;
       Vec3 pa, va, wa;
@@ -230,13 +262,16 @@ struct Plant::Impl {
       const Mat3 Jr_inv = Mat3::Identity() + 0.5 * S + c * S2;
       const Mat3 Jl_inv = Mat3::Identity() - 0.5 * S + c * S2;
       const Vec3 psi_dot = Jr_inv * (b.w_B_radps - R_rel.transpose() * wa);
-      const Vec3 m = k_rot.cwiseProduct(psi) + c_rot.cwiseProduct(psi_dot);
+      Vec3 chord;
+      Mat3 d_chord;
+      arc_chord(psi, gap_m, chord, d_chord);
+      const Vec3 d = Ra.transpose() * (b.p_W_m - pa);
+      const Vec3 e = d - chord;
+      const Vec3 e_dot = Ra.transpose() * (b.v_W_mps - va) - wa.cross(d) - d_chord * psi_dot;
+      const Vec3 f = k_trans.cwiseProduct(e) + c_trans.cwiseProduct(e_dot);
+      const Vec3 m = k_rot.cwiseProduct(psi) + c_rot.cwiseProduct(psi_dot) - d_chord.transpose() * f;
       b.torque_B_Nm -= Jr_inv.transpose() * m;
 
-      const Vec3 d = Ra.transpose() * (b.p_W_m - pa);
-      const Vec3 e = d - rest;
-      const Vec3 e_dot = Ra.transpose() * (b.v_W_mps - va) - wa.cross(d);
-      const Vec3 f = k_trans.cwiseProduct(e) + c_trans.cwiseProduct(e_dot);
       const Vec3 f_W = Ra * f;
       b.force_W_N -= f_W;
       if (k > 0) {
@@ -393,12 +428,14 @@ struct Plant::Impl {
       E += (mass_kg[k] - rho * volume_m3[k]) * g * b.p_W_m.z();
     }
     E += 0.5 * params.motors.output_inertia_kg_m2 * motor_speed_radps.squaredNorm();
-    const Vec3 rest(0.0, 0.0, gap_m);
     for (int k = 0; k < n; ++k) {
       const Quat q_a = (k == 0) ? Quat::Identity() : bodies[k - 1].q_WB;
       const Vec3 p_a = (k == 0) ? Vec3::Zero() : bodies[k - 1].p_W_m;
       const Vec3 psi = so3_log(q_a.conjugate() * bodies[k].q_WB);
-      const Vec3 e = q_a.conjugate() * (bodies[k].p_W_m - p_a) - rest;
+      Vec3 chord;
+      Mat3 d_chord;
+      arc_chord(psi, gap_m, chord, d_chord);
+      const Vec3 e = q_a.conjugate() * (bodies[k].p_W_m - p_a) - chord;
       E += 0.5 * psi.dot(k_rot.cwiseProduct(psi)) + 0.5 * e.dot(k_trans.cwiseProduct(e));
       const double solid_m = params.springs.solid_length_fraction * gap_m;
       for (const Vec3& s : spring_attach_B) {

@@ -37,11 +37,14 @@ struct DiskParams {
 
 /// Linear point-to-point support springs between consecutive disks (and base plate -> disk 1).
 /// The paper's rig has 20 springs; we use `per_gap` in EVERY gap because without support in the
-/// base gap the rubber rod buckles under the disks' weight.
+/// base gap the rubber rod buckles under the disks' weight. They sit at 24 mm from the axis (between
+/// the cables at 25 mm): at 18 mm the backbone buckled sideways under the ~80 N of cable tension that
+/// the spiral's start (7 cm of compression) needs, since a spring's bending stiffness grows with the
+/// square of its radius while its axial stiffness, which sets that tension, does not.
 struct SpringParams {
   bool enabled = true;
   int per_gap = 4;
-  double radius_m = 0.018;                ///< attachment radius on both disks
+  double radius_m = 0.024;                ///< attachment radius on both disks (see SpringParams)
   double first_angle_rad = std::numbers::pi / 4;  ///< spring j at first_angle + j 2 pi / per_gap (between the cables)
   double stiffness_N_per_m = 600.0;       ///< rest length = gap length
   double damping_Ns_per_m = 0.5;

@@ -35,7 +35,7 @@ TEST(ClosedLoop, EveryAlgorithmTracksCircleAndSpiral) {
       EXPECT_EQ(r.bad_status, 0) << algo;
       EXPECT_LE(r.max_error_cm, 0.5 + 1e-9) << algo << " on " << tr.name;  // never worse than the start
       // Converging: the mean over 5 s well below the 0.5 cm start, the last second below 0.2 cm (TSMC's
-      // weak position term, beta1 = 3 tuned on the physical plant, is the slowest: ~0.20 cm mean).
+      // weak position term, beta1 = 3 tuned on the physical plant, is the slowest).
       EXPECT_LT(r.mean_error_cm, 0.5 * 0.5) << algo << " on " << tr.name;
       EXPECT_LT(r.final_error_cm, 0.2) << algo << " on " << tr.name;
     }

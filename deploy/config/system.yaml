@@ -25,7 +25,7 @@ plant:
   springs:                       # support springs; the paper has 20, we use 4 in every gap (see hpp)
     enabled: true
     per_gap: 4                   # in every gap, base -> disk 1 included
-    radius_m: 0.018              # m, attachment radius
+    radius_m: 0.024              # m, attachment radius (18 mm buckled under the spiral's 7 cm compression)
     first_angle_rad: 0.7853981633974483  # rad (45 deg), between the cables
     stiffness_N_per_m: 600.0     # N/m, rest length = gap length
     damping_Ns_per_m: 0.5        # N s/m
@@ -82,7 +82,7 @@ model:
   rest_length_m: 0.30                 # L0, unloaded backbone length
   cable_radius_m: 0.025               # cable holes' distance from the axis
   cable_angle_rad: [0.0, 1.5707963267948966, 3.141592653589793, 4.71238898038469]  # cable i at i*90 deg from +x
-  bending_stiffness_Nm_per_rad: 0.070 # six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 18 mm)
+  bending_stiffness_Nm_per_rad: 0.120 # six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 24 mm)
   axial_stiffness_N_per_m: 1185.0     # six gaps in series of (rubber E A / 0.05 m + 4 x 600 N/m)
   bending_damping_Nms_per_rad: 0.01
   axial_damping_Ns_per_m: 2.0

@@ -388,7 +388,11 @@ TEST_F(DdsTest, DeadlineMissesAreCountedOnceTheWriterStops) {
 TEST_F(DdsTest, LivelinessIsLostWhenTheWriterProcessIsKilled) {
   const std::string name = topic("cdcr/motor_state");
   {
-    Participant p = participant();
+    // The reader is on UDP only: the writer (SHM + UDP) may die holding a mutex of a shared-memory
+    // port it sends to, and Fast DDS 2.9.1 then crashes the receiving participant's teardown in
+    // SharedMemTransport::delete_input_channel (seen ~1 run in 20; eProsima/Fast-DDS #4728, #4737).
+    // The services run on UDP by default for the same reason (services/node.hpp).
+    Participant p(domain_, std::string(qos::kParticipantLocalUdp), CDCR_QOS_FILE);
     Reader<msg::MotorState> reader(p, name, qos::kControlReader);
     Child child({CDCR_DDS_TEST_HELPER, "writer", std::to_string(domain_), name});
     ASSERT_TRUE(child.wait_for_output("ready", 5s)) << child.output();
@@ -418,11 +422,10 @@ TEST_F(DdsTest, LivelinessIsLostWhenTheWriterProcessIsKilled) {
     EXPECT_LT(lost_after_ms, 900.0);
     EXPECT_GE(misses, 10u);   // the deadline fires long before the lease (5 ms vs 250 ms)
   }
-  // A SIGKILLed process cannot unlink its files, nor drop its reference to the ports it sent to (so
-  // even our own port outlives our participant). `fastdds shm clean` removes the transport's dead
-  // segments; it does not know data-sharing pools (fast_datasharing_*) nor ports without a lock
-  // file, which the tracker removes: files this test's processes used that no live process maps or
-  // holds open.
+  // A SIGKILLed process cannot unlink its files (its segment and its own port). `fastdds shm clean`
+  // removes the transport's dead segments; it does not know data-sharing pools (fast_datasharing_*)
+  // nor ports without a lock file, which the tracker removes: files this test's processes used that
+  // no live process maps or holds open.
   const std::size_t left_by_kill = shm_.leftovers().size();
   ASSERT_EQ(std::system("fastdds shm clean > /dev/null 2>&1"), 0);
   const std::size_t left_after_tool = shm_.leftovers().size();

@@ -18,6 +18,7 @@ cdcr_add_tests(cdcr_study_tests LIBS cdcr::study SOURCES test/metrics_test.cpp t
 target_compile_definitions(cdcr_study_tests PRIVATE CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_test(NAME cdcr_sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:cdcr-sim>)
 set_tests_properties(cdcr_sim_cli PROPERTIES LABELS "study;cli" TIMEOUT 300)
-add_test(NAME cdcr_study_doc COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/study_doc_test.sh $<TARGET_FILE:cdcr-sim>
-         ${PROJECT_SOURCE_DIR}/docs/study.md)
+# docs/study.md quotes cdcr-sim's tables: the page must equal what update_study_doc.py would write.
+add_test(NAME cdcr_study_doc COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/update_study_doc.py --check
+         --sim $<TARGET_FILE:cdcr-sim> --doc ${PROJECT_SOURCE_DIR}/docs/study.md)
 set_tests_properties(cdcr_study_doc PROPERTIES LABELS study TIMEOUT 300)

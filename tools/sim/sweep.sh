@@ -4,16 +4,17 @@
 #   - the PID baseline's pole placement (triple pole at -omega),
 #   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller),
 #   - the ANN's adaptation gain eta_f and its RBF width,
-#   - TSMC's beta1 (weight of sig(e)^(m/n)) and switching gain k_n.
+#   - TSMC's beta1 (weight of sig(e)^(m/n)), switching gain k_n and beta2, and beta1 in the paper's
+#     setting too (air, 0.05 s), since one set of gains serves every run.
 # Usage: tools/sim/sweep.sh [path/to/cdcr-sim]   (default build/bin/cdcr-sim)
 set -euo pipefail
 sim="${1:-build/bin/cdcr-sim}"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-run() {  # name controllers yaml
+run() {  # name controllers yaml [scenario, default headline]
   printf '%s\n' "$3" > "$tmp/c.yaml"
-  "$sim" --scenario headline --controller "$2" --config "$tmp/c.yaml" --no-progress --log-level error \
+  "$sim" --scenario "${4:-headline}" --controller "$2" --config "$tmp/c.yaml" --no-progress --log-level error \
     --json "$tmp/r.json" > /dev/null
   python3 - "$1" "$tmp/r.json" <<'PY'
 import json, sys
@@ -40,9 +41,15 @@ echo "ANN-FNITSMC RBF width (paper: 10; eta_f = 0.005), cm:"
 for width in 10 2 1; do
   run "  rbf_width = $width" ann-fnitsmc "controllers: {ann-fnitsmc: {rbf_width: $width}}"
 done
-echo "TSMC beta1 and k_n (default now 3 and the paper's 5; 10 was our untuned first choice), cm:"
-for b1 in 10 3 1; do
-  for kn in 5 1; do
-    run "  beta1 = $b1, k_n = $kn" tsmc "controllers: {tsmc: {beta1: $b1, k_n: $kn}}"
-  done
+echo "TSMC beta1 and k_n (default 3 and the paper's 5; 10 was our untuned first choice), cm:"
+for b1 in 10 6 5 4 3 1; do
+  run "  beta1 = $b1, k_n = 5" tsmc "controllers: {tsmc: {beta1: $b1}}"
+done
+run "  beta1 = 3, k_n = 1" tsmc "controllers: {tsmc: {beta1: 3, k_n: 1}}"
+for b2 in 0.03 0.3; do
+  run "  beta1 = 3, beta2 = $b2" tsmc "controllers: {tsmc: {beta1: 3, beta2: $b2}}"
+done
+echo "TSMC beta1 in the paper's setting (air, 0.05 s: --scenario paper), cm:"
+for b1 in 5 4 3; do
+  run "  beta1 = $b1" tsmc "controllers: {tsmc: {beta1: $b1}}" paper
 done

@@ -444,7 +444,8 @@ TEST(ImuEstimatorService, GroundTruthSourcePublishesTruthWithNoise) {
 
 // A restarted estimator in a running system, without DDS: the plant swings (two cables pulled with
 // a sinusoidal tension) when the core sees its first sample. It must start at the cable lengths'
-// tip, withhold TIP_VALID while it settles (ungated), then be valid, accurate and never gated.
+// tip, withhold TIP_VALID while it settles (ungated), then be valid, accurate, never gated, and converge
+// to an estimator that ran all along.
 TEST(ImuEstimatorCore, StartedInAMovingBentRobotSettlesBeforeItIsValid) {
   const ImuEstimatorConfig config;
   const ImuEstimatorSettings& set = config.settings;
@@ -472,8 +473,10 @@ TEST(ImuEstimatorCore, StartedInAMovingBentRobotSettlesBeforeItIsValid) {
   const double speed_at_start_mps = plant.tip_truth().v_WT_mps.norm();
   const double offset_at_start_m = (plant.tip_truth().p_WT_m - core.rest_tip_m()).norm();
   std::uint64_t first_valid = 0, rejected_after = 0, invalid_after = 0;
-  double max_error_after_m = 0, error_at_valid_m = 0, max_reference_error_m = 0;
-  constexpr int kCycles = 2000;
+  double max_error_after_m = 0, error_at_valid_m = 0, max_reference_error_m = 0, max_model_error_m = 0;
+  const model::NominalModel nominal{model::NominalParams{}};
+  double max_gap_early_m = 0, max_gap_late_m = 0;
+  constexpr int kCycles = 8000;   // 8 s: the second half checks that it has joined the running estimator
   for (int i = 1; i <= kCycles; ++i, ++k) {
     plant.set_torque_command(torque_for(plant, tension_at(plant.time_s())));
     const msg::ImuRaw imu = imu_msg(plant, k);
@@ -493,14 +496,22 @@ TEST(ImuEstimatorCore, StartedInAMovingBentRobotSettlesBeforeItIsValid) {
       rejected_after += (out.status_flags() & msg::TIP_REJECTED_UPDATE) != 0 ? 1 : 0;
       max_error_after_m = std::max(max_error_after_m, error_m);
       max_reference_error_m = std::max(max_reference_error_m, ref_error_m);
+      const Vec4 l(motor.cable_length_m().data());
+      const Vec3 cable_tip_m = nominal.tip_position(nominal.configuration_from_cable_lengths(l));
+      max_model_error_m = std::max(max_model_error_m, (cable_tip_m - plant.tip_truth().p_WT_m).norm());
+      const double gap_m = (p_of(out) - p_of(ref_out)).norm();
+      double& max_gap_m = i > kCycles / 2 ? max_gap_late_m : max_gap_early_m;
+      max_gap_m = std::max(max_gap_m, gap_m);
     }
     plant.step(1e-3);
   }
   std::printf("[estimator] moving start: tip %.1f mm off rest at %.1f cm/s; valid from correction %llu; error "
-              "then %.2f mm, max after %.2f mm (the estimator running from the start: %.2f mm); %llu ungated\n",
+              "then %.2f mm, max after %.2f mm (the estimator running from the start: %.2f mm; the cable lengths' "
+              "tip: %.2f mm); %llu ungated; from the running estimator max %.2f mm in the first %.0f s, %.2f mm after\n",
               offset_at_start_m * 1e3, speed_at_start_mps * 1e2, static_cast<unsigned long long>(first_valid),
-              error_at_valid_m * 1e3, max_error_after_m * 1e3, max_reference_error_m * 1e3,
-              static_cast<unsigned long long>(core.counters().settling_ungated_total));
+              error_at_valid_m * 1e3, max_error_after_m * 1e3, max_reference_error_m * 1e3, max_model_error_m * 1e3,
+              static_cast<unsigned long long>(core.counters().settling_ungated_total), max_gap_early_m * 1e3,
+              kCycles / 2 * 1e-3, max_gap_late_m * 1e3);
   ASSERT_GT(offset_at_start_m, 5 * set.join_offset_m);   // the case under test: far from rest ...
   ASSERT_GT(speed_at_start_mps, 0.02);                   // ... and moving
   EXPECT_EQ(core.counters().joined_running_total, 1u);
@@ -514,10 +525,12 @@ TEST(ImuEstimatorCore, StartedInAMovingBentRobotSettlesBeforeItIsValid) {
   EXPECT_EQ(rejected_after, 0u);
   EXPECT_EQ(core.counters().corrections_rejected_total, 0u);
   EXPECT_EQ(core.ekf().gated_count(), 0u);
-  // As good as an estimator that ran all along, within a few mm (both carry the nominal model's
-  // error in a moving bend), and within a centimetre of the truth.
-  EXPECT_LT(max_error_after_m, max_reference_error_m + 3e-3);
-  EXPECT_LT(max_error_after_m, 1e-2);
+  // Both estimators carry the nominal model's error in a moving bend (the cable lengths' tip is up to
+  // 1 cm off here). The restarted one learns the accelerometer bias afresh, which takes a few seconds
+  // of this motion: meanwhile it stays within a few mm of what the cable lengths allow, and then it
+  // agrees with the estimator that ran all along.
+  EXPECT_LT(max_error_after_m, max_model_error_m + 3e-3);
+  EXPECT_LT(max_gap_late_m, 1.5e-3);
 }
 
 // The EKF pieces the settling uses: a reset with given sigmas, and a correction without the gate.
@@ -569,7 +582,7 @@ TEST(ImuEstimatorConfig, SettlingKeysAreReadAndRangeChecked) {
 // correction gated.
 TEST(ImuEstimatorService, StartedAgainstABentPlantIsValidOnlyOnceSettled) {
   constexpr std::uint32_t kDomain = 25;
-  constexpr double kBend_N = 4.0;   // ~9 cm off rest (6 N and more: the tip curls past 20 cm off, model error > 5 mm)
+  constexpr double kBend_N = 4.0;   // ~8 cm off rest, where the nominal model is ~8.5 mm off the plant
   FakeRig rig(kDomain);
   rig.plant().set_torque_command(torque_for(rig.plant(), Vec4(kBend_N, kBend_N, FakeRig::kPretension_N, FakeRig::kPretension_N)));
   ASSERT_TRUE(settle(rig.plant(), 1.0)) << "the plant did not come to rest";
@@ -620,7 +633,7 @@ TEST(ImuEstimatorService, StartedAgainstABentPlantIsValidOnlyOnceSettled) {
   EXPECT_EQ(invalid_after, 0u);
   EXPECT_EQ(rejected_after, 0u);
   EXPECT_LT(max_error_after_m, max_model_error_m + 1.5e-3);   // no worse than the model allows ...
-  EXPECT_LT(max_error_after_m, 5e-3);                         // ... and a few mm
+  EXPECT_LT(max_error_after_m, 1e-2);                         // ... and within a centimetre
   EXPECT_EQ(c.joined_running_total, 1u);
   EXPECT_EQ(c.join_velocity_inits_total, 1u);
   EXPECT_EQ(c.settled_total, 1u);

@@ -104,8 +104,23 @@ TEST(ImuDriverDds, OneImuRawPerCycleAcrossAnUnplug) {
                          5000ms));
   ASSERT_TRUE(wait_until([&] { return driver.stats().connects == 1 && driver.stats().samples_received > 2; }, 5000ms));
 
-  // Phase 1: a cycle every 10 ms (100 Hz) against a 200 Hz IMU: every cycle has a fresh sample.
+  // Warm-up: cycles until an imu_raw comes back. Our reader having matched the driver's writer does not
+  // mean that writer has matched our reader yet, and a best-effort sample written before that is lost
+  // (a loaded run lost the first 6 of 31).
   std::uint64_t k = 0;
+  for (bool back = false; !back; back = !bridge.received.empty()) {
+    ASSERT_LT(k, 500u) << "no imu_raw came back in 5 s";
+    bridge.send(++k);
+    std::this_thread::sleep_for(10ms);
+    bridge.drain();
+  }
+  ASSERT_TRUE(wait_until([&] { return driver.stats().last_cycle >= k; }, 2000ms));
+  std::this_thread::sleep_for(50ms);
+  bridge.drain();
+  const std::uint64_t published_at_warm = driver.stats().cycles_published;
+  const std::size_t received_at_warm = bridge.received.size();
+
+  // Phase 1: a cycle every 10 ms (100 Hz) against a 200 Hz IMU: every cycle has a fresh sample.
   for (int i = 0; i < 30; ++i) {
     bridge.send(++k);
     std::this_thread::sleep_for(10ms);
@@ -134,8 +149,9 @@ TEST(ImuDriverDds, OneImuRawPerCycleAcrossAnUnplug) {
   EXPECT_EQ(s1.cycles_published + s1.cycles_without_sample_total, s1.cycles_received);
   EXPECT_EQ(s1.cycles_received + s1.cycles_missed_total, k);   // a cycle replaced before it was taken is counted
 
-  wait_until([&] { bridge.drain(); return bridge.received.size() >= s1.cycles_published; }, 2000ms);
-  ASSERT_EQ(bridge.received.size(), s1.cycles_published);
+  const std::uint64_t published_since_warm = s1.cycles_published - published_at_warm;
+  wait_until([&] { bridge.drain(); return bridge.received.size() - received_at_warm >= published_since_warm; }, 2000ms);
+  ASSERT_EQ(bridge.received.size() - received_at_warm, published_since_warm);
   std::uint64_t previous_cycle = 0;
   std::uint32_t previous_counter = 0;
   for (const msg::ImuRaw& m : bridge.received) {
