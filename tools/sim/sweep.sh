@@ -2,7 +2,8 @@
 # The tuning evidence behind docs/study.md, reproducible: under water, 1 kHz, truth feedback, both
 # trajectories, the mean and peak tracking error for
 #   - the PID baseline's pole placement (triple pole at -omega),
-#   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller),
+#   - the integral gain phi1 = phi2 of FNITSMC and ANN-FNITSMC (the paper's 15, and smaller), and their
+#     reaching gain k_m at the two smallest,
 #   - the ANN's adaptation gain eta_f and its RBF width,
 #   - TSMC's beta1 (weight of sig(e)^(m/n)), switching gain k_n and beta2, and beta1 in the paper's
 #     setting too (air, 0.05 s), since one set of gains serves every run.
@@ -33,9 +34,20 @@ for phi in 15 10 5 3; do
   run "  phi = $phi" fnitsmc,ann-fnitsmc \
     "controllers: {fnitsmc: {phi1: $phi, phi2: $phi}, ann-fnitsmc: {phi1: $phi, phi2: $phi}}"
 done
+echo "FNITSMC and ANN-FNITSMC reaching gain k_m (paper: 20; the phi rows above are k_m = 20), cm:"
+for phi in 5 3; do
+  for km in 10 30; do
+    run "  phi = $phi, k_m = $km" fnitsmc,ann-fnitsmc \
+      "controllers: {fnitsmc: {phi1: $phi, phi2: $phi, k_m: $km}, ann-fnitsmc: {phi1: $phi, phi2: $phi, k_m: $km}}"
+  done
+done
 echo "ANN-FNITSMC adaptation gain eta_f (phi = 15, the paper's), cm:"
 for eta in 0.0 0.005 0.05 0.5; do
   run "  eta_f = $eta" ann-fnitsmc "controllers: {ann-fnitsmc: {eta_f: $eta}}"
+done
+echo "ANN-FNITSMC adaptation gain eta_f at phi = 5 (FNITSMC at phi = 5: the phi = 5 row above), cm:"
+for eta in 0.001 0.005 0.02; do
+  run "  eta_f = $eta" ann-fnitsmc "controllers: {ann-fnitsmc: {phi1: 5, phi2: 5, eta_f: $eta}}"
 done
 echo "ANN-FNITSMC RBF width (paper: 10; eta_f = 0.005), cm:"
 for width in 10 2 1; do
