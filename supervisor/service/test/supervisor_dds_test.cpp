@@ -223,9 +223,12 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   ASSERT_EQ(reply.exit_code, dds::exit_code::kOk) << reply.message;
   EXPECT_EQ(reply.result, msg::RESULT_OK);
   EXPECT_NE(reply.message.find("switched to b"), std::string::npos) << reply.message;
-  // The reply came only once the bridge applied b, at the planned cycle (lead 50 after the request).
+  // The reply came only once the bridge applied b, at the planned cycle: 50 after the newest cycle
+  // the supervisor had seen, which may lag the fake's own count on a loaded host (a CI run: effective
+  // 167 with the fake at 118 when the request left). Half the lead as slack still tells a planned
+  // switch from an immediate one.
   EXPECT_EQ(fake.applied, dds::controller_id_of("b"));
-  EXPECT_GE(fake.effective_cycle, before + 50);
+  EXPECT_GE(fake.effective_cycle, before + 50 - 25);
   // The fake applies a decision from the first cycle it has read it (a real bridge does the same):
   // at E unless the latched sample reached it late on a loaded host.
   EXPECT_GE(fake.switched_at, fake.effective_cycle);
