@@ -88,7 +88,7 @@ for exe in $executables; do
   [[ -x "$stage$prefix/bin/$exe" ]] || { echo "rehearse.sh: cmake --install did not install '$exe'" >&2; exit 2; }
 done
 [[ -f "$share/qos/cdcr_qos.xml" ]] || { echo "rehearse.sh: no $share/qos/cdcr_qos.xml installed" >&2; exit 2; }
-ln -s . "$share/deploy"
+[[ -L "$share/deploy" ]] || { echo "rehearse.sh: no $share/deploy -> . link installed" >&2; exit 2; }
 chown "$uid:$gid" "$out_dir"
 
 # 2. The resolved compose file, as shell arrays (container paths mapped).
