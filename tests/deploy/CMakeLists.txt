@@ -54,3 +54,14 @@ target_compile_definitions(cdcr_deploy_tests PRIVATE
 cmake_language(EVAL CODE
   "cmake_language(DEFER DIRECTORY \"${CMAKE_SOURCE_DIR}\" CALL cdcr_deploy_write_executables
      \"${cdcr_deploy_executables_file}\" cdcr_deploy_tests)")
+
+# The compose file's services run without Docker (deploy/compose/rehearse.sh): the image's install
+# step into a staging root, every service as its command, user and working directory, the demo run,
+# the report. It needs root (unshare, setpriv) and reports SKIPPED without it.
+add_test(NAME cdcr_compose_rehearsal
+         COMMAND bash ${PROJECT_SOURCE_DIR}/deploy/compose/rehearse.sh --build-dir ${CMAKE_BINARY_DIR}
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/rehearsal
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(cdcr_compose_rehearsal PROPERTIES LABELS deploy TIMEOUT 300 RUN_SERIAL TRUE
+                     SKIP_REGULAR_EXPRESSION "rehearse.sh: needs root"
+                     FAIL_REGULAR_EXPRESSION "exit code [1-9]|had already ended|cycles without a controller's command while tracking: [1-9]")
