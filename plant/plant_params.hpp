@@ -38,8 +38,8 @@ struct DiskParams {
 /// Linear point-to-point support springs between consecutive disks (and base plate -> disk 1).
 /// The paper's rig has 20 springs; we use `per_gap` in EVERY gap because without support in the
 /// base gap the rubber rod buckles under the disks' weight. They sit at 24 mm from the axis (between
-/// the cables at 25 mm): at 18 mm the backbone buckled sideways under the ~80 N of cable tension that
-/// the spiral's start (7 cm of compression) needs, since a spring's bending stiffness grows with the
+/// the cables at 25 mm): at 18 mm the backbone buckled sideways under the 70-84 N of cable tension
+/// that the spiral's poses (6-7 cm of compression) need, since a spring's bending stiffness grows with the
 /// square of its radius while its axial stiffness, which sets that tension, does not.
 struct SpringParams {
   bool enabled = true;

@@ -19,7 +19,7 @@ plant:
   springs:                       # support springs; the paper has 20, we use 4 in every gap (see hpp)
     enabled: true
     per_gap: 4                   # in every gap, base -> disk 1 included
-    radius_m: 0.024              # m, attachment radius (18 mm buckled under the spiral's 7 cm compression)
+    radius_m: 0.024              # m, attachment radius (18 mm buckled under the spiral's 6-7 cm compression)
     first_angle_rad: 0.7853981633974483  # rad (45 deg), between the cables
     stiffness_N_per_m: 600.0     # N/m, rest length = gap length
     damping_Ns_per_m: 0.5        # N s/m

@@ -83,9 +83,9 @@ INSTANTIATE_TEST_SUITE_P(Trajectories, HeadlineStudy, ::testing::Values("circle"
 
 // Ten simulated minutes of ANN-FNITSMC on the physical plant under water (persistent current: mean,
 // oscillation and noise), holding the spiral's first point: the weights stay inside their projection
-// bound and the tracking error stays bounded (no drift, no divergence). Not on six laps of the circle:
-// there FNITSMC and ANN-FNITSMC lose the circle within a minute (15.6 cm mean over 600 s; PID 2.1 cm,
-// docs/study.md).
+// bound and the tracking error stays bounded (no drift, no divergence). The hold, not six laps of the
+// circle: the hold isolates the current, which is what the network is to learn (the laps' figures are
+// in docs/study.md).
 TEST(LongRun, AnnWeightsStayBoundedForTenMinutesUnderACurrent) {
   StudyConfig config = load_study_config();
   config.study.duration_s = 600.0;
