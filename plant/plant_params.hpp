@@ -49,7 +49,10 @@ struct SpringParams {
   double stiffness_N_per_m = 600.0;       ///< rest length = gap length
   double damping_Ns_per_m = 0.5;
   double solid_length_fraction = 0.3;     ///< coils touch below this fraction of the gap
-  double contact_stiffness_N_per_m = 4.0e5;  ///< a solid spring (per spring): holds full pull (4 x 400 N) within ~1 mm
+  /// A solid spring (per spring): holds full pull (4 x 400 N) within ~4 mm. Stiffer is not stable in
+  /// air at substep_s: with the springs at 24 mm, 4e5 put the solid chain's fastest tilting mode past
+  /// the semi-implicit Euler limit (omega dt = 2) and a full pull blew the state up to NaN in 5 ms.
+  double contact_stiffness_N_per_m = 1.0e5;
 };
 
 /// Four cables at hole_radius, cable i at i * 90 deg from +x, routed frictionlessly through every

@@ -24,7 +24,7 @@ plant:
     stiffness_N_per_m: 600.0     # N/m, rest length = gap length
     damping_Ns_per_m: 0.5        # N s/m
     solid_length_fraction: 0.3  # coils touch below 30 % of the gap (disk contact)
-    contact_stiffness_N_per_m: 4.0e5  # N/m per solid spring: full pull (1600 N) within ~1 mm
+    contact_stiffness_N_per_m: 1.0e5  # N/m per solid spring: full pull (1600 N) within ~4 mm (4e5: unstable in air)
   cables:
     hole_radius_m: 0.025         # m, cable i at i * 90 deg from +x
     axial_stiffness_N: 3.0e4     # N, effective EA including terminations (1 mm UHMWPE ~8e4 N)

@@ -442,12 +442,12 @@ TEST(PlantRealTime, StepDoesNotAllocateAndIsFast) {
 namespace cdcr::plant {
 namespace {
 
-// Abrupt switches between commands of the workspace's size (differential tensions of 10 N, common mode
-// up to 33 N per cable: more than either trajectory needs, the spiral's start takes ~21 N) keep the
-// state finite. NOT covered: a symmetric pull beyond ~60 N per cable in air, which buckles the
-// compressed backbone sideways (under water the drag holds it), and asymmetric full pull, which ties
-// it into a knot through the base plate; the plant has no disk-rim or disk-base contact, so the motor
-// bridge must keep tensions within the workspace's needs.
+// Full symmetric pull at the torque limit compresses the rod until the springs go solid (it neither
+// folds through itself nor blows up: with the springs at 24 mm a stiffer solid contact did, in air),
+// and abrupt switches between commands of the workspace's size (differential tensions of 10 N, common
+// mode up to 67 N per cable: more than either trajectory needs) keep the state finite. NOT covered:
+// asymmetric full pull, which ties the backbone into a knot through the base plate; the plant has no
+// disk-rim or disk-base contact, so the motor bridge must keep tensions within the workspace's needs.
 TEST(PlantRobustness, AbruptCommandsKeepTheStateFinite) {
   for (bool water : {false, true}) {
     PlantParams params;
@@ -456,8 +456,8 @@ TEST(PlantRobustness, AbruptCommandsKeepTheStateFinite) {
     plant.reset();
     const double limit = params.motors.torque_limit_Nm;
     // Differential torques of 0.15 N m (10 N) already bend the robot past 180 degrees.
-    const Vec4 patterns[] = {Vec4::Constant(0.5), Vec4(0.15, -0.15, 0, 0.15), Vec4(0.15, 0, 0, 0),
-                             Vec4::Constant(-limit), Vec4(0, 0.15, 0.15, 0), Vec4(0.5, 0.45, 0.5, 0.45)};
+    const Vec4 patterns[] = {Vec4::Constant(limit), Vec4(0.15, -0.15, 0, 0.15), Vec4(0.15, 0, 0, 0),
+                             Vec4::Constant(-limit), Vec4(0, 0.15, 0.15, 0), Vec4(1, 0.9, 1, 0.9)};
     double min_z = 1e9;
     for (const Vec4& torque : patterns) {
       for (int k = 0; k < 800; ++k) {
