@@ -521,6 +521,11 @@ void Plant::step(double dt_s) noexcept {
 
 double Plant::time_s() const noexcept { return impl_->t_s; }
 
+bool Plant::diverged() const noexcept {
+  const Vec3& p = impl_->bodies.back().p_W_m;
+  return !p.allFinite() || p.norm() > 2.0 * impl_->params.rod.length_m;
+}
+
 TipState Plant::tip_truth() const noexcept {
   const auto& b = impl_->bodies.back();
   TipState s;

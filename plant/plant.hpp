@@ -53,6 +53,10 @@ class Plant {
   MotorReading read_motors() noexcept;          ///< quantized encoders, measured speed and torque
   ImuSample read_imu() noexcept;                ///< noise, bias; counter increments per call
   Vec3 water_velocity_W_mps() const noexcept;   ///< current at the tip's position, zero in air
+  /// True when the state is no robot's any more: the tip non-finite or farther than twice the
+  /// backbone's length from the base (poses the plant has no contact model for, e.g. a knot through
+  /// the base plate, or an unstable integration). Nothing after that is physics. Real-time safe.
+  bool diverged() const noexcept;
 
   /// Constant external force on the last disk's centre (world frame), added every substep until
   /// changed; zero after reset(). For tests (static tip loads) and disturbance studies.

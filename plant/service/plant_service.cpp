@@ -80,6 +80,8 @@ struct PlantService::Impl {
   int run_lockstep();
   void publish(std::uint64_t k) noexcept;
   void step() noexcept;
+  /// Logs an error and returns true once the plant has diverged (plant::Plant::diverged).
+  bool diverged() noexcept;
   void take_acks(std::uint64_t now_ns) noexcept;
   /// Takes every queued torque command; true if the one of `cycle` is among them.
   bool take_torques(std::uint64_t cycle) noexcept;
@@ -195,6 +197,16 @@ void PlantService::Impl::step() noexcept {
   plant.step(config.period_s);
 }
 
+bool PlantService::Impl::diverged() noexcept {
+  if (!plant.diverged()) return false;
+  const Vec3 p = plant.tip_truth().p_WT_m;
+  spdlog::error("cycle {}: the plant diverged at t = {:.3f} s (tip at [{:.3f}, {:.3f}, {:.3f}] m, last torque command "
+                "[{:.3f}, {:.3f}, {:.3f}, {:.3f}] N m): nothing after it is physics, so the plant stops (exit {})",
+                cycle, plant.time_s(), p.x(), p.y(), p.z(), torque_Nm(0), torque_Nm(1), torque_Nm(2), torque_Nm(3),
+                dds::exit_code::kRuntimeError);
+  return true;
+}
+
 bool PlantService::Impl::take_torques(std::uint64_t want) noexcept {
   bool got = false;
   while (torque_reader.take(torque_sample) == dds::Result::kOk) {
@@ -263,6 +275,7 @@ int PlantService::Impl::run_wall() {
                       torque_cycle, missing);
     }
     step();
+    if (diverged()) return dds::exit_code::kRuntimeError;
     const std::uint64_t now = dds::monotonic_ns();
     if (now > next_ns + tick_ns) {
       // Late by more than a period: count, log, and restart the timer instead of bursting to catch up.
@@ -357,6 +370,7 @@ int PlantService::Impl::run_lockstep() {
       }
     }
     step();
+    if (diverged()) return dds::exit_code::kRuntimeError;
     log_status(dds::monotonic_ns());
     if (done()) {
       spdlog::info("simulated {:.3f} s: stopping (duration_s)", plant.time_s());

@@ -475,3 +475,43 @@ TEST(PlantRobustness, AbruptCommandsKeepTheStateFinite) {
 
 }  // namespace
 }  // namespace cdcr::plant
+
+namespace cdcr::plant {
+namespace {
+
+// diverged(): false for every pose a robot can take, true once the state is none (here a 10 kN tip
+// force flings the tip out of any workspace, and a solid contact too stiff for the integrator, the
+// 4e5 N/m of before 99cbe7f, blows a full pull in air up).
+TEST(PlantRobustness, DivergedTellsAStateNoRobotCanBe) {
+  {
+    Plant plant(PlantParams{}, 3);
+    plant.reset();
+    EXPECT_FALSE(plant.diverged());
+    plant.set_torque_command(Vec4::Constant(PlantParams{}.motors.torque_limit_Nm));   // full pull: solid, finite
+    for (int k = 0; k < 1500; ++k) plant.step(1e-3);
+    EXPECT_FALSE(plant.diverged()) << plant.tip_truth().p_WT_m.transpose();
+    plant.set_external_tip_force_W(Vec3(1e4, 0.0, 0.0));
+    int steps = 0;
+    while (!plant.diverged() && steps < 2000) {
+      plant.step(1e-3);
+      ++steps;
+    }
+    EXPECT_TRUE(plant.diverged()) << plant.tip_truth().p_WT_m.transpose();
+  }
+  PlantParams unstable;
+  unstable.water.enabled = false;
+  unstable.springs.contact_stiffness_N_per_m = 4.0e5;
+  Plant plant(unstable, 3);
+  plant.reset();
+  plant.set_torque_command(Vec4::Constant(unstable.motors.torque_limit_Nm));
+  int steps = 0;
+  while (!plant.diverged() && steps < 3000) {
+    plant.step(1e-3);
+    ++steps;
+  }
+  std::cout << "  contact 4e5 N/m, full pull in air: diverged after " << steps << " ms\n";
+  EXPECT_TRUE(plant.diverged());   // caught past twice the backbone's length, before it is NaN
+}
+
+}  // namespace
+}  // namespace cdcr::plant

@@ -158,8 +158,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   for (int k = 0; k < steps; ++k) {
     const double t = k * st.sensor_period_s;
     const TipState truth = plant.tip_truth();
-    // Beyond twice the backbone's length the tip is nowhere a robot can be: the plant has diverged.
-    if (!truth.p_WT_m.allFinite() || truth.p_WT_m.norm() > 2.0 * plant.params().rod.length_m) {
+    if (plant.diverged()) {
       result.diverged = true;
       result.diverged_at_s = t;
       spdlog::warn("{}: the plant diverged at t = {:.3f} s; the run stops there", spec.label(), t);

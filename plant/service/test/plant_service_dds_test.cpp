@@ -1,7 +1,8 @@
-// PlantService over DDS with in-process peers (fake bridge, fake services), domains 13-15 (the rig
+// PlantService over DDS with in-process peers (fake bridge, fake services), domains 13-15 and 18 (the rig
 // helper's range is 10-19).
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -202,6 +203,29 @@ TEST(PlantServiceDds, WallModeRunsAtAboutOneKilohertzAndStopsAfterItsDuration) {
   EXPECT_GT(rate_hz, 200.0) << wall_s << " s of wall time";
   EXPECT_LT(rate_hz, 2000.0) << wall_s << " s of wall time";
   EXPECT_EQ(s.torque_missing_total, s.cycle) << "nobody sent a torque command";
+}
+
+// A plant that diverges stops with an error (exit 1, logged) instead of publishing states that are no
+// physics: a solid contact too stiff for the integrator (4e5 N/m, the value before 99cbe7f) under a full
+// pull in air.
+TEST(PlantServiceDds, ADivergedPlantStopsWithAnError) {
+  const PlantServiceConfig config = config_of(
+      "plant_service: {water: false, duration_s: 5.0}\nplant: {springs: {contact_stiffness_N_per_m: 4.0e5}}");
+  Peers peers(18);
+  RunningPlant plant(dds::test::node_options(18, dds::ClockMode::kWall), config);
+  ASSERT_TRUE(wait_until([&] { return peers.matched(false); }, 5s));
+  const auto give_up = Clock::now() + 20s;
+  for (std::uint64_t k = 1; !plant.finished() && Clock::now() < give_up; ++k) {
+    peers.send_torque(k, config.plant.motors.torque_limit_Nm);   // the newest command applies in wall mode
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_TRUE(plant.finished()) << "still running at cycle " << plant.stats().cycle;
+  EXPECT_EQ(plant.stop(), dds::exit_code::kRuntimeError);
+  const PlantServiceStats s = plant.stats();
+  std::printf("[ figures ] diverged plant stopped at cycle %llu (t %.3f s)\n", static_cast<unsigned long long>(s.cycle),
+              s.sim_time_s);
+  EXPECT_LT(s.cycle, 5000u);   // before its duration: the divergence ended it
+  EXPECT_GT(s.cycle, 100u);    // not at start-up: the pull takes about half a second to get there
 }
 
 }  // namespace
