@@ -49,7 +49,7 @@ double jacobian_inverse_coefficient(double a) {
 /// pure bending strains neither, the chord points along the segment's mid-tangent and is shorter than
 /// h by h psi^2 / 24. A rest chord fixed along the proximal disk's axis (h e_z) instead made every
 /// segment hinge at its distal disk: half a gap's bend lost in every gap, -6 % on a 24-disk cantilever,
-/// and the circle's strongly bent pose out of reach under water by 11 mm. The chord's shortening also
+/// and the circle's strongly bent pose out of reach under water. The chord's shortening also
 /// lets the rod's compression soften its bending (P-delta), as in a real column.
 void arc_chord(const Vec3& psi, double h, Vec3& chord, Mat3& d_chord) {
   const double t2 = psi.squaredNorm(), t = std::sqrt(t2);
