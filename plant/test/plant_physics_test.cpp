@@ -473,11 +473,12 @@ TEST(PlantRobustness, AbruptCommandsKeepTheStateFinite) {
   }
 }
 
-}  // namespace
-}  // namespace cdcr::plant
-
-namespace cdcr::plant {
-namespace {
+/// Steps `plant` (1 ms) until it has diverged or `max_ms` have passed; the number of steps taken.
+int steps_until_diverged(Plant& plant, int max_ms) {
+  int steps = 0;
+  for (; !plant.diverged() && steps < max_ms; ++steps) plant.step(1e-3);
+  return steps;
+}
 
 // diverged(): false for every pose a robot can take, true once the state is none (here a 10 kN tip
 // force flings the tip out of any workspace, and a solid contact too stiff for the integrator, the
@@ -491,11 +492,7 @@ TEST(PlantRobustness, DivergedTellsAStateNoRobotCanBe) {
     for (int k = 0; k < 1500; ++k) plant.step(1e-3);
     EXPECT_FALSE(plant.diverged()) << plant.tip_truth().p_WT_m.transpose();
     plant.set_external_tip_force_W(Vec3(1e4, 0.0, 0.0));
-    int steps = 0;
-    while (!plant.diverged() && steps < 2000) {
-      plant.step(1e-3);
-      ++steps;
-    }
+    steps_until_diverged(plant, 2000);
     EXPECT_TRUE(plant.diverged()) << plant.tip_truth().p_WT_m.transpose();
   }
   PlantParams unstable;
@@ -504,11 +501,7 @@ TEST(PlantRobustness, DivergedTellsAStateNoRobotCanBe) {
   Plant plant(unstable, 3);
   plant.reset();
   plant.set_torque_command(Vec4::Constant(unstable.motors.torque_limit_Nm));
-  int steps = 0;
-  while (!plant.diverged() && steps < 3000) {
-    plant.step(1e-3);
-    ++steps;
-  }
+  const int steps = steps_until_diverged(plant, 3000);
   std::cout << "  contact 4e5 N/m, full pull in air: diverged after " << steps << " ms\n";
   EXPECT_TRUE(plant.diverged());   // caught past twice the backbone's length, before it is NaN
 }

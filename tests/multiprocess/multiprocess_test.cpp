@@ -444,12 +444,12 @@ TEST_F(MultiProcess, WallClockDefaultsRunAt1kHzTrackTheCircleAndStopCleanly) {
   // does not, the contract says what happens: the bridge falls back (3 cycles without the applied
   // controller's command), and without a live controller it enters failsafe and the supervisor
   // faults. Those are the bridge's counters and mode, not a guess: then the tracking is not asserted
-  // (the figures are printed; the rate above still is). Measured on the shared machine at a load average of 7-8: 113 fallbacks,
-  // the plant missing the cycle's torque in 90 % of the cycles, a fault.
+  // (the figures are printed; the rate above still is). Measured on the shared machine at a load
+  // average of 7-8: 113 fallbacks, the plant missing the cycle's torque in 90 % of the cycles, a fault.
   const std::uint64_t fallbacks = ms_last.fallbacks_total() - fallbacks_before;
   // The same overload with both controllers late shows as failsafe instead (the bridge's mode in the
   // run's motor_state), and the supervisor faults once it lasts failsafe.hold_s. A few failsafe cycles
-  // happen in good runs too (58 in one here, tracked at 3.0 cm): only the fault counts.
+  // happen in good runs too (153 in one here, tracked at 1.85 cm): only the fault counts.
   std::uint64_t failsafe_cycles = 0;
   for (auto it = first_ms; it != observer_->motor_state.end(); ++it)
     failsafe_cycles += it->second.bridge_mode() == msg::BRIDGE_FAILSAFE_HOLD ||
