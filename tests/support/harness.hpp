@@ -68,6 +68,10 @@ inline const int kStdoutLineBuffered = std::setvbuf(stdout, nullptr, _IOLBF, 0);
 // connect and be answered before it (in lockstep the plant does not run ahead of the services;
 // measured: answered by cycle 93-200, on a machine with a load average of 7-8 on 2 cores).
 inline constexpr std::uint64_t kStartCycle = 1500;
+// When the client came too late for kStartCycle (a secure client's matching can take a retry of 60 s,
+// docs/security.md), the run starts this many cycles after the newest one seen instead (~10 s of a
+// lockstep loop here), and its figures are then not the deterministic ones (printed).
+inline constexpr std::uint64_t kLateStartLeadCycles = 5000;
 
 inline constexpr double kOfflineFactor = 1.5;
 inline constexpr double kTorqueLimit_Nm = 6.0;   // motor_bridge torque_limit_Nm default
@@ -476,8 +480,17 @@ class SystemTest : public ::testing::Test {
         << system_->report();
     std::vector<std::string> args{"run", trajectory, "--timeout-s", "20"};
     if (lockstep_) {
+      observer_->poll();
+      start_cycle_ = kStartCycle;
+      if (observer_->newest_cycle + kLateStartLeadCycles / 10 >= kStartCycle) {
+        start_cycle_ = observer_->newest_cycle + kLateStartLeadCycles;
+        std::printf("[ note    ] the loop is at cycle %llu already: the run starts at cycle %llu, not %llu (figures "
+                    "not the deterministic ones)\n",
+                    static_cast<unsigned long long>(observer_->newest_cycle),
+                    static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(kStartCycle));
+      }
       args.push_back("--at-cycle");
-      args.push_back(std::to_string(kStartCycle));
+      args.push_back(std::to_string(start_cycle_));
     }
     args.insert(args.end(), extra.begin(), extra.end());
     const std::uint64_t cycle_at_request = observer_->newest_cycle;
@@ -561,10 +574,11 @@ class SystemTest : public ::testing::Test {
     wait_idle();
     run_until(trajectory, 0.0);
     if (HasFatalFailure()) return;
-    // The run started at the planned cycle: the approach (6 s) from kStartCycle, the track after it.
-    for (const auto& [k, segment] : {std::pair{kStartCycle - 1, msg::SEGMENT_NONE}, std::pair{kStartCycle, msg::SEGMENT_APPROACH},
-                                     std::pair{kStartCycle + 5999, msg::SEGMENT_APPROACH},
-                                     std::pair{kStartCycle + 6000, msg::SEGMENT_TRACK}}) {
+    // The run started at the planned cycle: the approach (6 s) from start_cycle_, the track after it.
+    const std::uint64_t s0 = start_cycle_;
+    for (const auto& [k, segment] : {std::pair{s0 - 1, msg::SEGMENT_NONE}, std::pair{s0, msg::SEGMENT_APPROACH},
+                                     std::pair{s0 + 5999, msg::SEGMENT_APPROACH},
+                                     std::pair{s0 + 6000, msg::SEGMENT_TRACK}}) {
       if (observer_->reference.contains(k)) {
         EXPECT_EQ(observer_->reference.at(k).segment, segment) << "cycle " << k;
       }
@@ -611,6 +625,7 @@ class SystemTest : public ::testing::Test {
   dds::test::ShmTracker shm_;
   bool killed_ = false;
   bool lockstep_ = false;
+  std::uint64_t start_cycle_ = kStartCycle;   // the lockstep run's --at-cycle (run_until)
 };
 
 #define REQUIRE_SERVICES(...)                                                        \
