@@ -4,10 +4,12 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -129,8 +131,21 @@ class DdsTest : public ::testing::Test {
   void SetUp() override {
     std::random_device rd;
     // [100, 232]: the other DDS test executables, which may run beside this one, use fixed domains
-    // below 100 (their shared-memory ports would be attributed to this test).
-    domain_ = 100 + rd() % (kMaxDomainId - 99);
+    // below 100. A domain is leased (an flock held for the test) so that two DdsTest processes run
+    // by ctest -j never share one: their ports would be attributed to each other.
+    for (int attempt = 0; attempt < 1000 && domain_lock_fd_ < 0; ++attempt) {
+      const std::uint32_t domain = 100 + rd() % (kMaxDomainId - 99);
+      const std::string lock = "/tmp/cdcr-test-domain-" + std::to_string(domain) + ".lock";
+      const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      ASSERT_GE(fd, 0) << lock << ": " << std::strerror(errno);
+      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
+        domain_ = domain;
+        domain_lock_fd_ = fd;
+      } else {
+        ::close(fd);
+      }
+    }
+    ASSERT_GE(domain_lock_fd_, 0) << "every domain in [100, " << kMaxDomainId << "] is leased by another test";
     suffix_ = "_" + std::to_string(::getpid()) + "_" + std::to_string(rd() % 100000);
   }
 
@@ -139,6 +154,7 @@ class DdsTest : public ::testing::Test {
     const auto left = shm_.leftovers();
     EXPECT_TRUE(left.empty()) << "Fast DDS left " << left.size() << " shared-memory file(s), e.g. /dev/shm/"
                               << (left.empty() ? "" : left.front());
+    if (domain_lock_fd_ >= 0) ::close(domain_lock_fd_);   // releases the lease
   }
 
   std::string topic(const std::string& base) const { return base + suffix_; }
@@ -147,9 +163,35 @@ class DdsTest : public ::testing::Test {
   }
 
   std::uint32_t domain_ = 0;
+  int domain_lock_fd_ = -1;
   std::string suffix_;
   test::ShmTracker shm_;
 };
+
+// ---- the leftover check itself ---------------------------------------------------------------------
+
+TEST(ShmTracker, BlamesOnlyFilesThatAppearedAfterItWasMade) {
+  const std::string stem = "/dev/shm/fastrtps_cdcr_tracker_test_" + std::to_string(::getpid());
+  const std::string stale = stem + "_stale";   // e.g. a port of a process SIGKILLed before this test
+  const std::string fresh = stem + "_fresh";
+  const int stale_fd = ::open(stale.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  ASSERT_GE(stale_fd, 0) << std::strerror(errno);
+  test::ShmTracker shm;
+  const int fresh_fd = ::open(fresh.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  ASSERT_GE(fresh_fd, 0) << std::strerror(errno);
+
+  shm.track(::getpid());   // this process holds both open, as a participant would
+  EXPECT_TRUE(shm.tracked().contains(stale.substr(9)));
+  EXPECT_TRUE(shm.tracked().contains(fresh.substr(9)));
+  EXPECT_TRUE(shm.leftovers().empty());   // both are in use
+  ::close(stale_fd);
+  ::close(fresh_fd);
+  EXPECT_EQ(shm.leftovers(), std::vector<std::string>{fresh.substr(9)});
+  EXPECT_EQ(shm.remove_leftovers(), 1u);
+  EXPECT_FALSE(std::filesystem::exists(fresh));
+  EXPECT_TRUE(std::filesystem::exists(stale));   // not the tracker's to remove
+  std::filesystem::remove(stale);
+}
 
 // ---- the generated types --------------------------------------------------------------------------
 

@@ -37,6 +37,14 @@ std::set<std::string> in_use_by_any_process() {
 
 }  // namespace
 
+ShmTracker::ShmTracker() {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(std::string(kShmDir), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (is_fastdds_name(name)) preexisting_.insert(name);
+  }
+}
+
 bool ShmTracker::is_fastdds_name(const std::string& name) {
   return name.starts_with("fastrtps_") || name.starts_with("sem.fastrtps_") ||
          name.starts_with("fast_datasharing_");
@@ -77,7 +85,8 @@ std::vector<std::string> ShmTracker::leftovers() const {
   std::vector<std::string> left;
   for (const auto& name : tracked_) {
     std::error_code ec;
-    if (fs::exists(fs::path(std::string(kShmDir)) / name, ec) && !used.contains(name)) left.push_back(name);
+    if (preexisting_.contains(name) || used.contains(name)) continue;
+    if (fs::exists(fs::path(std::string(kShmDir)) / name, ec)) left.push_back(name);
   }
   return left;
 }
