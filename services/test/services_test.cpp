@@ -171,26 +171,27 @@ class DdsTest : public ::testing::Test {
 // ---- the leftover check itself ---------------------------------------------------------------------
 
 TEST(ShmTracker, BlamesOnlyFilesThatAppearedAfterItWasMade) {
-  const std::string stem = "/dev/shm/fastrtps_cdcr_tracker_test_" + std::to_string(::getpid());
+  const std::string stem = "fastrtps_cdcr_tracker_test_" + std::to_string(::getpid());
   const std::string stale = stem + "_stale";   // e.g. a port of a process SIGKILLed before this test
   const std::string fresh = stem + "_fresh";
-  const int stale_fd = ::open(stale.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  const auto path = [](const std::string& name) { return "/dev/shm/" + name; };
+  const int stale_fd = ::open(path(stale).c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
   ASSERT_GE(stale_fd, 0) << std::strerror(errno);
   test::ShmTracker shm;
-  const int fresh_fd = ::open(fresh.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  const int fresh_fd = ::open(path(fresh).c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
   ASSERT_GE(fresh_fd, 0) << std::strerror(errno);
 
   shm.track(::getpid());   // this process holds both open, as a participant would
-  EXPECT_TRUE(shm.tracked().contains(stale.substr(9)));
-  EXPECT_TRUE(shm.tracked().contains(fresh.substr(9)));
+  EXPECT_TRUE(shm.tracked().contains(stale));
+  EXPECT_TRUE(shm.tracked().contains(fresh));
   EXPECT_TRUE(shm.leftovers().empty());   // both are in use
   ::close(stale_fd);
   ::close(fresh_fd);
-  EXPECT_EQ(shm.leftovers(), std::vector<std::string>{fresh.substr(9)});
+  EXPECT_EQ(shm.leftovers(), std::vector<std::string>{fresh});
   EXPECT_EQ(shm.remove_leftovers(), 1u);
-  EXPECT_FALSE(std::filesystem::exists(fresh));
-  EXPECT_TRUE(std::filesystem::exists(stale));   // not the tracker's to remove
-  std::filesystem::remove(stale);
+  EXPECT_FALSE(std::filesystem::exists(path(fresh)));
+  EXPECT_TRUE(std::filesystem::exists(path(stale)));   // not the tracker's to remove
+  std::filesystem::remove(path(stale));
 }
 
 // ---- the generated types --------------------------------------------------------------------------
