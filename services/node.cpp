@@ -41,7 +41,13 @@ NodeOptions NodeOptions::from_environment() {
                                   std::to_string(kMaxDomainId));
     options.domain_id = static_cast<std::uint32_t>(value);
   }
-  if (const char* clock = env_or_null("CDCR_CLOCK")) options.clock = parse_clock_mode(clock);
+  if (const char* clock = env_or_null("CDCR_CLOCK")) {
+    try {
+      options.clock = parse_clock_mode(clock);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("CDCR_CLOCK: ") + e.what());
+    }
+  }
   if (const char* profile = env_or_null("CDCR_QOS_PROFILE")) options.participant_profile = profile;
   if (const char* file = env_or_null(kProfilesFileEnv)) options.qos_file = file;
   else options.qos_file = default_qos_file();

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "hardware/innfos/emulator.hpp"
+#include "services/cli_checks.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -25,9 +26,9 @@ int main(int argc, char** argv) {
   app.add_option("--can-interface", can_interface, "also serve this SocketCAN interface (vcan0, ...)");
   app.add_option("--addresses", config.addresses, "device ids, e.g. 1,2,3,4")->delimiter(',')
       ->check(CLI::Range(1, 254));
-  app.add_option("--current-full-scale", config.current_full_scale_A, "A at IQ24 1.0")->check(CLI::PositiveNumber);
+  app.add_option("--current-full-scale", config.current_full_scale_A, "A at IQ24 1.0")->check(cdcr::cli::kPositive);
   app.add_option("--gear-ratio", config.gear_ratio, "device revolutions per output revolution")
-      ->check(CLI::PositiveNumber);
+      ->check(cdcr::cli::kPositive);
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));

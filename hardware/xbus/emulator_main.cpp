@@ -40,7 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "noise seed")->capture_default_str();
   app.add_option("--stats-period", stats_period_s, "seconds between statistics log lines")
       ->check(CLI::Range(0.1, 3600.0))->capture_default_str();
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,10 +1,12 @@
 // cdcr-recorder: writes every cdcr/* topic, the motor torque commands and the ground truth to a file
 // that `cdcr-sim --recording FILE` turns into the study's tables and figures.
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/cli_checks.hpp"
 #include "services/recorder/recorder.hpp"
 #include "services/stop_signals.hpp"
 
@@ -16,8 +18,10 @@ int main(int argc, char** argv) {
   app.add_option("--out,-o", out, "recording file to write (replaced if it exists)")->capture_default_str();
   app.add_option("--duration-s", duration_s, "stop after this much wall time (0: until SIGINT/SIGTERM)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(cdcr::cli::kNonNegative);
   return dds::service_main(app, argc, argv, "cdcr-recorder", [&](const dds::NodeOptions& node) {
+    if (!node.config_file.empty())   // every service takes --config; the recorder has nothing to configure
+      throw std::invalid_argument("--config " + node.config_file + ": cdcr-recorder reads no configuration file");
     dds::setup_logging("recorder", node.log_level);
     const dds::Participant participant = dds::make_participant(node);
     recording::Recorder recorder(participant, out);

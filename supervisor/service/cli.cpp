@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "services/cli_checks.hpp"
 #include "services/node.hpp"
 #include "supervisor/service/client.hpp"
 #include "supervisor/service/supervisor_node.hpp"
@@ -42,7 +43,7 @@ int supervisor_main(int argc, char** argv) {
     client.timeout_s = default_timeout_s;
     sub->add_option("--timeout-s", client.timeout_s, "seconds to wait for the supervisor's answer")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(cdcr::cli::kPositive);
   };
 
   CLI::App* serve_cmd = app.add_subcommand("serve", "run the supervisor daemon (the default)");
@@ -65,11 +66,11 @@ int supervisor_main(int argc, char** argv) {
   double at_s = -1.0;
   switch_cmd->add_option("NAME", switch_name, "the controller's --id")->required();
   switch_cmd->add_option("--at-s", at_s, "trajectory time at which the switch takes effect (default: now + lead cycles)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cdcr::cli::kNonNegative);
   switch_cmd->add_option("--switch-wait-s", client.switch_wait_s,
                          "once a supervisor answered the discovery, wait this long for the handover")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(cdcr::cli::kNonNegative);
 
   CLI::App* run_cmd = app.add_subcommand("run", "run a trajectory: approach its start, track it, hold its end");
   add_client(run_cmd, 2.0);
@@ -78,11 +79,12 @@ int supervisor_main(int argc, char** argv) {
   run_cmd->add_option("TRAJECTORY", trajectory, "circle, spiral, or a CSV file (t_s,x_m,y_m,z_m)")->required();
   auto* duration_opt = run_cmd->add_option("--duration-s", duration_s,
                                            "duration of circle/spiral (default: supervisor.trajectory_duration_s, 5 s)")
-                           ->check(CLI::PositiveNumber);
+                           ->check(cdcr::cli::kPositive);
   std::uint64_t at_cycle = 0;
   run_cmd->add_option("--at-cycle", at_cycle,
                       "start at this control cycle (deterministic in lockstep; refused if already past). The reply "
-                      "comes when the run is accepted, not when it starts (default 0: now)");
+                      "comes when the run is accepted, not when it starts (default 0: now)")
+      ->check(cdcr::cli::kCount);
 
   CLI::App* hold_cmd = app.add_subcommand("hold", "hold the current reference position");
   add_client(hold_cmd, 2.0);
@@ -108,7 +110,7 @@ int supervisor_main(int argc, char** argv) {
                      "ready for `run`: bridge and estimator alive, an active controller, no fault or e-stop");
   wait_cmd->add_option("--timeout-s", wait_timeout_s, "give up after this many seconds")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(cdcr::cli::kPositive);
 
   return dds::run_service_main(app, argc, argv, "cdcr-supervisor", [&]() -> int {
     const bool serving = serve_cmd->parsed() || app.get_subcommands().empty();

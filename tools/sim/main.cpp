@@ -9,6 +9,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "services/cli_checks.hpp"
 #include "tools/sim/study_app.hpp"
 
 int main(int argc, char** argv) {
@@ -31,8 +32,8 @@ int main(int argc, char** argv) {
   app.add_option("--feedback", opt.feedbacks, "truth and/or estimate")->delimiter(',')
       ->check(CLI::IsMember({"truth", "estimate"}));
   app.add_option("--period", opt.periods_s, "control periods in s (default: the config's, 0.05 and 0.001)")
-      ->delimiter(',')->check(CLI::PositiveNumber);
-  app.add_option("--duration", opt.duration_s, "run length in s (default 5, the paper's)")->check(CLI::PositiveNumber);
+      ->delimiter(',')->check(cdcr::cli::kPositive);
+  app.add_option("--duration", opt.duration_s, "run length in s (default 5, the paper's)")->check(cdcr::cli::kPositive);
   app.add_flag("--literal-start", opt.literal_start, "start straight at [0, 0, L] as the paper states (28 cm off the circle)");
   app.add_option("--json", opt.json, "write the summary as JSON");
   app.add_option("--out", opt.out, "write CSV time series and PNG figures to this directory");
@@ -45,7 +46,11 @@ int main(int argc, char** argv) {
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;   // --help is 0; CLI11's own codes (105, 109, ...) would mean nothing here
+  }
   spdlog::set_default_logger(spdlog::stderr_color_mt("cdcr-sim"));  // stdout carries the tables
   spdlog::set_level(spdlog::level::from_str(level));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");

@@ -1,14 +1,18 @@
 #include "tools/sim/study_app.hpp"
 #include "tools/sim/recording_report.hpp"
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <stdexcept>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "controller/controller.hpp"
+#include "supervisor/trajectory.hpp"
 #include "tools/sim/report.hpp"
 
 namespace cdcr::study {
@@ -36,6 +40,15 @@ std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& setti
 }
 
 namespace {
+void require_writable_directory(const std::filesystem::path& dir, const std::string& what) {
+  const std::filesystem::path d = dir.empty() ? std::filesystem::path(".") : dir;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(d, ec))
+    throw std::invalid_argument(fmt::format("{}: directory {} does not exist", what, d.string()));
+  if (::access(d.c_str(), W_OK) != 0)
+    throw std::invalid_argument(fmt::format("{}: directory {} is not writable", what, d.string()));
+}
+
 int run_recording(const AppOptions& o, std::ostream& out) {
   RecordingAnalysis analysis;
   try {
@@ -68,7 +81,12 @@ int run_app(const AppOptions& o, std::ostream& out) {
     if (!o.periods_s.empty()) config.study.periods_s = o.periods_s;
     config.study.validate();
     runs = select_runs(o, config.study);
-    for (const auto& r : runs) control::make_controller(r.controller);  // unknown names fail before any work
+    // Bad names, waypoint files and output paths fail before any work, as bad input (exit 2).
+    for (const auto& r : runs) {
+      control::make_controller(r.controller);
+      supervisor::make_trajectory(r.trajectory, config.study.duration_s);
+    }
+    if (o.json) require_writable_directory(o.json->parent_path(), "--json " + o.json->string());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 2;

@@ -49,11 +49,17 @@ void StudySettings::validate() const {
     if (!(v > 0.0) || !std::isfinite(v)) throw std::invalid_argument(fmt::format("study.{} = {} must be > 0", key, v));
   };
   positive(duration_s, "duration_s");
+  if (duration_s > kMaxDurationS)
+    throw std::invalid_argument(fmt::format("study.duration_s = {} s is above the limit {} s (a run's series are "
+                                            "kept in memory)", duration_s, kMaxDurationS));
   positive(sensor_period_s, "sensor_period_s");
   positive(convergence_band_cm, "convergence_band_cm");
   if (periods_s.empty()) throw std::invalid_argument("study.periods_s: needs at least one period");
   for (double p : periods_s) {
     positive(p, "periods_s[]");
+    if (p > duration_s)
+      throw std::invalid_argument(fmt::format("study.periods_s: {} s is longer than the run, duration_s = {} s", p,
+                                              duration_s));
     if (sensor_periods_per_control(p, sensor_period_s) == 0)
       throw std::invalid_argument(fmt::format(
           "study.periods_s: {} s is not a whole multiple of sensor_period_s = {} s", p, sensor_period_s));

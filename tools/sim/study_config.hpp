@@ -23,8 +23,11 @@ enum class Feedback { kTruth, kEstimate };
 /// sensor_period_s (to 1e-9), else 0.
 int sensor_periods_per_control(double period_s, double sensor_period_s) noexcept;
 
+/// Longest run: its series (1 kHz) are kept in memory, and an hour is six times the longest study.
+inline constexpr double kMaxDurationS = 3600.0;
+
 struct StudySettings {
-  double duration_s = 5.0;                       ///< the paper's 5 s runs
+  double duration_s = 5.0;                       ///< the paper's 5 s runs, at most kMaxDurationS
   std::vector<double> periods_s{0.05, 0.001};    ///< the paper's sampling and the services' 1 kHz
   double sensor_period_s = 1e-3;                 ///< IMU, encoders and scoring rate (1 kHz)
   /// Offset of the plant's tip from the trajectory's first point when a run starts (the paper's

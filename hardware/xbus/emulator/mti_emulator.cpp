@@ -110,15 +110,14 @@ void MtiEmulator::start() {
 }
 
 void MtiEmulator::stop() noexcept {
-  {
-    std::lock_guard lock(mutex_);
-    if (!running_) return;
-    running_ = false;
-  }
+  // The flag is cleared without mutex_: a stream that nobody reads stalls in write_bytes() holding
+  // it, packet after packet, and a lock taken here first starved (SIGINT never stopped the emulator).
+  if (!running_.exchange(false)) return;
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
   std::lock_guard lock(mutex_);
   close_pty();
+  cv_.notify_all();   // a do_request() that read running_ just before the exchange
 }
 
 void MtiEmulator::do_request(Request r) {
@@ -374,7 +373,9 @@ void MtiEmulator::run() noexcept {
     if (streaming && now >= next_tick) {
       tick();
       next_tick += period;
-      if (next_tick < now) next_tick = now + period;   // fell behind: no burst to catch up
+      // Fell behind (a stalled write: nobody reads): no burst to catch up, and a turn through the
+      // ppoll below, which releases mutex_.
+      if (const auto after = clock::now(); next_tick < after) next_tick = after + period;
       continue;
     }
     if (!streaming) next_tick = now;   // resume without a burst

@@ -7,10 +7,14 @@
 #include <stdlib.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <future>
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <thread>
 
 #include "hardware/xbus/emulator/mti_emulator.hpp"
 #include "hardware/xbus/mti_device.hpp"
@@ -231,6 +235,24 @@ TEST_F(PtyTest, UnplugAndReappearAtTheSamePath) {
   ASSERT_EQ(device.read_sample(1s, s), ReadStatus::kOk);
   EXPECT_EQ(emulator->stats().connections, 2u);
   EXPECT_EQ(emulator->stats().go_to_measurement, 2u);
+}
+
+TEST_F(PtyTest, StopsWhileNobodyReadsTheStream) {
+  // Nobody opens the slave: the pty's buffer fills and every packet stalls in write(). stop() used
+  // to wait for the mutex that the stalled stream held and never got it (cdcr-mti-emulator ignored
+  // SIGINT, 8 runs of 8). A hang, not a speed: the bound is generous.
+  EmulatorOptions o;
+  o.initial_rate_hz = 2000;
+  o.base_rate_hz = 2000;
+  start(o);
+  std::this_thread::sleep_for(500ms);   // ~4 kB of pty buffer fill in ~30 ms at 2 kHz
+  auto stopped = std::async(std::launch::async, [&] { emulator->stop(); });
+  if (stopped.wait_for(10s) != std::future_status::ready) {
+    std::fprintf(stderr, "FAILED: stop() hangs while the stream stalls\n");
+    std::_Exit(1);   // the hung stop() can never be joined: end the test process, fail the test
+  }
+  EXPECT_GT(emulator->stats().bytes_dropped, 0u) << "the stream never stalled: the test proved nothing";
+  EXPECT_FALSE(std::filesystem::exists(dir.file("mti0")));   // stop() unplugged the device
 }
 
 TEST(SerialPort, RejectsUnsupportedRatesAndMissingDevices) {

@@ -22,8 +22,24 @@ check "unknown config key is named" "grep -q duraton_s '$tmp/err.txt'"
 
 printf 't_s,x_m,y_m,z_m\n0,0.01,0,0.29\nzero,0.02,0,0.29\n' > "$tmp/bad.csv"
 "$sim" --trajectory "$tmp/bad.csv" --no-progress > /dev/null 2> "$tmp/err.txt"; rc=$?
-check "bad waypoint file exits non-zero" "[ $rc -ne 0 ]"
+check "bad waypoint file exits 2" "[ $rc -eq 2 ]"
 check "bad waypoint file names line 3" "grep -q 'bad.csv:3:' '$tmp/err.txt'"
+
+# Bad flags and limits: exit 2 (not CLI11's own 105/109), named, and before any run (no table).
+bad_input() {   # NAME NEEDLE ARGS...
+  local name="$1" needle="$2"; shift 2
+  "$sim" "$@" --no-progress > "$tmp/out.txt" 2> "$tmp/err.txt"; local rc=$?
+  check "$name exits 2 (got $rc)" "[ $rc -eq 2 ]"
+  if grep -qF -- "$needle" "$tmp/err.txt"; then echo "ok: $name names $needle"; else echo "FAIL: $name does not name $needle"; fail=1; fi
+  check "$name runs nothing" "! grep -q 'Table' '$tmp/out.txt'"
+}
+bad_input "unknown flag" "--nosuch" --nosuch
+bad_input "zero period" "0 must be > 0" --period 0
+bad_input "duration not a number" "'abc' is not a number" --duration abc
+bad_input "duration above the limit" "1000000000 s is above the limit 3600 s" --duration 1e9
+bad_input "period longer than the run" "10 s is longer than the run" --period 10 --duration 0.2
+bad_input "unwritable --json" "directory /nonexistent_cdcr_dir does not exist" --json /nonexistent_cdcr_dir/x.json
+bad_input "missing waypoint file" "/nonexistent_cdcr.csv" --trajectory /nonexistent_cdcr.csv
 
 "$sim" --controller pid,fnitsmc --trajectory spiral --condition water --feedback truth --period 0.001 \
   --duration 1 --no-progress --json "$tmp/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?

@@ -1,0 +1,3 @@
+# The executables' handling of bad input, from the outside (exit codes and messages).
+add_test(NAME cdcr_bad_input_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.sh $<TARGET_FILE_DIR:cdcr-sim>)
+set_tests_properties(cdcr_bad_input_cli PROPERTIES LABELS "cli" TIMEOUT 300)
