@@ -11,6 +11,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -186,6 +187,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;   // --help: 0; a bad flag: 2 (CLI11's own code would be 105)
   }
+  try {
+    (void)std::regex(filter);   // Google Benchmark would print the error and run nothing, exit 0
+  } catch (const std::regex_error& e) {
+    std::cerr << "--filter '" << filter << "' is not a regular expression: " << e.what() << "\n";
+    return 2;
+  }
 
   std::vector<std::string> args{argv[0], "--benchmark_filter=" + filter,
                                 std::string("--benchmark_min_time=") + (quick ? "0.02" : "0.5"),
@@ -197,8 +204,12 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&bargc, bargv.data());
   cdcr::bench::register_micro_benchmarks();
   CollectingReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
+  const std::size_t benchmarks_run = benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
+  if (benchmarks_run == 0) {
+    std::cerr << "--filter '" << filter << "' matches no micro benchmark\n";
+    return 2;
+  }
 
   auto median = [&](const std::string& name) {
     const auto it = reporter.results.find(name);

@@ -5,10 +5,12 @@
 //
 //   cdcr-controller-profile ALGORITHM CYCLES     e.g. cdcr-controller-profile ann-fnitsmc 20000
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <memory>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
@@ -18,19 +20,37 @@
 
 int main(int argc, char** argv) {
   using namespace cdcr;
-  if (argc != 3 || std::string(argv[1]) == "--help") {
-    std::fprintf(stderr, "usage: %s ALGORITHM CYCLES  (ALGORITHM: tsmc, fnitsmc, ann-fnitsmc, pid)\n", argv[0]);
-    return argc == 2 ? 0 : 2;
+  constexpr long kMaxCycles = 1'000'000'000;
+  const char* usage =
+      "usage: cdcr-controller-profile ALGORITHM CYCLES\n"
+      "Runs CYCLES updates (1..1000000000) of ALGORITHM (tsmc, fnitsmc, ann-fnitsmc, pid) on the moving feedback\n"
+      "of cdcr-bench's controller_update, for valgrind --tool=callgrind: instructions per update =\n"
+      "(Ir(N2) - Ir(N1)) / (N2 - N1). Prints the last tensions and a checksum.\n"
+      "Exit codes: 0 ok, 1 the run failed, 2 bad arguments.\n";
+  if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::fputs(usage, stdout);
+    return 0;
+  }
+  if (argc != 3) {
+    std::fputs(usage, stderr);
+    return 2;
   }
   char* end = nullptr;
+  errno = 0;
   const long cycles = std::strtol(argv[2], &end, 10);
-  if (end == argv[2] || *end != '\0' || cycles < 1) {
-    std::fprintf(stderr, "%s: CYCLES = '%s' must be a positive integer\n", argv[0], argv[2]);
+  if (end == argv[2] || *end != '\0' || errno == ERANGE || cycles < 1 || cycles > kMaxCycles) {
+    std::fprintf(stderr, "%s: CYCLES = '%s' must be an integer in 1..%ld\n", argv[0], argv[2], kMaxCycles);
+    return 2;
+  }
+  std::unique_ptr<control::Controller> controller;
+  try {
+    controller = control::make_controller(argv[1]);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", argv[0], e.what());
     return 2;
   }
   try {
     const model::NominalModel model{model::NominalParams{}};
-    auto controller = control::make_controller(argv[1]);
     controller->configure(model, YAML::Node{});
     control::ControlInput in;
     in.reference.p_m << 0.2, 0.0, 0.1;

@@ -1,5 +1,7 @@
 // cdcr-innfos-emulator: INNFOS drives behind an emulated ECB gateway on loopback UDP, for rehearsing the motor
 // bridge and the launch file without hardware. Written from the public protocol pages, not checked on a device.
+#include <arpa/inet.h>
+
 #include <csignal>
 #include <cstdio>
 #include <thread>
@@ -39,6 +41,19 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   spdlog::set_level(spdlog::level::from_str(level));
+  in_addr parsed{};
+  if (::inet_pton(AF_INET, config.host.c_str(), &parsed) != 1) {
+    std::fprintf(stderr, "--host: '%s' is not an IPv4 address (e.g. 127.0.0.1)\n", config.host.c_str());
+    return 2;
+  }
+  for (std::size_t i = 0; i < config.addresses.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (config.addresses[i] == config.addresses[j]) {
+        std::fprintf(stderr, "--addresses: device id %d is given twice\n", static_cast<int>(config.addresses[i]));
+        return 2;
+      }
+    }
+  }
   try {
     cdcr::innfos::Emulator emulator(config);
     emulator.start();

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -255,16 +256,12 @@ int main(int argc, char** argv) {
   app.add_option("--peer-timeout-s", o.peer_timeout_s, "give up when no peer matched within this time")
       ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;   // --help: 0; a bad flag: 2 (CLI11's own code would be 105)
-  }
-  try {
+  // Bad input found after parsing (an unknown profile, an empty topic) is std::invalid_argument: exit 2.
+  return dds::run_service_main(app, argc, argv, "cdcr-dds-latency", [&] {
+    if (!o.node.config_file.empty())
+      throw std::invalid_argument("--config " + o.node.config_file + ": cdcr-dds-latency reads no configuration file");
+    if (o.topic.empty() || o.echo_topic.empty()) throw std::invalid_argument("--topic and --echo-topic must not be empty");
     if (o.mode == "pingpong") return o.role == "pub" ? ping(o) : echo(o);
     return o.role == "pub" ? publish(o) : subscribe(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cdcr-dds-latency: %s\n", e.what());
-    return 1;
-  }
+  });
 }

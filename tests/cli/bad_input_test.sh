@@ -37,6 +37,35 @@ expect_usage "mti emulator --log-level loud" "loud" "$bin/cdcr-mti-emulator" --l
 expect_usage "innfos emulator --current-full-scale 0" "0 must be > 0" \
   "$bin/cdcr-innfos-emulator" --current-full-scale 0
 
+expect_usage "innfos emulator --host nosuchhost" "'nosuchhost' is not an IPv4 address" \
+  "$bin/cdcr-innfos-emulator" --port 0 --host nosuchhost
+expect_usage "innfos emulator --addresses 1,1" "device id 1 is given twice" \
+  "$bin/cdcr-innfos-emulator" --port 0 --addresses 1,1
+
+expect_usage "bench --filter (" "is not a regular expression" "$bin/cdcr-bench" --quick --skip-loop --skip-study --filter '('
+expect_usage "bench --filter nomatch" "matches no micro benchmark" \
+  "$bin/cdcr-bench" --quick --skip-loop --skip-study --filter no_such_benchmark_zzz
+
+"$bin/cdcr-controller-profile" --help > "$tmp/out.txt" 2>&1; rc=$?
+check "controller-profile --help exits 0 (got $rc)" "[ $rc -eq 0 ]"
+check "controller-profile --help says what it does" "grep -q callgrind '$tmp/out.txt'"
+expect_usage "controller-profile without CYCLES" "usage:" "$bin/cdcr-controller-profile" pid
+expect_usage "controller-profile CYCLES overflow" "must be an integer in 1..1000000000" \
+  "$bin/cdcr-controller-profile" pid 99999999999999999999
+expect_usage "controller-profile unknown algorithm" "nosuch" "$bin/cdcr-controller-profile" nosuch 10
+
+expect_usage "dds-latency --config" "reads no configuration file" \
+  "$bin/cdcr-dds-latency" --role pub --domain $domain --config "$tmp/any.yaml"
+expect_usage "dds-latency --topic ''" "must not be empty" "$bin/cdcr-dds-latency" --role pub --domain $domain --topic ""
+expect_usage "dds-latency --writer-profile nosuch" "nosuch" \
+  "$bin/cdcr-dds-latency" --role pub --domain $domain --writer-profile nosuch --peer-timeout-s 0.5
+
+"$bin/cdcr-launch" --help > "$tmp/out.txt" 2>&1
+check "launch --help does not offer the per-process --config and --identity" \
+  "! grep -qE -- '--config|--identity ' '$tmp/out.txt'"
+expect_usage "launch --config" "cdcr-launch takes none" "$bin/cdcr-launch" --config "$tmp/any.yaml" --dry-run \
+  "$(dirname "$0")/../../deploy/launch/sim_demo.yaml"
+
 # Nobody opens the pty: the stream stalls. SIGINT must still stop it (it used to hang, 8 runs of 8).
 "$bin/cdcr-mti-emulator" --link "$tmp/mti1" --initial-rate 2000 --base-rate 2000 --log-level warn &
 pid=$!

@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
     return dds::exit_code::kUsage;
   }
   dds::add_node_options(app, node);
+  // Per-process flags: refused below with the reason, and not listed in --help (group "" hides them).
+  app.get_option("--config")->group("");
+  app.get_option("--identity")->group("");
   std::string file;
   app.add_option("file", file, "launch file (YAML)")->required()->check(CLI::ExistingFile);
   std::string log_dir;
