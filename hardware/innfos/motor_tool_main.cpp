@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   CLI::App app{"cdcr-motor-tool: INNFOS drive bring-up. Subcommands: scan, read, alarms, clear-alarms, disable.\n"
                "Exit codes: 0 ok, 1 a drive did not answer or failed, 2 bad flag or configuration."};
   app.require_subcommand(1);
+  app.fallthrough();   // the options also after the subcommand (cdcr-motor-tool scan --gateway-port 2000)
   app.add_option("--config", o.config_file, "YAML with motor_bridge.hardware (transport, gateway, addresses)")
       ->check(CLI::ExistingFile);
   app.add_option("--transport", o.transport, "udp (ECB gateway) or socketcan")

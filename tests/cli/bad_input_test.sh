@@ -42,6 +42,9 @@ expect_usage "innfos emulator --host nosuchhost" "'nosuchhost' is not an IPv4 ad
 expect_usage "innfos emulator --addresses 1,1" "device id 1 is given twice" \
   "$bin/cdcr-innfos-emulator" --port 0 --addresses 1,1
 
+expect_usage "motor-tool scan --gateway-port 0 (option after the subcommand)" "--gateway-port: Value 0 not in range" \
+  "$bin/cdcr-motor-tool" scan --gateway-port 0
+
 expect_usage "bench --filter (" "is not a regular expression" "$bin/cdcr-bench" --quick --skip-loop --skip-study --filter '('
 expect_usage "bench --filter nomatch" "matches no micro benchmark" \
   "$bin/cdcr-bench" --quick --skip-loop --skip-study --filter no_such_benchmark_zzz
