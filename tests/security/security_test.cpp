@@ -144,10 +144,12 @@ class Security : public SystemTest {
       start_system(domain, "lockstep", secure_config(pki().system, "recorder"));
       configure_secure(*system_);
       system_->start_default(/*by_hand=*/false, /*deterministic=*/true);
+      // Running means the loop turns and the supervisor hears the estimator: that pair can fail to
+      // match as well, and the supervisor then refuses every run ("no valid cdcr/tip_state").
       const auto started = time_until(
           [&] {
             observer_->poll();
-            return observer_->newest_cycle >= 1;
+            return observer_->newest_cycle >= 1 && supervisor_hears(msg::SERVICE_ID_IMU_ESTIMATOR);
           },
           kStartBudget);
       std::string waiting;
@@ -158,11 +160,23 @@ class Security : public SystemTest {
         if (line.find("waiting for the hello") != std::string::npos) waiting = line;
       }
       std::printf("[ figures ] secure start-up attempt %d: %s\n", attempt,
-                  started ? ("loop running after " + std::to_string(started->count()) + " ms").c_str()
-                          : ("loop not running after the budget; plant: " + waiting).c_str());
+                  started ? ("loop running, estimator heard, after " + std::to_string(started->count()) + " ms").c_str()
+                          : ("loop not running or the supervisor not hearing the estimator after the budget "
+                             "(cycle " + std::to_string(observer_->newest_cycle) + "); plant: " + waiting).c_str());
       if (started) return;
     }
     FAIL() << "the secure loop did not start in " << kStartAttempts << " attempts\n" << system_->report();
+  }
+  /// The supervisor's health table (as the observer last saw it) has `service_id` alive (as for
+  /// `cdcr-supervisor wait --ready`: OK or degraded).
+  bool supervisor_hears(std::uint32_t service_id) const {
+    if (!observer_->have_status) return false;
+    const msg::SystemStatus& s = observer_->status;
+    for (std::uint32_t i = 0; i < s.service_count() && i < msg::MAX_SERVICES; ++i) {
+      if (s.services()[i].service_id() != service_id) continue;
+      return s.services()[i].health() == msg::HEALTH_OK || s.services()[i].health() == msg::HEALTH_DEGRADED;
+    }
+    return false;
   }
   static constexpr int kStartAttempts = 3;
   static constexpr std::chrono::milliseconds kStartBudget{25000};

@@ -478,23 +478,32 @@ class SystemTest : public ::testing::Test {
         60s))
         << "no valid tip_state\n"
         << system_->report();
-    std::vector<std::string> args{"run", trajectory, "--timeout-s", "20"};
-    if (lockstep_) {
-      observer_->poll();
-      start_cycle_ = kStartCycle;
-      if (observer_->newest_cycle + kLateStartLeadCycles / 10 >= kStartCycle) {
-        start_cycle_ = observer_->newest_cycle + kLateStartLeadCycles;
-        std::printf("[ note    ] the loop is at cycle %llu already: the run starts at cycle %llu, not %llu (figures "
-                    "not the deterministic ones)\n",
-                    static_cast<unsigned long long>(observer_->newest_cycle),
-                    static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(kStartCycle));
+    // The observer saw a valid tip_state; the supervisor may see its first one a moment later and
+    // refuses the run until then: asked again (a new start cycle each time), 10 times at most.
+    std::uint64_t cycle_at_request = 0;
+    for (int attempt = 1;; ++attempt) {
+      std::vector<std::string> args{"run", trajectory, "--timeout-s", "20"};
+      if (lockstep_) {
+        observer_->poll();
+        start_cycle_ = kStartCycle;
+        if (observer_->newest_cycle + kLateStartLeadCycles / 10 >= kStartCycle) {
+          start_cycle_ = observer_->newest_cycle + kLateStartLeadCycles;
+          std::printf("[ note    ] the loop is at cycle %llu already: the run starts at cycle %llu, not %llu (figures "
+                      "not the deterministic ones)\n",
+                      static_cast<unsigned long long>(observer_->newest_cycle),
+                      static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(kStartCycle));
+        }
+        args.push_back("--at-cycle");
+        args.push_back(std::to_string(start_cycle_));
       }
-      args.push_back("--at-cycle");
-      args.push_back(std::to_string(start_cycle_));
+      args.insert(args.end(), extra.begin(), extra.end());
+      cycle_at_request = observer_->newest_cycle;
+      const CommandResult r = system_->client(args, 30s, observer_.get());
+      if (r.status.success()) break;
+      const bool no_tip_yet = r.output.find("no valid cdcr/tip_state") != std::string::npos;
+      ASSERT_TRUE(no_tip_yet && attempt < 10) << "run refused\n" << system_->report();
+      observer_->wait_for([] { return false; }, 500ms);   // keeps polling while it waits
     }
-    args.insert(args.end(), extra.begin(), extra.end());
-    const std::uint64_t cycle_at_request = observer_->newest_cycle;
-    ASSERT_TRUE(system_->client(args, 30s, observer_.get()).status.success()) << system_->report();
     std::printf("[ figures ] run requested at cycle >= %llu, answered by cycle %llu\n",
                 static_cast<unsigned long long>(cycle_at_request),
                 static_cast<unsigned long long>(observer_->newest_cycle));
