@@ -2,20 +2,8 @@
 # The executables from the outside, on bad input: exit 2 (docs/services.md: bad flag or configuration)
 # and a message that names the bad value; and the MTi emulator stops on SIGINT while nobody reads it.
 # cdcr-sim's own checks are in tools/sim/test/cli_test.sh.
-set -u
 bin="$1"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fail=1; fi; }
-# expect_usage NAME NEEDLE CMD...: CMD exits 2 and its stderr+stdout contain NEEDLE.
-expect_usage() {
-  local name="$1" needle="$2"; shift 2
-  timeout 20 "$@" > "$tmp/out.txt" 2>&1; local rc=$?
-  check "$name exits 2 (got $rc)" "[ $rc -eq 2 ]"
-  if grep -qF -- "$needle" "$tmp/out.txt"; then echo "ok: $name names $needle"
-  else echo "FAIL: $name does not name $needle:"; sed 's/^/  | /' "$tmp/out.txt"; fail=1; fi
-}
+source "$(dirname "$0")/checks.sh"
 
 domain=231   # never reached: every case fails before a participant exists
 

@@ -1,11 +1,7 @@
 #!/usr/bin/env bash
 # cdcr-sim from the outside: --help, exit codes for bad input, the --json schema, --out figures.
-set -u
 sim="$1"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fail=1; fi; }
+source "$(dirname "$0")/../../../tests/cli/checks.sh"
 
 "$sim" --help > "$tmp/help.txt"; rc=$?
 check "--help exits 0" "[ $rc -eq 0 ]"
@@ -27,11 +23,8 @@ check "bad waypoint file names line 3" "grep -q 'bad.csv:3:' '$tmp/err.txt'"
 
 # Bad flags and limits: exit 2 (not CLI11's own 105/109), named, and before any run (no table).
 bad_input() {   # NAME NEEDLE ARGS...
-  local name="$1" needle="$2"; shift 2
-  "$sim" "$@" --no-progress > "$tmp/out.txt" 2> "$tmp/err.txt"; local rc=$?
-  check "$name exits 2 (got $rc)" "[ $rc -eq 2 ]"
-  if grep -qF -- "$needle" "$tmp/err.txt"; then echo "ok: $name names $needle"; else echo "FAIL: $name does not name $needle"; fail=1; fi
-  check "$name runs nothing" "! grep -q 'Table' '$tmp/out.txt'"
+  expect_usage "$1" "$2" "$sim" "${@:3}" --no-progress
+  check "$1 runs nothing" "! grep -q 'Table' '$tmp/out.txt'"
 }
 bad_input "unknown flag" "--nosuch" --nosuch
 bad_input "zero period" "0 must be > 0" --period 0
