@@ -10,7 +10,7 @@ check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fail=1; fi; }
 # left in $tmp/out.txt, contain NEEDLE.
 expect_usage() {
   local name="$1" needle="$2"; shift 2
-  timeout 20 "$@" > "$tmp/out.txt" 2>&1; local rc=$?
+  timeout -k 5 20 "$@" > "$tmp/out.txt" 2>&1; local rc=$?   # -k: a hung process ignores SIGTERM too
   check "$name exits 2 (got $rc)" "[ $rc -eq 2 ]"
   if grep -qF -- "$needle" "$tmp/out.txt"; then echo "ok: $name names $needle"
   else echo "FAIL: $name does not name $needle:"; sed 's/^/  | /' "$tmp/out.txt"; fail=1; fi
