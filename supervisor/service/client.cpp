@@ -128,18 +128,20 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
   }
 }
 
+bool service_alive(const msg::SystemStatus& s, std::uint32_t service_id) noexcept {
+  for (std::uint32_t i = 0; i < s.service_count() && i < msg::MAX_SERVICES; ++i) {
+    const msg::ServiceHealth& h = s.services()[i];
+    if (h.service_id() == service_id) return h.health() == msg::HEALTH_OK || h.health() == msg::HEALTH_DEGRADED;
+  }
+  return false;
+}
+
 bool condition_holds(const WaitCondition& c, const msg::SystemStatus& s) noexcept {
   if (c.state && s.state() != *c.state) return false;
   if (c.segment && s.segment() != *c.segment) return false;
   if (c.ready) {
     if (s.state() == msg::SYSTEM_FAULT || s.state() == msg::SYSTEM_ESTOP || s.active_controller_id() == 0) return false;
-    int alive = 0;
-    for (std::uint32_t i = 0; i < s.service_count() && i < msg::MAX_SERVICES; ++i) {
-      const msg::ServiceHealth& h = s.services()[i];
-      const bool needed = h.service_id() == msg::SERVICE_ID_MOTOR_BRIDGE || h.service_id() == msg::SERVICE_ID_IMU_ESTIMATOR;
-      if (needed && (h.health() == msg::HEALTH_OK || h.health() == msg::HEALTH_DEGRADED)) ++alive;
-    }
-    if (alive < 2) return false;
+    if (!service_alive(s, msg::SERVICE_ID_MOTOR_BRIDGE) || !service_alive(s, msg::SERVICE_ID_IMU_ESTIMATOR)) return false;
   }
   if (c.trajectory_time_s) {
     const bool on_trajectory = s.segment() == msg::SEGMENT_TRACK || s.segment() == msg::SEGMENT_HOLD;

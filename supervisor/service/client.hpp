@@ -51,6 +51,8 @@ struct WaitCondition {
   bool ready = false;
 };
 bool condition_holds(const WaitCondition& condition, const msg::SystemStatus& status) noexcept;
+/// The supervisor's health table in `status` has `service_id` alive (OK or degraded), as `ready` needs.
+bool service_alive(const msg::SystemStatus& status, std::uint32_t service_id) noexcept;
 
 struct WaitResult {
   int exit_code = 0;          ///< kOk, or kNoAnswer when it timed out

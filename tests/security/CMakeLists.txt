@@ -5,4 +5,5 @@ if(NOT COMMAND cdcr_harness_test)
   return()   # tests/support (the harness) is not part of this tree
 endif()
 cdcr_harness_test(cdcr_security_tests security security_test.cpp)
+target_link_libraries(cdcr_security_tests PRIVATE cdcr::supervisor_service)   # supervisor::service_alive
 target_compile_definitions(cdcr_security_tests PRIVATE CDCR_SEC_PKI_DIR="${CMAKE_BINARY_DIR}/tests/security-pki")

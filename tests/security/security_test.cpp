@@ -23,6 +23,7 @@
 #include <sstream>
 #include <string>
 
+#include "supervisor/service/client.hpp"
 #include "tests/support/harness.hpp"
 
 namespace cdcr::security_test {
@@ -149,7 +150,8 @@ class Security : public SystemTest {
       const auto started = time_until(
           [&] {
             observer_->poll();
-            return observer_->newest_cycle >= 1 && supervisor_hears(msg::SERVICE_ID_IMU_ESTIMATOR);
+            return observer_->newest_cycle >= 1 && observer_->have_status &&
+                   supervisor::service_alive(observer_->status, msg::SERVICE_ID_IMU_ESTIMATOR);
           },
           kStartBudget);
       std::string waiting;
@@ -166,17 +168,6 @@ class Security : public SystemTest {
       if (started) return;
     }
     FAIL() << "the secure loop did not start in " << kStartAttempts << " attempts\n" << system_->report();
-  }
-  /// The supervisor's health table (as the observer last saw it) has `service_id` alive (as for
-  /// `cdcr-supervisor wait --ready`: OK or degraded).
-  bool supervisor_hears(std::uint32_t service_id) const {
-    if (!observer_->have_status) return false;
-    const msg::SystemStatus& s = observer_->status;
-    for (std::uint32_t i = 0; i < s.service_count() && i < msg::MAX_SERVICES; ++i) {
-      if (s.services()[i].service_id() != service_id) continue;
-      return s.services()[i].health() == msg::HEALTH_OK || s.services()[i].health() == msg::HEALTH_DEGRADED;
-    }
-    return false;
   }
   static constexpr int kStartAttempts = 3;
   static constexpr std::chrono::milliseconds kStartBudget{25000};
