@@ -2,10 +2,12 @@
 add_library(cdcr_estimator
   tip_ekf.cpp
   ekf_params_yaml.cpp
+  collocated_feedback.cpp
+  collocated_feedback_yaml.cpp
 )
 add_library(cdcr::estimator ALIAS cdcr_estimator)
 target_include_directories(cdcr_estimator PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_estimator PUBLIC cdcr::model Eigen3::Eigen PRIVATE yaml-cpp)
+target_link_libraries(cdcr_estimator PUBLIC cdcr::model Eigen3::Eigen PRIVATE yaml-cpp spdlog::spdlog)
 
 cdcr_add_tests(cdcr_estimator_tests LIBS cdcr::estimator yaml-cpp
                SOURCES test/tip_ekf_test.cpp test/ekf_params_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)

@@ -3,12 +3,21 @@ study:
   duration_s: 5.0                     # the paper's 5 s runs
   periods_s: [0.05, 0.001]            # the paper's sampling period, and the services' 1 kHz
   sensor_period_s: 0.001              # IMU, encoders and error scoring at 1 kHz
-  start_offset_m: [0.003, 0.004, 0.0] # the tip starts 5 mm off the trajectory's first point
+  start_offset_m: [0.0, 0.0, 0.0]     # the warm-up ends on the trajectory's first point (+ this offset)
   literal_start: false                # true: start straight at [0, 0, L0] as the paper states
-  warmup_ramp_s: 4.0                  # a PID brings the robot from straight to the start ...
-  warmup_hold_s: 2.0                  # ... and holds it there before each run
+  warmup_controller: fnitsmc          # at its default gains, on the run's feedback, brings the robot ...
+  warmup_ramp_s: 4.0                  # ... from straight to the start ...
+  warmup_hold_s: 4.0                  # ... and holds it there before each run
   truth_position_noise_m: 0.0002      # `truth` feedback = true tip + white noise (0.2 mm) ...
   truth_velocity_noise_mps: 0.002     # ... and 2 mm/s on the velocity
   convergence_band_cm: 0.2            # converged once the error stays below this
   motor_efficiency: 0.9               # tension = efficiency * torque / spool radius (hardware.md)
   seed: 1                             # plant noise, current, sensor noise: runs are reproducible
+
+# What the controllers close their loop on (estimator/collocated_feedback.hpp, docs/feedback.md).
+feedback:
+  collocated: true                    # false: on the absolute tip alone (the loop before docs/feedback.md)
+  correction_time_constant_s: 0.5     # the slow correction (absolute tip - encoders' kinematic tip)
+  correction_order: 1                 # 2: with a ramp state (no lag behind a steadily changing mismatch)
+  max_mismatch_m: 0.03                # an absolute tip farther than this from the kinematic one is refused
+  absolute_source: orientation        # estimate feedback: the IMU's orientation (or ekf: the EKF's position)

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "controller/controller.hpp"
+#include "estimator/collocated_feedback.hpp"
 #include "supervisor/trajectory.hpp"
 
 namespace cdcr::study {
@@ -32,12 +33,50 @@ struct MotorConversion {
   }
 };
 
-/// One sensor period of the EKF: the IMU sample propagates it (except on the very first sample, which
-/// has no interval behind it), the encoders correct it.
-void sense(plant::Plant& plant, estimation::TipEkf& ekf, double dt_s, bool predict) noexcept {
-  if (predict) ekf.predict(plant.read_imu(), dt_s);
-  ekf.correct_encoders(plant.read_motors().angle_rad);
-}
+/// One sensor period of everything between the plant's sensors and the controller: the sensors are
+/// read once, the EKF (estimate feedback) propagates on the IMU (except on the very first sample, which
+/// has no interval behind it) and corrects on the encoders, and the collocated feedback takes the
+/// encoders and the absolute tip (truth + noise, the EKF's, or the IMU orientation's).
+struct FeedbackChain {
+  FeedbackChain(const StudyConfig& config, const model::NominalModel& nominal, bool estimate, const Vec3& p0_WT_m)
+      : model(&nominal) {
+    if (estimate) {
+      ekf.emplace(config.estimator, nominal);
+      ekf->reset(p0_WT_m, Vec3::Zero());
+    }
+    if (config.feedback.collocated) collocated.emplace(config.feedback, nominal);
+  }
+
+  const model::NominalModel* model;
+  std::optional<estimation::TipEkf> ekf;
+  std::optional<estimation::CollocatedFeedback> collocated;  ///< empty: the loop is closed on p_abs
+  Vec3 p_abs_m = Vec3::Zero(), v_abs_mps = Vec3::Zero();     ///< the absolute tip of the last period
+
+  /// `truth_p`/`truth_v`: the true tip with the study's noise (used when there is no EKF).
+  void sense(plant::Plant& plant, double dt_s, bool predict, const Vec3& truth_p, const Vec3& truth_v) noexcept {
+    const MotorReading motors = plant.read_motors();
+    const ImuSample imu = plant.read_imu();
+    if (ekf) {
+      if (predict) ekf->predict(imu, dt_s);
+      ekf->correct_encoders(motors.angle_rad);
+      p_abs_m = ekf->position_m();
+      v_abs_mps = ekf->velocity_mps();
+    } else {
+      p_abs_m = truth_p;
+      v_abs_mps = truth_v;
+    }
+    if (!collocated) return;
+    const Vec3* absolute = &p_abs_m;
+    Vec3 p_orientation;
+    if (ekf && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation) {
+      const double length_m = collocated->kinematic_configuration(motors.angle_rad).z();
+      absolute = estimation::tip_from_orientation(*model, imu.q_WB, length_m, p_orientation) ? &p_orientation : nullptr;
+    }
+    collocated->update(motors.angle_rad, motors.speed_radps, absolute, dt_s);
+  }
+  Vec3 position_m() const noexcept { return collocated ? collocated->position_m() : p_abs_m; }
+  Vec3 velocity_mps() const noexcept { return collocated ? collocated->velocity_mps() : v_abs_mps; }
+};
 
 bool is_bad(control::UpdateStatus s) {
   return s == control::UpdateStatus::kInvalidInput || s == control::UpdateStatus::kUnreachable ||
@@ -56,12 +95,13 @@ std::string RunSpec::label() const {
 
 struct ClosedLoopStudy::Start {
   plant::Plant plant;
-  std::optional<estimation::TipEkf> ekf;
+  FeedbackChain feedback;
 };
 
 ClosedLoopStudy::ClosedLoopStudy(StudyConfig config) : config_(std::move(config)), model_(config_.model) {
   config_.plant.validate();
   config_.estimator.validate();
+  config_.feedback.validate();
   config_.study.validate();
 }
 
@@ -71,12 +111,10 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
 
   plant::PlantParams params = config_.plant;
   params.water.enabled = spec.water;
-  auto start = std::make_shared<Start>(Start{plant::Plant(params, config_.study.seed), std::nullopt});
-  start->plant.reset();
-  if (spec.feedback == Feedback::kEstimate) {
-    start->ekf.emplace(config_.estimator, model_);
-    start->ekf->reset(start->plant.tip_truth().p_WT_m, Vec3::Zero());
-  }
+  plant::Plant plant(params, config_.study.seed);
+  plant.reset();
+  auto start = std::make_shared<Start>(Start{
+      plant, FeedbackChain(config_, model_, spec.feedback == Feedback::kEstimate, plant.tip_truth().p_WT_m)});
   const StudySettings& st = config_.study;
   if (!st.literal_start) {
     const auto trajectory = supervisor::make_trajectory(spec.trajectory, st.duration_s);
@@ -89,10 +127,10 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
                                               target.z() * kCmPerM));
     const auto warmup_ptr = supervisor::make_configuration_blend(model_, q_from, q_to, st.warmup_ramp_s, st.warmup_hold_s);
     const supervisor::Trajectory& warmup = *warmup_ptr;
-    // The warm-up is set-up, not part of any comparison: always the default PID, whatever the
-    // configuration sweeps, so every run of a group starts from the same state.
-    auto pid = control::make_controller("pid");
-    pid->configure(model_, YAML::Node(YAML::NodeType::Map));
+    // The warm-up is set-up, not part of any comparison: always one controller at its default gains,
+    // whatever the configuration sweeps, so every run of a group starts from the same state.
+    auto warmup_controller = control::make_controller(st.warmup_controller);
+    warmup_controller->configure(model_, YAML::Node(YAML::NodeType::Map));
     const MotorConversion motors{params.motors.spool_radius_m / st.motor_efficiency, params.motors.torque_limit_Nm};
     std::uint64_t clamps = 0;
     double max_torque = 0;
@@ -100,11 +138,14 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
     control::ControlOutput out;
     for (int k = 0; k < steps; ++k) {
       const double t = k * st.sensor_period_s;
+      // The warm-up closes the loop on the same feedback as the run, so the run starts with its
+      // correction settled (noise-free truth: the warm-up draws none of the run's noise).
       const TipState truth = start->plant.tip_truth();
-      if (start->ekf) sense(start->plant, *start->ekf, st.sensor_period_s, true);
-      const control::ControlInput in{t, truth.p_WT_m, truth.v_WT_mps, warmup.sample(t)};
-      if (k == 0) pid->activate(in, nullptr);
-      pid->update(in, st.sensor_period_s, out);
+      FeedbackChain& fb = start->feedback;
+      fb.sense(start->plant, st.sensor_period_s, true, truth.p_WT_m, truth.v_WT_mps);
+      const control::ControlInput in{t, fb.position_m(), fb.velocity_mps(), warmup.sample(t)};
+      if (k == 0) warmup_controller->activate(in, nullptr);
+      warmup_controller->update(in, st.sensor_period_s, out);
       start->plant.set_torque_command(motors(out.tension_N, clamps, max_torque));
       start->plant.step(st.sensor_period_s);
     }
@@ -125,8 +166,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
 
   const Start& start = start_for(spec);
   plant::Plant plant = start.plant;
-  std::optional<estimation::TipEkf> ekf;
-  if (start.ekf) ekf.emplace(*start.ekf);
+  FeedbackChain feedback = start.feedback;
 
   const int sensor_per_control = sensor_periods_per_control(spec.period_s, st.sensor_period_s);
   if (sensor_per_control == 0)
@@ -152,7 +192,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   errors_cm.reserve(steps);
   commands.reserve(steps / sensor_per_control + 1);
   if (keep_samples) result.samples.reserve(steps);
-  double ekf_error_sum = 0;
+  double ekf_error_sum = 0, feedback_error_sum = 0;
   control::ControlOutput out;
 
   for (int k = 0; k < steps; ++k) {
@@ -164,18 +204,18 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
       spdlog::warn("{}: the plant diverged at t = {:.3f} s; the run stops there", spec.label(), t);
       break;
     }
-    Vec3 p_fb, v_fb;
-    if (ekf) {
-      sense(plant, *ekf, st.sensor_period_s, k > 0);
-      p_fb = ekf->position_m();
-      v_fb = ekf->velocity_mps();
-      const double e = (p_fb - truth.p_WT_m).norm() * kCmPerM;
+    const Vec3 p_noisy = truth.p_WT_m + noise3(st.truth_position_noise_m);
+    const Vec3 v_noisy = truth.v_WT_mps + noise3(st.truth_velocity_noise_mps);
+    feedback.sense(plant, st.sensor_period_s, k > 0, p_noisy, v_noisy);
+    const Vec3 p_fb = feedback.position_m(), v_fb = feedback.velocity_mps();
+    if (feedback.ekf) {
+      const double e = (feedback.p_abs_m - truth.p_WT_m).norm() * kCmPerM;
       ekf_error_sum += e;
       result.ekf_peak_error_cm = std::max(result.ekf_peak_error_cm, e);
-    } else {
-      p_fb = truth.p_WT_m + noise3(st.truth_position_noise_m);
-      v_fb = truth.v_WT_mps + noise3(st.truth_velocity_noise_mps);
     }
+    const double fb_error_cm = (p_fb - truth.p_WT_m).norm() * kCmPerM;
+    feedback_error_sum += fb_error_cm;
+    result.feedback_peak_error_cm = std::max(result.feedback_peak_error_cm, fb_error_cm);
     const ReferenceSample ref = trajectory->sample(t);
     if (k % sensor_per_control == 0) {
       const control::ControlInput in{t, p_fb, v_fb, ref};
@@ -196,7 +236,10 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
     plant.step(st.sensor_period_s);
   }
   result.metrics = compute_metrics(times, errors_cm, commands, st.convergence_band_cm);
-  if (ekf && !times.empty()) result.ekf_mean_error_cm = ekf_error_sum / static_cast<double>(times.size());
+  if (!times.empty()) {
+    if (feedback.ekf) result.ekf_mean_error_cm = ekf_error_sum / static_cast<double>(times.size());
+    result.feedback_mean_error_cm = feedback_error_sum / static_cast<double>(times.size());
+  }
   if (result.bad_updates > 0)
     spdlog::warn("{}: {} controller updates rejected their input", spec.label(), result.bad_updates);
   if (result.torque_clamps > 0)

@@ -40,6 +40,8 @@ struct RunResult {
   TrackingMetrics metrics;
   double ekf_mean_error_cm = 0;        ///< estimate feedback only: mean |p_ekf - p_true|
   double ekf_peak_error_cm = 0;
+  double feedback_mean_error_cm = 0;   ///< mean |p_feedback - p_true|: what the controller was told
+  double feedback_peak_error_cm = 0;
   std::uint64_t saturated_updates = 0;  ///< controller updates whose allocation clamped
   std::uint64_t torque_clamps = 0;      ///< motor-bridge torque clamps at the 6 N m limit
   std::uint64_t bad_updates = 0;        ///< updates returning kInvalidInput / kUnreachable

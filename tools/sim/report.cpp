@@ -43,11 +43,11 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
                              : s.trajectory == "spiral" ? "Table II: spiral (eq. 36)"
                                                         : "trajectory " + s.trajectory;
     fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s\n", traj, s.condition_name(), s.feedback_name(), s.period_s);
-    fmt::print(os, "  {:<26}", "metric");
+    fmt::print(os, "  {:<28}", "metric");
     for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->spec.controller);
     fmt::print(os, "\n");
     auto row = [&](const char* name, auto get, int precision, const char* non_finite = "missing") {
-      fmt::print(os, "  {:<26}", name);
+      fmt::print(os, "  {:<28}", name);
       for (const RunResult* r : runs) fmt::print(os, "{:>13}", fmt_num(get(*r), precision, non_finite));
       fmt::print(os, "\n");
     };
@@ -56,16 +56,21 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
     row("variance (cm^2)", [](const RunResult& r) { return r.metrics.variance_cm2; }, 5);
     row("RMS error (cm)", [](const RunResult& r) { return r.metrics.rms_error_cm; }, 4);
     row("convergence time (s)", [](const RunResult& r) { return r.metrics.convergence_time_s; }, 3, "never");
+    row("band reached at (s)", [](const RunResult& r) { return r.metrics.band_reached_s; }, 3, "never");
+    row("mean after convergence (cm)", [](const RunResult& r) { return r.metrics.converged_mean_error_cm; }, 4, "never");
+    row("peak after convergence (cm)", [](const RunResult& r) { return r.metrics.converged_peak_error_cm; }, 4, "never");
+    row("error at start (cm)", [](const RunResult& r) { return r.metrics.start_error_cm; }, 4);
     row("control TV (N)", [](const RunResult& r) { return r.metrics.control_tv_N; }, 1);
     row("saturated updates", [](const RunResult& r) { return static_cast<double>(r.saturated_updates); }, 0);
     row("max torque (N m)", [](const RunResult& r) { return r.max_torque_Nm; }, 3);
     bool any_diverged = false;
     for (const RunResult* r : runs) any_diverged |= r->diverged;
     if (any_diverged) {
-      fmt::print(os, "  {:<26}", "plant diverged at (s)");
+      fmt::print(os, "  {:<28}", "plant diverged at (s)");
       for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->diverged ? fmt::format("{:.3f}", r->diverged_at_s) : "-");
       fmt::print(os, "\n");
     }
+    row("feedback error (cm)", [](const RunResult& r) { return r.feedback_mean_error_cm; }, 4);
     if (s.feedback == Feedback::kEstimate) {
       row("EKF mean error (cm)", [](const RunResult& r) { return r.ekf_mean_error_cm; }, 4);
       row("EKF peak error (cm)", [](const RunResult& r) { return r.ekf_peak_error_cm; }, 4);
@@ -124,6 +129,11 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
                      {"variance_cm2", r.metrics.variance_cm2},
                      {"rms_error_cm", r.metrics.rms_error_cm},
                      {"convergence_time_s", num(r.metrics.convergence_time_s)},
+                     {"band_reached_s", num(r.metrics.band_reached_s)},
+                     {"converged_mean_error_cm", num(r.metrics.converged_mean_error_cm)},
+                     {"converged_peak_error_cm", num(r.metrics.converged_peak_error_cm)},
+                     {"start_error_cm", r.metrics.start_error_cm},
+                     {"feedback_mean_error_cm", r.feedback_mean_error_cm},
                      {"control_tv", r.metrics.control_tv_N},
                      {"saturated_updates", r.saturated_updates},
                      {"torque_clamps", r.torque_clamps},

@@ -1,11 +1,14 @@
 #include "tools/sim/study_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "controller/controller.hpp"
 
 namespace cdcr::study {
 namespace {
@@ -70,6 +73,10 @@ void StudySettings::validate() const {
   if (truth_position_noise_m < 0.0 || truth_velocity_noise_mps < 0.0)
     throw std::invalid_argument("study.truth_*_noise must be >= 0");
   if (!start_offset_m.allFinite()) throw std::invalid_argument("study.start_offset_m must be finite");
+  if (std::find(std::begin(control::kAlgorithms), std::end(control::kAlgorithms), warmup_controller) ==
+      std::end(control::kAlgorithms))
+    throw std::invalid_argument(fmt::format("study.warmup_controller = '{}' is not one of tsmc, fnitsmc, ann-fnitsmc, pid",
+                                            warmup_controller));
 }
 
 StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
@@ -85,7 +92,7 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     }
     if (file.IsNull()) continue;
     try {
-      check_keys(file, {"plant", "model", "controllers", "estimator", "study"}, "config");
+      check_keys(file, {"plant", "model", "controllers", "estimator", "feedback", "study"}, "config");
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("config {}: {}", path.string(), e.what()));
     }
@@ -105,10 +112,12 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     config.controllers = root["controllers"] ? root["controllers"] : YAML::Node(YAML::NodeType::Map);
     section = "estimator";
     config.estimator = estimation::EkfParams::from_yaml(root["estimator"]);
+    section = "feedback";
+    config.feedback = estimation::CollocatedParams::from_yaml(root["feedback"]);
     section = "study";
     const YAML::Node s = root["study"];
     check_keys(s,
-               {"duration_s", "periods_s", "sensor_period_s", "start_offset_m", "literal_start", "warmup_ramp_s",
+               {"duration_s", "periods_s", "sensor_period_s", "start_offset_m", "literal_start", "warmup_controller", "warmup_ramp_s",
                 "warmup_hold_s", "truth_position_noise_m", "truth_velocity_noise_mps", "convergence_band_cm",
                 "motor_efficiency", "seed"},
                "study");
@@ -119,6 +128,7 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
       read(s, "sensor_period_s", st.sensor_period_s);
       st.start_offset_m = read_vec3(s, "start_offset_m", st.start_offset_m);
       read(s, "literal_start", st.literal_start);
+      read(s, "warmup_controller", st.warmup_controller);
       read(s, "warmup_ramp_s", st.warmup_ramp_s);
       read(s, "warmup_hold_s", st.warmup_hold_s);
       read(s, "truth_position_noise_m", st.truth_position_noise_m);

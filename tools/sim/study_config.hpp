@@ -10,6 +10,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "estimator/collocated_feedback.hpp"
 #include "estimator/tip_ekf.hpp"
 #include "model/nominal_model.hpp"
 #include "plant/plant_params.hpp"
@@ -30,12 +31,15 @@ struct StudySettings {
   double duration_s = 5.0;                       ///< the paper's 5 s runs, at most kMaxDurationS
   std::vector<double> periods_s{0.05, 0.001};    ///< the paper's sampling and the services' 1 kHz
   double sensor_period_s = 1e-3;                 ///< IMU, encoders and scoring rate (1 kHz)
-  /// Offset of the plant's tip from the trajectory's first point when a run starts (the paper's
-  /// literal start [0, 0, l] is 28 cm away from the circle; see docs/study.md).
-  Vec3 start_offset_m{0.003, 0.004, 0.0};
+  /// Offset of the warm-up's end point from the trajectory's first point (the paper's literal start
+  /// [0, 0, l] is 28 cm away from the circle; see docs/study.md). Zero: the controller under test
+  /// takes over on the trajectory, as the paper's errors, which converge, suggest.
+  Vec3 start_offset_m{0.0, 0.0, 0.0};
   bool literal_start = false;                    ///< start straight at [0, 0, L0] instead
-  double warmup_ramp_s = 4.0;                    ///< PID brings the robot from straight to the start
-  double warmup_hold_s = 2.0;
+  /// Brings the robot from straight to the start, at its default gains, on the run's feedback.
+  std::string warmup_controller = "fnitsmc";
+  double warmup_ramp_s = 4.0;                    ///< from straight to the start ...
+  double warmup_hold_s = 4.0;                    ///< ... then held there
   double truth_position_noise_m = 2e-4;          ///< `truth` feedback: true tip + this white noise
   double truth_velocity_noise_mps = 2e-3;
   double convergence_band_cm = 0.2;              ///< converged once |e| stays below this
@@ -49,11 +53,12 @@ struct StudyConfig {
   model::NominalParams model;
   YAML::Node controllers;                        ///< the `controllers:` section, read by each algorithm
   estimation::EkfParams estimator;
+  estimation::CollocatedParams feedback;         ///< what the controllers close the loop on
   StudySettings study;
 };
 
 /// Loads the files in order (each with any of the sections plant, model, controllers, estimator,
-/// study; a section in a later file replaces the earlier one). No files: the defaults. Throws
+/// feedback, study; a section in a later file replaces the earlier one). No files: the defaults. Throws
 /// std::runtime_error naming the file for a missing or unparsable file, and std::invalid_argument
 /// (naming the file when it came from one) for bad values or unknown keys.
 StudyConfig load_study_config(const std::vector<std::filesystem::path>& files = {});

@@ -1,0 +1,108 @@
+#include "estimator/collocated_feedback.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <Eigen/LU>
+#include <fmt/format.h>
+
+namespace cdcr::estimation {
+
+void CollocatedParams::validate() const {
+  // Below 20 ms the correction reaches the modes it exists to keep out; above 100 s it follows nothing.
+  if (!(correction_time_constant_s >= 0.02 && correction_time_constant_s <= 100.0))
+    throw std::invalid_argument(fmt::format(
+        "feedback.correction_time_constant_s = {} must be in [0.02, 100] s", correction_time_constant_s));
+  if (correction_order != 1 && correction_order != 2)
+    throw std::invalid_argument(fmt::format("feedback.correction_order = {} must be 1 or 2", correction_order));
+  if (!(max_mismatch_m > 0.0 && max_mismatch_m <= 0.3))
+    throw std::invalid_argument(fmt::format("feedback.max_mismatch_m = {} must be in (0, 0.3] m", max_mismatch_m));
+}
+
+CollocatedFeedback::CollocatedFeedback(const CollocatedParams& params, const model::NominalModel& model)
+    : params_(params), model_(&model) {
+  params_.validate();
+  const Mat43& a = model.cable_jacobian();
+  cable_pinv_ = (a.transpose() * a).inverse() * a.transpose();
+}
+
+void CollocatedFeedback::reset() noexcept {
+  correction_m_.setZero();
+  correction_rate_mps_.setZero();
+  has_correction_ = false;
+}
+
+Vec3 CollocatedFeedback::kinematic_configuration(const Vec4& motor_angle_rad) const noexcept {
+  const model::NominalParams& mp = model_->params();
+  // Positive angle winds cable in: l = L0 - r angle (the EKF's and the bridge's convention).
+  return cable_pinv_ * (Vec4::Constant(mp.rest_length_m) - mp.spool_radius_m * motor_angle_rad);
+}
+
+bool CollocatedFeedback::kinematic_tip(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps, Vec3& p_WT_m,
+                                       Vec3& v_WT_mps) const noexcept {
+  if (!motor_angle_rad.allFinite() || !motor_speed_radps.allFinite()) return false;
+  const model::NominalParams& mp = model_->params();
+  const Vec3 q = kinematic_configuration(motor_angle_rad);
+  const Vec3 q_dot = cable_pinv_ * (-mp.spool_radius_m * motor_speed_radps);
+  p_WT_m = model_->tip_position(q);
+  v_WT_mps = model_->tip_jacobian(q) * q_dot;
+  return p_WT_m.allFinite() && v_WT_mps.allFinite();
+}
+
+FeedbackStatus CollocatedFeedback::update(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps,
+                                          const Vec3* p_abs_WT_m, double dt_s) noexcept {
+  Vec3 p, v;
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s) || !kinematic_tip(motor_angle_rad, motor_speed_radps, p, v)) {
+    ++invalid_;
+    return FeedbackStatus::kInvalidInput;
+  }
+  p_kin_m_ = p;
+  v_kin_mps_ = v;
+  arc_length_m_ = kinematic_configuration(motor_angle_rad).z();
+  has_fast_ = true;
+  if (p_abs_WT_m == nullptr) return FeedbackStatus::kOk;
+  const Vec3 mismatch = *p_abs_WT_m - p_kin_m_;
+  if (!mismatch.allFinite() || mismatch.norm() > params_.max_mismatch_m) {
+    ++refused_;
+    return FeedbackStatus::kMismatchRefused;
+  }
+  if (!has_correction_) {
+    // The first measurement sets the correction outright: no filter transient at the start.
+    correction_m_ = mismatch;
+    correction_rate_mps_.setZero();
+    has_correction_ = true;
+    return FeedbackStatus::kOk;
+  }
+  const double omega = 1.0 / params_.correction_time_constant_s;
+  const Vec3 e = mismatch - correction_m_;
+  if (params_.correction_order == 1) {
+    // Exact discretisation of c_dot = (m - c) / tau for m held over dt.
+    correction_m_ += (1.0 - std::exp(-dt_s * omega)) * e;
+  } else {
+    // c_dot = r + 2 omega (m - c), r_dot = omega^2 (m - c): poles at -omega (double), semi-implicit.
+    correction_rate_mps_ += dt_s * omega * omega * e;
+    correction_m_ += dt_s * (correction_rate_mps_ + 2.0 * omega * e);
+  }
+  return FeedbackStatus::kOk;
+}
+
+bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, double arc_length_m,
+                          Vec3& p_WT_m) noexcept {
+  if (!q_WB.coeffs().allFinite() || std::abs(q_WB.norm() - 1.0) > 1e-2 || !(arc_length_m > 0.0) ||
+      !std::isfinite(arc_length_m))
+    return false;
+  const Vec3 tangent = q_WB.normalized() * Vec3::UnitZ();
+  const double lateral = std::hypot(tangent.x(), tangent.y());
+  const double theta = std::atan2(lateral, tangent.z());
+  if (theta >= std::numbers::pi - 1e-6) return false;
+  Vec3 q(0.0, 0.0, arc_length_m);
+  if (lateral > 1e-12) {
+    q.x() = theta * tangent.x() / lateral;
+    q.y() = theta * tangent.y() / lateral;
+  }
+  p_WT_m = model.tip_position(q);
+  return p_WT_m.allFinite();
+}
+
+}  // namespace cdcr::estimation
