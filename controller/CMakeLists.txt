@@ -18,6 +18,7 @@ target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen yaml-cpp)
 cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
   SOURCES
     test/allocation_test.cpp
+    test/anti_windup_test.cpp
     test/closed_loop_test.cpp
     test/config_test.cpp
     test/controller_test.cpp

@@ -46,6 +46,9 @@ class FnitsmcLaw {
   /// s(t0) = 0: z = -e_dot(t0), no pending integrand.
   void reset(const Vec3& e_dot_cmps) noexcept;
   void advance(double dt_s) noexcept { integral_cmps_ += dt_s * pending_cmps2_; }
+  /// Anti-windup (conditional integration): the next advance() adds nothing. Called when the
+  /// allocation saturated, so the tensions did not follow the command the integrand belongs to.
+  void hold_integral() noexcept { pending_cmps2_.setZero(); }
   /// Eq. 16's acceleration: a_d_ddot + phi1 lambda1(e) + phi2 lambda2(e_dot) + k_m s + k_n sigmoid(s);
   /// writes s and remembers the integrand for the next advance().
   Vec3 evaluate(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2, Vec3& s_cmps) noexcept;
@@ -67,7 +70,7 @@ class FnitsmcLaw {
   Vec3 pending_cmps2_ = Vec3::Zero();
 };
 
-/// FNITSMC (eqs. 11-16).
+/// FNITSMC (eqs. 11-16). The integral holds while the allocation saturates (anti-windup).
 class FnitsmcController final : public TaskSpaceController {
  public:
   std::string_view name() const noexcept override { return "fnitsmc"; }
@@ -78,6 +81,7 @@ class FnitsmcController final : public TaskSpaceController {
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void after_allocation(bool saturated) noexcept override;
   void export_algorithm_state(ControllerState& state) const noexcept override;
 
  private:
@@ -86,7 +90,8 @@ class FnitsmcController final : public TaskSpaceController {
 
 using ControlRbf = RbfNetwork<6, kRbfNodes, 3>;
 
-/// ANN-FNITSMC (eqs. 17-26): FNITSMC plus T_nn = W^T h([e; e_dot]), W_dot = eta_f h s^T, ||W|| <= w_max.
+/// ANN-FNITSMC (eqs. 17-26): FNITSMC plus T_nn = W^T h(x), W_dot = eta_f h s^T, ||W|| <= w_max.
+/// Both the integral and the adaptation hold while the allocation saturates (anti-windup).
 class AnnFnitsmcController final : public TaskSpaceController {
  public:
   std::string_view name() const noexcept override { return "ann-fnitsmc"; }
@@ -98,6 +103,7 @@ class AnnFnitsmcController final : public TaskSpaceController {
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
+  void after_allocation(bool saturated) noexcept override;
   void export_algorithm_state(ControllerState& state) const noexcept override;
 
  private:

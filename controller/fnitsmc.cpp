@@ -60,6 +60,10 @@ AlgorithmCommand FnitsmcController::step(const CycleState& c, double dt_s) noexc
   return cmd;
 }
 
+void FnitsmcController::after_allocation(bool saturated) noexcept {
+  if (saturated) law_.hold_integral();
+}
+
 void FnitsmcController::export_algorithm_state(ControllerState& state) const noexcept {
   state.integral_cmps = law_.integral_cmps();
   state.has_weights = false;
@@ -107,6 +111,14 @@ AlgorithmCommand AnnFnitsmcController::step(const CycleState& c, double dt_s) no
   pending_h_ = h;
   pending_s_cmps_ = cmd.s_cmps;
   return cmd;
+}
+
+void AnnFnitsmcController::after_allocation(bool saturated) noexcept {
+  if (!saturated) return;
+  // The tensions did not follow T0, so s measures the allocation's shortfall, not the uncertainty:
+  // neither integrate it nor learn from it.
+  law_.hold_integral();
+  pending_s_cmps_.setZero();
 }
 
 void AnnFnitsmcController::export_algorithm_state(ControllerState& state) const noexcept {
