@@ -46,9 +46,19 @@ class FnitsmcLaw {
   /// s(t0) = 0: z = -e_dot(t0), no pending integrand.
   void reset(const Vec3& e_dot_cmps) noexcept;
   void advance(double dt_s) noexcept { integral_cmps_ += dt_s * pending_cmps2_; }
-  /// Anti-windup (conditional integration): the next advance() adds nothing. Called when the
-  /// allocation saturated, so the tensions did not follow the command the integrand belongs to.
-  void hold_integral() noexcept { pending_cmps2_.setZero(); }
+  /// Anti-windup (directional conditional integration): the next advance() drops the part of the
+  /// integrand that would move the command further from what the clamped tensions delivered
+  /// (`shortfall_cmps2` = delivered - commanded acceleration); the rest integrates as usual, so a
+  /// floor raise that only changes the axial force does not stop the lateral integral.
+  void hold_integral_along(const Vec3& shortfall_cmps2) noexcept { remove_windup(pending_cmps2_, shortfall_cmps2); }
+  /// Removes from `drive` its component along -shortfall (the part that winds up), if any.
+  static void remove_windup(Vec3& drive, const Vec3& shortfall) noexcept {
+    const double norm = shortfall.norm();
+    if (!(norm > 0.0)) return;
+    const Vec3 u = shortfall / norm;
+    const double along = drive.dot(u);
+    if (along < 0.0) drive -= along * u;
+  }
   /// Eq. 16's acceleration: a_d_ddot + phi1 lambda1(e) + phi2 lambda2(e_dot) + k_m s + k_n sigmoid(s);
   /// writes s and remembers the integrand for the next advance().
   Vec3 evaluate(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2, Vec3& s_cmps) noexcept;
@@ -81,7 +91,7 @@ class FnitsmcController final : public TaskSpaceController {
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
-  void after_allocation(bool saturated) noexcept override;
+  void after_allocation(const Shortfall& shortfall) noexcept override;
   void export_algorithm_state(ControllerState& state) const noexcept override;
 
  private:
@@ -103,11 +113,11 @@ class AnnFnitsmcController final : public TaskSpaceController {
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
-  void after_allocation(bool saturated) noexcept override;
+  void after_allocation(const Shortfall& shortfall) noexcept override;
   void export_algorithm_state(ControllerState& state) const noexcept override;
 
  private:
-  static ControlRbf::Input network_input(const CycleState& c) noexcept;
+  ControlRbf::Input network_input(const CycleState& c) const noexcept;
 
   AnnFnitsmcParams params_;
   FnitsmcLaw law_;
@@ -128,7 +138,7 @@ class PidController final : public TaskSpaceController {
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
-  void after_allocation(bool saturated) noexcept override;
+  void after_allocation(const Shortfall& shortfall) noexcept override;
   void export_algorithm_state(ControllerState& state) const noexcept override;
 
  private:

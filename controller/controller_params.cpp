@@ -192,6 +192,7 @@ void RbfParams::validate(std::string_view sec) const {
   require_positive(sec, "rbf_width", width);
   require_non_negative(sec, "eta_f", eta_f);
   require_positive(sec, "w_max", w_max);
+  for (double scale : input_scale) require_positive(sec, "rbf_input_scale", scale);
 }
 
 AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
@@ -202,6 +203,12 @@ AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
   s.get("w_max", p.rbf.w_max);
   s.get("rbf_width", p.rbf.width);
   s.get("rbf_centres", p.rbf.centres);
+  std::string input = p.rbf.input == RbfParams::Input::kState ? "state" : "error";
+  s.get("rbf_input", input);
+  if (input == "error") p.rbf.input = RbfParams::Input::kError;
+  else if (input == "state") p.rbf.input = RbfParams::Input::kState;
+  else throw std::invalid_argument("controllers.ann-fnitsmc.rbf_input = '" + input + "' must be error or state");
+  s.get("rbf_input_scale", p.rbf.input_scale);
   s.finish();
   p.validate();
   return p;

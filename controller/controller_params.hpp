@@ -5,6 +5,7 @@
 /// The YAML preset deploy/config/controllers.yaml lists every key at its default.
 
 #include <array>
+#include <cstdint>
 #include <string_view>
 
 #include "controller/controller.hpp"
@@ -81,13 +82,22 @@ struct RbfParams {
   /// Norm projection bound: ||W||_F <= w_max, so ||F_hat|| <= w_max sqrt(m) = 5.3 N for w_max = 2 (our
   /// choice: about five times the model's net weight; the paper's Assumption 2 bounds the ideal weights).
   double w_max = 2.0;
+  /// What the network sees. kError: the paper's x = [e; e_dot] (cm, cm/s). kState: the nominal
+  /// configuration and its rate, x = [theta_x, theta_y, L - L0; their rates] (rad, rad, cm; rad/s,
+  /// rad/s, cm/s), where a pose-dependent model mismatch lives (docs/study.md, "the network's input").
+  enum class Input : std::uint8_t { kError, kState };
+  Input input = Input::kError;
+  /// Every input coordinate is divided by its entry before the Gaussians (the coordinate's expected
+  /// half-range, in its units), so that the centres and the width are in units of that range. All
+  /// ones: the raw input, as the paper (with raw cm and width 10 every Gaussian sits at 0.93-1).
+  std::array<double, 6> input_scale{1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
 
   void validate(std::string_view section = "controllers.ann-fnitsmc") const;
 };
 
 struct AnnFnitsmcParams {
   FnitsmcParams smc;  ///< same keys and defaults as `controllers.fnitsmc`
-  RbfParams rbf;      ///< keys eta_f, w_max, rbf_width, rbf_centres
+  RbfParams rbf;      ///< keys eta_f, w_max, rbf_width, rbf_centres, rbf_input, rbf_input_scale
 
   static AnnFnitsmcParams from_yaml(const YAML::Node& node);
   void validate() const;

@@ -60,8 +60,8 @@ AlgorithmCommand FnitsmcController::step(const CycleState& c, double dt_s) noexc
   return cmd;
 }
 
-void FnitsmcController::after_allocation(bool saturated) noexcept {
-  if (saturated) law_.hold_integral();
+void FnitsmcController::after_allocation(const Shortfall& shortfall) noexcept {
+  if (shortfall.saturated) law_.hold_integral_along(shortfall.acceleration_cmps2);
 }
 
 void FnitsmcController::export_algorithm_state(ControllerState& state) const noexcept {
@@ -79,10 +79,15 @@ void AnnFnitsmcController::configure_algorithm(const YAML::Node& section) {
   network_ = ControlRbf(centres, params_.rbf.width, params_.rbf.eta_f, params_.rbf.w_max);
 }
 
-ControlRbf::Input AnnFnitsmcController::network_input(const CycleState& c) noexcept {
+ControlRbf::Input AnnFnitsmcController::network_input(const CycleState& c) const noexcept {
   ControlRbf::Input x;
-  x << c.e_cm, c.e_dot_cmps;
-  return x;
+  if (params_.rbf.input == RbfParams::Input::kState) {
+    x << c.q.x(), c.q.y(), kCmPerM * (c.q.z() - model().params().rest_length_m), c.q_dot.x(), c.q_dot.y(),
+        kCmPerM * c.q_dot.z();
+  } else {
+    x << c.e_cm, c.e_dot_cmps;
+  }
+  return x.cwiseQuotient(Eigen::Map<const ControlRbf::Input>(params_.rbf.input_scale.data()));
 }
 
 void AnnFnitsmcController::reset_state(const CycleState& c) noexcept {
@@ -113,12 +118,12 @@ AlgorithmCommand AnnFnitsmcController::step(const CycleState& c, double dt_s) no
   return cmd;
 }
 
-void AnnFnitsmcController::after_allocation(bool saturated) noexcept {
-  if (!saturated) return;
-  // The tensions did not follow T0, so s measures the allocation's shortfall, not the uncertainty:
-  // neither integrate it nor learn from it.
-  law_.hold_integral();
-  pending_s_cmps_.setZero();
+void AnnFnitsmcController::after_allocation(const Shortfall& shortfall) noexcept {
+  if (!shortfall.saturated) return;
+  // Along the shortfall the tensions did not follow T0, so s there measures the allocation, not the
+  // uncertainty: neither integrate it nor learn from it (T_nn grows along s: W_dot = eta_f h s^T).
+  law_.hold_integral_along(shortfall.acceleration_cmps2);
+  FnitsmcLaw::remove_windup(pending_s_cmps_, shortfall.force_N);
 }
 
 void AnnFnitsmcController::export_algorithm_state(ControllerState& state) const noexcept {

@@ -32,8 +32,8 @@ AlgorithmCommand PidController::step(const CycleState& c, double dt_s) noexcept 
   return cmd;
 }
 
-void PidController::after_allocation(bool saturated) noexcept {
-  if (saturated) pending_cm_.setZero();  // conditional integration: do not integrate into saturation
+void PidController::after_allocation(const Shortfall& shortfall) noexcept {
+  if (shortfall.saturated) pending_cm_.setZero();  // conditional integration: do not integrate into saturation
 }
 
 void PidController::export_algorithm_state(ControllerState& state) const noexcept {

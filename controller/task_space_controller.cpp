@@ -107,7 +107,15 @@ UpdateStatus TaskSpaceController::update(const ControlInput& in, double dt_s, Co
   if (!task_force_N.allFinite()) return hold(UpdateStatus::kInvalidInput);
 
   const AllocationResult alloc = allocator_.allocate(c.tip_jacobian, task_force_N);
-  after_allocation(alloc.saturated());
+  Shortfall shortfall;
+  if (alloc.saturated()) {
+    // J^T T0 = tau_q = -C^T T: the force the clamped tensions deliver (J is regular: prepare() checked).
+    const Vec3 delivered_N = c.tip_jacobian.transpose().partialPivLu().solve(model_->generalized_force(alloc.tension_N));
+    shortfall.saturated = true;
+    shortfall.force_N = delivered_N - task_force_N;
+    shortfall.acceleration_cmps2 = kCmPerM * c.dyn.I_hat.llt().solve(shortfall.force_N);
+  }
+  after_allocation(shortfall);
   out.tension_N = alloc.tension_N;
   out.task_force_N = task_force_N;
   out.nn_estimate_N = cmd.nn_estimate_N;

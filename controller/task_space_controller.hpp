@@ -56,10 +56,21 @@ class TaskSpaceController : public Controller {
   /// Euler; the first step after activation therefore evaluates exactly the activated state), then
   /// evaluate the law at c.
   virtual AlgorithmCommand step(const CycleState& c, double dt_s) noexcept = 0;
-  /// Called after the allocation of every successful cycle (PID uses it for anti-windup).
-  virtual void after_allocation(bool /*saturated*/) noexcept {}
+  /// What one allocation could not deliver: the task-space force the clamped tensions produce minus
+  /// the T0 asked for (zero when nothing was clamped), N, and the same as the tip acceleration it
+  /// stands for, cm/s^2 (I_hat^-1 of it).
+  struct Shortfall {
+    bool saturated = false;
+    Vec3 force_N = Vec3::Zero();
+    Vec3 acceleration_cmps2 = Vec3::Zero();
+  };
+  /// Called after the allocation of every successful cycle, for anti-windup.
+  virtual void after_allocation(const Shortfall& /*shortfall*/) noexcept {}
   /// Fill integral_cmps, has_weights and weights.
   virtual void export_algorithm_state(ControllerState& state) const noexcept = 0;
+
+  /// The model configure() was given (valid from configure() on).
+  const model::NominalModel& model() const noexcept { return *model_; }
 
   /// The commanded acceleration (cm/s^2) that makes T0 (without T_nn) equal force_N at c.
   static Vec3 acceleration_for_force(const CycleState& c, const Vec3& force_N) noexcept;
