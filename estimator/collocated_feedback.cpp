@@ -4,7 +4,6 @@
 #include <numbers>
 #include <stdexcept>
 
-#include <Eigen/LU>
 #include <fmt/format.h>
 
 namespace cdcr::estimation {
@@ -23,8 +22,6 @@ void CollocatedParams::validate() const {
 CollocatedFeedback::CollocatedFeedback(const CollocatedParams& params, const model::NominalModel& model)
     : params_(params), model_(&model) {
   params_.validate();
-  const Mat43& a = model.cable_jacobian();
-  cable_pinv_ = (a.transpose() * a).inverse() * a.transpose();
 }
 
 void CollocatedFeedback::reset() noexcept {
@@ -33,33 +30,37 @@ void CollocatedFeedback::reset() noexcept {
   has_correction_ = false;
 }
 
-Vec3 CollocatedFeedback::kinematic_configuration(const Vec4& motor_angle_rad) const noexcept {
+Vec4 CollocatedFeedback::cable_lengths_m(const Vec4& motor_angle_rad) const noexcept {
   const model::NominalParams& mp = model_->params();
-  // Positive angle winds cable in: l = L0 - r angle (the EKF's and the bridge's convention).
-  return cable_pinv_ * (Vec4::Constant(mp.rest_length_m) - mp.spool_radius_m * motor_angle_rad);
+  return Vec4::Constant(mp.rest_length_m) - mp.spool_radius_m * motor_angle_rad;
 }
 
-bool CollocatedFeedback::kinematic_tip(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps, Vec3& p_WT_m,
+Vec4 CollocatedFeedback::cable_rates_mps(const Vec4& motor_speed_radps) const noexcept {
+  return -model_->params().spool_radius_m * motor_speed_radps;
+}
+
+bool CollocatedFeedback::kinematic_tip(const Vec4& cable_length_m, const Vec4& cable_rate_mps, Vec3& p_WT_m,
                                        Vec3& v_WT_mps) const noexcept {
-  if (!motor_angle_rad.allFinite() || !motor_speed_radps.allFinite()) return false;
-  const model::NominalParams& mp = model_->params();
-  const Vec3 q = kinematic_configuration(motor_angle_rad);
-  const Vec3 q_dot = cable_pinv_ * (-mp.spool_radius_m * motor_speed_radps);
+  if (!cable_length_m.allFinite() || !cable_rate_mps.allFinite() || !(cable_length_m.minCoeff() > 0.0)) return false;
+  // The cable map is linear (l = A q), so its least-squares inverse maps rates too.
+  const Vec3 q = model_->configuration_from_cable_lengths(cable_length_m);
+  const Vec3 q_dot = model_->configuration_from_cable_lengths(cable_rate_mps);
+  if (!(q.z() > 0.0)) return false;
   p_WT_m = model_->tip_position(q);
   v_WT_mps = model_->tip_jacobian(q) * q_dot;
   return p_WT_m.allFinite() && v_WT_mps.allFinite();
 }
 
-FeedbackStatus CollocatedFeedback::update(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps,
+FeedbackStatus CollocatedFeedback::update(const Vec4& cable_length_m, const Vec4& cable_rate_mps,
                                           const Vec3* p_abs_WT_m, double dt_s) noexcept {
   Vec3 p, v;
-  if (!(dt_s > 0.0) || !std::isfinite(dt_s) || !kinematic_tip(motor_angle_rad, motor_speed_radps, p, v)) {
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s) || !kinematic_tip(cable_length_m, cable_rate_mps, p, v)) {
     ++invalid_;
     return FeedbackStatus::kInvalidInput;
   }
   p_kin_m_ = p;
   v_kin_mps_ = v;
-  arc_length_m_ = kinematic_configuration(motor_angle_rad).z();
+  arc_length_m_ = model_->configuration_from_cable_lengths(cable_length_m).z();
   has_fast_ = true;
   if (p_abs_WT_m == nullptr) return FeedbackStatus::kOk;
   const Vec3 mismatch = *p_abs_WT_m - p_kin_m_;

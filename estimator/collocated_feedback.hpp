@@ -10,7 +10,8 @@
 /// cannot see. They are only as right as the nominal kinematics, though; an absolute tip measurement
 /// (the IMU's drift-free orientation, an EKF, or a tracker) corrects that error slowly.
 ///
-///   fast:  l = L0 - r_spool * angle,  q_k = A^+ l,  p_k = f(q_k),  v_k = J(q_k) A^+ (-r_spool * speed)
+///   fast:  l = L0 - r_spool * angle,  q_k = A^+ l,  p_k = f(q_k),  v_k = J(q_k) A^+ l_dot,
+///          l_dot = -r_spool * speed  (A = dl/dq, the nominal model's constant cable Jacobian)
 ///   slow:  m = p_abs - p_k,  c = low-pass(m)  (first order, time constant tau; or second order with a
 ///          ramp state, so a mismatch that changes at a constant rate is followed without lag)
 ///   out:   p = p_k + c,  v = v_k (+ the ramp state's rate, second order)
@@ -40,11 +41,13 @@ struct CollocatedParams {
   /// nominal model is never that wrong inside the workspace, a forged or broken sensor may be.
   double max_mismatch_m = 0.03;
   /// Where the absolute tip comes from when the tip is estimated (on the rig, `estimate` runs):
-  /// kOrientation: the IMU's drift-free orientation and the cables' mean length under constant
-  /// curvature (tip_from_orientation); kEkf: the EKF's position (itself corrected by the same cable
-  /// kinematics, so it cannot see their error: kept for comparison).
+  /// kEkf: the EKF's position (IMU accelerations, corrected by the cable lengths); kOrientation: the
+  /// IMU's drift-free orientation and the cables' arc length under constant curvature
+  /// (tip_from_orientation). The EKF is the default: measured closer to the true tip on our plant
+  /// (docs/feedback.md), the orientation's tip suffers from the backbone not bending at constant
+  /// curvature and from the orientation's noise times the backbone's length.
   enum class AbsoluteSource : std::uint8_t { kOrientation, kEkf };
-  AbsoluteSource absolute_source = AbsoluteSource::kOrientation;
+  AbsoluteSource absolute_source = AbsoluteSource::kEkf;
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;
   /// From the `feedback:` section; missing keys keep the defaults, unknown keys throw.
@@ -67,22 +70,26 @@ class CollocatedFeedback {
   /// Real-time safe. Forgets the correction: the next absolute measurement sets it outright.
   void reset() noexcept;
 
-  /// Real-time safe. The fast path only: the tip the encoders and motor speeds give through the
-  /// nominal kinematics. Returns false (outputs untouched) for non-finite input.
-  bool kinematic_tip(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps, Vec3& p_WT_m,
-                     Vec3& v_WT_mps) const noexcept;
-  /// Real-time safe. The nominal configuration (theta_x, theta_y, L) the encoders give.
-  Vec3 kinematic_configuration(const Vec4& motor_angle_rad) const noexcept;
+  /// Real-time safe. Cable lengths and their rates from the motors' output angles and speeds
+  /// (positive winds cable in: l = L0 - r_spool angle, the EKF's and the bridge's convention).
+  Vec4 cable_lengths_m(const Vec4& motor_angle_rad) const noexcept;
+  Vec4 cable_rates_mps(const Vec4& motor_speed_radps) const noexcept;
 
-  /// Real-time safe. One sensor period: the fast path from the motors, the slow path from
+  /// Real-time safe. The fast path only: the tip the cable lengths and their rates give through the
+  /// nominal kinematics. Returns false (outputs untouched) for non-finite or non-positive lengths,
+  /// non-finite rates, or a configuration the model cannot place.
+  bool kinematic_tip(const Vec4& cable_length_m, const Vec4& cable_rate_mps, Vec3& p_WT_m,
+                     Vec3& v_WT_mps) const noexcept;
+
+  /// Real-time safe. One sensor period: the fast path from the cables, the slow path from
   /// `p_abs_WT_m` (nullptr: no absolute measurement this period; the correction is held).
-  FeedbackStatus update(const Vec4& motor_angle_rad, const Vec4& motor_speed_radps, const Vec3* p_abs_WT_m,
+  FeedbackStatus update(const Vec4& cable_length_m, const Vec4& cable_rate_mps, const Vec3* p_abs_WT_m,
                         double dt_s) noexcept;
 
   /// The control feedback p_k + c and v_k (+ the ramp rate) (valid once update() returned other than kInvalidInput).
   Vec3 position_m() const noexcept { return p_kin_m_ + correction_m_; }
   Vec3 velocity_mps() const noexcept { return v_kin_mps_ + correction_rate_mps_; }
-  /// The backbone's arc length the encoders give (the kinematic configuration's L).
+  /// The backbone's arc length the cables gave at the last update (the kinematic configuration's L).
   double arc_length_m() const noexcept { return arc_length_m_; }
   const Vec3& kinematic_position_m() const noexcept { return p_kin_m_; }
   const Vec3& correction_m() const noexcept { return correction_m_; }
@@ -95,7 +102,6 @@ class CollocatedFeedback {
  private:
   CollocatedParams params_;
   const model::NominalModel* model_;
-  Mat34 cable_pinv_;  ///< (A^T A)^-1 A^T of the constant cable Jacobian A = dl/dq
   Vec3 p_kin_m_ = Vec3::Zero(), v_kin_mps_ = Vec3::Zero();
   double arc_length_m_ = 0.0;
   Vec3 correction_m_ = Vec3::Zero(), correction_rate_mps_ = Vec3::Zero();

@@ -67,6 +67,7 @@ ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const s
   try {
     c.ekf = EkfParams::from_yaml(section("estimator"));
     c.ekf.validate();
+    c.feedback = CollocatedParams::from_yaml(section("feedback"));
     c.model = model::NominalParams::from_yaml(section("model"));
     c.model.validate();
   } catch (const std::invalid_argument& e) {
@@ -80,10 +81,13 @@ ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const s
 ImuEstimatorCore::ImuEstimatorCore(const ImuEstimatorConfig& config)
     : config_(config), model_(config.model), ekf_(config.ekf, model_), rng_(config.settings.seed) {
   ekf_.reset(rest_tip_m(), Vec3::Zero());
+  if (config_.feedback.collocated) feedback_.emplace(config_.feedback, model_);
 }
 
 void ImuEstimatorCore::restart() noexcept {
   ekf_.reset(rest_tip_m(), Vec3::Zero());
+  if (feedback_) feedback_->reset();
+  have_last_motor_t_ = false;
   initialised_ = false;
   settling_ = false;
   velocity_pending_ = false;
@@ -242,8 +246,50 @@ void ImuEstimatorCore::compute_ekf(std::uint64_t cycle, const msg::ImuRaw* imu, 
   for (int r = 0; r < 6; ++r)
     for (int c = 0; c < 6; ++c) out.cov_pv()[r][c] = P(r, c);
   out.status_flags(flags);
+  publish_feedback(imu, motor, out);
   ++counters_.cycles_total;
   last_ = out;
+}
+
+void ImuEstimatorCore::publish_feedback(const msg::ImuRaw* imu, const msg::MotorState* motor,
+                                        msg::TipState& out) noexcept {
+  out.p_tip_estimate_WT_m() = out.p_WT_m();
+  out.v_tip_estimate_WT_mps() = out.v_WT_mps();
+  if (!feedback_ || motor == nullptr) {
+    // No new encoders: the last feedback again (the estimate until there was one).
+    if (feedback_ && feedback_->has_fast_path()) {
+      put(out.p_WT_m(), feedback_->position_m());
+      put(out.v_WT_mps(), feedback_->velocity_mps());
+    }
+    return;
+  }
+  // The bridge's cable lengths (what the EKF corrects with too) and the rates its motor speeds give.
+  const Vec4 lengths = vec4(motor->cable_length_m());
+  const Vec4 rates = feedback_->cable_rates_mps(vec4(motor->speed_radps()));
+  // The absolute tip: a valid estimate only (a settling or uninitialised EKF is the cable lengths'
+  // tip, which would correct the kinematics with themselves).
+  const bool estimate_valid = (out.status_flags() & msg::TIP_VALID) != 0;
+  Vec3 absolute = vec3(out.p_WT_m());
+  bool have_absolute = estimate_valid;
+  if (imu != nullptr && config_.settings.source == ImuEstimatorSettings::Source::kEkf &&
+      config_.feedback.absolute_source == CollocatedParams::AbsoluteSource::kOrientation) {
+    const ImuSample sample = to_sample(*imu);
+    have_absolute = lengths.allFinite() &&
+                    tip_from_orientation(model_, sample.q_WB, model_.configuration_from_cable_lengths(lengths).z(), absolute);
+  }
+  // dt between encoder samples; the first has none behind it (the correction is set outright then).
+  const double dt_s = have_last_motor_t_ ? motor->t_s() - last_motor_t_s_ : 1e-3;
+  have_last_motor_t_ = true;
+  last_motor_t_s_ = motor->t_s();
+  const FeedbackStatus status = feedback_->update(lengths, rates, have_absolute ? &absolute : nullptr,
+                                                  dt_s > 0.0 ? dt_s : 1e-3);
+  if (status == FeedbackStatus::kMismatchRefused) {
+    out.status_flags(out.status_flags() | msg::TIP_ABSOLUTE_REFUSED);
+    ++counters_.absolute_refused_total;
+  }
+  if (!feedback_->has_fast_path()) return;
+  put(out.p_WT_m(), feedback_->position_m());
+  put(out.v_WT_mps(), feedback_->velocity_mps());
 }
 
 void ImuEstimatorCore::compute_truth(std::uint64_t cycle, const msg::GroundTruth* truth, const msg::MotorState* motor,
@@ -279,6 +325,12 @@ void ImuEstimatorCore::compute_truth(std::uint64_t cycle, const msg::GroundTruth
   if (truth != nullptr || (last_.status_flags() & msg::TIP_VALID) != 0) flags |= msg::TIP_VALID;
   out.header().cycle(cycle);
   out.status_flags(flags);
+  if (truth == nullptr) {
+    // The held sample's estimate, not its feedback.
+    out.p_WT_m() = last_.p_tip_estimate_WT_m();
+    out.v_WT_mps() = last_.v_tip_estimate_WT_mps();
+  }
+  publish_feedback(nullptr, motor, out);
   ++counters_.cycles_total;
   last_ = out;
 }
@@ -306,12 +358,12 @@ struct ImuEstimatorService::Impl {
   msg::GroundTruth truth_slot{}, truth_in{};
   msg::MotorState motor_slot{}, motor_in{};
   msg::TipState out{};
-  dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log;
+  dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log, absolute_log;
   std::uint64_t uninitialised_seen = 0;
   std::uint64_t joined_logged = 0, settled_logged = 0, velocity_logged = 0, velocity_rejected_logged = 0, rejoins_logged = 0, join_cycle = 0;
   bool published_any = false;
   std::uint64_t last_cycle = 0;
-  std::array<std::atomic<std::uint64_t>, 13> published{};
+  std::array<std::atomic<std::uint64_t>, 14> published{};
 
   Impl(const dds::NodeOptions& o, const ImuEstimatorConfig& c)
       : config(c),
@@ -349,6 +401,7 @@ struct ImuEstimatorService::Impl {
     const bool has_primary = join.has(kPrimary), has_motor = join.has(kMotor);
     const std::uint64_t skipped_before = core.ekf().skipped_count();
     const std::uint64_t rejected_before = core.counters().corrections_rejected_total;
+    const std::uint64_t refused_before = core.counters().absolute_refused_total;
     if (truth_source)
       core.compute_truth(cycle, has_primary ? &truth_slot : nullptr, has_motor ? &motor_slot : nullptr, out);
     else
@@ -420,6 +473,13 @@ struct ImuEstimatorService::Impl {
                      cycle, core.ekf().skipped_count(), core.counters().corrections_rejected_total,
                      core.ekf().last_nis(), suppressed);
     }
+    if (core.counters().absolute_refused_total != refused_before) {
+      std::uint64_t suppressed = 0;
+      if (absolute_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("cycle {}: the absolute tip is more than {} m from the encoders' kinematic tip: refused, the "
+                     "feedback's correction held ({} such cycles; {} more not logged)", cycle,
+                     config.feedback.max_mismatch_m, core.counters().absolute_refused_total, suppressed);
+    }
     const dds::Result r = tip_writer.write_stamped(out);
     if (r != dds::Result::kOk) spdlog::warn("cycle {}: tip_state write failed: {}", cycle, dds::to_string(r));
     acker.ack(cycle);
@@ -437,6 +497,7 @@ struct ImuEstimatorService::Impl {
     published[10] = c.uninitialised_cycles_total;
     published[11] = c.join_velocity_rejected_total;
     published[12] = c.rejoins_total;
+    published[13] = c.absolute_refused_total;
   }
 
   /// One input sample of `cycle` (already in its *_in buffer): the input rule.
@@ -492,7 +553,11 @@ struct ImuEstimatorService::Impl {
 
   int run() {
     const std::uint64_t timeout_ns = static_cast<std::uint64_t>(config.settings.input_timeout_s * 1e9);
-    spdlog::info("running: source {}, domain {}, clock {}", truth_source ? "ground_truth" : "ekf",
+    spdlog::info("running: source {}, control feedback {}, domain {}, clock {}", truth_source ? "ground_truth" : "ekf",
+                 !config.feedback.collocated ? "the estimate itself"
+                 : truth_source || config.feedback.absolute_source == CollocatedParams::AbsoluteSource::kEkf
+                     ? "collocated, corrected by the estimate"
+                     : "collocated, corrected by the IMU's orientation",
                  options.domain_id, dds::to_string(options.clock));
     const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
       acker.poll_hello(inputs_matched());
@@ -503,10 +568,11 @@ struct ImuEstimatorService::Impl {
     const ImuEstimatorCounters& c = core.counters();
     spdlog::info("stopped: {} cycles, {} IMU-stale, {} encoder-stale, {} corrections rejected, {} late samples, "
                  "{} starts inside a running system ({} settled; {} cycles not valid while settling, {} corrections "
-                 "ungated, {} restarts on a run-away), {} cycles not valid before the first motor state",
+                 "ungated, {} restarts on a run-away), {} cycles not valid before the first motor state, {} absolute "
+                 "tips refused by the collocated feedback",
                  c.cycles_total, c.imu_stale_total, c.encoder_stale_total, c.corrections_rejected_total,
                  c.late_samples_total, c.joined_running_total, c.settled_total, c.settling_cycles_total,
-                 c.settling_ungated_total, c.rejoins_total, c.uninitialised_cycles_total);
+                 c.settling_ungated_total, c.rejoins_total, c.uninitialised_cycles_total, c.absolute_refused_total);
     return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
   }
 };
@@ -532,6 +598,7 @@ ImuEstimatorCounters ImuEstimatorService::counters() const noexcept {
   c.uninitialised_cycles_total = impl_->published[10];
   c.join_velocity_rejected_total = impl_->published[11];
   c.rejoins_total = impl_->published[12];
+  c.absolute_refused_total = impl_->published[13];
   return c;
 }
 

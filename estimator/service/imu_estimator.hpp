@@ -7,11 +7,13 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "services/cycle_join.hpp"
 #include "services/rate_limit.hpp"
+#include "estimator/collocated_feedback.hpp"
 #include "estimator/tip_ekf.hpp"
 #include "idl/cdcr_msgs.h"
 #include "model/nominal_model.hpp"
@@ -49,10 +51,12 @@ struct ImuEstimatorSettings {
   double rejoin_nis = 1000.0;
 };
 
-/// Everything the service reads from a configuration file: `imu_estimator:`, `estimator:`, `model:`.
+/// Everything the service reads from a configuration file: `imu_estimator:`, `estimator:`,
+/// `feedback:`, `model:`.
 struct ImuEstimatorConfig {
   ImuEstimatorSettings settings;
   EkfParams ekf;
+  CollocatedParams feedback;   ///< what tip_state's p_WT_m / v_WT_mps carry: the control feedback
   model::NominalParams model;
   /// Missing sections keep the defaults; throws std::invalid_argument naming "file: section.key",
   /// the value and its limit.
@@ -81,6 +85,9 @@ struct ImuEstimatorCounters {
   /// Such velocities beyond 3 join_velocity_sigma_mps, not used (the EKF keeps its own).
   std::uint64_t join_velocity_rejected_total = 0;
   std::uint64_t rejoins_total = 0;   ///< restarts from the cable lengths on a NIS above rejoin_nis
+  /// Absolute tips farther than feedback.max_mismatch_m from the encoders' kinematic tip: refused,
+  /// the feedback's correction held (TIP_ABSOLUTE_REFUSED).
+  std::uint64_t absolute_refused_total = 0;
 };
 
 /// The cycle computation without DDS (unit-testable, real-time safe after construction).
@@ -92,6 +99,12 @@ class ImuEstimatorCore {
   ImuEstimatorCore(const ImuEstimatorCore&) = delete;
   ImuEstimatorCore& operator=(const ImuEstimatorCore&) = delete;
 
+  /// Both sources: tip_state's p_WT_m / v_WT_mps are the collocated control feedback (the motor
+  /// state's encoders through the nominal kinematics, corrected slowly by the absolute tip: the IMU's
+  /// orientation, the EKF or the noisy truth, as feedback.absolute_source and the source say), and
+  /// p_tip_estimate_WT_m / v_tip_estimate_WT_mps the estimate of the physical tip (EKF or truth).
+  /// Before a first motor state, or with feedback.collocated false, the two are the same.
+  ///
   /// Source ekf: cycle k from its IMU sample and motor state; either may be null (given up on):
   /// no IMU -> no prediction, TIP_IMU_STALE; no motor state -> prediction only, TIP_ENCODER_STALE.
   /// The first motor state re-initialises the filter from the cable lengths when they put the tip
@@ -123,10 +136,15 @@ class ImuEstimatorCore {
   /// Cable lengths' tip through the nominal model (NaN when the lengths are not finite).
   Vec3 cable_tip_m(const msg::MotorState& motor) const noexcept;
   void track_join_velocity(const msg::MotorState* motor, bool have_a, const Vec3& a_W) noexcept;
+  /// Moves out's estimate into p/v_tip_estimate and writes the control feedback into p/v_WT.
+  void publish_feedback(const msg::ImuRaw* imu, const msg::MotorState* motor, msg::TipState& out) noexcept;
 
   ImuEstimatorConfig config_;
   model::NominalModel model_;   // before ekf_: the filter keeps a reference to it
   TipEkf ekf_;
+  std::optional<CollocatedFeedback> feedback_;   // empty: feedback.collocated is false
+  bool have_last_motor_t_ = false;
+  double last_motor_t_s_ = 0.0;
   bool initialised_ = false;   // the first motor state was looked at
   bool settling_ = false;
   std::uint32_t settle_applied_ = 0;     // corrections applied since the join

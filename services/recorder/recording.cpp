@@ -91,6 +91,8 @@ void visit(V& v, const msg::TipState& s) {
   for (int i = 0; i < 6; ++i) variance[i] = s.cov_pv()[i][i];
   v.value("cov_pv_diag", variance);
   v.value("status_flags", u(s.status_flags()));
+  v.value("p_tip_estimate_WT_m", s.p_tip_estimate_WT_m());
+  v.value("v_tip_estimate_WT_mps", s.v_tip_estimate_WT_mps());
 }
 template <class V>
 void visit(V& v, const msg::MotorState& s) {

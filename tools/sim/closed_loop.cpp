@@ -66,13 +66,14 @@ struct FeedbackChain {
       v_abs_mps = truth_v;
     }
     if (!collocated) return;
+    const Vec4 lengths_m = collocated->cable_lengths_m(motors.angle_rad);
     const Vec3* absolute = &p_abs_m;
     Vec3 p_orientation;
     if (ekf && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation) {
-      const double length_m = collocated->kinematic_configuration(motors.angle_rad).z();
-      absolute = estimation::tip_from_orientation(*model, imu.q_WB, length_m, p_orientation) ? &p_orientation : nullptr;
+      const double arc_m = model->configuration_from_cable_lengths(lengths_m).z();
+      absolute = estimation::tip_from_orientation(*model, imu.q_WB, arc_m, p_orientation) ? &p_orientation : nullptr;
     }
-    collocated->update(motors.angle_rad, motors.speed_radps, absolute, dt_s);
+    collocated->update(lengths_m, collocated->cable_rates_mps(motors.speed_radps), absolute, dt_s);
   }
   Vec3 position_m() const noexcept { return collocated ? collocated->position_m() : p_abs_m; }
   Vec3 velocity_mps() const noexcept { return collocated ? collocated->velocity_mps() : v_abs_mps; }
