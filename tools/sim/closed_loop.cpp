@@ -12,6 +12,7 @@
 #include "controller/controller.hpp"
 #include "estimator/collocated_feedback.hpp"
 #include "supervisor/trajectory.hpp"
+#include "tools/sim/nominal_plant.hpp"
 
 namespace cdcr::study {
 namespace {
@@ -53,11 +54,11 @@ struct FeedbackChain {
   Vec3 p_abs_m = Vec3::Zero(), v_abs_mps = Vec3::Zero();     ///< the absolute tip of the last period
 
   /// `truth_p`/`truth_v`: the true tip with the study's noise (used when there is no EKF).
-  void sense(plant::Plant& plant, double dt_s, bool predict, const Vec3& truth_p, const Vec3& truth_v) noexcept {
+  void sense(SimPlant& plant, double dt_s, bool predict, const Vec3& truth_p, const Vec3& truth_v) noexcept {
     const MotorReading motors = plant.read_motors();
-    const ImuSample imu = plant.read_imu();
-    if (ekf) {
-      if (predict) ekf->predict(imu, dt_s);
+    const std::optional<ImuSample> imu = plant.read_imu();  // check_run(): an EKF only on a plant with an IMU
+    if (ekf && imu) {
+      if (predict) ekf->predict(*imu, dt_s);
       ekf->correct_encoders(motors.angle_rad);
       p_abs_m = ekf->position_m();
       v_abs_mps = ekf->velocity_mps();
@@ -68,9 +69,9 @@ struct FeedbackChain {
     if (!collocated) return;
     const Vec3* absolute = &p_abs_m;
     Vec3 p_orientation;
-    if (ekf && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation) {
+    if (ekf && imu && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation) {
       const double length_m = collocated->kinematic_configuration(motors.angle_rad).z();
-      absolute = estimation::tip_from_orientation(*model, imu.q_WB, length_m, p_orientation) ? &p_orientation : nullptr;
+      absolute = estimation::tip_from_orientation(*model, imu->q_WB, length_m, p_orientation) ? &p_orientation : nullptr;
     }
     collocated->update(motors.angle_rad, motors.speed_radps, absolute, dt_s);
   }
@@ -90,11 +91,23 @@ std::string RunSpec::rate_name() const {
 }
 
 std::string RunSpec::label() const {
-  return fmt::format("{} {} {} {} {}", controller, trajectory, condition_name(), feedback_name(), rate_name());
+  // The physical plant's label is unchanged: it seeds the run's sensor noise.
+  return fmt::format("{} {} {} {} {}{}", controller, trajectory, condition_name(), feedback_name(), rate_name(),
+                     plant == PlantKind::kNominal ? " nominal" : "");
+}
+
+void check_run(const RunSpec& spec) {
+  if (spec.plant != PlantKind::kNominal) return;
+  if (spec.water)
+    throw std::invalid_argument("--plant nominal: condition 'water' is not available (the nominal plant has no water "
+                                "model; its lumped disturbance stands for the environment): use air");
+  if (spec.feedback == Feedback::kEstimate)
+    throw std::invalid_argument("--plant nominal: feedback 'estimate' is not available (the nominal plant has no IMU "
+                                "for the EKF): use truth");
 }
 
 struct ClosedLoopStudy::Start {
-  plant::Plant plant;
+  std::unique_ptr<SimPlant> plant;
   FeedbackChain feedback;
 };
 
@@ -102,25 +115,36 @@ ClosedLoopStudy::ClosedLoopStudy(StudyConfig config) : config_(std::move(config)
   config_.plant.validate();
   config_.estimator.validate();
   config_.feedback.validate();
+  config_.nominal_plant.validate();
   config_.study.validate();
 }
 
-const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
-  const std::string key = fmt::format("{}|{}|{}", spec.trajectory, spec.water, spec.feedback == Feedback::kEstimate);
-  if (auto it = starts_.find(key); it != starts_.end()) return *it->second;
-
+std::unique_ptr<SimPlant> ClosedLoopStudy::make_plant(const RunSpec& spec) const {
+  check_run(spec);
+  if (spec.plant == PlantKind::kNominal)
+    return std::make_unique<NominalPlant>(model_, config_.nominal_plant, config_.plant.motors,
+                                          config_.study.motor_efficiency, config_.study.seed);
   plant::PlantParams params = config_.plant;
   params.water.enabled = spec.water;
-  plant::Plant plant(params, config_.study.seed);
-  plant.reset();
-  auto start = std::make_shared<Start>(Start{
-      plant, FeedbackChain(config_, model_, spec.feedback == Feedback::kEstimate, plant.tip_truth().p_WT_m)});
+  return std::make_unique<PhysicalPlant>(params, config_.study.seed);
+}
+
+const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
+  const std::string key = fmt::format("{}|{}|{}|{}", spec.trajectory, spec.water, spec.feedback == Feedback::kEstimate,
+                                      spec.plant_name());
+  if (auto it = starts_.find(key); it != starts_.end()) return *it->second;
+
+  std::unique_ptr<SimPlant> plant = make_plant(spec);
+  const Vec3 p0_WT_m = plant->tip_truth().p_WT_m;
+  auto start = std::make_shared<Start>(
+      Start{std::move(plant), FeedbackChain(config_, model_, spec.feedback == Feedback::kEstimate, p0_WT_m)});
   const StudySettings& st = config_.study;
   if (!st.literal_start) {
     const auto trajectory = supervisor::make_trajectory(spec.trajectory, st.duration_s);
     Vec3 q_from, q_to;
-    const Vec3 target = trajectory->sample(0.0).p_m + st.start_offset_m;
-    if (!model_.configuration_from_tip(start->plant.tip_truth().p_WT_m, q_from) ||
+    const Vec3 offset_m = spec.plant == PlantKind::kNominal ? config_.nominal_plant.start_offset_m : st.start_offset_m;
+    const Vec3 target = trajectory->sample(0.0).p_m + offset_m;
+    if (!model_.configuration_from_tip(start->plant->tip_truth().p_WT_m, q_from) ||
         !model_.configuration_from_tip(target, q_to))
       throw std::invalid_argument(fmt::format("trajectory {}: start point ({:.2f}, {:.2f}, {:.2f}) cm is outside the robot's workspace",
                                               spec.trajectory, target.x() * kCmPerM, target.y() * kCmPerM,
@@ -131,7 +155,7 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
     // whatever the configuration sweeps, so every run of a group starts from the same state.
     auto warmup_controller = control::make_controller(st.warmup_controller);
     warmup_controller->configure(model_, YAML::Node(YAML::NodeType::Map));
-    const MotorConversion motors{params.motors.spool_radius_m / st.motor_efficiency, params.motors.torque_limit_Nm};
+    const MotorConversion motors{start->plant->spool_radius_m() / st.motor_efficiency, start->plant->torque_limit_Nm()};
     std::uint64_t clamps = 0;
     double max_torque = 0;
     const int steps = static_cast<int>(std::round(warmup.duration_s() / st.sensor_period_s));
@@ -140,16 +164,17 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
       const double t = k * st.sensor_period_s;
       // The warm-up closes the loop on the same feedback as the run, so the run starts with its
       // correction settled (noise-free truth: the warm-up draws none of the run's noise).
-      const TipState truth = start->plant.tip_truth();
+      SimPlant& warm = *start->plant;
+      const TipState truth = warm.tip_truth();
       FeedbackChain& fb = start->feedback;
-      fb.sense(start->plant, st.sensor_period_s, true, truth.p_WT_m, truth.v_WT_mps);
+      fb.sense(warm, st.sensor_period_s, true, truth.p_WT_m, truth.v_WT_mps);
       const control::ControlInput in{t, fb.position_m(), fb.velocity_mps(), warmup.sample(t)};
       if (k == 0) warmup_controller->activate(in, nullptr);
       warmup_controller->update(in, st.sensor_period_s, out);
-      start->plant.set_torque_command(motors(out.tension_N, clamps, max_torque));
-      start->plant.step(st.sensor_period_s);
+      warm.set_torque_command(motors(out.tension_N, clamps, max_torque));
+      warm.step(st.sensor_period_s);
     }
-    const double miss_cm = (start->plant.tip_truth().p_WT_m - target).norm() * kCmPerM;
+    const double miss_cm = (start->plant->tip_truth().p_WT_m - target).norm() * kCmPerM;
     spdlog::debug("warm-up {}: tip {:.3f} cm from the start point after {:.1f} s, max torque {:.2f} N m", key,
                   miss_cm, warmup.duration_s(), max_torque);
     if (miss_cm > 1.0)
@@ -165,7 +190,8 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   controller->configure(model_, config_.controllers);
 
   const Start& start = start_for(spec);
-  plant::Plant plant = start.plant;
+  const std::unique_ptr<SimPlant> plant_copy = start.plant->clone();
+  SimPlant& plant = *plant_copy;
   FeedbackChain feedback = start.feedback;
 
   const int sensor_per_control = sensor_periods_per_control(spec.period_s, st.sensor_period_s);
@@ -182,8 +208,7 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   std::normal_distribution<double> unit;
   auto noise3 = [&](double sigma) { return Vec3(sigma * unit(rng), sigma * unit(rng), sigma * unit(rng)); };
 
-  const MotorConversion motors{plant.params().motors.spool_radius_m / st.motor_efficiency,
-                               plant.params().motors.torque_limit_Nm};
+  const MotorConversion motors{plant.spool_radius_m() / st.motor_efficiency, plant.torque_limit_Nm()};
   RunResult result;
   result.spec = spec;
   std::vector<double> times, errors_cm;

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "plant/plant.hpp"
 #include "tools/sim/metrics.hpp"
+#include "tools/sim/sim_plant.hpp"
 #include "tools/sim/study_config.hpp"
 
 namespace cdcr::study {
@@ -21,11 +21,17 @@ struct RunSpec {
   bool water = true;
   Feedback feedback = Feedback::kTruth;
   double period_s = 1e-3;
-  std::string label() const;                 ///< "ann-fnitsmc circle water truth 1000Hz"
+  PlantKind plant = PlantKind::kPhysical;
+  std::string label() const;                 ///< "ann-fnitsmc circle water truth 1000Hz" (+ " nominal")
   std::string_view condition_name() const noexcept { return water ? "water" : "air"; }
   std::string_view feedback_name() const noexcept { return feedback == Feedback::kTruth ? "truth" : "estimate"; }
   std::string rate_name() const;             ///< "0.05s" at the paper's period, "1000Hz" at 1 kHz
+  std::string_view plant_name() const noexcept { return plant == PlantKind::kNominal ? "nominal" : "physical"; }
 };
+
+/// Throws std::invalid_argument naming the value when the run asks its plant for what it does not
+/// have: the nominal plant has no water model and no IMU (truth feedback in air only).
+void check_run(const RunSpec& spec);
 
 /// Per-sample record at the sensor rate (1 kHz), for CSV and figures.
 struct Sample {
@@ -69,6 +75,7 @@ class ClosedLoopStudy {
  private:
   struct Start;
   const Start& start_for(const RunSpec& spec);
+  std::unique_ptr<SimPlant> make_plant(const RunSpec& spec) const;
 
   StudyConfig config_;
   model::NominalModel model_;

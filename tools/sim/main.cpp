@@ -18,13 +18,19 @@ int main(int argc, char** argv) {
                "controller and trajectory, and prints the paper's Tables I and II for our runs.\n"
                "Errors are always against the plant's true tip. Exit codes: 0 ok, 1 run failed, 2 bad input."};
   app.add_option("--config", opt.configs,
-                 "YAML files with any of the sections plant, model, controllers, estimator, study; a section "
+                 "YAML files with any of the sections plant, model, controllers, estimator, feedback, nominal_plant, "
+                 "study; a section "
                  "in a later file replaces an earlier one (presets: deploy/config/*.yaml)")
       ->delimiter(',')->check(CLI::ExistingFile);
   app.add_option("--scenario", opt.scenario,
                  "preset: full (every combination), paper (air, 0.05 s, truth), headline (water, 1 kHz, truth), "
                  "rig (water, 1 kHz, estimate)")
       ->check(CLI::IsMember({"full", "paper", "headline", "rig"}));
+  app.add_option("--plant", opt.plant,
+                 "physical (default: plant/, the rig's robot or a plant preset via --config) or nominal (the "
+                 "controllers' own nominal model with a lumped disturbance, as in the paper's simulation; air "
+                 "and truth feedback only)")
+      ->check(CLI::IsMember({"physical", "nominal"}));
   app.add_option("--controller", opt.controllers, "subset of tsmc, fnitsmc, ann-fnitsmc, pid")->delimiter(',');
   app.add_option("--trajectory", opt.trajectories, "subset of circle, spiral, or waypoint CSV files")->delimiter(',');
   app.add_option("--condition", opt.conditions, "air and/or water")->delimiter(',')

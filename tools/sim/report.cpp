@@ -15,12 +15,13 @@ namespace cdcr::study {
 namespace {
 
 std::string group_name(const RunSpec& s) {
-  return fmt::format("{}_{}_{}_{}", std::filesystem::path(s.trajectory).stem().string(), s.condition_name(),
-                     s.feedback_name(), s.rate_name());
+  return fmt::format("{}_{}_{}_{}{}", std::filesystem::path(s.trajectory).stem().string(), s.condition_name(),
+                     s.feedback_name(), s.rate_name(), s.plant == PlantKind::kNominal ? "_nominal" : "");
 }
-using GroupKey = std::tuple<std::string, bool, int, double>;
+// The plant last: a study on one plant keeps the order it always had.
+using GroupKey = std::tuple<std::string, bool, int, double, int>;
 GroupKey group_key(const RunSpec& s) {
-  return {s.trajectory, !s.water, static_cast<int>(s.feedback), -s.period_s};
+  return {s.trajectory, !s.water, static_cast<int>(s.feedback), -s.period_s, static_cast<int>(s.plant)};
 }
 
 std::map<GroupKey, std::vector<const RunResult*>> by_group(std::span<const RunResult> results) {
@@ -42,7 +43,8 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
     const std::string traj = s.trajectory == "circle" ? "Table I: circle (eq. 35)"
                              : s.trajectory == "spiral" ? "Table II: spiral (eq. 36)"
                                                         : "trajectory " + s.trajectory;
-    fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s\n", traj, s.condition_name(), s.feedback_name(), s.period_s);
+    fmt::print(os, "\n{} | {} | {} feedback | control period {:g} s{}\n", traj, s.condition_name(), s.feedback_name(),
+               s.period_s, s.plant == PlantKind::kNominal ? " | nominal plant" : "");
     fmt::print(os, "  {:<28}", "metric");
     for (const RunResult* r : runs) fmt::print(os, "{:>13}", r->spec.controller);
     fmt::print(os, "\n");
@@ -74,6 +76,61 @@ void print_tables(std::ostream& os, std::span<const RunResult> results) {
     if (s.feedback == Feedback::kEstimate) {
       row("EKF mean error (cm)", [](const RunResult& r) { return r.ekf_mean_error_cm; }, 4);
       row("EKF peak error (cm)", [](const RunResult& r) { return r.ekf_peak_error_cm; }, 4);
+    }
+  }
+}
+
+double paper_mean_error_cm(std::string_view trajectory, std::string_view controller) noexcept {
+  // Tables I (circle, eq. 35) and II (spiral, eq. 36): absolute average tracking error, cm.
+  struct Entry {
+    const char* trajectory;
+    const char* controller;
+    double mean_cm;
+  };
+  static constexpr Entry kPaper[] = {{"circle", "ann-fnitsmc", 0.1093}, {"circle", "fnitsmc", 0.1437},
+                                     {"circle", "tsmc", 0.1846},        {"spiral", "ann-fnitsmc", 0.1119},
+                                     {"spiral", "fnitsmc", 0.1201},     {"spiral", "tsmc", 0.1795}};
+  for (const Entry& e : kPaper)
+    if (trajectory == e.trajectory && controller == e.controller) return e.mean_cm;
+  return std::nan("");
+}
+
+void print_paper_comparison(std::ostream& os, std::span<const RunResult> results) {
+  // One block per setting; in it one line per trajectory for the paper and for us, and our deviation.
+  using Setting = std::tuple<int, bool, int, double>;  // plant, air first, feedback, period (0.05 s first)
+  std::map<Setting, std::vector<const RunResult*>> settings;
+  for (const RunResult& r : results)
+    if (std::isfinite(paper_mean_error_cm(r.spec.trajectory, r.spec.controller)))
+      settings[{static_cast<int>(r.spec.plant), r.spec.water, static_cast<int>(r.spec.feedback), -r.spec.period_s}]
+          .push_back(&r);
+  static constexpr const char* kControllers[] = {"ann-fnitsmc", "fnitsmc", "tsmc"};
+  for (const auto& [setting, runs] : settings) {
+    const RunSpec& s = runs.front()->spec;
+    const bool papers = !s.water && s.feedback == Feedback::kTruth && std::abs(s.period_s - 0.05) < 1e-12;
+    fmt::print(os, "\nPaper's Tables I-II beside ours: mean abs error (cm) | {} plant | {} | {} feedback | control period {:g} s | {}\n",
+               s.plant_name(), s.condition_name(), s.feedback_name(), s.period_s,
+               papers ? "the paper's setting" : "not the paper's setting (air, truth, 0.05 s)");
+    fmt::print(os, "  {:<28}", "trajectory");
+    for (const char* c : kControllers) fmt::print(os, "{:>13}", c);
+    fmt::print(os, "\n");
+    for (const char* trajectory : {"circle", "spiral"}) {
+      std::map<std::string_view, const RunResult*> ours;
+      for (const RunResult* r : runs)
+        if (r->spec.trajectory == trajectory) ours[r->spec.controller] = r;
+      if (ours.empty()) continue;
+      auto line = [&](const std::string& name, auto cell) {
+        fmt::print(os, "  {:<28}", name);
+        for (const char* c : kControllers) fmt::print(os, "{:>13}", ours.contains(c) ? cell(c, *ours[c]) : "-");
+        fmt::print(os, "\n");
+      };
+      line(fmt::format("{}, paper", trajectory),
+           [&](const char* c, const RunResult&) { return fmt::format("{:.4f}", paper_mean_error_cm(trajectory, c)); });
+      line(fmt::format("{}, ours", trajectory),
+           [](const char*, const RunResult& r) { return fmt_num(r.metrics.mean_abs_error_cm, 4); });
+      line(fmt::format("{}, ours vs paper", trajectory), [&](const char* c, const RunResult& r) {
+        const double rel = r.metrics.mean_abs_error_cm / paper_mean_error_cm(trajectory, c) - 1.0;
+        return std::isfinite(rel) ? fmt::format("{:+.1f} %", 100.0 * rel) : std::string("missing");
+      });
     }
   }
 }
@@ -123,6 +180,7 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
                      {"trajectory", r.spec.trajectory},
                      {"condition", r.spec.condition_name()},
                      {"feedback", r.spec.feedback_name()},
+                     {"plant", r.spec.plant_name()},
                      {"period_s", r.spec.period_s},
                      {"mean_abs_error_cm", r.metrics.mean_abs_error_cm},
                      {"peak_error_cm", r.metrics.peak_error_cm},

@@ -24,6 +24,15 @@ void write_estimation_figures(const std::filesystem::path& dir, std::span<const 
 /// Tables I and II (one block per trajectory, condition, feedback and period), controllers as columns.
 void print_tables(std::ostream& os, std::span<const RunResult> results);
 
+/// The paper's Tables I-II means (section 4.2-4.3) beside ours, one block per setting (plant, condition,
+/// feedback, period) that ran the circle or the spiral with TSMC, FNITSMC or ANN-FNITSMC; the title says
+/// whether the setting is the paper's (air, truth, 0.05 s) and whether the plant is the controllers' model.
+void print_paper_comparison(std::ostream& os, std::span<const RunResult> results);
+
+/// The paper's mean absolute error (cm) for a trajectory (circle, spiral) and controller (tsmc,
+/// fnitsmc, ann-fnitsmc); NaN for anything else.
+double paper_mean_error_cm(std::string_view trajectory, std::string_view controller) noexcept;
+
 /// {"runs": [{controller, trajectory, condition, feedback, period_s, mean_abs_error_cm, ...}]}.
 void write_json(const std::filesystem::path& file, std::span<const RunResult> results,
                 std::span<const EstimationComparison> estimation);

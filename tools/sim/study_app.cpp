@@ -24,6 +24,9 @@ std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& setti
   if (o.scenario == "paper") conditions = {"air"}, feedbacks = {"truth"}, periods = {0.05};
   if (o.scenario == "headline") conditions = {"water"}, feedbacks = {"truth"}, periods = {0.001};
   if (o.scenario == "rig") conditions = {"water"}, feedbacks = {"estimate"}, periods = {0.001};
+  const PlantKind plant = o.plant == "nominal" ? PlantKind::kNominal : PlantKind::kPhysical;
+  // The full study on the nominal plant: what it has (check_run refuses the rest, named).
+  if (plant == PlantKind::kNominal && o.scenario == "full") conditions = {"air"}, feedbacks = {"truth"};
   if (!o.controllers.empty()) controllers = o.controllers;
   if (!o.trajectories.empty()) trajectories = o.trajectories;
   if (!o.conditions.empty()) conditions = o.conditions;
@@ -35,7 +38,8 @@ std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& setti
       for (const auto& fb : feedbacks)
         for (double period : periods)
           for (const auto& ctrl : controllers)
-            runs.push_back({ctrl, traj, cond == "water", fb == "truth" ? Feedback::kTruth : Feedback::kEstimate, period});
+            runs.push_back(
+                {ctrl, traj, cond == "water", fb == "truth" ? Feedback::kTruth : Feedback::kEstimate, period, plant});
   return runs;
 }
 
@@ -80,9 +84,12 @@ int run_app(const AppOptions& o, std::ostream& out) {
     if (o.literal_start) config.study.literal_start = true;
     if (!o.periods_s.empty()) config.study.periods_s = o.periods_s;
     config.study.validate();
+    if (o.plant != "physical" && o.plant != "nominal")
+      throw std::invalid_argument(fmt::format("--plant '{}' is not one of physical, nominal", o.plant));
     runs = select_runs(o, config.study);
     // Bad names, waypoint files and output paths fail before any work, as bad input (exit 2).
     for (const auto& r : runs) {
+      check_run(r);
       control::make_controller(r.controller);
       supervisor::make_trajectory(r.trajectory, config.study.duration_s);
     }
@@ -108,6 +115,7 @@ int run_app(const AppOptions& o, std::ostream& out) {
     }
     if (!o.no_progress && o.progress_tty) fmt::print(stderr, "\n");
     print_tables(out, results);
+    print_paper_comparison(out, results);
     const std::vector<EstimationComparison> estimation = run_estimation_comparison();
     print_estimation(out, estimation);
     if (o.json) write_json(*o.json, results, estimation);

@@ -15,6 +15,9 @@ namespace cdcr::study {
 struct AppOptions {
   std::vector<std::filesystem::path> configs;
   std::string scenario = "full";
+  /// physical (plant/) or nominal (the controllers' own model, tools/sim/nominal_plant.hpp): the
+  /// nominal plant's default conditions are air and truth feedback, the only ones it has.
+  std::string plant = "physical";
   std::vector<std::string> controllers, trajectories, conditions, feedbacks;
   std::vector<double> periods_s;
   std::optional<double> duration_s;

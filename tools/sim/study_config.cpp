@@ -92,7 +92,7 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     }
     if (file.IsNull()) continue;
     try {
-      check_keys(file, {"plant", "model", "controllers", "estimator", "feedback", "study"}, "config");
+      check_keys(file, {"plant", "model", "controllers", "estimator", "feedback", "nominal_plant", "study"}, "config");
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("config {}: {}", path.string(), e.what()));
     }
@@ -114,6 +114,8 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     config.estimator = estimation::EkfParams::from_yaml(root["estimator"]);
     section = "feedback";
     config.feedback = estimation::CollocatedParams::from_yaml(root["feedback"]);
+    section = "nominal_plant";
+    config.nominal_plant = NominalPlantParams::from_yaml(root["nominal_plant"]);
     section = "study";
     const YAML::Node s = root["study"];
     check_keys(s,

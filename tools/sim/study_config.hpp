@@ -14,6 +14,7 @@
 #include "estimator/tip_ekf.hpp"
 #include "model/nominal_model.hpp"
 #include "plant/plant_params.hpp"
+#include "tools/sim/nominal_plant.hpp"
 
 namespace cdcr::study {
 
@@ -54,11 +55,12 @@ struct StudyConfig {
   YAML::Node controllers;                        ///< the `controllers:` section, read by each algorithm
   estimation::EkfParams estimator;
   estimation::CollocatedParams feedback;         ///< what the controllers close the loop on
+  NominalPlantParams nominal_plant;              ///< `--plant nominal`: disturbance and integration
   StudySettings study;
 };
 
 /// Loads the files in order (each with any of the sections plant, model, controllers, estimator,
-/// feedback, study; a section in a later file replaces the earlier one). No files: the defaults. Throws
+/// feedback, nominal_plant, study; a section in a later file replaces the earlier one). No files: the defaults. Throws
 /// std::runtime_error naming the file for a missing or unparsable file, and std::invalid_argument
 /// (naming the file when it came from one) for bad values or unknown keys.
 StudyConfig load_study_config(const std::vector<std::filesystem::path>& files = {});
