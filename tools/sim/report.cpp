@@ -118,13 +118,14 @@ void print_paper_comparison(std::ostream& os, std::span<const RunResult> results
       for (const RunResult* r : runs)
         if (r->spec.trajectory == trajectory) ours[r->spec.controller] = r;
       if (ours.empty()) continue;
+      fmt::print(os, "  {:<28}", fmt::format("{}, paper", trajectory));
+      for (const char* c : kControllers) fmt::print(os, "{:>13.4f}", paper_mean_error_cm(trajectory, c));
+      fmt::print(os, "\n");
       auto line = [&](const std::string& name, auto cell) {
         fmt::print(os, "  {:<28}", name);
         for (const char* c : kControllers) fmt::print(os, "{:>13}", ours.contains(c) ? cell(c, *ours[c]) : "-");
         fmt::print(os, "\n");
       };
-      line(fmt::format("{}, paper", trajectory),
-           [&](const char* c, const RunResult&) { return fmt::format("{:.4f}", paper_mean_error_cm(trajectory, c)); });
       line(fmt::format("{}, ours", trajectory),
            [](const char*, const RunResult& r) { return fmt_num(r.metrics.mean_abs_error_cm, 4); });
       line(fmt::format("{}, ours vs paper", trajectory), [&](const char* c, const RunResult& r) {

@@ -33,6 +33,21 @@ bad_input "duration above the limit" "1000000000 s is above the limit 3600 s" --
 bad_input "period longer than the run" "10 s is longer than the run" --period 10 --duration 0.2
 bad_input "unwritable --json" "directory /nonexistent_cdcr_dir does not exist" --json /nonexistent_cdcr_dir/x.json
 bad_input "missing waypoint file" "/nonexistent_cdcr.csv" --trajectory /nonexistent_cdcr.csv
+bad_input "unknown plant" "nonsense" --plant nonsense
+bad_input "empty plant" "--plant" --plant ""
+bad_input "nominal plant under water" "condition 'water' is not available" --plant nominal --condition water
+bad_input "nominal plant, estimate feedback" "feedback 'estimate' is not available" --plant nominal --feedback estimate
+bad_input "nominal plant, headline scenario" "condition 'water' is not available" --plant nominal --scenario headline
+printf 'nominal_plant:\n  max_substep_s: 0.5\n' > "$tmp/substep.yaml"
+bad_input "nominal plant substep above its limit" "max_substep_s = 0.5 must be in [1e-6, 1e-3] s" --config "$tmp/substep.yaml"
+
+# The nominal plant at the paper's setting: both tables, and the paper's means beside ours.
+"$sim" --plant nominal --scenario paper --controller fnitsmc,ann-fnitsmc --no-progress --json "$tmp/n.json" \
+  > "$tmp/nominal.txt" 2>&1; rc=$?
+check "nominal plant, paper setting exits 0" "[ $rc -eq 0 ]"
+check "nominal plant tables are marked" "grep -q 'Table I: circle (eq. 35) | air | truth feedback | control period 0.05 s | nominal plant' '$tmp/nominal.txt' && grep -q 'Table II: spiral (eq. 36) | air | truth feedback | control period 0.05 s | nominal plant' '$tmp/nominal.txt'"
+check "the paper's means are printed beside ours" "grep -q \"nominal plant | air | truth feedback | control period 0.05 s | the paper's setting\" '$tmp/nominal.txt' && grep -Eq '^  circle, paper +0.1093 +0.1437 +0.1846' '$tmp/nominal.txt' && grep -Eq '^  spiral, paper +0.1119 +0.1201 +0.1795' '$tmp/nominal.txt'"
+check "json names the plant" "python3 -c \"import json,sys; r=json.load(open('$tmp/n.json'))['runs']; assert len(r)==4 and all(x['plant']=='nominal' for x in r), r\""
 
 "$sim" --controller pid,fnitsmc --trajectory spiral --condition water --feedback truth --period 0.001 \
   --duration 1 --no-progress --json "$tmp/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?
