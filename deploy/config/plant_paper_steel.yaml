@@ -8,17 +8,17 @@ plant:
   # Semi-implicit Euler: the steel rod's stiff segment coordinates (E A / h = 1.3e7 N/m axially,
   # kappa G A / h = 4.5e6 N/m in shear, per 5 cm segment on ~15 g per disk) put the fastest modes at
   # ~6e4 rad/s, and the Kelvin-Voigt damping c = 2 zeta sqrt(k m) at a rate c / m of the same order.
-  # Measured (the plant alone, 3 s at zero torque, one cable at 0.5 N m, and all four at 6 N m):
-  # zeta 1.0 diverges at every substep tried (1e-4 .. 5e-6 s); zeta 0.3 diverges at 2e-5 s and holds at
-  # 1e-5 s; zeta 0.05 diverges at 3e-5 s and holds at 2e-5 s. So zeta 0.3 at 1e-5 s (2x margin).
+  # Measured (the plant alone for 1 s at rest, one cable at 0.5 N m, four at 3 and at 6 N m;
+  # tools/sim/test/steel_preset_test.cpp): zeta 0.3 holds at 1e-5 s and diverges at 3e-5 s; the rig's
+  # zeta 1.0 diverges even at 5e-6 s. So zeta 0.3 at 1e-5 s.
   substep_s: 1.0e-5
   rod:
     length_m: 0.30               # paper: "the flexible support length l is 30 cm"
     # ours: the paper gives no diameter for its simulated backbone (its rig's rubber rod is 1 cm; a 1 cm
     # steel rod has E I = 103 N m^2: the 400 N cable limit would bend it 0.03 rad). With 2 mm
     # (E I = 0.165 N m^2, E A = 6.6e5 N) the rod carries most of the bending stiffness (below) and the
-    # circle's 127 deg bend takes 1.5 N m, 58 N on one cable; measured: four cables at 200 N keep it
-    # straight (0.36 mm shorter), at the full 400 N it buckles sideways (the tip at (21.1, 0, 13.8) cm).
+    # circle's 127 deg bend takes 1.5 N m, 58 N on one cable; measured (steel_preset_test): four cables at
+    # 200 N keep it straight, at the full 400 N it buckles sideways (the tip at (21.1, -0.1, 13.8) cm).
     diameter_m: 0.002
     youngs_modulus_Pa: 2.1e11    # paper: E = 210 GPa
     shear_modulus_Pa: 8.0e10     # paper: G = 80 GPa

@@ -42,8 +42,8 @@ TEST(SteelPreset, HoldsThePapersMaterialsAndItsModelIsDerivedFromThem) {
   EXPECT_NEAR(c.model.net_weight_N, mass_kg * p.gravity_mps2, 5e-3 * mass_kg * p.gravity_mps2);
 }
 
-// At the preset's substep the plant stays finite and where physics puts it; at 3x the substep (the
-// rig's own 1e-4 s a fortiori) it does not, so the substep is what keeps it stable.
+// At the preset's substep the plant stays finite and where physics puts it; at 3x the substep it does
+// not, so the substep is what keeps it stable; with the rig's damping ratio (1.0) not even at half of it.
 TEST(SteelPreset, PlantIsStableAtItsSubstepAndNotAtThreeTimesIt) {
   const StudyConfig c = load_study_config({kSteel});
   struct Case {
@@ -51,7 +51,7 @@ TEST(SteelPreset, PlantIsStableAtItsSubstepAndNotAtThreeTimesIt) {
     Vec4 torque_Nm;
   };
   for (const Case& load : {Case{"rest", Vec4::Zero()}, Case{"one cable 0.5 N m", Vec4(0.5, 0, 0, 0)},
-                           Case{"full pull", Vec4::Constant(6.0)}}) {
+                           Case{"four cables 3 N m", Vec4::Constant(3.0)}, Case{"full pull", Vec4::Constant(6.0)}}) {
     plant::Plant plant(c.plant, 1);
     plant.reset();
     plant.set_torque_command(load.torque_Nm);
@@ -62,6 +62,11 @@ TEST(SteelPreset, PlantIsStableAtItsSubstepAndNotAtThreeTimesIt) {
     EXPECT_FALSE(plant.diverged()) << load.name;
     if (load.torque_Nm.isZero()) EXPECT_NEAR(tip.z(), c.plant.rod.length_m, 1e-4);  // steel: 0.1 mm at most
     if (load.torque_Nm(0) == 0.5) EXPECT_GT(tip.x(), 0.1);  // 33 N on cable 0 bends it over (~70 deg)
+    if (load.torque_Nm(0) == 3.0) {  // 4 x 200 N: straight, a fraction of a millimetre shorter (cables stretch)
+      EXPECT_LT(std::hypot(tip.x(), tip.y()), 1e-4);
+      EXPECT_GT(tip.z(), c.plant.rod.length_m - 1e-3);
+    }
+    if (load.torque_Nm(0) == 6.0) EXPECT_GT(std::hypot(tip.x(), tip.y()), 0.1);  // full pull buckles it sideways
   }
   plant::PlantParams coarse = c.plant;
   coarse.substep_s = 3.0 * c.plant.substep_s;
@@ -69,6 +74,14 @@ TEST(SteelPreset, PlantIsStableAtItsSubstepAndNotAtThreeTimesIt) {
   plant.reset();
   for (int k = 0; k < 1000 && !plant.diverged(); ++k) plant.step(1e-3);
   EXPECT_TRUE(plant.diverged()) << "substep " << coarse.substep_s << " s held: the preset's comment is stale";
+  // The rig's damping ratio 1.0 is not stable with steel even at half the preset's substep.
+  plant::PlantParams rig_damping = c.plant;
+  rig_damping.rod.damping_ratio = 1.0;
+  rig_damping.substep_s = 0.5 * c.plant.substep_s;
+  plant::Plant damped(rig_damping, 1);
+  damped.reset();
+  for (int k = 0; k < 100 && !damped.diverged(); ++k) damped.step(1e-3);
+  EXPECT_TRUE(damped.diverged()) << "damping ratio 1.0 held at " << rig_damping.substep_s << " s";
 }
 
 }  // namespace
