@@ -51,8 +51,8 @@ struct NominalPlantParams {
   /// controller/test/reading_test.cpp's, closed_loop_test.cpp's): taken from there, not fitted to this
   /// plant's results (docs/paper_setting.md shows the other starts that were run).
   Vec3 start_offset_m{0.005, 0.0, 0.0};
-  /// RK4 substep bound. 1 ms resolves the fastest mode (axial, ~8 rad/s on the rig's model; ~10^3 rad/s
-  /// on the steel preset's, omega dt ~ 1 against RK4's limit 2.8) and the 1 rad/s-scale disturbance.
+  /// RK4 substep bound. 1 ms resolves the fastest mode (axial: ~8 rad/s on the rig's model, ~350 rad/s
+  /// on the steel preset's, omega dt = 0.35 against RK4's limit 2.8) and the 1-2 rad/s disturbance.
   double max_substep_s = 1.0e-3;
 
   /// Throws std::invalid_argument naming the key, the value and the limit.
