@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include "plant/plant_params.hpp"
 
@@ -84,6 +85,82 @@ double cable_tension(double stiffness_N, double rest_length_m, double stretch_m,
   return std::max(0.0, stiffness_N / rest_length_m * stretch_m + damping_Ns_per_m * stretch_rate_mps);
 }
 
+/// Beam rates of one support spring clamped to both disks, a closely coiled steel helix of length L
+/// (the gap) between its two attachment points, in the proximal disk's frame. Rigidities of the helix
+/// as an equivalent beam (Haringx, "On highly compressible helical springs and rubber rods", Philips
+/// Res. Rep. 3, 1948/49; Timoshenko & Gere, "Theory of Elastic Stability", 2nd ed. 1961, sec. 2.19,
+/// the same as Wahl's "Mechanical Springs", 2nd ed. 1963, ch. on lateral loading), at zero axial load:
+///   bending  alpha0 = 2 E G I L / (pi n R (E + 2 G))   [N m^2]  (a moment alternately bends and twists the wire)
+///   shear    beta0  = E I L / (pi n R^3)               [N]      (a shear force bends the coils in their plane)
+/// with I = pi d^4 / 64 the wire's, R = D / 2. Both ends clamped to the disks (no end rotation
+/// relative to its disk) make it a two-node Timoshenko beam: the lateral displacement v and rotation
+/// theta of the distal end relative to the proximal one store
+///   U = alpha0 / (2 L^3 (1 + Phi)) [12 v^2 - 12 L v theta + (4 + Phi) L^2 theta^2],  Phi = 12 alpha0 / (beta0 L^2),
+/// whose v-v entry is Wahl's fixed-fixed (guided) lateral rate 1 / (L^3 / (12 alpha0) + L / beta0).
+/// A twist phi about the spring's own axis bends the wire along its whole length 2 pi R n:
+/// k = E I / (2 pi R n) = E d^4 / (64 D n), the torsion-spring rate. The axial rate G d^4 / (8 D^3 n) and
+/// the axial load's P-delta stay with the point-to-point spring. The helix's own axial-load softening of
+/// the lateral rate (Haringx) is left out: it is a few percent at the ~10 N per spring of the poses.
+struct ClampedSpringRates {
+  double k_vv = 0.0;      ///< N/m, lateral force per lateral offset
+  double k_vt = 0.0;      ///< N/rad, lateral force per end rotation (and moment per offset, N m/m)
+  double k_tt = 0.0;      ///< N m/rad, moment per end rotation about a lateral axis
+  double k_twist = 0.0;   ///< N m/rad, about the spring's own axis
+};
+
+ClampedSpringRates clamped_spring_rates(const SpringParams& s, double L) {
+  const double E = s.wire_youngs_modulus_Pa, G = s.wire_shear_modulus_Pa;
+  const double I = kPi * std::pow(s.wire_diameter_m, 4) / 64.0;
+  const double R = 0.5 * s.mean_coil_diameter_m, n = s.active_coils;
+  const double alpha0 = 2.0 * E * G * I * L / (kPi * n * R * (E + 2.0 * G));
+  const double beta0 = E * I * L / (kPi * n * R * R * R);
+  const double phi = 12.0 * alpha0 / (beta0 * L * L);
+  const double c = alpha0 / (L * L * L * (1.0 + phi));
+  return {12.0 * c, -6.0 * L * c, (4.0 + phi) * L * L * c, E * I / (2.0 * kPi * R * n)};
+}
+
+/// Energy of one clamped spring (see clamped_spring_rates) with distal attachment offset v (proximal
+/// frame, only x and y used) and relative rotation psi; its gradients in f (d/dv) and m (d/dpsi).
+/// The pairs (v_x, psi_y) and (v_y, -psi_x) bend it in its two planes.
+double clamped_spring_energy(const ClampedSpringRates& k, const Vec3& v, const Vec3& psi, Vec3& f, Vec3& m) {
+  f = Vec3(k.k_vv * v.x() + k.k_vt * psi.y(), k.k_vv * v.y() - k.k_vt * psi.x(), 0.0);
+  m = Vec3(-k.k_vt * v.y() + k.k_tt * psi.x(), k.k_vt * v.x() + k.k_tt * psi.y(), k.k_twist * psi.z());
+  return 0.5 * (k.k_vv * (v.x() * v.x() + v.y() * v.y()) + 2.0 * k.k_vt * (v.x() * psi.y() - v.y() * psi.x()) +
+                k.k_tt * (psi.x() * psi.x() + psi.y() * psi.y()) + k.k_twist * psi.z() * psi.z());
+}
+
+/// Linear water drag coefficients from the oscillatory Stokes boundary layer (Stokes' second problem,
+/// e.g. Landau & Lifshitz, Fluid Mechanics, sec. 24; Batchelor, An Introduction to Fluid Dynamics,
+/// sec. 5.13): a wall sliding at U cos(omega t) under fluid at rest feels the shear rho sqrt(nu omega) U
+/// at 45 degrees of phase; the part in phase with the velocity, rho sqrt(nu omega / 2) = c_A per unit
+/// area, dissipates (the rest is a small added mass, left out). It holds while the layer
+/// sqrt(2 nu / omega) (0.7 mm at 4 rad/s) is thin against the body, at any amplitude; the quadratic
+/// (form) drag of the Morison term adds to it at large amplitudes.
+struct LinearDrag {
+  double c_A = 0.0;           ///< N s/m^3, rho sqrt(nu omega / 2)
+  double disk_lateral = 0.0;  ///< N s/m: edgewise, both faces slide at the full speed: 2 pi R^2 c_A
+  double disk_axial = 0.0;    ///< N s/m: broadside, the faces do not slide; Stokes' 16 mu R (Lamb,
+                              ///< Hydrodynamics, sec. 339) as the floor, the pressure drag stays quadratic
+  double rod_per_m = 0.0;     ///< N s/m^2: a cylinder's potential-flow slip 2 U sin(theta) gives
+                              ///< c_A int (2 sin)^2 a dtheta = 4 pi a c_A = 2 pi D c_A per metre
+  double disk_spin = 0.0;     ///< N m s/rad: faces 2 int c_A (w r) r 2 pi r dr = pi R^4 c_A w, rim 2 pi R^3 t c_A
+  double disk_rock = 0.0;     ///< N m s/rad: rim only (the faces move normal to themselves): pi R^3 t c_A
+};
+
+LinearDrag linear_drag_coefficients(const WaterParams& w, double disk_radius_m, double disk_thickness_m,
+                                    double rod_diameter_m) {
+  LinearDrag d;
+  const double rho = w.density_kg_per_m3, nu = w.kinematic_viscosity_m2_per_s;
+  const double R = disk_radius_m, t = disk_thickness_m;
+  d.c_A = rho * std::sqrt(0.5 * nu * w.linear_drag_reference_frequency_radps);
+  d.disk_lateral = 2.0 * kPi * R * R * d.c_A;
+  d.disk_axial = 16.0 * rho * nu * R;
+  d.rod_per_m = 2.0 * kPi * rod_diameter_m * d.c_A;
+  d.disk_spin = (kPi * std::pow(R, 4) + 2.0 * kPi * std::pow(R, 3) * t) * d.c_A;
+  d.disk_rock = kPi * std::pow(R, 3) * t * d.c_A;
+  return d;
+}
+
 }  // namespace
 
 struct Plant::Impl {
@@ -113,6 +190,7 @@ struct Plant::Impl {
     inertia_B.resize(n);
     added_mass_B.resize(n);
     rod_drag_area_m2.resize(n);
+    rod_length_share_m.resize(n);
     for (int k = 0; k < n; ++k) {
       // Each segment's rod mass is split half to either end; the base plate takes the first half.
       const double rod_share = (k == n - 1) ? 0.5 : 1.0;
@@ -123,6 +201,7 @@ struct Plant::Impl {
       const double i_ax = 0.5 * disk_mass * disk_radius * disk_radius;
       inertia_B[k] = Vec3(i_lat, i_lat, i_ax);
       rod_drag_area_m2[k] = params.rod.diameter_m * rod_share * gap_m;
+      rod_length_share_m[k] = rod_share * gap_m;
       added_mass_B[k].setZero();
       if (params.water.enabled) {
         const double rho = params.water.density_kg_per_m3;
@@ -157,6 +236,9 @@ struct Plant::Impl {
       c_trans[a] = 2.0 * zeta * std::sqrt(k_trans[a] * m_ref);
     }
 
+    if (params.springs.enabled && params.springs.clamped) spring_rates = clamped_spring_rates(params.springs, gap_m);
+    if (params.water.enabled && params.water.linear_drag_enabled)
+      linear_drag = linear_drag_coefficients(params.water, disk_radius, params.disks.thickness_m, params.rod.diameter_m);
     const int n_springs = params.springs.enabled ? params.springs.per_gap : 0;
     spring_attach_B.resize(n_springs);
     for (int j = 0; j < n_springs; ++j) {
@@ -170,6 +252,7 @@ struct Plant::Impl {
     hole_W.resize(n + 1);
     hole_v_W.resize(n + 1);
     seg_u.resize(n + 2);
+    seg_T.resize(n + 2);
     encoder_resolution_rad = 2.0 * kPi / std::ldexp(1.0, params.motors.encoder_bits);
     if (params.motors.encoder_location == EncoderLocation::kMotor) encoder_resolution_rad /= params.motors.gear_ratio;
     reset();
@@ -269,7 +352,26 @@ struct Plant::Impl {
       const Vec3 e = d - chord;
       const Vec3 e_dot = Ra.transpose() * (b.v_W_mps - va) - wa.cross(d) - d_chord * psi_dot;
       const Vec3 f = k_trans.cwiseProduct(e) + c_trans.cwiseProduct(e_dot);
-      const Vec3 m = k_rot.cwiseProduct(psi) + c_rot.cwiseProduct(psi_dot) - d_chord.transpose() * f;
+      Vec3 m = k_rot.cwiseProduct(psi) + c_rot.cwiseProduct(psi_dot) - d_chord.transpose() * f;
+      if (params.springs.clamped) {
+        // Clamped springs: U(v_j, psi) with v_j = R_a^T (B_j - A_j) the attachment offset in frame a.
+        // Its gradient f_s acts as -R_a f_s on b at B_j and, through the lever to B_j, on a; m_s joins
+        // the rod's moment on psi.
+        for (const Vec3& s : spring_attach_B) {
+          const Vec3 v = d + R_rel * s - s;
+          Vec3 f_s, m_s;
+          clamped_spring_energy(spring_rates, v, psi, f_s, m_s);
+          m += m_s;
+          const Vec3 f_s_W = Ra * f_s;
+          b.force_W_N -= f_s_W;
+          b.torque_B_Nm -= s.cross(R_rel.transpose() * f_s);
+          if (k > 0) {
+            Body& a = bodies[k - 1];
+            a.force_W_N += f_s_W;
+            a.torque_B_Nm += (v + s).cross(f_s);
+          }
+        }
+      }
       b.torque_B_Nm -= Jr_inv.transpose() * m;
 
       const Vec3 f_W = Ra * f;
@@ -341,9 +443,35 @@ struct Plant::Impl {
         any_slack = true;
         continue;
       }
+      if (!params.cables.friction_enabled) {
+        for (int k = 1; k <= n; ++k) {
+          Body& b = bodies[k - 1];
+          const Vec3 F = T * (seg_u[k + 1] - seg_u[k]);
+          b.force_W_N += F;
+          b.torque_B_Nm += hole_B[i].cross(b.q_WB.conjugate() * F);
+        }
+        continue;
+      }
+      // Capstan friction in every hole: the elastic law gives the tension of the last segment (at the
+      // termination); through hole k (disk k, k = n-1 .. 1, then the base plate) the tension changes by
+      // exp(-mu theta_k tanh(v_k / v_s)), v_k the cable's sliding speed through the hole towards the tip
+      // (the rate of the path length beyond it: the cable is fixed to the last disk) and theta_k the
+      // angle between the segments meeting there. The motor feels the tension below the base plate.
+      // (The few percent of strain difference along the cable are not fed back into the stretch.)
+      const double mu = params.cables.friction_coefficient, v_s = params.cables.friction_smoothing_speed_mps;
+      auto wrap = [](const Vec3& u1, const Vec3& u2) { return std::atan2(u1.cross(u2).norm(), u1.dot(u2)); };
+      seg_T[n] = T;
+      double v_beyond = 0.0;
+      for (int k = n - 1; k >= 1; --k) {
+        v_beyond += seg_u[k + 1].dot(hole_v_W[k + 1] - hole_v_W[k]);
+        seg_T[k] = seg_T[k + 1] * std::exp(-mu * wrap(seg_u[k], seg_u[k + 1]) * std::tanh(v_beyond / v_s));
+      }
+      // Below the base plate the cable runs along +z to its spool.
+      tension_N[i] = seg_T[1] * std::exp(-mu * wrap(Vec3::UnitZ(), seg_u[1]) * std::tanh(l_dot / v_s));
+      seg_T[n + 1] = 0.0;
       for (int k = 1; k <= n; ++k) {
         Body& b = bodies[k - 1];
-        const Vec3 F = T * (seg_u[k + 1] - seg_u[k]);
+        const Vec3 F = seg_T[k + 1] * seg_u[k + 1] - seg_T[k] * seg_u[k];
         b.force_W_N += F;
         b.torque_B_Nm += hole_B[i].cross(b.q_WB.conjugate() * F);
       }
@@ -371,6 +499,18 @@ struct Plant::Impl {
         const Vec3& om = b.w_B_radps;
         b.torque_B_Nm.x() -= rocking_drag_coeff * om.x() * std::abs(om.x());
         b.torque_B_Nm.y() -= rocking_drag_coeff * om.y() * std::abs(om.y());
+        if (w.linear_drag_enabled) {
+          // On the motion relative to the water's oscillating part only: the mean current's steady
+          // boundary layer is thicker than the Stokes layer (Blasius: ~5x less skin friction at 3 cm/s
+          // over a disk) and its drag is in the Morison term's Cd already.
+          const Vec3 v_osc = b.v_W_mps - (u - w.current.mean_mps);
+          const double v_osc_ax = z.dot(v_osc);
+          b.force_W_N -= linear_drag.disk_axial * v_osc_ax * z +
+                         (linear_drag.disk_lateral + linear_drag.rod_per_m * rod_length_share_m[k]) *
+                             (v_osc - v_osc_ax * z);
+          b.torque_B_Nm -= Vec3(linear_drag.disk_rock * om.x(), linear_drag.disk_rock * om.y(),
+                                linear_drag.disk_spin * om.z());
+        }
       }
     }
   }
@@ -438,6 +578,12 @@ struct Plant::Impl {
       const Vec3 e = q_a.conjugate() * (bodies[k].p_W_m - p_a) - chord;
       E += 0.5 * psi.dot(k_rot.cwiseProduct(psi)) + 0.5 * e.dot(k_trans.cwiseProduct(e));
       const double solid_m = params.springs.solid_length_fraction * gap_m;
+      if (params.springs.clamped) {
+        const Vec3 d = q_a.conjugate() * (bodies[k].p_W_m - p_a);
+        const Mat3 R_rel = (q_a.conjugate() * bodies[k].q_WB).toRotationMatrix();
+        Vec3 f_s, m_s;
+        for (const Vec3& s : spring_attach_B) E += clamped_spring_energy(spring_rates, d + R_rel * s - s, psi, f_s, m_s);
+      }
       for (const Vec3& s : spring_attach_B) {
         const double len = ((bodies[k].p_W_m + bodies[k].q_WB * s) - (p_a + q_a * s)).norm();
         E += 0.5 * params.springs.stiffness_N_per_m * (len - gap_m) * (len - gap_m);
@@ -459,6 +605,27 @@ struct Plant::Impl {
     return E;
   }
 
+  /// Generalised accelerations from the forces of the last compute_forces(), as substep() applies them,
+  /// except that the motors apply the commanded torque: the 1 ms current loop settled, and the
+  /// torque-speed line's slope (command / no-load speed, ~1e-3 N m s/rad) left out.
+  void accelerations(Eigen::VectorXd& out) const {
+    for (int k = 0; k < n; ++k) {
+      const Body& b = bodies[k];
+      const Mat3 R = b.q_WB.toRotationMatrix();
+      const Vec3 f_B = R.transpose() * b.force_W_N;
+      out.segment<3>(6 * k) = R * f_B.cwiseQuotient(Vec3::Constant(mass_kg[k]) + added_mass_B[k]);
+      const Vec3& I = inertia_B[k];
+      out.segment<3>(6 * k + 3) = (b.torque_B_Nm - b.w_B_radps.cross(I.cwiseProduct(b.w_B_radps))).cwiseQuotient(I);
+    }
+    const auto& m = params.motors;
+    for (int i = 0; i < kNumCables; ++i) {
+      const double w = motor_speed_radps[i];
+      const double friction = m.coulomb_friction_Nm * std::tanh(w / m.friction_smoothing_radps) +
+                              m.viscous_friction_Nms_per_rad * w;
+      out[6 * n + i] = (torque_cmd_Nm[i] - friction - m.spool_radius_m * tension_N[i]) / m.output_inertia_kg_m2;
+    }
+  }
+
   PlantParams params;
   std::uint64_t seed;
   int n = 0;
@@ -469,6 +636,9 @@ struct Plant::Impl {
   double disk_axial_area_m2 = 0.0, disk_lateral_area_m2 = 0.0, rocking_drag_coeff = 0.0;
   Vec3 k_rot = Vec3::Zero(), k_trans = Vec3::Zero(), c_rot = Vec3::Zero(), c_trans = Vec3::Zero();
   std::vector<Vec3> spring_attach_B;
+  ClampedSpringRates spring_rates;   // zero unless springs.clamped
+  LinearDrag linear_drag;            // zero unless water.linear_drag_enabled
+  std::vector<double> rod_length_share_m, seg_T;
   std::array<Vec3, kNumCables> hole_B;
   std::vector<Vec3> hole_W, hole_v_W, seg_u;  // per-cable scratch, preallocated
   Vec4 l_free0_m = Vec4::Zero();
@@ -592,6 +762,57 @@ void Plant::set_external_tip_force_W(const Vec3& force_N) noexcept {
 }
 Vec3 Plant::imu_accel_bias_B_mps2() const noexcept { return impl_->accel_bias; }
 Vec3 Plant::imu_gyro_bias_B_radps() const noexcept { return impl_->gyro_bias; }
+
+std::vector<Quat> Plant::disk_orientations_WB() const {
+  std::vector<Quat> out;
+  out.reserve(impl_->bodies.size());
+  for (const auto& b : impl_->bodies) out.push_back(b.q_WB);
+  return out;
+}
+
+int Plant::generalized_dof() const noexcept { return 6 * impl_->n + kNumCables; }
+Vec4 Plant::motor_angles_rad() const noexcept { return impl_->motor_angle_rad; }
+
+void Plant::displace(const Eigen::VectorXd& dq) {
+  Impl& m = *impl_;
+  if (dq.size() != generalized_dof()) throw std::invalid_argument("Plant::displace: wrong size");
+  for (int k = 0; k < m.n; ++k) {
+    m.bodies[k].p_W_m += dq.segment<3>(6 * k);
+    m.bodies[k].q_WB = (m.bodies[k].q_WB * so3_exp(dq.segment<3>(6 * k + 3))).normalized();
+  }
+  m.motor_angle_rad += dq.tail<kNumCables>();
+  m.compute_forces();  // tensions and path lengths consistent with the new state
+}
+
+Eigen::VectorXd Plant::generalized_velocities() const {
+  const Impl& m = *impl_;
+  Eigen::VectorXd v(generalized_dof());
+  for (int k = 0; k < m.n; ++k) {
+    v.segment<3>(6 * k) = m.bodies[k].v_W_mps;
+    v.segment<3>(6 * k + 3) = m.bodies[k].w_B_radps;
+  }
+  v.tail<kNumCables>() = m.motor_speed_radps;
+  return v;
+}
+
+void Plant::set_generalized_velocities(const Eigen::VectorXd& v) {
+  Impl& m = *impl_;
+  if (v.size() != generalized_dof()) throw std::invalid_argument("Plant::set_generalized_velocities: wrong size");
+  for (int k = 0; k < m.n; ++k) {
+    m.bodies[k].v_W_mps = v.segment<3>(6 * k);
+    m.bodies[k].w_B_radps = v.segment<3>(6 * k + 3);
+  }
+  m.motor_speed_radps = v.tail<kNumCables>();
+  m.compute_forces();
+}
+
+Eigen::VectorXd Plant::generalized_accelerations() const {
+  Impl copy = *impl_;  // compute_forces() writes the bodies' force accumulators
+  copy.compute_forces();
+  Eigen::VectorXd a(generalized_dof());
+  copy.accelerations(a);
+  return a;
+}
 
 const PlantParams& Plant::params() const noexcept { return impl_->params; }
 const PlantCounters& Plant::counters() const noexcept { return impl_->counters; }

@@ -13,6 +13,8 @@
 #include <memory>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "model/types.hpp"
 
 namespace YAML { class Node; }
@@ -72,6 +74,26 @@ class Plant {
 
   /// Position of every disk's centre (index 0 = disk 1), for plots and tests.
   std::vector<Vec3> disk_positions_W_m() const;
+
+  /// Orientation of every disk (index 0 = disk 1), for tests and the modes' shapes.
+  std::vector<Quat> disk_orientations_WB() const;
+
+  /// @name Linearisation interface (plant/modes.hpp); not real-time safe.
+  /// Generalised coordinates: per disk its world position (3) and a body-frame rotation increment (3),
+  /// then the four motor angles: 6 count + 4. Their velocities: world velocity, body rate, motor speed.
+  ///@{
+  int generalized_dof() const noexcept;
+  /// True (unquantised) output-shaft angles, the last four coordinates.
+  Vec4 motor_angles_rad() const noexcept;
+  /// Moves the coordinates by dq (rotations right-multiplied: q_WB <- q_WB exp(dphi)); velocities unchanged.
+  void displace(const Eigen::VectorXd& dq);
+  Eigen::VectorXd generalized_velocities() const;
+  void set_generalized_velocities(const Eigen::VectorXd& v);
+  /// The generalised accelerations of the current state (time frozen, the motors applying the commanded
+  /// torque: current loop settled, torque-speed line left out): the continuous-time dynamics that
+  /// step() integrates, without integrating them.
+  Eigen::VectorXd generalized_accelerations() const;
+  ///@}
 
   const PlantParams& params() const noexcept;
   const PlantCounters& counters() const noexcept;

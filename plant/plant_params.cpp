@@ -132,12 +132,30 @@ void PlantParams::validate() const {
   require_non_negative("plant.springs.damping_Ns_per_m", springs.damping_Ns_per_m);
   require_range("plant.springs.solid_length_fraction", springs.solid_length_fraction, 0.0, 1.0);
   require_non_negative("plant.springs.contact_stiffness_N_per_m", springs.contact_stiffness_N_per_m);
+  require_range("plant.springs.wire_diameter_m", springs.wire_diameter_m, 1.0e-5, 0.01);
+  require_range("plant.springs.mean_coil_diameter_m", springs.mean_coil_diameter_m, 2.0 * springs.wire_diameter_m,
+                disks.diameter_m / 2);
+  require_range("plant.springs.active_coils", springs.active_coils, 1.0, 1000.0);
+  require_positive("plant.springs.wire_youngs_modulus_Pa", springs.wire_youngs_modulus_Pa);
+  require_positive("plant.springs.wire_shear_modulus_Pa", springs.wire_shear_modulus_Pa);
+  if (springs.enabled && springs.clamped) {
+    // The clamped spring's lateral rate comes from the helix; its axial rate must be the one modelled.
+    const double k_helix = springs.wire_shear_modulus_Pa * std::pow(springs.wire_diameter_m, 4) /
+                           (8.0 * std::pow(springs.mean_coil_diameter_m, 3) * springs.active_coils);
+    if (!(std::abs(k_helix - springs.stiffness_N_per_m) <= 0.01 * springs.stiffness_N_per_m))
+      throw std::invalid_argument("plant.springs: the helix (wire_diameter_m, mean_coil_diameter_m, active_coils, "
+                                  "wire_shear_modulus_Pa) has the axial rate G d^4 / (8 D^3 n) = " +
+                                  fmt_value(k_helix) + " N/m, not within 1 % of plant.springs.stiffness_N_per_m = " +
+                                  fmt_value(springs.stiffness_N_per_m));
+  }
 
   require_range("plant.cables.hole_radius_m", cables.hole_radius_m, 1.0e-4, disks.diameter_m / 2);
   require_positive("plant.cables.axial_stiffness_N", cables.axial_stiffness_N);
   require_non_negative("plant.cables.damping_Ns_per_m", cables.damping_Ns_per_m);
   require_range("plant.cables.rest_length_offset_m", cables.rest_length_offset_m, -0.1 * rod.length_m,
                 rod.length_m);
+  require_range("plant.cables.friction_coefficient", cables.friction_coefficient, 0.0, 1.0);
+  require_range("plant.cables.friction_smoothing_speed_mps", cables.friction_smoothing_speed_mps, 1.0e-4, 1.0);
 
   require_positive("plant.motors.torque_limit_Nm", motors.torque_limit_Nm);
   require_positive("plant.motors.no_load_speed_radps", motors.no_load_speed_radps);
@@ -162,6 +180,9 @@ void PlantParams::validate() const {
   require_non_negative("plant.water.axial_added_mass_coefficient", water.axial_added_mass_coefficient);
   require_non_negative("plant.water.rocking_added_inertia_coefficient", water.rocking_added_inertia_coefficient);
   require_non_negative("plant.water.rocking_drag_coefficient", water.rocking_drag_coefficient);
+  require_range("plant.water.kinematic_viscosity_m2_per_s", water.kinematic_viscosity_m2_per_s, 1.0e-8, 1.0e-2);
+  require_range("plant.water.linear_drag_reference_frequency_radps", water.linear_drag_reference_frequency_radps,
+                0.01, 1.0e4);
   for (int i = 0; i < 3; ++i) {
     require_range("plant.water.current.mean_mps[" + std::to_string(i) + "]", water.current.mean_mps[i], -2.0, 2.0);
     require_range("plant.water.current.amplitude_mps[" + std::to_string(i) + "]", water.current.amplitude_mps[i],
@@ -205,7 +226,8 @@ PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
 
   const Section springs(top.child("springs"), "plant.springs");
   springs.check_keys({"enabled", "per_gap", "radius_m", "first_angle_rad", "stiffness_N_per_m", "damping_Ns_per_m",
-                      "solid_length_fraction", "contact_stiffness_N_per_m"});
+                      "solid_length_fraction", "contact_stiffness_N_per_m", "clamped", "wire_diameter_m",
+                      "mean_coil_diameter_m", "active_coils", "wire_youngs_modulus_Pa", "wire_shear_modulus_Pa"});
   springs.get("enabled", p.springs.enabled);
   springs.get("per_gap", p.springs.per_gap);
   springs.get("radius_m", p.springs.radius_m);
@@ -214,13 +236,23 @@ PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
   springs.get("damping_Ns_per_m", p.springs.damping_Ns_per_m);
   springs.get("solid_length_fraction", p.springs.solid_length_fraction);
   springs.get("contact_stiffness_N_per_m", p.springs.contact_stiffness_N_per_m);
+  springs.get("clamped", p.springs.clamped);
+  springs.get("wire_diameter_m", p.springs.wire_diameter_m);
+  springs.get("mean_coil_diameter_m", p.springs.mean_coil_diameter_m);
+  springs.get("active_coils", p.springs.active_coils);
+  springs.get("wire_youngs_modulus_Pa", p.springs.wire_youngs_modulus_Pa);
+  springs.get("wire_shear_modulus_Pa", p.springs.wire_shear_modulus_Pa);
 
   const Section cables(top.child("cables"), "plant.cables");
-  cables.check_keys({"hole_radius_m", "axial_stiffness_N", "damping_Ns_per_m", "rest_length_offset_m"});
+  cables.check_keys({"hole_radius_m", "axial_stiffness_N", "damping_Ns_per_m", "rest_length_offset_m",
+                     "friction_enabled", "friction_coefficient", "friction_smoothing_speed_mps"});
   cables.get("hole_radius_m", p.cables.hole_radius_m);
   cables.get("axial_stiffness_N", p.cables.axial_stiffness_N);
   cables.get("damping_Ns_per_m", p.cables.damping_Ns_per_m);
   cables.get("rest_length_offset_m", p.cables.rest_length_offset_m);
+  cables.get("friction_enabled", p.cables.friction_enabled);
+  cables.get("friction_coefficient", p.cables.friction_coefficient);
+  cables.get("friction_smoothing_speed_mps", p.cables.friction_smoothing_speed_mps);
 
   const Section motors(top.child("motors"), "plant.motors");
   motors.check_keys({"torque_limit_Nm", "no_load_speed_radps", "gear_ratio", "spool_radius_m", "output_inertia_kg_m2",
@@ -244,7 +276,8 @@ PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
   const Section water(top.child("water"), "plant.water");
   water.check_keys({"enabled", "density_kg_per_m3", "disk_axial_drag_coefficient", "disk_lateral_drag_coefficient",
                     "rod_drag_coefficient", "lateral_added_mass_coefficient", "axial_added_mass_coefficient",
-                    "rocking_added_inertia_coefficient", "rocking_drag_coefficient", "current"});
+                    "rocking_added_inertia_coefficient", "rocking_drag_coefficient", "linear_drag_enabled",
+                    "kinematic_viscosity_m2_per_s", "linear_drag_reference_frequency_radps", "current"});
   water.get("enabled", p.water.enabled);
   water.get("density_kg_per_m3", p.water.density_kg_per_m3);
   water.get("disk_axial_drag_coefficient", p.water.disk_axial_drag_coefficient);
@@ -254,6 +287,9 @@ PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
   water.get("axial_added_mass_coefficient", p.water.axial_added_mass_coefficient);
   water.get("rocking_added_inertia_coefficient", p.water.rocking_added_inertia_coefficient);
   water.get("rocking_drag_coefficient", p.water.rocking_drag_coefficient);
+  water.get("linear_drag_enabled", p.water.linear_drag_enabled);
+  water.get("kinematic_viscosity_m2_per_s", p.water.kinematic_viscosity_m2_per_s);
+  water.get("linear_drag_reference_frequency_radps", p.water.linear_drag_reference_frequency_radps);
 
   const Section current(water.child("current"), "plant.water.current");
   current.check_keys({"mean_mps", "amplitude_mps", "period_s", "noise_sigma_mps", "noise_time_constant_s"});

@@ -53,6 +53,19 @@ struct SpringParams {
   /// air at substep_s: with the springs at 24 mm, 4e5 put the solid chain's fastest tilting mode past
   /// the semi-implicit Euler limit (omega dt = 2) and a full pull blew the state up to NaN in 5 ms.
   double contact_stiffness_N_per_m = 1.0e5;
+  /// Springs clamped to both disks (true): each spring is also an elastic beam between its two
+  /// attachment points, with the shear (lateral), bending and own-axis torsion stiffness of the steel
+  /// helix described below (plant.cpp, clamped_spring_stiffness). Without it (false, the plant before
+  /// issue 13) a spring is a point-to-point axial spring only and adds no shear or torsional stiffness.
+  bool clamped = true;
+  /// The helix of one spring, chosen so its axial rate G d^4 / (8 D^3 n) is stiffness_N_per_m
+  /// (validate() requires agreement within 1 %): 0.9 mm music wire, 10 mm mean coil diameter,
+  /// 10.8 active coils -> 599.9 N/m. Used only for the clamped spring's lateral, bending and torsion rates.
+  double wire_diameter_m = 0.9e-3;
+  double mean_coil_diameter_m = 0.010;
+  double active_coils = 10.8;
+  double wire_youngs_modulus_Pa = 206.0e9;  ///< spring steel (music wire, ASTM A228)
+  double wire_shear_modulus_Pa = 79.0e9;    ///< spring steel (music wire, ASTM A228)
 };
 
 /// Four cables at hole_radius, cable i at i * 90 deg from +x, routed frictionlessly through every
@@ -64,6 +77,18 @@ struct CableParams {
   /// Free length at reset minus the straight path length (0 = just taut; > 0 slack; < 0 pretension).
   /// For tests and studies of slack or pretensioned cables.
   double rest_length_offset_m = 0.0;
+  /// Friction of each cable in the disks' holes (and the base plate's): capstan law per hole,
+  /// T_out = T_in exp(mu theta tanh(v / friction_smoothing_speed_mps)), theta the cable's wrap angle
+  /// there and v its sliding speed through the hole. false: frictionless (the plant before issue 13).
+  bool friction_enabled = true;
+  /// UHMWPE (Dyneema) braid on PLA. Polymer-on-polymer sliding coefficients of UHMWPE are 0.1-0.2 in
+  /// handbook tables (e.g. Dyneema's own data sheets: 0.05-0.1 on steel, higher on polymers); 0.15 is
+  /// the middle of that range, not a measurement of this rig.
+  double friction_coefficient = 0.15;
+  /// Sliding speed over which the friction's sign is smoothed (tanh). The smoothed law acts as a viscous
+  /// damper of slope mu theta T / v_s below it; 5 mm/s keeps that slope under the explicit-integration
+  /// limit at the 0.1 ms substep for the tensions the workspace needs (PlantRobustness tests).
+  double friction_smoothing_speed_mps = 0.005;
 };
 
 /// Where the encoder sits: on the output shaft (2^bits counts per output revolution) or on the
@@ -116,6 +141,15 @@ struct WaterParams {
   /// Rocking drag: each face element sees normal speed omega y, giving a torque
   /// -(4/15) rho Cd R^5 omega |omega| about each lateral axis. Spin about the axis is undamped by water.
   double rocking_drag_coefficient = 1.2;
+  /// Linear (viscous, laminar) drag beside the quadratic one: the oscillatory Stokes boundary layer's
+  /// skin friction on the disks' faces and the rod, and on the disks' faces when they spin (plant.cpp,
+  /// linear_drag_coefficients). The quadratic drag vanishes at millimetre amplitudes; this does not.
+  /// false: quadratic drag only (the plant before issue 13).
+  bool linear_drag_enabled = true;
+  double kinematic_viscosity_m2_per_s = 1.0e-6;  ///< water at 20 C
+  /// The Stokes layer's thickness sqrt(2 nu / omega) depends on the motion's frequency; the linear drag
+  /// is evaluated at this one: the first bending mode under water (~4 rad/s, cdcr-plant-modes).
+  double linear_drag_reference_frequency_radps = 4.0;
   CurrentParams current;
 };
 

@@ -25,11 +25,20 @@ plant:
     damping_Ns_per_m: 0.5        # N s/m
     solid_length_fraction: 0.3  # coils touch below 30 % of the gap (disk contact)
     contact_stiffness_N_per_m: 1.0e5  # N/m per solid spring: full pull (1600 N) within ~4 mm (4e5: unstable in air)
+    clamped: true                # clamped to both disks: shear, bending, own-axis torsion of the helix (false: point-to-point only)
+    wire_diameter_m: 0.9e-3      # m, d: music wire; G d^4 / (8 D^3 n) = 599.9 N/m (validated within 1 % of stiffness_N_per_m)
+    mean_coil_diameter_m: 0.010  # m, D (outer diameter 10.9 mm: fits inside the 30 mm disk radius at 24 mm)
+    active_coils: 10.8           # n
+    wire_youngs_modulus_Pa: 206.0e9  # Pa, E of spring steel (ASTM A228)
+    wire_shear_modulus_Pa: 79.0e9    # Pa, G of spring steel (ASTM A228)
   cables:
     hole_radius_m: 0.025         # m, cable i at i * 90 deg from +x
     axial_stiffness_N: 3.0e4     # N, effective EA including terminations (1 mm UHMWPE ~8e4 N)
     damping_Ns_per_m: 20.0       # N s/m on the stretch rate (explicit-integration limit ~280 for a 14 g disk)
     rest_length_offset_m: 0.0    # m, free length at reset minus straight path (0 = just taut)
+    friction_enabled: true       # capstan friction in every hole: T_out = T_in exp(mu theta tanh(v / v_s)) (false: frictionless)
+    friction_coefficient: 0.15   # mu, UHMWPE on PLA (handbook range 0.1-0.2; not measured on this rig)
+    friction_smoothing_speed_mps: 0.005  # m/s, v_s: below it the friction is viscous (explicit-integration limit)
   motors:                        # INNFOS QDD NU80-6, output-side model
     torque_limit_Nm: 6.0         # N m, the paper's limit
     no_load_speed_radps: 31.4    # rad/s (300 rpm): no torque left in the direction of motion
@@ -54,6 +63,9 @@ plant:
     axial_added_mass_coefficient: 1.0   # times (8/3) rho R^3 (potential flow, thin disk)
     rocking_added_inertia_coefficient: 1.0  # times (16/45) rho R^5 (potential flow, thin disk)
     rocking_drag_coefficient: 1.2       # Cd of the face pressure when the disk rocks
+    linear_drag_enabled: true           # laminar skin friction (oscillatory Stokes layer) beside the quadratic drag (false: quadratic only)
+    kinematic_viscosity_m2_per_s: 1.0e-6  # m^2/s, water at 20 C
+    linear_drag_reference_frequency_radps: 4.0  # rad/s, the Stokes layer's frequency: the first bending mode under water
     current:                            # the paper's disturbance T_d
       mean_mps: [0.03, 0.01, 0.0]       # m/s
       amplitude_mps: [0.02, 0.02, 0.0]  # m/s, of sin(2 pi t / period)

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <functional>
 #include <iostream>
 #include <limits>
@@ -23,8 +24,11 @@ void expect_equal(const PlantParams& a, const PlantParams& b) {
   CDCR_EQ(disks.count); CDCR_EQ(disks.diameter_m); CDCR_EQ(disks.thickness_m); CDCR_EQ(disks.density_kg_per_m3);
   CDCR_EQ(springs.enabled); CDCR_EQ(springs.per_gap); CDCR_EQ(springs.radius_m); CDCR_EQ(springs.first_angle_rad);
   CDCR_EQ(springs.stiffness_N_per_m); CDCR_EQ(springs.damping_Ns_per_m); CDCR_EQ(springs.solid_length_fraction); CDCR_EQ(springs.contact_stiffness_N_per_m);
+  CDCR_EQ(springs.clamped); CDCR_EQ(springs.wire_diameter_m); CDCR_EQ(springs.mean_coil_diameter_m);
+  CDCR_EQ(springs.active_coils); CDCR_EQ(springs.wire_youngs_modulus_Pa); CDCR_EQ(springs.wire_shear_modulus_Pa);
   CDCR_EQ(cables.hole_radius_m); CDCR_EQ(cables.axial_stiffness_N); CDCR_EQ(cables.damping_Ns_per_m);
-  CDCR_EQ(cables.rest_length_offset_m);
+  CDCR_EQ(cables.rest_length_offset_m); CDCR_EQ(cables.friction_enabled); CDCR_EQ(cables.friction_coefficient);
+  CDCR_EQ(cables.friction_smoothing_speed_mps);
   CDCR_EQ(motors.torque_limit_Nm); CDCR_EQ(motors.no_load_speed_radps); CDCR_EQ(motors.gear_ratio); CDCR_EQ(motors.spool_radius_m);
   CDCR_EQ(motors.output_inertia_kg_m2); CDCR_EQ(motors.torque_time_constant_s); CDCR_EQ(motors.coulomb_friction_Nm);
   CDCR_EQ(motors.friction_smoothing_radps); CDCR_EQ(motors.viscous_friction_Nms_per_rad); CDCR_EQ(motors.encoder_bits);
@@ -33,6 +37,8 @@ void expect_equal(const PlantParams& a, const PlantParams& b) {
   CDCR_EQ(water.disk_lateral_drag_coefficient); CDCR_EQ(water.rod_drag_coefficient);
   CDCR_EQ(water.lateral_added_mass_coefficient); CDCR_EQ(water.axial_added_mass_coefficient);
   CDCR_EQ(water.rocking_added_inertia_coefficient); CDCR_EQ(water.rocking_drag_coefficient);
+  CDCR_EQ(water.linear_drag_enabled); CDCR_EQ(water.kinematic_viscosity_m2_per_s);
+  CDCR_EQ(water.linear_drag_reference_frequency_radps);
   CDCR_EQ(water.current.mean_mps); CDCR_EQ(water.current.amplitude_mps); CDCR_EQ(water.current.period_s);
   CDCR_EQ(water.current.noise_sigma_mps); CDCR_EQ(water.current.noise_time_constant_s);
   CDCR_EQ(imu.accel_noise_density_mps2_per_rtHz); CDCR_EQ(imu.accel_bias_sigma_mps2);
@@ -62,7 +68,40 @@ TEST(PlantParams, PresetFileEqualsCodeDefaults) {
     else ++leaves;
   };
   count(file["plant"]);
-  EXPECT_EQ(leaves, 57) << "the preset must list every field of PlantParams";
+  EXPECT_EQ(leaves, 69) << "the preset must list every field of PlantParams";
+}
+
+TEST(PlantParams, LegacyPresetIsTheRigWithTheThreeFeaturesOff) {
+  const PlantParams legacy =
+      PlantParams::from_yaml(YAML::LoadFile("deploy/config/plant_legacy.yaml")["plant"]);
+  PlantParams expected;
+  expected.springs.clamped = false;
+  expected.cables.friction_enabled = false;
+  expected.water.linear_drag_enabled = false;
+  expect_equal(legacy, expected);
+}
+
+TEST(PlantParams, NewFeaturesValidateNamingValueAndLimit) {
+  const std::string e1 = error_of("plant:\n  springs:\n    active_coils: 12\n");
+  std::cout << "  message: " << e1 << "\n";
+  EXPECT_NE(e1.find("not within 1 % of plant.springs.stiffness_N_per_m = 600"), std::string::npos) << e1;
+  EXPECT_EQ(error_of("plant:\n  springs:\n    active_coils: 12\n    clamped: false\n"), "");
+  const std::string e2 = error_of("plant:\n  cables:\n    friction_coefficient: 1.5\n");
+  EXPECT_NE(e2.find("plant.cables.friction_coefficient = 1.5 is above the maximum 1"), std::string::npos) << e2;
+  const std::string e3 = error_of("plant:\n  cables:\n    friction_smoothing_speed_mps: 0\n");
+  EXPECT_NE(e3.find("plant.cables.friction_smoothing_speed_mps = 0 is below the minimum 0.0001"), std::string::npos) << e3;
+  const std::string e4 = error_of("plant:\n  water:\n    kinematic_viscosity_m2_per_s: -1\n");
+  EXPECT_NE(e4.find("plant.water.kinematic_viscosity_m2_per_s = -1 is below the minimum"), std::string::npos) << e4;
+  const std::string e5 = error_of("plant:\n  water:\n    linear_drag_reference_frequency_radps: 0\n");
+  EXPECT_NE(e5.find("plant.water.linear_drag_reference_frequency_radps = 0"), std::string::npos) << e5;
+  const std::string e6 = error_of("plant:\n  springs:\n    wire_diameter_m: 0.02\n    clamped: false\n");
+  EXPECT_NE(e6.find("plant.springs.wire_diameter_m = 0.02 is above the maximum 0.01"), std::string::npos) << e6;
+  // The preset's helix has the modelled axial rate (G d^4 / (8 D^3 n), recomputed here).
+  const PlantParams p;
+  const double k = p.springs.wire_shear_modulus_Pa * std::pow(p.springs.wire_diameter_m, 4) /
+                   (8.0 * std::pow(p.springs.mean_coil_diameter_m, 3) * p.springs.active_coils);
+  std::cout << "  helix axial rate " << k << " N/m, modelled " << p.springs.stiffness_N_per_m << " N/m\n";
+  EXPECT_NEAR(k, p.springs.stiffness_N_per_m, 0.001 * p.springs.stiffness_N_per_m);
 }
 
 TEST(PlantParams, MissingKeysKeepDefaults) {

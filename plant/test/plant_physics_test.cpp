@@ -79,10 +79,12 @@ TEST(PlantStatics, SmallLoadCantileverMatchesEulerBernoulliAndDiscreteChain) {
               << " mm, error " << (x / discrete - 1.0) * 100 << " %\n";
     EXPECT_NEAR(x / discrete, 1.0, 0.003);
   }
-  // (c) 6 disks with the support springs: n springs at radius r_s add k_s r_s^2 n / 2 per joint.
+  // (c) 6 disks with the support springs: n springs at radius r_s add k_s r_s^2 n / 2 per joint
+  // (point-to-point springs; the clamped ones' shear couples with the rod's, see PlantModes).
   {
     PlantParams p = bare_rod(6);
     p.springs.enabled = true;
+    p.springs.clamped = false;
     Plant plant(p, 1);
     const double P2 = 3.0e-3;
     settle(plant, Vec3(P2, 0, 0), 0.3, 4.0);
@@ -105,6 +107,8 @@ PlantParams conservative_params() {
   p.cables.rest_length_offset_m = -3.0e-5;  // ~1 N pretension per cable
   p.motors.coulomb_friction_Nm = 0.0;
   p.motors.viscous_friction_Nms_per_rad = 0.0;
+  p.cables.friction_enabled = false;   // dissipative; the clamped springs (elastic) stay on
+  p.water.linear_drag_enabled = false;
   return p;
 }
 
@@ -157,7 +161,18 @@ TEST(PlantStatics, AntagonisticCablePairBendsTowardTheTighterCable) {
   const Vec4 T = plant.cable_tension_N();
   const int N = p.disks.count;
   const RodConstants c = rod_constants(p);
-  const double k_joint = c.EI / c.h + p.springs.stiffness_N_per_m * p.springs.radius_m * p.springs.radius_m * p.springs.per_gap / 2.0;
+  // Clamped springs bend with the gap as beams: a constant moment leaves them unsheared, each adds
+  // alpha0 / h with alpha0 = 2 E G I h / (pi n R (E + 2 G)) (Timoshenko & Gere sec. 2.19, I of the wire).
+  const auto& sp = p.springs;
+  const double I_wire = kPi * std::pow(sp.wire_diameter_m, 4) / 64.0;
+  const double alpha0 = 2.0 * sp.wire_youngs_modulus_Pa * sp.wire_shear_modulus_Pa * I_wire * c.h /
+                        (kPi * sp.active_coils * 0.5 * sp.mean_coil_diameter_m *
+                         (sp.wire_youngs_modulus_Pa + 2.0 * sp.wire_shear_modulus_Pa));
+  const double k_joint = c.EI / c.h + sp.stiffness_N_per_m * sp.radius_m * sp.radius_m * sp.per_gap / 2.0 +
+                         (sp.clamped ? sp.per_gap * alpha0 / c.h : 0.0);
+  std::cout << "  joint stiffness: rod " << c.EI / c.h << ", springs' axial rates "
+            << sp.stiffness_N_per_m * sp.radius_m * sp.radius_m * sp.per_gap / 2.0 << ", clamped springs' bending "
+            << sp.per_gap * alpha0 / c.h << " N m/rad\n";
   const double moment = p.cables.hole_radius_m * (T[0] - T[2]);
   // Every segment carries the same moment r (T0 - T2): tip tilt N M / k; segment j's chord points along
   // its mid-tangent ((j + 1/2) M / k), with the gap shortened by the axial load (measured from the disk
@@ -350,6 +365,7 @@ TEST(PlantWater, CurrentPushesTheTipDownstream) {
   PlantParams p;
   p.gravity_mps2 = 0.0;
   p.cables.rest_length_offset_m = 0.05;
+  p.springs.clamped = false;  // the chain formula below has point-to-point springs
   p.water.enabled = true;
   p.water.current.amplitude_mps.setZero();
   p.water.current.noise_sigma_mps = 0.0;

@@ -45,6 +45,11 @@ struct ReachResult {
 ReachResult reach(const Vec3& target_m, bool water, double v_filter_s) {
   PlantParams p;
   p.water.enabled = water;
+  // Reachability is static, and the cables' friction vanishes at rest; with it this simple servo (motor
+  // angles from constant-curvature lengths plus a slow integral of the tip error) creeps: 5-11 mm left
+  // on the circle after 8 s (measured when the friction became the default). The study's controllers
+  // meet the friction (docs/plant.md); this test checks the workspace and the torque it takes.
+  p.cables.friction_enabled = false;
   Plant plant(p, 17);
   const double dt = 1e-3, ramp_s = 1.5, budget_s = 8.0, kp = 30.0, kd = 0.5, ki = 2.0, kv = 0.05;
   const double r = p.cables.hole_radius_m, r_s = p.motors.spool_radius_m;

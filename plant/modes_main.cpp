@@ -1,0 +1,80 @@
+// cdcr-plant-modes: the simulated rig's linearised modes about the pose a constant torque command holds.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "plant/modes.hpp"
+
+int main(int argc, char** argv) {
+  std::string config;
+  bool water = false, air = false;
+  std::vector<double> torque{0.03, 0.03, 0.03, 0.03};
+  double max_frequency = 200.0;
+  CLI::App app{"cdcr-plant-modes: linearises the simulated rig (plant/) about the static pose that a constant\n"
+               "torque command holds (four equal torques: straight), in still water or air, and prints each\n"
+               "oscillatory mode's natural frequency, damping ratio and where its kinetic energy is."};
+  app.add_option("--config", config, "YAML file with a plant: section (default: the code defaults = "
+                                     "deploy/config/plant_rig.yaml)")
+      ->check(CLI::ExistingFile);
+  auto* w = app.add_flag("--water", water, "under water (overrides the file's plant.water.enabled)");
+  app.add_flag("--air", air, "in air (overrides the file's plant.water.enabled)")->excludes(w);
+  app.add_option("--torque", torque, "output torques of motors 0..3, N m (default 0.03 each: 2 N per cable)")
+      ->expected(4);
+  app.add_option("--max-frequency", max_frequency, "print modes up to this natural frequency, rad/s (default 200)")
+      ->check(CLI::PositiveNumber);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help is 0; every bad input 2
+  }
+
+  cdcr::plant::PlantParams params;
+  cdcr::plant::ModesOptions options;
+  try {
+    if (!config.empty()) params = cdcr::plant::PlantParams::from_yaml(YAML::LoadFile(config)["plant"]);
+    if (water) params.water.enabled = true;
+    if (air) params.water.enabled = false;
+    for (int i = 0; i < cdcr::kNumCables; ++i) options.torque_Nm[i] = torque[i];
+    options.max_frequency_radps = max_frequency;
+    params.validate();
+  } catch (const std::exception& e) {  // std::invalid_argument from the parameters, YAML errors from the file
+    std::cerr << "cdcr-plant-modes: " << e.what() << "\n";
+    return 2;
+  }
+  cdcr::plant::ModesResult r;
+  try {
+    r = cdcr::plant::linear_modes(params, options);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cdcr-plant-modes: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cdcr-plant-modes: " << e.what() << "\n";
+    return 1;
+  }
+
+  const auto& p = params;
+  std::printf("plant: %s, %s; springs %s, cable friction %s, linear water drag %s\n",
+              config.empty() ? "code defaults" : config.c_str(), p.water.enabled ? "water (current off)" : "air",
+              p.springs.enabled ? (p.springs.clamped ? "clamped" : "point-to-point") : "off",
+              p.cables.friction_enabled ? "on" : "off",
+              p.water.enabled ? (p.water.linear_drag_enabled ? "on" : "off") : "n/a (air)");
+  std::printf("torque [%.4g %.4g %.4g %.4g] N m -> tensions [%.3f %.3f %.3f %.3f] N, tip [%.2f %.2f %.2f] mm; "
+              "equilibrium residual %.2g (SI), %d Newton steps\n",
+              options.torque_Nm[0], options.torque_Nm[1], options.torque_Nm[2], options.torque_Nm[3], r.tension_N[0],
+              r.tension_N[1], r.tension_N[2], r.tension_N[3], r.tip_W_m.x() * 1e3, r.tip_W_m.y() * 1e3,
+              r.tip_W_m.z() * 1e3, r.residual, r.newton_iterations);
+  std::printf("%zu oscillatory modes up to %g rad/s (%d real eigenvalues: overdamped or static)\n", r.modes.size(),
+              options.max_frequency_radps, r.overdamped_count);
+  std::printf("   #  omega_n rad/s     f Hz   zeta %%  shape    kinetic energy %%: bend-x bend-y  twist  axial  motor\n");
+  int i = 0;
+  for (const auto& m : r.modes)
+    std::printf("%4d %14.3f %8.3f %8.3f  %-8s %25.1f %6.1f %6.1f %6.1f %6.1f\n", ++i, m.natural_frequency_radps,
+                m.frequency_Hz, m.damping_ratio * 100.0, m.shape.c_str(), m.shares.bend_x * 100,
+                m.shares.bend_y * 100, m.shares.twist * 100, m.shares.axial * 100, m.shares.motor * 100);
+  return 0;
+}
