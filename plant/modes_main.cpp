@@ -1,5 +1,7 @@
 // cdcr-plant-modes: the simulated rig's linearised modes about the pose a constant torque command holds.
+#include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -9,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "plant/modes.hpp"
+#include "services/cli_checks.hpp"
 
 int main(int argc, char** argv) {
   std::string config;
@@ -26,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--torque", torque, "output torques of motors 0..3, N m (default 0.03 each: 2 N per cable)")
       ->expected(4);
   app.add_option("--max-frequency", max_frequency, "print modes up to this natural frequency, rad/s (default 200)")
-      ->check(CLI::PositiveNumber);
+      ->check(cdcr::cli::kPositive);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -63,6 +66,30 @@ int main(int argc, char** argv) {
               p.springs.enabled ? (p.springs.clamped ? "clamped" : "point-to-point") : "off",
               p.cables.friction_enabled ? "on" : "off",
               p.water.enabled ? (p.water.linear_drag_enabled ? "on" : "off") : "n/a (air)");
+  const double gap_m = p.rod.length_m / p.disks.count;
+  if (p.springs.enabled && p.springs.clamped) {
+    const cdcr::plant::ClampedSpringRates k = cdcr::plant::clamped_spring_rates(p.springs, gap_m);
+    const double k_axial = p.springs.wire_shear_modulus_Pa * std::pow(p.springs.wire_diameter_m, 4) /
+                           (8.0 * std::pow(p.springs.mean_coil_diameter_m, 3) * p.springs.active_coils);
+    const double r2 = p.springs.radius_m * p.springs.radius_m;
+    std::printf("clamped spring (d %.3g mm, D %.3g mm, n %.3g, L %.3g mm): axial %.1f N/m, lateral (fixed-fixed) %.1f N/m, "
+                "bending (free offset) %.4f N m/rad, own-axis torsion %.4f N m/rad; %d per gap: shear %.0f N/m, torsion %.4f N m/rad "
+                "(rod alone: shear %.0f N/m, torsion %.4f N m/rad)\n",
+                p.springs.wire_diameter_m * 1e3, p.springs.mean_coil_diameter_m * 1e3, p.springs.active_coils,
+                gap_m * 1e3, k_axial, k.k_vv, k.k_tt - k.k_vt * k.k_vt / k.k_vv, k.k_twist,
+                p.springs.per_gap, p.springs.per_gap * k.k_vv, p.springs.per_gap * (k.k_vv * r2 + k.k_twist),
+                p.rod.shear_coefficient * p.rod.shear_modulus_Pa * std::numbers::pi * p.rod.diameter_m *
+                    p.rod.diameter_m / 4.0 / gap_m,
+                p.rod.shear_modulus_Pa * std::numbers::pi * std::pow(p.rod.diameter_m, 4) / 32.0 / gap_m);
+  }
+  if (p.water.enabled && p.water.linear_drag_enabled) {
+    const cdcr::plant::LinearDrag c = cdcr::plant::linear_drag_coefficients(
+        p.water, p.disks.diameter_m / 2, p.disks.thickness_m, p.rod.diameter_m);
+    std::printf("linear drag at %.3g rad/s: disk lateral %.3g N s/m, rod %.3g N s/m per gap, disk axial %.3g N s/m, "
+                "disk spin %.3g N m s/rad, rocking %.3g N m s/rad\n",
+                p.water.linear_drag_reference_frequency_radps, c.disk_lateral, c.rod_per_m * gap_m, c.disk_axial,
+                c.disk_spin, c.disk_rock);
+  }
   std::printf("torque [%.4g %.4g %.4g %.4g] N m -> tensions [%.3f %.3f %.3f %.3f] N, tip [%.2f %.2f %.2f] mm; "
               "equilibrium residual %.2g (SI), %d Newton steps\n",
               options.torque_Nm[0], options.torque_Nm[1], options.torque_Nm[2], options.torque_Nm[3], r.tension_N[0],

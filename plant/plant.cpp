@@ -85,28 +85,14 @@ double cable_tension(double stiffness_N, double rest_length_m, double stretch_m,
   return std::max(0.0, stiffness_N / rest_length_m * stretch_m + damping_Ns_per_m * stretch_rate_mps);
 }
 
-/// Beam rates of one support spring clamped to both disks, a closely coiled steel helix of length L
-/// (the gap) between its two attachment points, in the proximal disk's frame. Rigidities of the helix
-/// as an equivalent beam (Haringx, "On highly compressible helical springs and rubber rods", Philips
-/// Res. Rep. 3, 1948/49; Timoshenko & Gere, "Theory of Elastic Stability", 2nd ed. 1961, sec. 2.19,
-/// the same as Wahl's "Mechanical Springs", 2nd ed. 1963, ch. on lateral loading), at zero axial load:
-///   bending  alpha0 = 2 E G I L / (pi n R (E + 2 G))   [N m^2]  (a moment alternately bends and twists the wire)
-///   shear    beta0  = E I L / (pi n R^3)               [N]      (a shear force bends the coils in their plane)
-/// with I = pi d^4 / 64 the wire's, R = D / 2. Both ends clamped to the disks (no end rotation
-/// relative to its disk) make it a two-node Timoshenko beam: the lateral displacement v and rotation
-/// theta of the distal end relative to the proximal one store
-///   U = alpha0 / (2 L^3 (1 + Phi)) [12 v^2 - 12 L v theta + (4 + Phi) L^2 theta^2],  Phi = 12 alpha0 / (beta0 L^2),
-/// whose v-v entry is Wahl's fixed-fixed (guided) lateral rate 1 / (L^3 / (12 alpha0) + L / beta0).
-/// A twist phi about the spring's own axis bends the wire along its whole length 2 pi R n:
-/// k = E I / (2 pi R n) = E d^4 / (64 D n), the torsion-spring rate. The axial rate G d^4 / (8 D^3 n) and
-/// the axial load's P-delta stay with the point-to-point spring. The helix's own axial-load softening of
-/// the lateral rate (Haringx) is left out: it is a few percent at the ~10 N per spring of the poses.
-struct ClampedSpringRates {
-  double k_vv = 0.0;      ///< N/m, lateral force per lateral offset
-  double k_vt = 0.0;      ///< N/rad, lateral force per end rotation (and moment per offset, N m/m)
-  double k_tt = 0.0;      ///< N m/rad, moment per end rotation about a lateral axis
-  double k_twist = 0.0;   ///< N m/rad, about the spring's own axis
-};
+double clamped_spring_energy(const ClampedSpringRates& k, const Vec3& v, const Vec3& psi, Vec3& f, Vec3& m) {
+  f = Vec3(k.k_vv * v.x() + k.k_vt * psi.y(), k.k_vv * v.y() - k.k_vt * psi.x(), 0.0);
+  m = Vec3(-k.k_vt * v.y() + k.k_tt * psi.x(), k.k_vt * v.x() + k.k_tt * psi.y(), k.k_twist * psi.z());
+  return 0.5 * (k.k_vv * (v.x() * v.x() + v.y() * v.y()) + 2.0 * k.k_vt * (v.x() * psi.y() - v.y() * psi.x()) +
+                k.k_tt * (psi.x() * psi.x() + psi.y() * psi.y()) + k.k_twist * psi.z() * psi.z());
+}
+
+}  // namespace
 
 ClampedSpringRates clamped_spring_rates(const SpringParams& s, double L) {
   const double E = s.wire_youngs_modulus_Pa, G = s.wire_shear_modulus_Pa;
@@ -122,30 +108,6 @@ ClampedSpringRates clamped_spring_rates(const SpringParams& s, double L) {
 /// Energy of one clamped spring (see clamped_spring_rates) with distal attachment offset v (proximal
 /// frame, only x and y used) and relative rotation psi; its gradients in f (d/dv) and m (d/dpsi).
 /// The pairs (v_x, psi_y) and (v_y, -psi_x) bend it in its two planes.
-double clamped_spring_energy(const ClampedSpringRates& k, const Vec3& v, const Vec3& psi, Vec3& f, Vec3& m) {
-  f = Vec3(k.k_vv * v.x() + k.k_vt * psi.y(), k.k_vv * v.y() - k.k_vt * psi.x(), 0.0);
-  m = Vec3(-k.k_vt * v.y() + k.k_tt * psi.x(), k.k_vt * v.x() + k.k_tt * psi.y(), k.k_twist * psi.z());
-  return 0.5 * (k.k_vv * (v.x() * v.x() + v.y() * v.y()) + 2.0 * k.k_vt * (v.x() * psi.y() - v.y() * psi.x()) +
-                k.k_tt * (psi.x() * psi.x() + psi.y() * psi.y()) + k.k_twist * psi.z() * psi.z());
-}
-
-/// Linear water drag coefficients from the oscillatory Stokes boundary layer (Stokes' second problem,
-/// e.g. Landau & Lifshitz, Fluid Mechanics, sec. 24; Batchelor, An Introduction to Fluid Dynamics,
-/// sec. 5.13): a wall sliding at U cos(omega t) under fluid at rest feels the shear rho sqrt(nu omega) U
-/// at 45 degrees of phase; the part in phase with the velocity, rho sqrt(nu omega / 2) = c_A per unit
-/// area, dissipates (the rest is a small added mass, left out). It holds while the layer
-/// sqrt(2 nu / omega) (0.7 mm at 4 rad/s) is thin against the body, at any amplitude; the quadratic
-/// (form) drag of the Morison term adds to it at large amplitudes.
-struct LinearDrag {
-  double c_A = 0.0;           ///< N s/m^3, rho sqrt(nu omega / 2)
-  double disk_lateral = 0.0;  ///< N s/m: edgewise, both faces slide at the full speed: 2 pi R^2 c_A
-  double disk_axial = 0.0;    ///< N s/m: broadside, the faces do not slide; Stokes' 16 mu R (Lamb,
-                              ///< Hydrodynamics, sec. 339) as the floor, the pressure drag stays quadratic
-  double rod_per_m = 0.0;     ///< N s/m^2: a cylinder's potential-flow slip 2 U sin(theta) gives
-                              ///< c_A int (2 sin)^2 a dtheta = 4 pi a c_A = 2 pi D c_A per metre
-  double disk_spin = 0.0;     ///< N m s/rad: faces 2 int c_A (w r) r 2 pi r dr = pi R^4 c_A w, rim 2 pi R^3 t c_A
-  double disk_rock = 0.0;     ///< N m s/rad: rim only (the faces move normal to themselves): pi R^3 t c_A
-};
 
 LinearDrag linear_drag_coefficients(const WaterParams& w, double disk_radius_m, double disk_thickness_m,
                                     double rod_diameter_m) {
@@ -160,8 +122,6 @@ LinearDrag linear_drag_coefficients(const WaterParams& w, double disk_radius_m, 
   d.disk_rock = kPi * std::pow(R, 3) * t * d.c_A;
   return d;
 }
-
-}  // namespace
 
 struct Plant::Impl {
   struct Body {
