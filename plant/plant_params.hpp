@@ -81,9 +81,10 @@ struct CableParams {
   /// T_out = T_in exp(mu theta tanh(v / friction_smoothing_speed_mps)), theta the cable's wrap angle
   /// there and v its sliding speed through the hole. false: frictionless (the plant before issue 13).
   bool friction_enabled = true;
-  /// UHMWPE (Dyneema) braid on PLA. Polymer-on-polymer sliding coefficients of UHMWPE are 0.1-0.2 in
-  /// handbook tables (e.g. Dyneema's own data sheets: 0.05-0.1 on steel, higher on polymers); 0.15 is
-  /// the middle of that range, not a measurement of this rig.
+  /// UHMWPE braid on PLA: an assumed value, the middle of the 0.1-0.2 usually quoted for UHMWPE sliding
+  /// on polymers, not a measurement of this rig. The per-hole (discrete) capstan model is the one of
+  /// e.g. Wang, Du & Mao, "Cosserat rod-based tendon friction modeling ... for tendon-driven continuum
+  /// robots", Micromachines 16(3):346, 2025 (friction between the tendons and the disks' guide holes).
   double friction_coefficient = 0.15;
   /// Sliding speed over which the friction's sign is smoothed (tanh). The smoothed law acts as a viscous
   /// damper of slope mu theta T / v_s below it; 5 mm/s keeps that slope under the explicit-integration
