@@ -79,8 +79,11 @@ struct CableParams {
   double rest_length_offset_m = 0.0;
   /// Friction of each cable in the disks' holes (and the base plate's): capstan law per hole,
   /// T_out = T_in exp(mu theta tanh(v / friction_smoothing_speed_mps)), theta the cable's wrap angle
-  /// there and v its sliding speed through the hole. false: frictionless (the plant before issue 13).
-  bool friction_enabled = true;
+  /// there and v its sliding speed through the hole. false: frictionless, the default: mu is assumed,
+  /// not measured, and neither the collocated feedback nor the allocation compensates it yet, so with
+  /// it on the spiral tracks 3-4 times worse (docs/study.md, "plant variations"); it is a variation to
+  /// study, not the rig we know.
+  bool friction_enabled = false;
   /// UHMWPE braid on PLA: an assumed value, the middle of the 0.1-0.2 usually quoted for UHMWPE sliding
   /// on polymers, not a measurement of this rig. The per-hole (discrete) capstan model is the one of
   /// e.g. Wang, Du & Mao, "Cosserat rod-based tendon friction modeling ... for tendon-driven continuum

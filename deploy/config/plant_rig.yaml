@@ -36,7 +36,7 @@ plant:
     axial_stiffness_N: 3.0e4     # N, effective EA including terminations (1 mm UHMWPE ~8e4 N)
     damping_Ns_per_m: 20.0       # N s/m on the stretch rate (explicit-integration limit ~280 for a 14 g disk)
     rest_length_offset_m: 0.0    # m, free length at reset minus straight path (0 = just taut)
-    friction_enabled: true       # capstan friction in every hole: T_out = T_in exp(mu theta tanh(v / v_s)) (false: frictionless)
+    friction_enabled: false      # capstan friction in every hole: T_out = T_in exp(mu theta tanh(v / v_s)); off: mu is assumed, not measured (docs/plant.md)
     friction_coefficient: 0.15   # mu, UHMWPE on PLA: assumed, middle of the usual 0.1-0.2; not measured on this rig
     friction_smoothing_speed_mps: 0.005  # m/s, v_s: below it the friction is viscous (explicit-integration limit)
   motors:                        # INNFOS QDD NU80-6, output-side model

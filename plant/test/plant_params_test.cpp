@@ -71,13 +71,13 @@ TEST(PlantParams, PresetFileEqualsCodeDefaults) {
   EXPECT_EQ(leaves, 69) << "the preset must list every field of PlantParams";
 }
 
-TEST(PlantParams, LegacyPresetIsTheRigWithTheThreeFeaturesOff) {
+TEST(PlantParams, LegacyPresetIsTheRigWithTheNewFeaturesOff) {
   const PlantParams legacy =
       PlantParams::from_yaml(YAML::LoadFile("deploy/config/plant_legacy.yaml")["plant"]);
   PlantParams expected;
   expected.springs.clamped = false;
-  expected.cables.friction_enabled = false;
   expected.water.linear_drag_enabled = false;
+  ASSERT_FALSE(expected.cables.friction_enabled);  // off by default too (plant_params.hpp says why)
   expect_equal(legacy, expected);
 }
 
