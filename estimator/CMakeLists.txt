@@ -10,5 +10,5 @@ target_include_directories(cdcr_estimator PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cdcr_estimator PUBLIC cdcr::model Eigen3::Eigen PRIVATE yaml-cpp spdlog::spdlog)
 
 cdcr_add_tests(cdcr_estimator_tests LIBS cdcr::estimator yaml-cpp
-               SOURCES test/tip_ekf_test.cpp test/ekf_params_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
+               SOURCES test/tip_ekf_test.cpp test/ekf_params_test.cpp test/collocated_feedback_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
 target_compile_definitions(cdcr_estimator_tests PRIVATE CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -22,3 +22,12 @@ estimator:
   initial_position_sigma_m: 0.02
   initial_velocity_sigma_mps: 0.05
   initial_bias_sigma_mps2: 0.05
+
+# What the controllers close their loop on (estimator/collocated_feedback.hpp, docs/feedback.md): read
+# by cdcr-imu-estimator and cdcr-sim. Every field at its default.
+feedback:
+  collocated: true                    # false: on the absolute tip alone (the loop before docs/feedback.md)
+  correction_time_constant_s: 0.5     # the slow correction (absolute tip - encoders' kinematic tip)
+  correction_order: 1                 # 2: with a ramp state (no lag behind a steadily changing mismatch)
+  max_mismatch_m: 0.03                # an absolute tip farther than this from the kinematic one is refused
+  absolute_source: ekf                # estimate feedback: the EKF's position (or orientation: the IMU's)

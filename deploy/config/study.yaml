@@ -14,10 +14,3 @@ study:
   motor_efficiency: 0.9               # tension = efficiency * torque / spool radius (hardware.md)
   seed: 1                             # plant noise, current, sensor noise: runs are reproducible
 
-# What the controllers close their loop on (estimator/collocated_feedback.hpp, docs/feedback.md).
-feedback:
-  collocated: true                    # false: on the absolute tip alone (the loop before docs/feedback.md)
-  correction_time_constant_s: 0.5     # the slow correction (absolute tip - encoders' kinematic tip)
-  correction_order: 1                 # 2: with a ramp state (no lag behind a steadily changing mismatch)
-  max_mismatch_m: 0.03                # an absolute tip farther than this from the kinematic one is refused
-  absolute_source: ekf                # estimate feedback: the EKF's position (or orientation: the IMU's)

@@ -31,11 +31,20 @@ plant:
     damping_Ns_per_m: 0.5        # N s/m
     solid_length_fraction: 0.3  # coils touch below 30 % of the gap (disk contact)
     contact_stiffness_N_per_m: 1.0e5  # N/m per solid spring: full pull (1600 N) within ~4 mm (4e5: unstable in air)
+    clamped: true                # clamped to both disks: shear, bending, own-axis torsion of the helix (false: point-to-point only)
+    wire_diameter_m: 0.9e-3      # m, d: music wire; G d^4 / (8 D^3 n) = 599.9 N/m (validated within 1 % of stiffness_N_per_m)
+    mean_coil_diameter_m: 0.010  # m, D (outer diameter 10.9 mm: fits inside the 30 mm disk radius at 24 mm)
+    active_coils: 10.8           # n
+    wire_youngs_modulus_Pa: 206.0e9  # Pa, E of spring steel (ASTM A228)
+    wire_shear_modulus_Pa: 79.0e9    # Pa, G of spring steel (ASTM A228)
   cables:
     hole_radius_m: 0.025         # m, cable i at i * 90 deg from +x
     axial_stiffness_N: 3.0e4     # N, effective EA including terminations (1 mm UHMWPE ~8e4 N)
     damping_Ns_per_m: 20.0       # N s/m on the stretch rate (explicit-integration limit ~280 for a 14 g disk)
     rest_length_offset_m: 0.0    # m, free length at reset minus straight path (0 = just taut)
+    friction_enabled: false      # capstan friction in every hole: T_out = T_in exp(mu theta tanh(v / v_s)); off: mu is assumed, not measured (docs/plant.md)
+    friction_coefficient: 0.15   # mu, UHMWPE on PLA: assumed, middle of the usual 0.1-0.2; not measured on this rig
+    friction_smoothing_speed_mps: 0.005  # m/s, v_s: below it the friction is viscous (explicit-integration limit)
   motors:                        # INNFOS QDD NU80-6, output-side model
     torque_limit_Nm: 6.0         # N m, the paper's limit
     no_load_speed_radps: 31.4    # rad/s (300 rpm): no torque left in the direction of motion
@@ -60,6 +69,9 @@ plant:
     axial_added_mass_coefficient: 1.0   # times (8/3) rho R^3 (potential flow, thin disk)
     rocking_added_inertia_coefficient: 1.0  # times (16/45) rho R^5 (potential flow, thin disk)
     rocking_drag_coefficient: 1.2       # Cd of the face pressure when the disk rocks
+    linear_drag_enabled: true           # laminar skin friction (oscillatory Stokes layer) beside the quadratic drag (false: quadratic only)
+    kinematic_viscosity_m2_per_s: 1.0e-6  # m^2/s, water at 20 C
+    linear_drag_reference_frequency_radps: 4.0  # rad/s, the Stokes layer's frequency: the first bending mode under water
     current:                            # the paper's disturbance T_d
       mean_mps: [0.03, 0.01, 0.0]       # m/s
       amplitude_mps: [0.02, 0.02, 0.0]  # m/s, of sin(2 pi t / period)
@@ -101,6 +113,7 @@ controllers:
   allocation:
     pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack)
     max_tension_N: 360.0     # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
+
   tsmc:                      # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)
     beta1: 3.0               # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none; best of tools/sim/sweep.sh)
     beta2: 0.1               # weight of sig(e_dot)^(p/q), (cm/s)^(1-p/q) (ours)
@@ -111,6 +124,7 @@ controllers:
     k_m: 20.0                # linear reaching gain, 1/s (paper's k_m, shared for a fair comparison)
     k_n: 5.0                 # switching gain, cm/s^2 (paper's k_n)
     handover_decay_s: 0.1    # time constant of the bumpless-handover offset, s (ours; TSMC has no integrator)
+
   fnitsmc:                   # eqs. 11-16 as design/controllers.md reads them
     phi1: 15.0               # diagonal gain on lambda1(e), 1/s^2 per cm^gamma1 (paper's "eta1 = 15")
     phi2: 15.0               # diagonal gain on lambda2(e_dot) (paper's "eta2 = 15")
@@ -122,6 +136,7 @@ controllers:
     k_m: 20.0                # linear reaching gain, 1/s (paper)
     k_n: 5.0                 # sigmoid reaching gain, cm/s^2 (paper)
     sigmoid_delta_cmps: 0.5  # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
+
   ann-fnitsmc:               # eqs. 17-26: FNITSMC (same gains) + RBF compensation
     phi1: 15.0               # as fnitsmc.phi1 (paper)
     phi2: 15.0               # as fnitsmc.phi2 (paper)
@@ -139,6 +154,7 @@ controllers:
     w_max: 2.0               # projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)
     rbf_width: 10.0          # Gaussian width delta_j, in the input's cm and cm/s (paper)
     rbf_centres: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]  # every input coordinate of node j's centre (paper)
+
   pid:                       # baseline: triple real pole at -4 rad/s on the nominal double integrator (ours;
                              # the best over both trajectories on the plant: -6 oscillates on the circle)
     kp_per_s2: 48.0          # 3 omega^2, 1/s^2
@@ -172,7 +188,17 @@ estimator:
   initial_velocity_sigma_mps: 0.05
   initial_bias_sigma_mps2: 0.05
 
+# What the controllers close their loop on (estimator/collocated_feedback.hpp, docs/feedback.md): read
+# by cdcr-imu-estimator and cdcr-sim. Every field at its default.
+feedback:
+  collocated: true                    # false: on the absolute tip alone (the loop before docs/feedback.md)
+  correction_time_constant_s: 0.5     # the slow correction (absolute tip - encoders' kinematic tip)
+  correction_order: 1                 # 2: with a ramp state (no lag behind a steadily changing mismatch)
+  max_mismatch_m: 0.03                # an absolute tip farther than this from the kinematic one is refused
+  absolute_source: ekf                # estimate feedback: the EKF's position (or orientation: the IMU's)
+
 # ---- from plant_service.yaml ----
+# cdcr-plant (plant/service/, docs/services.md). Every value here is the code default
 # (plant/service/plant_service_config.hpp). The rig itself is the `plant:` section
 # (deploy/config/plant_rig.yaml; deploy/config/system.yaml holds every section of the system).
 plant_service:
@@ -187,6 +213,7 @@ plant_service:
   duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)
 
 # ---- from motor_bridge.yaml ----
+# cdcr-motor-bridge (services/motor_bridge/, docs/services.md). Every value here is the code default
 # (services/motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
 motor_bridge:
   spool_radius_m: 0.015        # m, = plant.motors.spool_radius_m and model.spool_radius_m
@@ -207,6 +234,7 @@ motor_bridge:
 # cable_length_m = rest_length_m - spool_radius_m * angle_rad, as TipEkf::correct_encoders.
 
 # ---- from imu_estimator.yaml ----
+# cdcr-imu-estimator (estimator/service/): its own section. Every value is the code default; unknown
 # keys are an error. The service also reads `estimator:` (EKF, see estimator.yaml) and `model:` (the
 # nominal model, see model.yaml) from the same file when present: put them in one system file to
 # change them (missing sections keep the code defaults).
@@ -237,6 +265,7 @@ imu_estimator:
                                      # away, centimetres): start over as at a join, counted (1 .. 1e12)
 
 # ---- from controller_service.yaml ----
+# cdcr-controller (controller/service/): its own section. Every value is the code default; unknown
 # keys are an error. The service also reads `controllers:` (gains, same format as controllers.yaml,
 # passed to Controller::configure) and `model:` (model.yaml) from the same file when present.
 controller_service:
@@ -249,6 +278,7 @@ controller_service:
   period_s: 1.0e-3
 
 # ---- from supervisor.yaml ----
+# cdcr-supervisor serve (supervisor/service/supervisor_core.hpp), at the code defaults. The supervisor
 # also reads the `model:` section (deploy/config/model.yaml) for the approach and the workspace check.
 supervisor:
   approach_ramp_s: 4.0          # run: minimum-jerk blend in configuration space to the trajectory's start ...

@@ -6,7 +6,8 @@
 #     reaching gain k_m at the two smallest,
 #   - the ANN's adaptation gain eta_f and its RBF width,
 #   - TSMC's beta1 (weight of sig(e)^(m/n)), switching gain k_n and beta2, and beta1 in the paper's
-#     setting too (air, 0.05 s), since one set of gains serves every run.
+#     setting too (air, 0.05 s), since one set of gains serves every run,
+#   - the collocated feedback's correction (docs/feedback.md) and the ANN's input and its scaling.
 # Usage: tools/sim/sweep.sh [path/to/cdcr-sim]   (default build/bin/cdcr-sim)
 set -euo pipefail
 sim="${1:-build/bin/cdcr-sim}"
@@ -64,4 +65,17 @@ done
 echo "TSMC beta1 in the paper's setting (air, 0.05 s: --scenario paper), cm:"
 for b1 in 5 4 3; do
   run "  beta1 = $b1" tsmc "controllers: {tsmc: {beta1: $b1}}" paper
+done
+echo "Collocated feedback: the correction's time constant tau and order (default 0.5 s, first order), cm:"
+for fb in "0.2 1" "0.5 1" "1.0 1" "0.5 2" "1.0 2"; do
+  set -- $fb
+  run "  tau = $1 s, order $2" fnitsmc,ann-fnitsmc "feedback: {correction_time_constant_s: $1, correction_order: $2}"
+done
+run "  loop on the tip alone" fnitsmc,ann-fnitsmc "feedback: {collocated: false}"
+echo "ANN-FNITSMC's input (the paper's: raw error, width 10), normalised by rbf_input_scale, cm:"
+run "  error, scale 0.1 cm | 1 cm/s, w 2, eta 2" ann-fnitsmc \
+  "controllers: {ann-fnitsmc: {rbf_input: error, rbf_input_scale: [0.1, 0.1, 0.1, 1, 1, 1], rbf_width: 2, eta_f: 2}}"
+for eta in 0.05 0.5 2; do
+  run "  state, w 1, eta $eta" ann-fnitsmc \
+    "controllers: {ann-fnitsmc: {rbf_input: state, rbf_input_scale: [1, 1, 4, 1, 1, 4], rbf_width: 1, eta_f: $eta}}"
 done
