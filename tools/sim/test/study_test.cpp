@@ -1,9 +1,12 @@
 // The offline study on the real plant with the default configuration (the paper's gains): under water,
 // 1 kHz, truth feedback, both trajectories. These tests assert what holds on this plant; the paper's
-// claims that do not hold here (ANN-FNITSMC below FNITSMC, <= 0.2 cm mean) are printed, not asserted,
-// and docs/study.md gives the evidence.
+// claims that do not hold here (ANN-FNITSMC below FNITSMC) are printed, not asserted, and
+// docs/study.md gives the evidence.
 #include <cmath>
+#include <filesystem>
 #include <map>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -79,7 +82,50 @@ TEST(StudyDesign, AnnWithoutAdaptationReproducesFnitsmcExactly) {
   EXPECT_EQ(ann.metrics.control_tv_N, fn.metrics.control_tv_N);
 }
 
+// The collocated feedback (docs/feedback.md) at the paper's gains: the whole-run mean within 0.15 cm,
+// the peak below 0.5 cm, no saturated update, for both sliding-mode controllers. (The issue's 0.1 cm
+// after convergence is printed: FNITSMC's spiral sits just above it, docs/study.md.)
+TEST_P(HeadlineStudy, CollocatedFeedbackTracksWithinTheIssuesBounds) {
+  for (const char* c : {"fnitsmc", "ann-fnitsmc"}) {
+    const RunResult r = study().run({c, GetParam(), true, Feedback::kTruth, 1e-3}, false);
+    std::printf("%s %s water 1 kHz truth: mean %.4f cm, after convergence %.4f cm (0.1 cm: %s), peak %.4f cm, "
+                "start %.4f cm\n", GetParam().c_str(), c, r.metrics.mean_abs_error_cm, r.metrics.converged_mean_error_cm,
+                r.metrics.converged_mean_error_cm <= 0.1 ? "reached" : "not reached", r.metrics.peak_error_cm,
+                r.metrics.start_error_cm);
+    EXPECT_LE(r.metrics.mean_abs_error_cm, 0.15) << c;
+    EXPECT_LT(r.metrics.peak_error_cm, 0.5) << c;
+    EXPECT_EQ(r.saturated_updates, 0u) << c;
+    EXPECT_LT(r.metrics.start_error_cm, 0.1) << c;   // takes over within 1 mm of the trajectory
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Trajectories, HeadlineStudy, ::testing::Values("circle", "spiral"));
+
+// Not tuned on: a figure eight and two plant variations the controllers are not told about (disks
+// 30 % heavier, the current doubled). Under water, 1 kHz, truth feedback, FNITSMC and ANN-FNITSMC
+// stay within twice the issue's bounds (0.3 cm whole-run mean, 0.2 cm after convergence). The
+// estimate-feedback runs and cable friction are reported in docs/study.md, not asserted: they miss.
+TEST(PlantVariations, SlidingModesStayWithinTwiceTheBoundsUnderTruthFeedback) {
+  const std::filesystem::path src(CDCR_SOURCE_DIR);
+  for (const char* variation : {"", "plant_heavy_disks.yaml", "plant_double_current.yaml"}) {
+    std::vector<std::filesystem::path> files;
+    if (*variation != '\0') files.push_back(src / "deploy/config" / variation);
+    ClosedLoopStudy study(load_study_config(files));
+    for (const std::string trajectory : {std::string("circle"), std::string("spiral"),
+                                         (src / "deploy/trajectories/figure8.csv").string()}) {
+      if (*variation == '\0' && trajectory != (src / "deploy/trajectories/figure8.csv").string()) continue;
+      for (const char* c : {"fnitsmc", "ann-fnitsmc"}) {
+        const RunResult r = study.run({c, trajectory, true, Feedback::kTruth, 1e-3}, false);
+        std::printf("%s %s %s: mean %.4f cm, after convergence %.4f cm, peak %.4f cm\n",
+                    *variation ? variation : "rig", std::filesystem::path(trajectory).filename().c_str(), c,
+                    r.metrics.mean_abs_error_cm, r.metrics.converged_mean_error_cm, r.metrics.peak_error_cm);
+        EXPECT_FALSE(r.diverged);
+        EXPECT_LE(r.metrics.mean_abs_error_cm, 0.3) << variation << " " << trajectory << " " << c;
+        EXPECT_LE(r.metrics.converged_mean_error_cm, 0.2) << variation << " " << trajectory << " " << c;
+      }
+    }
+  }
+}
 
 // Ten simulated minutes of ANN-FNITSMC on the physical plant under water (persistent current: mean,
 // oscillation and noise), holding the spiral's first point: the weights stay inside their projection
