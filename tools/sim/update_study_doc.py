@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Rewrites what docs/study.md quotes from cdcr-sim with what the current build prints: the table
 blocks of `--scenario headline|paper|rig`, the comparison table beside the paper's figures, and the
-tuning sweep (tools/sim/sweep.sh).
+tuning sweep (tools/sim/sweep.sh); and in docs/paper_setting.md, beside it, the output of each
+command the page quotes (PAPER_SETTING_COMMANDS).
 
 Usage: tools/sim/update_study_doc.py [--sim build/bin/cdcr-sim] [--doc docs/study.md] [--check]
 A block in the page is found by its title line (e.g. "Table I: circle (eq. 35) | water | truth
@@ -57,6 +58,44 @@ def replace_block(lines, new):
     return bool(starts)
 
 
+# docs/paper_setting.md: the code block after each of these command lines is that command's stdout
+# (without the RBF/BPNN block and the timing line, which the page leaves out).
+PAPER_SETTING_COMMANDS = (
+    ["--plant", "nominal", "--scenario", "paper", "--no-progress"],
+    ["--config", "deploy/config/plant_paper_steel.yaml", "--scenario", "paper", "--no-progress"],
+    ["--config", "deploy/config/plant_paper_steel.yaml", "--scenario", "headline", "--no-progress"],
+)
+
+
+def update_command_blocks(sim, root, lines, commands):
+    """Replaces the fenced block after each `build/bin/cdcr-sim ARGS` line; returns the commands not found."""
+    missing = []
+    for args in commands:
+        marker = "`build/bin/cdcr-sim " + " ".join(args) + "`"
+        at = next((i for i, l in enumerate(lines) if l.startswith(marker)), None)
+        if at is None:
+            missing.append(marker)
+            continue
+        start = next(i for i in range(at + 1, len(lines)) if lines[i].startswith("```"))
+        end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("```"))
+        out = subprocess.run([sim] + args, check=True, capture_output=True, text=True, cwd=root).stdout
+        blocks = [b.strip("\n") for b in out.split("\n\n")]
+        kept = [b for b in blocks if b and not b.startswith("RBF vs BPNN") and " runs in " not in b]
+        lines[start + 1:end] = [l.rstrip() for l in "\n\n".join(kept).split("\n")]
+    return missing
+
+
+def check_or_write(path, text, lines, check):
+    updated = "\n".join(lines)
+    if check:
+        diff = list(difflib.unified_diff(text.split("\n"), lines, path, "cdcr-sim now", lineterm=""))
+        print("\n".join(diff) if diff else f"ok: {path} quotes what cdcr-sim prints")
+        return not diff
+    if updated != text:
+        open(path, "w").write(updated)
+    return True
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sim", default="build/bin/cdcr-sim")
@@ -82,15 +121,17 @@ def main():
         missing.append("the output of tools/sim/sweep.sh")
     if not replace_block(lines, comparison_rows(settings)):
         missing.append("the comparison table (" + COMPARISON_HEADER[:40] + "...)")
+    paper_doc = os.path.join(os.path.dirname(os.path.abspath(args.doc)), "paper_setting.md")
+    paper_text = open(paper_doc).read()
+    paper_lines = paper_text.split("\n")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(args.doc)))
+    missing += [f"{paper_doc}: {m}" for m in update_command_blocks(args.sim, root, paper_lines, PAPER_SETTING_COMMANDS)]
     for m in missing:
         print(f"{args.doc} does not quote: {m}")
-    updated = "\n".join(lines)
+    same = check_or_write(args.doc, text, lines, args.check)
+    same = check_or_write(paper_doc, paper_text, paper_lines, args.check) and same
     if args.check:
-        diff = list(difflib.unified_diff(text.split("\n"), lines, args.doc, "cdcr-sim now", lineterm=""))
-        print("\n".join(diff) if diff else f"ok: {args.doc} quotes what cdcr-sim prints")
-        return 1 if diff or missing else 0
-    if updated != text:
-        open(args.doc, "w").write(updated)
+        return 1 if not same or missing else 0
     return 1 if missing else 0
 
 
