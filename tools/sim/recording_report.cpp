@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -101,6 +102,9 @@ RecordingAnalysis analyse_recording(const recording::Recording& rec, double conv
     bool has_tension;
   };
   std::vector<Point> points;
+  double feedback_error_sum = 0, estimate_error_sum = 0;
+  std::size_t feedback_n = 0;
+  const bool has_estimate = tip != nullptr && tip->has_column("p_tip_estimate_WT_m_0");
   for (const std::uint64_t k : cycles) {
     const auto rt = truth_rows.find(k);
     const auto rq = torque_rows.find(k);
@@ -122,11 +126,23 @@ RecordingAnalysis analyse_recording(const recording::Recording& rec, double conv
     if (!p.applied) ++a.cycles_without_command;
     points.push_back(p);
     Sample s{p.t_s, p_des, p_true, p_true, p.tension_N, p.tension_N, Vec3::Zero(), Vec3::Zero()};
-    if (const auto rp = tip_rows.find(k); rp != tip_rows.end()) s.p_feedback_m = vec3(*tip, rp->second, "p_WT_m");
+    if (const auto rp = tip_rows.find(k); rp != tip_rows.end()) {
+      s.p_feedback_m = vec3(*tip, rp->second, "p_WT_m");
+      feedback_error_sum += (s.p_feedback_m - p_true).norm() * kCmPerM;
+      ++feedback_n;
+      if (has_estimate) {
+        const Vec3 p_estimate = vec3(*tip, rp->second, "p_tip_estimate_WT_m");
+        estimate_error_sum += (p_estimate - p_true).norm() * kCmPerM;
+        a.feedback_collocated = a.feedback_collocated || (p_estimate - s.p_feedback_m).norm() > 1e-12;
+      }
+    }
     if (const auto rm = motor_rows.find(k + 1); rm != motor_rows.end())
       s.task_force_N = vec3(motor, rm->second, "applied_task_force_N");
     a.samples.push_back(s);
   }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  a.feedback_mean_error_cm = feedback_n > 0 ? feedback_error_sum / static_cast<double>(feedback_n) : nan;
+  a.estimate_mean_error_cm = feedback_n > 0 && has_estimate ? estimate_error_sum / static_cast<double>(feedback_n) : nan;
   a.track_cycles = points.size();
   if (points.empty()) throw std::invalid_argument("recording: the tracked cycles have no ground truth or torque samples");
 
@@ -218,6 +234,12 @@ void print_recording_report(std::ostream& os, const RecordingAnalysis& a) {
     os << fmt::format("  {} at cycle {}: {} -> {}; command jump {:.3f} N; peak error {:.3f} cm before, {:.3f} cm after\n",
                       sw.fallback ? "fallback" : "switch", sw.cycle, sw.from, sw.to, sw.tension_jump_N,
                       sw.error_before_cm, sw.error_after_cm);
+  if (std::isfinite(a.feedback_mean_error_cm))
+    os << fmt::format("  feedback: {}; its mean error against the true tip {:.4f} cm, the estimate's {}\n",
+                      a.feedback_collocated ? "collocated (encoders + slow correction)" : "the tip estimate itself",
+                      a.feedback_mean_error_cm,
+                      std::isfinite(a.estimate_mean_error_cm) ? fmt::format("{:.4f} cm", a.estimate_mean_error_cm)
+                                                              : std::string("not recorded"));
   os << fmt::format("  cycles without a controller's command while tracking: {} (missing samples: {})\n",
                     a.cycles_without_command, a.cycles_missing);
   std::string misses;
@@ -247,6 +269,9 @@ void write_recording_json(const std::filesystem::path& file, const RecordingAnal
     j["switches"].push_back({{"cycle", sw.cycle}, {"from", sw.from}, {"to", sw.to}, {"fallback", sw.fallback},
                              {"tension_jump_N", num(sw.tension_jump_N)}, {"error_before_cm", num(sw.error_before_cm)},
                              {"error_after_cm", num(sw.error_after_cm)}});
+  j["feedback_collocated"] = a.feedback_collocated;
+  j["feedback_mean_error_cm"] = num(a.feedback_mean_error_cm);
+  j["estimate_mean_error_cm"] = num(a.estimate_mean_error_cm);
   j["cycles_without_command"] = a.cycles_without_command;
   j["cycles_missing"] = a.cycles_missing;
   j["commands_rejected"] = a.commands_rejected;

@@ -48,6 +48,12 @@ struct RecordingAnalysis {
   std::uint64_t controller_inputs_rejected = 0;  ///< sum over controllers (rogue references, ...)
   std::map<std::string, std::uint64_t> deadline_misses;   ///< per service, from the last system status
   std::string recorder_summary;               ///< the recorder's end line (samples, sequence gaps)
+  /// What the controllers closed their loop on, from cdcr/tip_state over the tracked cycles: its
+  /// p_WT_m (the control feedback) and p_tip_estimate_WT_m (the physical tip's estimate) against the
+  /// true tip; NaN without tip_state (or, for the estimate, in a recording made before the field).
+  double feedback_mean_error_cm = 0;
+  double estimate_mean_error_cm = 0;
+  bool feedback_collocated = false;           ///< the feedback differed from the estimate somewhere
   std::vector<Sample> samples;                ///< per tracked cycle, for the figures
 };
 

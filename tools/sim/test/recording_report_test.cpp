@@ -62,6 +62,12 @@ std::filesystem::path write_synthetic() {
     g.header().cycle(k);
     g.p_WT_m({0.1, 0.0, 0.2 - error_cm(k) / 100.0});  // error along z only
     rows.add("sim/ground_truth", g);
+    // The control feedback 1 mm beside the true tip along x, the physical tip's estimate 2 mm along y.
+    msg::TipState tip;
+    tip.header().cycle(k);
+    tip.p_WT_m({g.p_WT_m()[0] + 0.001, g.p_WT_m()[1], g.p_WT_m()[2]});
+    tip.p_tip_estimate_WT_m({g.p_WT_m()[0], g.p_WT_m()[1] + 0.002, g.p_WT_m()[2]});
+    rows.add("cdcr/tip_state", tip);
     msg::Reference r;
     r.header().cycle(k);
     r.t_s(t);
@@ -94,6 +100,9 @@ TEST(RecordingReport, SegmentsSwitchesAndCountsFromASyntheticRun) {
   EXPECT_EQ(a.cycles_without_command, 1u);
   EXPECT_EQ(a.cycles_missing, 0u);
   EXPECT_EQ(a.commands_rejected, (kTrackTo + 1) / 100);
+  EXPECT_TRUE(a.feedback_collocated);
+  EXPECT_NEAR(a.feedback_mean_error_cm, 0.1, 1e-9);
+  EXPECT_NEAR(a.estimate_mean_error_cm, 0.2, 1e-9);
   // fnitsmc-a, ann-b, failsafe (one cycle), ann-b again.
   ASSERT_EQ(a.segments.size(), 4u);
   EXPECT_EQ(a.segments[0].controller, "fnitsmc-a");
