@@ -109,6 +109,20 @@ bool NominalModel::configuration_from_tip(const Vec3& p, Vec3& q) const noexcept
 
 Vec4 NominalModel::cable_lengths(const Vec3& q) const noexcept { return cable_jacobian_ * q; }
 
+Vec3 NominalModel::coriolis_by_differences(const Vec3& q, const Vec3& q_dot) const noexcept {
+  // M is smooth and O(1) in q: a 1e-6 central difference leaves ~1e-12 truncation and ~1e-10 relative
+  // round-off.
+  constexpr double kStep = 1e-6;
+  const Vec3 m_dot_q_dot = (mass_matrix(q + kStep * q_dot) - mass_matrix(q - kStep * q_dot)) / (2.0 * kStep) * q_dot;
+  Vec3 grad;
+  for (int k = 0; k < 3; ++k) {
+    Vec3 dq = Vec3::Zero();
+    dq(k) = kStep;
+    grad(k) = q_dot.dot((mass_matrix(q + dq) - mass_matrix(q - dq)) / (2.0 * kStep) * q_dot);
+  }
+  return m_dot_q_dot - 0.5 * grad;
+}
+
 Vec3 NominalModel::configuration_from_cable_lengths(const Vec4& lengths_m) const noexcept {
   // cable_lengths is linear in q: least squares through the normal equations (3x3, fixed size).
   const Eigen::Matrix3d normal = cable_jacobian_.transpose() * cable_jacobian_;

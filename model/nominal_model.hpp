@@ -86,6 +86,11 @@ class NominalModel {
   Mat3 mass_matrix(const Vec3& q) const noexcept;
   Vec3 potential_force(const Vec3& q) const noexcept;
 
+  /// The Coriolis and centrifugal generalized force C(q, q_dot) q_dot = M_dot q_dot - 1/2 grad_q(q_dot^T
+  /// M q_dot), by central differences of mass_matrix(): a reference independent of the controllers'
+  /// closed form (controller/nominal_dynamics.hpp), for simulations of this model and tests.
+  Vec3 coriolis_by_differences(const Vec3& q, const Vec3& q_dot) const noexcept;
+
   /// Task-space I_hat, K_hat a_dot and G_hat at configuration q with rate q_dot.
   TaskDynamics task_dynamics(const Vec3& q, const Vec3& q_dot) const noexcept;
 

@@ -12,7 +12,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include "controller/algorithms.hpp"
-#include "test_support.hpp"
 
 namespace cdcr::control::test {
 namespace {

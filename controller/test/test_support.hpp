@@ -94,17 +94,7 @@ class IdealPlant {
     return model_.mass_matrix(q).lu().solve(rhs);
   }
 
-  Vec3 coriolis_force(const Vec3& q, const Vec3& qd) const {
-    constexpr double h = 1e-6;
-    const Vec3 m_dot_qd = (model_.mass_matrix(q + h * qd) - model_.mass_matrix(q - h * qd)) / (2 * h) * qd;
-    Vec3 grad_kinetic;
-    for (int k = 0; k < 3; ++k) {
-      Vec3 dq = Vec3::Zero();
-      dq(k) = h;
-      grad_kinetic(k) = qd.dot((model_.mass_matrix(q + dq) - model_.mass_matrix(q - dq)) / (2 * h) * qd);
-    }
-    return m_dot_qd - 0.5 * grad_kinetic;
-  }
+  Vec3 coriolis_force(const Vec3& q, const Vec3& qd) const { return model_.coriolis_by_differences(q, qd); }
 
   const model::NominalModel& model_;
   Vec3 q_, q_dot_;

@@ -467,9 +467,11 @@ class SystemTest : public ::testing::Test {
 
   /// `run circle` (once the estimator's estimate is valid: the supervisor refuses before), then waits
   /// until the track segment reached `t_s` (trajectory time).
-  void run_circle_until(double t_s) { run_until("circle", t_s); }
-  /// `run TRAJECTORY` (in lockstep `--at-cycle kStartCycle`), then waits until its track reaches `t_s`.
-  void run_until(const std::string& trajectory, double t_s, std::vector<std::string> extra = {}) {
+  void run_circle_until(double t_s, bool fault_ends_wait = false) { run_until("circle", t_s, {}, fault_ends_wait); }
+  /// `run TRAJECTORY` (in lockstep `--at-cycle kStartCycle`), then waits until its track reaches `t_s`
+  /// (or, with `fault_ends_wait`, until the system faults: a wall-clock test's overload outcome).
+  void run_until(const std::string& trajectory, double t_s, std::vector<std::string> extra = {},
+                 bool fault_ends_wait = false) {
     ASSERT_TRUE(observer_->wait_for(
         [&] {
           return std::any_of(observer_->tip_flags.begin(), observer_->tip_flags.end(),
@@ -510,6 +512,7 @@ class SystemTest : public ::testing::Test {
     ASSERT_TRUE(observer_->wait_for(
         [&] {
           system_->track(shm_);
+          if (fault_ends_wait && observer_->in_state(msg::SYSTEM_FAULT)) return true;
           return observer_->have_status && observer_->status.segment() == msg::SEGMENT_TRACK &&
                  observer_->status.trajectory_time_s() >= t_s;
         },

@@ -138,25 +138,10 @@ Vec3 NominalPlant::disturbance_mps2(double t_s) const noexcept {
              .cwiseProduct((p.disturbance_frequency_radps * t_s + p.disturbance_phase_rad).array().sin().matrix());
 }
 
-Vec3 NominalPlant::coriolis_N(const Vec3& q, const Vec3& q_dot) const noexcept {
-  // C q_dot = M_dot q_dot - 1/2 grad_q (q_dot^T M q_dot). M is smooth and O(1) in q: a 1e-6 central
-  // difference leaves ~1e-12 truncation and ~1e-10 relative round-off.
-  constexpr double kStep = 1e-6;
-  const Vec3 m_dot_q_dot =
-      (model_.mass_matrix(q + kStep * q_dot) - model_.mass_matrix(q - kStep * q_dot)) / (2.0 * kStep) * q_dot;
-  Vec3 grad;
-  for (int k = 0; k < 3; ++k) {
-    Vec3 dq = Vec3::Zero();
-    dq(k) = kStep;
-    grad(k) = q_dot.dot((model_.mass_matrix(q + dq) - model_.mass_matrix(q - dq)) / (2.0 * kStep) * q_dot);
-  }
-  return m_dot_q_dot - 0.5 * grad;
-}
-
 Vec3 NominalPlant::acceleration(const Vec3& q, const Vec3& q_dot, double t_s) const noexcept {
   const Mat3 mass = model_.mass_matrix(q);
   const Vec4 drive_N = (efficiency_ / model_.params().spool_radius_m) * torque_Nm_;
-  Vec3 rhs = model_.generalized_force(drive_N) - damping_ * q_dot - coriolis_N(q, q_dot) - model_.potential_force(q);
+  Vec3 rhs = model_.generalized_force(drive_N) - damping_ * q_dot - model_.coriolis_by_differences(q, q_dot) - model_.potential_force(q);
   if (disturbance_on_) {
     // F = I_hat d in task space is J^T F = M J^-1 d in configuration space.
     rhs += mass * model_.tip_jacobian(q).partialPivLu().solve(disturbance_mps2(t_s));

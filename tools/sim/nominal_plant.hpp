@@ -107,7 +107,6 @@ class NominalPlant final : public SimPlant {
   std::uint64_t negative_tension_steps() const noexcept { return negative_tension_steps_; }
 
  private:
-  Vec3 coriolis_N(const Vec3& q, const Vec3& q_dot) const noexcept;
   Vec4 tension_N(const Vec3& q_dot, const Vec3& q_ddot) const noexcept;
   void rk4(double h) noexcept;
 
