@@ -1,5 +1,6 @@
 #include "estimator/collocated_feedback.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -82,8 +83,11 @@ FeedbackStatus CollocatedFeedback::update(const Vec4& cable_length_m, const Vec4
     correction_m_ += (1.0 - std::exp(-dt_s * omega)) * e;
   } else {
     // c_dot = r + 2 omega (m - c), r_dot = omega^2 (m - c): poles at -omega (double), semi-implicit.
-    correction_rate_mps_ += dt_s * omega * omega * e;
-    correction_m_ += dt_s * (correction_rate_mps_ + 2.0 * omega * e);
+    // Stable for omega h well below 1: a longer gap between samples (or a forged time stamp) is
+    // integrated as 0.1 tau, so the correction moves as over that step, never by the whole gap.
+    const double h = std::min(dt_s, 0.1 * params_.correction_time_constant_s);
+    correction_rate_mps_ += h * omega * omega * e;
+    correction_m_ += h * (correction_rate_mps_ + 2.0 * omega * e);
   }
   return FeedbackStatus::kOk;
 }

@@ -82,7 +82,8 @@ class CollocatedFeedback {
                      Vec3& v_WT_mps) const noexcept;
 
   /// Real-time safe. One sensor period: the fast path from the cables, the slow path from
-  /// `p_abs_WT_m` (nullptr: no absolute measurement this period; the correction is held).
+  /// `p_abs_WT_m` (nullptr: no absolute measurement this period; the correction is held). dt_s is
+  /// the time since the previous update (the second-order filter integrates at most 0.1 tau of it).
   FeedbackStatus update(const Vec4& cable_length_m, const Vec4& cable_rate_mps, const Vec3* p_abs_WT_m,
                         double dt_s) noexcept;
 

@@ -104,6 +104,29 @@ TEST(CollocatedFeedback, RefusesWhatNoRobotGives) {
   EXPECT_EQ(fb.position_m(), before);
 }
 
+// A sample time from outside (a forged motor_state, a clock jump) gives any dt: the correction moves
+// no further than a step of the mismatch allows: the first order not past it, the second order (zero
+// at -omega / 2) by at most its step overshoot e^-2 = 13.5 %.
+TEST(CollocatedFeedback, AHugeTimeStepDoesNotThrowTheCorrectionPastTheMismatch) {
+  const Vec4 l = nominal().cable_lengths(kBentQ);
+  const Vec3 p_kin = nominal().tip_position(kBentQ);
+  for (int order = 1; order <= 2; ++order) {
+    CollocatedParams params;
+    params.correction_order = order;
+    CollocatedFeedback fb(params, nominal());
+    Vec3 abs = p_kin;
+    fb.update(l, Vec4::Zero(), &abs, 1e-3);   // correction 0
+    abs = p_kin + Vec3(0.01, 0.0, 0.0);
+    for (int k = 0; k < 20; ++k) {
+      fb.update(l, Vec4::Zero(), &abs, 1e9);
+      EXPECT_TRUE(fb.correction_m().allFinite()) << "order " << order;
+      EXPECT_LE(fb.correction_m().norm(), (order == 1 ? 1.0 : 1.0 + std::exp(-2.0)) * 0.01 + 1e-4)
+          << "order " << order << ", update " << k;
+      EXPECT_LT(fb.velocity_mps().norm(), 1.0) << "order " << order;
+    }
+  }
+}
+
 TEST(CollocatedFeedback, TipFromOrientationInvertsTheConstantCurvatureTip) {
   // The tip frame of an arc bent by theta in the plane at phi: R = Rz(phi) Ry(theta) Rz(-phi).
   const double theta = std::hypot(kBentQ.x(), kBentQ.y()), phi = std::atan2(kBentQ.y(), kBentQ.x());
