@@ -61,7 +61,6 @@ FeedbackStatus CollocatedFeedback::update(const Vec4& cable_length_m, const Vec4
   }
   p_kin_m_ = p;
   v_kin_mps_ = v;
-  arc_length_m_ = model_->configuration_from_cable_lengths(cable_length_m).z();
   has_fast_ = true;
   if (p_abs_WT_m == nullptr) return FeedbackStatus::kOk;
   const Vec3 mismatch = *p_abs_WT_m - p_kin_m_;
@@ -108,6 +107,12 @@ bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, do
   }
   p_WT_m = model.tip_position(q);
   return p_WT_m.allFinite();
+}
+
+bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, const Vec4& cable_length_m,
+                          Vec3& p_WT_m) noexcept {
+  return cable_length_m.allFinite() &&
+         tip_from_orientation(model, q_WB, model.configuration_from_cable_lengths(cable_length_m).z(), p_WT_m);
 }
 
 }  // namespace cdcr::estimation

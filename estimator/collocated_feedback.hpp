@@ -90,8 +90,6 @@ class CollocatedFeedback {
   /// The control feedback p_k + c and v_k (+ the ramp rate) (valid once update() returned other than kInvalidInput).
   Vec3 position_m() const noexcept { return p_kin_m_ + correction_m_; }
   Vec3 velocity_mps() const noexcept { return v_kin_mps_ + correction_rate_mps_; }
-  /// The backbone's arc length the cables gave at the last update (the kinematic configuration's L).
-  double arc_length_m() const noexcept { return arc_length_m_; }
   const Vec3& kinematic_position_m() const noexcept { return p_kin_m_; }
   const Vec3& correction_m() const noexcept { return correction_m_; }
   bool has_correction() const noexcept { return has_correction_; }
@@ -104,7 +102,6 @@ class CollocatedFeedback {
   CollocatedParams params_;
   const model::NominalModel* model_;
   Vec3 p_kin_m_ = Vec3::Zero(), v_kin_mps_ = Vec3::Zero();
-  double arc_length_m_ = 0.0;
   Vec3 correction_m_ = Vec3::Zero(), correction_rate_mps_ = Vec3::Zero();
   bool has_correction_ = false, has_fast_ = false;
   std::uint64_t refused_ = 0, invalid_ = 0;
@@ -115,6 +112,10 @@ class CollocatedFeedback {
 /// atan2(z_y, z_x); twist about the tangent changes neither. Returns false for a non-finite or
 /// non-unit quaternion, a tangent bent by pi or more, or a non-positive length.
 bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, double arc_length_m,
+                          Vec3& p_WT_m) noexcept;
+/// Real-time safe. As above, with the arc length the cable lengths give (the nominal configuration's
+/// L); false also for non-finite lengths.
+bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, const Vec4& cable_length_m,
                           Vec3& p_WT_m) noexcept;
 
 }  // namespace cdcr::estimation

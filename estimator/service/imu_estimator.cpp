@@ -274,8 +274,7 @@ void ImuEstimatorCore::publish_feedback(const msg::ImuRaw* imu, const msg::Motor
   if (imu != nullptr && config_.settings.source == ImuEstimatorSettings::Source::kEkf &&
       config_.feedback.absolute_source == CollocatedParams::AbsoluteSource::kOrientation) {
     const ImuSample sample = to_sample(*imu);
-    have_absolute = lengths.allFinite() &&
-                    tip_from_orientation(model_, sample.q_WB, model_.configuration_from_cable_lengths(lengths).z(), absolute);
+    have_absolute = tip_from_orientation(model_, sample.q_WB, lengths, absolute);
   }
   // dt between encoder samples; the first has none behind it (the correction is set outright then).
   const double dt_s = have_last_motor_t_ ? motor->t_s() - last_motor_t_s_ : 1e-3;

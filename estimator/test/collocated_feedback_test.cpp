@@ -137,6 +137,11 @@ TEST(CollocatedFeedback, TipFromOrientationInvertsTheConstantCurvatureTip) {
   EXPECT_LT((p - nominal().tip_position(kBentQ)).norm(), 1e-12);
   EXPECT_FALSE(tip_from_orientation(nominal(), Quat(2.0, 0.0, 0.0, 0.0), 0.28, p));
   EXPECT_FALSE(tip_from_orientation(nominal(), q_WB, -0.1, p));
+  // The same from the cable lengths (their arc length is the configuration's L).
+  Vec3 p_lengths;
+  ASSERT_TRUE(tip_from_orientation(nominal(), q_WB, nominal().cable_lengths(kBentQ), p_lengths));
+  EXPECT_LT((p_lengths - nominal().tip_position(kBentQ)).norm(), 1e-12);
+  EXPECT_FALSE(tip_from_orientation(nominal(), q_WB, Vec4::Constant(std::nan("")), p_lengths));
 }
 
 TEST(CollocatedFeedback, ParamsValidateAndParseNamingTheKey) {

@@ -70,10 +70,8 @@ struct FeedbackChain {
     const Vec4 lengths_m = collocated->cable_lengths_m(motors.angle_rad);
     const Vec3* absolute = &p_abs_m;
     Vec3 p_orientation;
-    if (ekf && imu && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation) {
-      const double arc_m = model->configuration_from_cable_lengths(lengths_m).z();
-      absolute = estimation::tip_from_orientation(*model, imu->q_WB, arc_m, p_orientation) ? &p_orientation : nullptr;
-    }
+    if (ekf && imu && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation)
+      absolute = estimation::tip_from_orientation(*model, imu->q_WB, lengths_m, p_orientation) ? &p_orientation : nullptr;
     collocated->update(lengths_m, collocated->cable_rates_mps(motors.speed_radps), absolute, dt_s);
   }
   Vec3 position_m() const noexcept { return collocated ? collocated->position_m() : p_abs_m; }

@@ -46,3 +46,25 @@ TEST(Metrics, TotalVariationSumsAbsoluteChanges) {
 
 }  // namespace
 }  // namespace cdcr::study
+
+namespace cdcr::study {
+namespace {
+
+// After the band is first reached the error may leave it again: the mean and peak from then on say
+// by how much; the start error is the first sample's.
+TEST(Metrics, AfterTheBandIsFirstReachedAndTheStartError) {
+  const std::vector<double> t{0, 1, 2, 3, 4}, e{2.0, 0.4, 0.8, 0.2, 0.3};
+  const TrackingMetrics m = compute_metrics(t, e, {}, 0.5);
+  EXPECT_DOUBLE_EQ(m.start_error_cm, 2.0);
+  EXPECT_DOUBLE_EQ(m.band_reached_s, 1.0);
+  EXPECT_DOUBLE_EQ(m.converged_mean_error_cm, (0.4 + 0.8 + 0.2 + 0.3) / 4);
+  EXPECT_DOUBLE_EQ(m.converged_peak_error_cm, 0.8);
+  EXPECT_DOUBLE_EQ(m.convergence_time_s, 3.0);  // the last exit: another definition
+  const TrackingMetrics never = compute_metrics(t, std::vector<double>(5, 1.0), {}, 0.5);
+  EXPECT_TRUE(std::isnan(never.band_reached_s));
+  EXPECT_TRUE(std::isnan(never.converged_mean_error_cm));
+  EXPECT_TRUE(std::isnan(never.converged_peak_error_cm));
+}
+
+}  // namespace
+}  // namespace cdcr::study
