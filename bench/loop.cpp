@@ -118,6 +118,12 @@ void read_selected(const fs::path& file, std::map<std::string, Wanted, std::less
 
 // ---- processes -----------------------------------------------------------------------------------
 
+/// A progress line on stderr (the report goes to stdout): a 60 s loop is not silence.
+template <class... Args>
+void progress(fmt::format_string<Args...> format, Args&&... args) {
+  std::cerr << "[cdcr-bench] " << fmt::format(format, std::forward<Args>(args)...) << std::endl;
+}
+
 class Run {
  public:
   explicit Run(const LoopOptions& o) : o_(o), group_(5000ms) {
@@ -136,8 +142,12 @@ class Run {
   std::map<std::string, std::string> env() const {
     return {{"CDCR_DOMAIN", std::to_string(o_.domain)},
             {"CDCR_CLOCK", "wall"},
-            {"FASTRTPS_DEFAULT_PROFILES_FILE", (o_.source_dir / "deploy/qos/cdcr_qos.xml").string()},
-            {"CDCR_QOS_PROFILE", "cdcr_local_udp"}};
+            {"FASTRTPS_DEFAULT_PROFILES_FILE", qos_file().string()},
+            {"CDCR_QOS_PROFILE", o_.qos_profile}};
+  }
+
+  fs::path qos_file() const {
+    return o_.qos_file.empty() ? o_.source_dir / "deploy/qos/cdcr_qos.xml" : o_.qos_file;
   }
 
   fs::path log(const std::string& name) const { return o_.work_dir / "logs" / (name + ".log"); }
@@ -366,6 +376,21 @@ std::string loadavg() {
   return a + " " + b + " " + c;
 }
 
+double LoopResult::loop_cpu_ms_per_s() const noexcept {
+  double total = 0;
+  for (const auto& [name, p] : process_load) total += p.cpu_ms_per_s;
+  return total;
+}
+
+double LoopResult::loop_cpu_us_per_cycle() const noexcept {
+  const double cycles_per_s = window_s > 0 ? static_cast<double>(last_cycle - first_cycle) / window_s : 0.0;
+  return cycles_per_s > 0 ? loop_cpu_ms_per_s() * 1e3 / cycles_per_s : NAN;
+}
+
+double LoopResult::other_cores_busy() const noexcept {
+  return std::max(0.0, machine_busy_fraction * host_cores - loop_cpu_ms_per_s() * 1e-3);
+}
+
 LoopResult run_loop(const LoopOptions& o) {
   LoopResult r;
   r.loadavg_before = loadavg();
@@ -375,6 +400,7 @@ LoopResult run_loop(const LoopOptions& o) {
   const std::uint32_t id_b = dds::controller_id_of(kStandbyName);
 
   // 1. The anchor, before the system (the same host, domain, transport and profile).
+  progress("raw one hop: {} ping-pongs (load average {})", o.hop_samples, r.loadavg_before);
   measure_one_hop(run, o, r);
 
   // 2. The system, as deploy/launch/system.yaml starts it, plus the recorder.
@@ -386,7 +412,9 @@ LoopResult run_loop(const LoopOptions& o) {
   run.start(kStandbyName, "cdcr-controller", {"--id", kStandbyName, "--algorithm", "ann-fnitsmc"});
   run.start("supervisor", "cdcr-supervisor", {"serve", "--active", kActiveName, "--standby", kStandbyName});
   run.start("recorder", "cdcr-recorder", {"--out", r.recording.string()});
+  progress("starting the 7 processes of the loop (domain {}, QoS profile {})", o.domain, o.qos_profile);
   run.client({"wait", "--ready", "--timeout-s", "90"}, 100s);
+  progress("ready: asking for the circle");
   // The trajectory outlasts the window, the switch and the kill.
   // `run` is refused (exit 4) until the estimator published a valid tip: ask again, within a deadline.
   const std::vector<std::string> run_args{"run", "circle", "--duration-s", fmt::format("{:.0f}", o.loop_s + 30.0),
@@ -404,7 +432,13 @@ LoopResult run_loop(const LoopOptions& o) {
   std::map<std::string, ProcSample> at0;
   for (const auto& [name, pid] : pids) at0[name] = proc_sample(pid);
   const auto host0 = host_ticks();
-  run.hold_for(std::chrono::nanoseconds(static_cast<std::int64_t>(o.loop_s * 1e9)));
+  progress("measuring a {:.0f} s window", o.loop_s);
+  for (double done_s = 0; done_s < o.loop_s;) {
+    const double step_s = std::min(10.0, o.loop_s - done_s);
+    run.hold_for(std::chrono::nanoseconds(static_cast<std::int64_t>(step_s * 1e9)));
+    done_s += step_s;
+    progress("  {:.0f} / {:.0f} s (load average {})", done_s, o.loop_s, loadavg());
+  }
   const std::uint64_t t1_ns = now_ns();
   const auto host1 = host_ticks();
   r.window_s = static_cast<double>(t1_ns - t0_ns) * 1e-9;
@@ -415,6 +449,7 @@ LoopResult run_loop(const LoopOptions& o) {
     r.process_load[name] = {(p1.cpu_ticks - p0.cpu_ticks) * tick_ms / r.window_s,
                             (p1.voluntary - p0.voluntary) / r.window_s, (p1.involuntary - p0.involuntary) / r.window_s};
   }
+  r.host_cores = static_cast<unsigned>(std::max(1L, sysconf(_SC_NPROCESSORS_ONLN)));
   if (host1.second > host0.second) r.machine_busy_fraction = (host1.first - host0.first) / (host1.second - host0.second);
 
   // 3. A switch (replies once the bridge applies the new controller), then a kill -9 of the active
@@ -436,6 +471,7 @@ LoopResult run_loop(const LoopOptions& o) {
   const std::string switch_to = active_id() == id_b ? kActiveName : kStandbyName;
   r.switch_to_id = dds::controller_id_of(switch_to);
   r.switch_from_id = r.switch_to_id == id_a ? id_b : id_a;
+  progress("switch to {}", switch_to);
   try {
     run.client({"switch", switch_to, "--timeout-s", "20", "--switch-wait-s", "20"}, 45s);
     r.switch_reply_ok = true;
@@ -449,6 +485,7 @@ LoopResult run_loop(const LoopOptions& o) {
     standby = *active_before == id_b ? kActiveName : kStandbyName;
     r.killed_id = *active_before;
     r.standby_id = dds::controller_id_of(standby);
+    progress("kill -9 of {}", killed);
     run.kill(killed);
     // The supervisor names the standby active once the bridge fell back.
     bool fell_back = false;
@@ -463,6 +500,7 @@ LoopResult run_loop(const LoopOptions& o) {
   }
   run.hold_for(500ms);
   r.loadavg_after = loadavg();
+  progress("stopping; reading the recording");
   run.stop_all();
 
   // 4. The figures, from the recording.

@@ -31,6 +31,10 @@ struct LoopOptions {
   /// > 0: every process of the loop (and of the ping-pong) runs under `chrt -f rt_priority`
   /// (SCHED_FIFO); 0: normal scheduling, as the services ship.
   int rt_priority = 0;
+  /// The QoS profiles file every process of the loop loads (FASTRTPS_DEFAULT_PROFILES_FILE); empty:
+  /// the source tree's deploy/qos/cdcr_qos.xml. With qos_profile, so one knob is measured at a time.
+  std::filesystem::path qos_file;
+  std::string qos_profile = "cdcr_local_udp";   ///< the participant profile (CDCR_QOS_PROFILE)
 };
 
 /// The figures of one run. Cycle counts are plant cycles (1 ms).
@@ -93,6 +97,14 @@ struct LoopResult {
   };
   std::map<std::string, ProcessLoad> process_load;
   double machine_busy_fraction = 0;        ///< of both cores over the window (/proc/stat), every process of the host
+  unsigned host_cores = 0;                 ///< online cores (sysconf), for the fractions above
+  /// The loop's processes together, ms of CPU per second of the window; and per plant cycle run, in
+  /// us: the cost of a cycle, which does not saturate when the host does (a starved loop runs fewer
+  /// cycles on the same CPU).
+  double loop_cpu_ms_per_s() const noexcept;
+  double loop_cpu_us_per_cycle() const noexcept;
+  /// Cores busy with everything else on the host (other users, builds) over the window.
+  double other_cores_busy() const noexcept;
   std::filesystem::path recording;
   std::string loadavg_before, loadavg_after;   ///< /proc/loadavg when the run started and ended
   std::vector<std::string> notes;            ///< anything that did not go as planned

@@ -16,6 +16,8 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -37,6 +39,8 @@ struct Measured {
 class CollectingReporter final : public benchmark::ConsoleReporter {
  public:
   std::map<std::string, Measured> results;
+  // Colour codes only for a terminal: a redirected report stays plain text.
+  CollectingReporter() : ConsoleReporter(::isatty(STDOUT_FILENO) != 0 ? OO_ColorTabular : OO_Tabular) {}
   bool ReportContext(const Context& context) override { return ConsoleReporter::ReportContext(context); }
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& run : runs) {
@@ -91,12 +95,12 @@ std::string join(const std::vector<std::string>& words) {
   return s;
 }
 
-void print_loop(const cdcr::bench::LoopResult& r, double hop_bound_us) {
+void print_loop(const cdcr::bench::LoopResult& r, double hop_bound_us, const std::string& qos) {
   const auto& l = r.latency_us;
   std::cout << fmt::format(
       "\nclosed loop, 1 kHz wall clock, {:.1f} s (cycles {}..{}), processes: plant, motor bridge, estimator,\n"
-      "fnitsmc-a (active), ann-b (shadow), supervisor, recorder; UDP loopback (cdcr_local_udp)\n",
-      r.window_s, r.first_cycle, r.last_cycle);
+      "fnitsmc-a (active), ann-b (shadow), supervisor, recorder; QoS {}\n",
+      r.window_s, r.first_cycle, r.last_cycle, qos);
   std::cout << fmt::format("  IMU sample -> torque command [us]   p50 {:.1f}  p99 {:.1f}  p99.9 {:.1f}  max {:.1f}  "
                            "(n {}; own cycle's sample {}, older {}, unmatched {})\n",
                            l.p50, l.p99, l.p999, l.max, l.n, r.commands_same_cycle, r.commands_older_sample,
@@ -139,8 +143,11 @@ void print_loop(const cdcr::bench::LoopResult& r, double hop_bound_us) {
   for (const auto& [name, p] : r.process_load)
     std::cout << fmt::format("    {:<16} CPU {:6.1f} ms/s   context switches/s: voluntary {:7.0f}, preempted {:6.0f}\n",
                              name, p.cpu_ms_per_s, p.voluntary_switches_per_s, p.involuntary_switches_per_s);
-  std::cout << fmt::format("    the host's two cores were {:.0f} % busy over the window (every process of the host)\n",
-                           100.0 * r.machine_busy_fraction);
+  std::cout << fmt::format("    the loop's processes together {:.0f} ms/s ({:.2f} cores), {:.0f} us of CPU per plant cycle run\n",
+                           r.loop_cpu_ms_per_s(), r.loop_cpu_ms_per_s() * 1e-3, r.loop_cpu_us_per_cycle());
+  std::cout << fmt::format("    the host's {} cores were {:.0f} % busy over the window; everything else on the host "
+                           "used {:.2f} cores\n",
+                           r.host_cores, 100.0 * r.machine_busy_fraction, r.other_cores_busy());
   std::cout << "  load average (1, 5, 15 min) at the start " << r.loadavg_before << ", at the end " << r.loadavg_after
             << "\n";
   for (const auto& n : r.notes) std::cout << "  note: " << n << "\n";
@@ -179,6 +186,10 @@ int main(int argc, char** argv) {
                  "run the loop's processes under chrt -f N (SCHED_FIFO, needs root or CAP_SYS_NICE); 0: normal")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
+  std::string qos_file, qos_profile = "cdcr_local_udp";
+  app.add_option("--qos", qos_file, "QoS profiles file of the loop's processes (default: deploy/qos/cdcr_qos.xml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--qos-profile", qos_profile, "participant profile of the loop's processes")->capture_default_str();
   bool skip_loop = false, skip_study = false;
   app.add_flag("--skip-loop", skip_loop, "micro benchmarks only: no processes (loop figures are null)");
   app.add_flag("--skip-study", skip_study, "do not time the offline study (study_s is null)");
@@ -241,10 +252,13 @@ int main(int argc, char** argv) {
     lo.loop_s = loop_s.value_or(quick ? 4.0 : 60.0);
     lo.hop_samples = quick ? 1000 : 10000;
     lo.rt_priority = rt_priority;
+    if (!qos_file.empty()) lo.qos_file = std::filesystem::absolute(qos_file);
+    lo.qos_profile = qos_profile;
     try {
       loop = cdcr::bench::run_loop(lo);
       hop_bound_us = 3.0 * loop->path_hops * loop->raw_one_hop_us.p50;
-      print_loop(*loop, hop_bound_us);
+      print_loop(*loop, hop_bound_us,
+                 qos_profile + (qos_file.empty() ? std::string() : " from " + qos_file));
       if (!loop->switch_measured || !loop->fallback_measured) failed = true;   // with or without --json
     } catch (const std::exception& e) {
       std::cout << "FAIL: loop measurement: " << e.what() << "\n";
@@ -322,6 +336,10 @@ int main(int argc, char** argv) {
                                    {"voluntary_switches_per_s", p.voluntary_switches_per_s},
                                    {"involuntary_switches_per_s", p.involuntary_switches_per_s}};
       l["host_busy_fraction"] = r.machine_busy_fraction;
+      l["host_cores"] = r.host_cores;
+      l["loop_cpu_ms_per_s"] = r.loop_cpu_ms_per_s();
+      l["loop_cpu_us_per_cycle"] = number_or_null(r.loop_cpu_us_per_cycle());
+      l["other_processes_cores"] = r.other_cores_busy();
       std::uint64_t dds_total = 0;
       for (const auto& [topic, n] : r.dds_deadline_misses) dds_total += n;
       l["dds_deadline_misses_total"] = dds_total;
@@ -355,6 +373,8 @@ int main(int argc, char** argv) {
                        {"standby_first_command_cycle", count_or_null(r.fallback_measured, r.fallback_first_cycle)},
                        {"cycles_not_held", count_or_null(r.fallback_measured, r.fallback_failsafe_cycles)}};
       j["rt_priority"] = rt_priority;
+      j["qos_profile"] = qos_profile;
+      j["qos_file"] = qos_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(qos_file);
     } else {
       for (const char* key : {"p50_us", "p99_us", "p999_us", "max_us", "deadline_misses", "period_jitter_us"})
         l[key] = nullptr;

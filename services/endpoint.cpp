@@ -15,6 +15,8 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <fastdds/rtps/common/Locator.h>
+#include <fastrtps/utils/IPLocator.h>
 
 #include "services/participant_core.hpp"
 
@@ -97,14 +99,26 @@ std::uint64_t WriterCore::offered_deadline_missed_total() const noexcept {
 }
 
 ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::TopicDataType> type,
-                       std::string_view topic_name, std::string_view qos_profile)
+                       std::string_view topic_name, std::string_view named_profile)
     : participant_(participant.core()), topic_name_(topic_name) {
   fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
+  const std::string_view qos_profile = participant_->reader_profile(named_profile);
   fdds::DataReaderQos qos;
   if (participant_->subscriber()->get_datareader_qos_from_profile(std::string(qos_profile), qos) !=
       ReturnCode_t::RETCODE_OK) {
     throw std::invalid_argument(
         unknown_profile("data_reader", qos_profile, topic_name, participant_->profiles_file()));
+  }
+  // Best-effort readers of a participant with a data multicast group listen on the topic's own port of
+  // it: the writer then sends a sample once for all the host's readers instead of once per reader
+  // (docs/performance.md, "Cheaper hops"). One port per topic, so no reader receives other topics.
+  if (const auto& group = participant_->data_multicast_group();
+      !group.empty() && qos.reliability().kind == fdds::BEST_EFFORT_RELIABILITY_QOS) {
+    eprosima::fastrtps::rtps::Locator_t locator;
+    locator.kind = LOCATOR_KIND_UDPv4;
+    eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, group);
+    locator.port = data_multicast_port(participant_->domain_id(), topic_name_);
+    qos.endpoint().multicast_locator_list.push_back(locator);
   }
   // No listener, ever: statuses are polled (the 2.9.1 deadline listener path crashes).
   reader_ = participant_->subscriber()->create_datareader(topic, qos, nullptr, fdds::StatusMask::none());
@@ -154,6 +168,16 @@ std::int32_t ReaderCore::matched_writers() const noexcept {
   fdds::SubscriptionMatchedStatus status;
   if (reader_->get_subscription_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
   return status.current_count;
+}
+
+bool ReaderCore::reliable() const noexcept {
+  return reader_->get_qos().reliability().kind == fdds::RELIABLE_RELIABILITY_QOS;
+}
+
+std::uint16_t ReaderCore::multicast_port() const noexcept {
+  for (const auto& locator : reader_->get_qos().endpoint().multicast_locator_list)
+    return static_cast<std::uint16_t>(locator.port);
+  return 0;
 }
 
 fdds::StatusCondition& ReaderCore::data_condition() noexcept { return reader_->get_statuscondition(); }

@@ -99,6 +99,10 @@ class ReaderCore {
   std::uint64_t deadline_missed_total() noexcept;
   LivelinessCounts liveliness() noexcept;
   std::int32_t matched_writers() const noexcept;
+  /// The reliability the reader requested (its profile after the participant's overrides).
+  bool reliable() const noexcept;
+  /// The UDP port of the data multicast locator the reader listens on; 0 when it has none.
+  std::uint16_t multicast_port() const noexcept;
   const std::string& topic_name() const noexcept { return topic_name_; }
   /// The reader's status condition, enabled for DATA_AVAILABLE only (for WaitLoop).
   eprosima::fastdds::dds::StatusCondition& data_condition() noexcept;
@@ -191,6 +195,10 @@ class Reader {
   LivelinessCounts liveliness() noexcept { return core_->liveliness(); }
   /// Writers currently matched (the matched-publication count).
   std::int32_t matched_writers() const noexcept { return core_->matched_writers(); }
+  /// True when the reader requested RELIABLE delivery (false: best effort).
+  bool reliable() const noexcept { return core_->reliable(); }
+  /// The port of the participant's data multicast group this reader listens on; 0: unicast only.
+  std::uint16_t multicast_port() const noexcept { return core_->multicast_port(); }
   const std::string& topic_name() const noexcept { return core_->topic_name(); }
 
   /// For WaitLoop.

@@ -53,6 +53,7 @@ NodeOptions NodeOptions::from_environment() {
   else options.qos_file = default_qos_file();
   if (const char* file = env_or_null("CDCR_QOS_HOST_FILE")) options.host_qos_file = file;
   if (const char* dir = env_or_null("CDCR_SECURITY_DIR")) options.security_dir = dir;
+  if (const char* group = env_or_null("CDCR_DATA_MULTICAST")) options.data_multicast = group;
   if (const char* identity = env_or_null("CDCR_IDENTITY")) options.identity = identity;
   if (const char* priority = env_or_null("CDCR_RT_PRIORITY")) {
     char* end = nullptr;
@@ -137,9 +138,22 @@ Participant make_participant(const NodeOptions& options) {
     }
     spdlog::info("SCHED_FIFO priority {} for this process's DDS threads", options.rt_priority);
   }
-  return Participant(options.domain_id,
-                     ParticipantConfig{options.participant_profile, options.qos_file, options.host_qos_file,
-                                       SecurityFiles{options.security_dir, options.identity}});
+  ParticipantConfig config{options.participant_profile, options.qos_file, options.host_qos_file,
+                           SecurityFiles{options.security_dir, options.identity}, {}};
+  // Wall clock: the control path's readers are best effort (a newer sample supersedes a lost one, and
+  // the writers' heartbeats and the readers' acknowledgements cost a loaded host more than the rare
+  // loss on loopback: docs/performance.md). Lockstep keeps them reliable: it waits for every
+  // cycle's samples. Writers stay reliable either way, so each reader's request decides.
+  if (options.clock == ClockMode::kWall)
+    config.reader_profile_overrides = {{std::string(qos::kControlReader), std::string(qos::kControlReaderWall)},
+                                       {std::string(qos::kRecordReader), std::string(qos::kRecordReaderWall)}};
+  // And, on loopback, one multicast send per sample for all the host's readers instead of one unicast
+  // send per reader (measured: docs/performance.md). Not with security (per-reader protection) nor
+  // on the LAN profiles.
+  if (options.clock == ClockMode::kWall && options.participant_profile == qos::kParticipantLocalUdp &&
+      options.security_dir.empty() && options.data_multicast != "off")
+    config.data_multicast_group = options.data_multicast;
+  return Participant(options.domain_id, config);
 }
 
 int run_guarded(std::string_view service_name, const std::function<int()>& body) {

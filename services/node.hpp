@@ -6,7 +6,7 @@
 ///
 /// Defaults come from the environment so that a launcher (or a test) sets them once for all
 /// processes: CDCR_DOMAIN, CDCR_CLOCK, CDCR_QOS_PROFILE, FASTRTPS_DEFAULT_PROFILES_FILE,
-/// CDCR_QOS_HOST_FILE, CDCR_SECURITY_DIR, CDCR_IDENTITY. A command-line flag wins over the environment.
+/// CDCR_QOS_HOST_FILE, CDCR_SECURITY_DIR, CDCR_IDENTITY, CDCR_DATA_MULTICAST. A command-line flag wins over the environment.
 
 #include <array>
 #include <cstdint>
@@ -58,6 +58,10 @@ struct NodeOptions {
   /// measured why the 1 kHz loop needs it on a busy host.
   int rt_priority = 0;
   ClockMode clock = ClockMode::kWall;          ///< CDCR_CLOCK, else wall
+  /// CDCR_DATA_MULTICAST: the group of ParticipantConfig::data_multicast_group that make_participant
+  /// uses for the wall clock on the loopback profile (cdcr_local_udp) without security; "off": none.
+  /// Other profiles and lockstep never use it (a LAN's multicast is the host file's business).
+  std::string data_multicast = "239.255.0.1";
   std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
 
   /// Defaults from the environment (see the file comment). Throws std::invalid_argument for a

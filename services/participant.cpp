@@ -1,5 +1,8 @@
 #include "services/participant.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -77,7 +80,18 @@ void add_security_properties(const SecurityFiles& security, fdds::DomainParticip
 }  // namespace
 
 ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfig& config)
-    : domain_id_(domain_id), profiles_file_(resolve_profiles_file(config.profiles_file)) {
+    : domain_id_(domain_id),
+      profiles_file_(resolve_profiles_file(config.profiles_file)),
+      reader_profile_overrides_(config.reader_profile_overrides),
+      data_multicast_group_(config.data_multicast_group) {
+  if (!data_multicast_group_.empty()) {
+    in_addr address{};
+    const bool parsed = ::inet_pton(AF_INET, data_multicast_group_.c_str(), &address) == 1;
+    const std::uint32_t first_octet = parsed ? (ntohl(address.s_addr) >> 24) : 0;
+    if (!parsed || first_octet < 224 || first_octet > 239)
+      throw std::invalid_argument("dds: data multicast group '" + data_multicast_group_ +
+                                  "' is not an IPv4 multicast address (224.0.0.0 to 239.255.255.255)");
+  }
   if (domain_id > kMaxDomainId) {
     throw std::invalid_argument("dds: domain_id = " + std::to_string(domain_id) +
                                 " is above the maximum " + std::to_string(kMaxDomainId));
@@ -163,6 +177,12 @@ fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
 }
 
 }  // namespace detail
+
+std::uint16_t data_multicast_port(std::uint32_t domain_id, std::string_view topic_name) noexcept {
+  std::uint32_t hash = 2166136261u;
+  for (const char c : topic_name) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
+  return static_cast<std::uint16_t>(20000u + 32u * domain_id + hash % 32u);
+}
 
 Participant::Participant(std::uint32_t domain_id, const std::string& participant_profile,
                          const std::string& profiles_file)

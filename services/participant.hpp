@@ -7,6 +7,9 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
 
 namespace cdcr::dds {
 
@@ -38,7 +41,22 @@ struct ParticipantConfig {
   /// interface, its discovery server or peers; deploy/hosts/). Empty: none.
   std::string host_profiles_file;
   SecurityFiles security;
+  /// Reader profiles this participant replaces by others, {from, to}: the topic table binds one
+  /// profile name per topic, and a clock mode picks its own QoS for it (make_participant: the wall
+  /// clock's best-effort control readers, docs/performance.md). Empty: every profile as named.
+  std::vector<std::pair<std::string, std::string>> reader_profile_overrides{};
+  /// An IPv4 multicast group (224.0.0.0/4) on which this participant's best-effort readers listen,
+  /// each topic on its own port (data_multicast_port): a writer then sends each sample once for all
+  /// of a host's readers of it. Empty: unicast only. make_participant sets it for the wall clock on
+  /// the loopback profile (docs/performance.md, "Cheaper hops").
+  std::string data_multicast_group{};
 };
+
+/// The UDP port of `topic_name` in the data multicast group of domain `domain_id`: 20000 + 32 x domain
+/// + a stable (FNV-1a) hash of the name modulo 32, above Fast DDS's own ports (7400 + 250 x domain +
+/// offsets < 250 would collide with participants' unicast ports). Two topics sharing a port only cost
+/// their readers the other one's samples, which they discard.
+std::uint16_t data_multicast_port(std::uint32_t domain_id, std::string_view topic_name) noexcept;
 
 /// One DomainParticipant with one Publisher and one Subscriber, and the topics its endpoints use.
 ///

@@ -7,6 +7,8 @@
 #include <mutex>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace eprosima::fastdds::dds {
 class DomainParticipant;
@@ -39,6 +41,14 @@ class ParticipantCore {
   const std::string& profiles_file() const noexcept { return profiles_file_; }
   std::uint32_t domain_id() const noexcept { return domain_id_; }
   bool secure() const noexcept { return secure_; }
+  /// ParticipantConfig::data_multicast_group (validated), empty when off.
+  const std::string& data_multicast_group() const noexcept { return data_multicast_group_; }
+  /// `profile`, or its replacement from ParticipantConfig::reader_profile_overrides.
+  std::string_view reader_profile(std::string_view profile) const noexcept {
+    for (const auto& [from, to] : reader_profile_overrides_)
+      if (from == profile) return to;
+    return profile;
+  }
 
  private:
   void destroy() noexcept;
@@ -46,6 +56,8 @@ class ParticipantCore {
   std::uint32_t domain_id_;
   std::string profiles_file_;
   bool secure_ = false;
+  std::vector<std::pair<std::string, std::string>> reader_profile_overrides_;
+  std::string data_multicast_group_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

@@ -38,6 +38,8 @@ inline constexpr std::string_view kParticipantLocal = "cdcr_local";          ///
 inline constexpr std::string_view kParticipantLocalUdp = "cdcr_local_udp";   ///< UDP loopback only
 inline constexpr std::string_view kControlWriter = "control_writer";
 inline constexpr std::string_view kControlReader = "control_reader";
+/// The wall clock's control_reader: best effort (make_participant swaps it in; docs/performance.md).
+inline constexpr std::string_view kControlReaderWall = "control_reader_wall";
 inline constexpr std::string_view kImuWriter = "imu_writer";
 inline constexpr std::string_view kImuReader = "imu_reader";
 inline constexpr std::string_view kStatusWriter = "status_writer";
@@ -49,6 +51,7 @@ inline constexpr std::string_view kLatchedReader = "latched_reader";
 inline constexpr std::string_view kLockstepWriter = "lockstep_writer";
 inline constexpr std::string_view kLockstepReader = "lockstep_reader";
 inline constexpr std::string_view kRecordReader = "record_reader";   ///< any topic, deep history
+inline constexpr std::string_view kRecordReaderWall = "record_reader_wall";   ///< its best-effort twin
 }  // namespace qos
 
 namespace topics {

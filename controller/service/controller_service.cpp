@@ -36,11 +36,13 @@ constexpr double kMaxDt_s = 0.1;
 ControllerServiceConfig ControllerServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   ControllerServiceConfig c;
   const dds::ConfigSection own(root, "controller_service", origin);
-  own.allow_only({"input_timeout_s", "status_period_s", "period_s"});
+  own.allow_only({"input_timeout_s", "status_period_s", "period_s", "stale_input_max_cycles"});
   ControllerServiceSettings& s = c.settings;
   s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
   s.status_period_s = own.number("status_period_s", s.status_period_s, 1e-3, 10.0);
   s.period_s = own.number("period_s", s.period_s, 1e-5, kMaxDt_s);
+  s.stale_input_max_cycles =
+      static_cast<int>(own.integer("stale_input_max_cycles", s.stale_input_max_cycles, 0, 20));
   const auto section = [&](const char* name) {
     return root && root.IsMap() && root[name] ? YAML::Clone(root[name]) : YAML::Node();
   };
@@ -103,9 +105,32 @@ void ControllerCycle::hold(std::uint64_t cycle, std::uint32_t status, msg::Cable
   ++counters_.cycles_total;
 }
 
+template <class T>
+const T* ControllerCycle::stand_in(std::uint64_t cycle, const T* in, T& newest, bool& have_newest) noexcept {
+  if (in != nullptr) {
+    newest = *in;
+    have_newest = true;
+    return in;
+  }
+  const std::uint64_t k = newest.header().cycle();
+  if (settings_.stale_input_max_cycles <= 0 || !have_newest || k >= cycle ||
+      cycle - k > static_cast<std::uint64_t>(settings_.stale_input_max_cycles))
+    return nullptr;
+  ++counters_.stale_inputs_total;
+  return &newest;
+}
+
 void ControllerCycle::step(std::uint64_t cycle, const msg::TipState* tip, const msg::Reference* reference,
                            const msg::MotorState* motor, const msg::ActiveController* active,
                            msg::CableCmd& out) noexcept {
+  tip = stand_in(cycle, tip, newest_tip_, have_tip_);
+  reference = stand_in(cycle, reference, newest_reference_, have_reference_);
+  if (const msg::MotorState* m = stand_in(cycle, motor, newest_motor_, have_motor_); m != nullptr && m != motor) {
+    // A stand-in motor_state: the plant's clock of cycle k is the stale one's advanced by the cycles it lags.
+    stale_motor_ = *m;
+    stale_motor_.t_s(m->t_s() + static_cast<double>(cycle - m->header().cycle()) * settings_.period_s);
+    motor = &stale_motor_;
+  }
   out.controller_id(wire_id_);
   out.header().cycle(cycle);
   out.header().origin_stamp_ns(tip != nullptr ? tip->header().origin_stamp_ns()
@@ -160,7 +185,11 @@ void ControllerCycle::step(std::uint64_t cycle, const msg::TipState* tip, const 
   in.reference.a_mps2 = vec3(reference->a_WT_mps2());
 
   double dt_s = settings_.period_s;
-  const bool gap = !continuity_ || cycle != last_computed_cycle_ + 1;
+  // A skipped cycle or two (wall clock: no more than the stand-in age, while the bridge stood in this
+  // controller's previous command) continues the controller with dt from the clock; a longer gap,
+  // or any in lockstep, re-activates it with a handover from what the bridge applied.
+  const bool gap = !continuity_ || cycle <= last_computed_cycle_ ||
+                   cycle - last_computed_cycle_ > 1 + static_cast<std::uint64_t>(settings_.stale_input_max_cycles);
   if (have_last_t_ && !gap) {
     const double diff = in.t_s - last_t_s_;
     if (diff > 0.0 && diff <= kMaxDt_s)
@@ -222,6 +251,14 @@ static_assert(static_cast<std::uint32_t>(UpdateStatus::kOk) == msg::UPDATE_OK &&
               static_cast<std::uint32_t>(UpdateStatus::kInvalidInput) == msg::UPDATE_INVALID_INPUT &&
               static_cast<std::uint32_t>(UpdateStatus::kNotActive) == msg::UPDATE_NOT_ACTIVE);
 
+namespace {
+// Lockstep waits for every input of a cycle: no stand-ins there (the runs stay deterministic).
+ControllerServiceConfig for_clock(ControllerServiceConfig c, dds::ClockMode clock) {
+  if (clock == dds::ClockMode::kLockstep) c.settings.stale_input_max_cycles = 0;
+  return c;
+}
+}  // namespace
+
 struct ControllerService::Impl {
   static constexpr int kTip = 0, kReference = 1, kMotor = 2;
   using Join = dds::CycleJoin<3>;
@@ -259,7 +296,7 @@ struct ControllerService::Impl {
         config(c),
         name(std::move(n)),
         algorithm(alg),
-        cycle(alg, dds::controller_id_of(name), c),
+        cycle(alg, dds::controller_id_of(name), for_clock(c, o.clock)),
         participant(dds::make_participant(o)),
         tip_reader(participant, dds::topics::kTipState),
         reference_reader(participant, dds::topics::kReference),
@@ -384,6 +421,7 @@ struct ControllerService::Impl {
     status.saturations_total(c.saturations_total);
     status.invalid_inputs_total(c.invalid_inputs_total);
     status.input_deadline_misses_total(c.input_deadline_misses_total);
+    status.stale_inputs_total(c.stale_inputs_total);
     status.last_update_ns(last_update_ns);
     status.last_cycle(c.last_cycle);
     status_writer.write_stamped(status);
@@ -407,10 +445,10 @@ struct ControllerService::Impl {
     publish_status(dds::monotonic_ns());
     const ControllerCounters& c = cycle.counters();
     spdlog::info("stopped: {} cycles, {} updates, {} saturated, {} invalid inputs ({} rejected references, "
-                 "{} input deadline misses), {} idle, {} activations ({} handovers), {} dt fallbacks, "
-                 "{} late samples",
+                 "{} input deadline misses), {} inputs stood in for by an older one, {} idle, {} activations "
+                 "({} handovers), {} dt fallbacks, {} late samples",
                  c.cycles_total, c.updates_total, c.saturations_total, c.invalid_inputs_total,
-                 c.rejected_references_total, c.input_deadline_misses_total, c.not_active_total,
+                 c.rejected_references_total, c.input_deadline_misses_total, c.stale_inputs_total, c.not_active_total,
                  c.activations_total, c.handovers_total, c.dt_fallbacks_total, late_samples_total);
     return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
   }

@@ -32,6 +32,12 @@ struct ControllerServiceSettings {
   /// Nominal control period: the dt used when consecutive motor_state t_s differ by a value outside
   /// (0, 0.1] s (counted), and on the first update after an activation.
   double period_s = 1e-3;
+  /// Wall clock only (the service sets 0 in lockstep): an input of cycle k that did not come in time
+  /// (lost, or replaced in its KEEP_LAST 1 reader while the process was descheduled) is stood in for
+  /// by the newest one received if it is at most this many cycles old (counted in
+  /// stale_inputs_total); older, the cycle is held as before. A late hop then costs a cycle of
+  /// staleness instead of a held command, a fallback or the bridge's failsafe.
+  int stale_input_max_cycles = 2;
 };
 
 /// Everything the service reads from a configuration file.
@@ -55,6 +61,7 @@ struct ControllerCounters {
   std::uint64_t invalid_inputs_total = 0;    ///< cycles answered UPDATE_INVALID_INPUT or UPDATE_UNREACHABLE
   std::uint64_t rejected_references_total = 0;   ///< of those: non-finite or unreachable references
   std::uint64_t input_deadline_misses_total = 0; ///< of those: cycles given up with an input missing
+  std::uint64_t stale_inputs_total = 0;      ///< inputs stood in for by an older one (stale_input_max_cycles)
   std::uint64_t not_active_total = 0;        ///< cycles with reference.trajectory_id == 0
   std::uint64_t dt_fallbacks_total = 0;      ///< t_s differences outside (0, 0.1] s: period_s used
   std::uint64_t activations_total = 0;       ///< activate() calls (fresh or with a handover)
@@ -90,6 +97,10 @@ class ControllerCycle {
 
  private:
   const char* check_reference(const msg::Reference& r) const noexcept;
+  /// `in`, remembered as the newest of its input; or, when null, that newest one if it is at most
+  /// stale_input_max_cycles older than `cycle` (counted); else null.
+  template <class T>
+  const T* stand_in(std::uint64_t cycle, const T* in, T& newest, bool& have_newest) noexcept;
   void hold(std::uint64_t cycle, std::uint32_t status, msg::CableCmd& out) noexcept;
 
   std::uint32_t wire_id_;
@@ -109,6 +120,11 @@ class ControllerCycle {
   double last_t_s_ = 0.0;
   const char* last_rejection_ = "";
   ControllerCounters counters_;
+  // The newest input of each kind (stand-ins), preallocated: plain bounded types, copied without allocating.
+  msg::TipState newest_tip_{};
+  msg::Reference newest_reference_{};
+  msg::MotorState newest_motor_{}, stale_motor_{};
+  bool have_tip_ = false, have_reference_ = false, have_motor_ = false;
 };
 
 /// The DDS service around a ControllerCycle.

@@ -9,3 +9,6 @@ controller_service:
   # Nominal control period: the dt of the first update after an activation, and of any cycle whose
   # motor_state t_s step is outside (0, 0.1] s (counted), s.
   period_s: 1.0e-3
+  # Wall clock only (0 in lockstep): an input of the cycle that did not come is stood in for by the
+  # newest one received if at most this many cycles old (counted: stale_inputs_total), cycles.
+  stale_input_max_cycles: 2

@@ -89,7 +89,8 @@
          instance per controller (cable_cmd, controller_status) or service (step_ack), and a
          controller replaced by one of another name adds one, so keyed profiles allow 64. -->
     <!-- ==== control path, 1 kHz ==================================================================
-         RELIABLE with KEEP_LAST 1 (not BEST_EFFORT as architecture.md sketched): a repair only ever
+         RELIABLE with KEEP_LAST 1 (not BEST_EFFORT as architecture.md sketched) for the writers and for
+         lockstep's readers; the wall clock's readers are control_reader_wall (below). A repair only ever
          carries the newest sample (the writer keeps one), so no stale queue builds up, write() never
          blocks (KEEP_LAST), and the lockstep mode, which waits for cycle k's samples, never stalls on
          a lost one. On SHM and loopback the cost is a heartbeat now and then.
@@ -147,6 +148,30 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+    <!-- control_reader in wall-clock mode (make_participant swaps it in; lockstep keeps the one above).
+         BEST_EFFORT: the writer stays RELIABLE, and a best-effort reader opts its pair out of
+         heartbeats and acknowledgements. Measured (docs/performance.md, "Cheaper hops"): on a
+         loaded 2-core host the period's median went from 1 093 to 1 005 us and the bridge's cycles
+         without a command from ~700/s to ~13/s. A lost sample is superseded by the next cycle's,
+         which is what a 1 kHz loop does with a late one anyway. VOLATILE: a best-effort reader gets
+         no history. -->
+    <data_reader profile_name="control_reader_wall">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>64</max_samples><max_instances>64</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
@@ -386,6 +411,20 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+    <!-- record_reader in wall-clock mode: best effort for the same reason as control_reader_wall;
+         a loss shows as a gap in SampleHeader.seq. -->
+    <data_reader profile_name="record_reader_wall">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>4000</depth></historyQos>
+        <resourceLimitsQos><max_samples>256000</max_samples><max_instances>64</max_instances><max_samples_per_instance>4000</max_samples_per_instance><allocated_samples>1000</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>

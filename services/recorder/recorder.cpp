@@ -14,6 +14,9 @@
 namespace cdcr::recording {
 namespace {
 
+/// How often the recorder takes what arrived: 100 batches a second instead of a wake-up per sample.
+constexpr std::chrono::milliseconds kBatchPeriod{10};
+
 /// One recorded topic: its reader and its "#columns" line, written before its first sample.
 template <class T>
 struct Channel {
@@ -89,7 +92,9 @@ Recorder::Recorder(const dds::Participant& participant, const std::filesystem::p
   impl_->out.open(out, std::ios::out | std::ios::trunc);
   if (!impl_->out) throw std::invalid_argument(fmt::format("recorder: cannot write the recording '{}'", out.string()));
   impl_->out << "# cdcr recording v1\n";
-  std::apply([this](auto&... channel) { (impl_->loop.attach(channel.reader), ...); }, impl_->channels);
+  // The readers are not attached: the loop wakes every kBatchPeriod (or on a stop) and takes what
+  // arrived, instead of waking for each of the ~10 samples of every 1 ms cycle (docs/performance.md,
+  // "Fewer wake-ups"). The readers' 4000-sample histories hold 4 s of a 1 kHz topic.
 }
 
 Recorder::~Recorder() = default;
@@ -101,7 +106,7 @@ void Recorder::run(double duration_s) {
   using clock = std::chrono::steady_clock;
   const auto start = clock::now();
   auto last_log = start;
-  impl_->loop.run(std::chrono::milliseconds(100), [&](dds::Wake) {
+  impl_->loop.run(kBatchPeriod, [&](dds::Wake) {
     std::apply([this](auto&... channel) { (impl_->drain(channel), ...); }, impl_->channels);
     const auto now = clock::now();
     if (now - last_log > std::chrono::seconds(5)) {

@@ -153,6 +153,7 @@ void visit(V& v, const msg::ControllerStatus& s) {
   v.value("input_deadline_misses_total", u(s.input_deadline_misses_total()));
   v.value("last_update_ns", u(s.last_update_ns()));
   v.value("last_cycle", u(s.last_cycle()));
+  v.value("stale_inputs_total", u(s.stale_inputs_total()));
 }
 template <class V>
 void visit(V& v, const msg::ActiveController& s) {

@@ -365,6 +365,57 @@ TEST_F(DdsTest, ControlPathSampleRoundTripsThroughTheXmlProfile) {
   EXPECT_EQ(got.header().seq(), 4u);
 }
 
+TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnesReliably) {
+  NodeOptions options;
+  options.domain_id = domain_;
+  options.qos_file = CDCR_QOS_FILE;
+  options.participant_profile = std::string(qos::kParticipantLocalUdp);
+  options.clock = ClockMode::kWall;
+  const Participant wall = make_participant(options);
+  options.clock = ClockMode::kLockstep;
+  const Participant lockstep = make_participant(options);
+  const std::string name = topic(std::string(topics::kMotorState.name));
+  Writer<msg::MotorState> writer(lockstep, name, topics::kMotorState.writer_profile);
+  Reader<msg::MotorState> wall_reader(wall, name, topics::kMotorState.reader_profile);
+  Reader<msg::MotorState> lockstep_reader(lockstep, name, topics::kMotorState.reader_profile);
+  Reader<msg::MotorState> wall_recorder(wall, name, qos::kRecordReader);
+  shm_.track(::getpid());
+  EXPECT_FALSE(wall_reader.reliable());
+  EXPECT_FALSE(wall_recorder.reliable());
+  EXPECT_TRUE(lockstep_reader.reliable());
+  // Best-effort readers on loopback listen on the topic's port of the data multicast group.
+  EXPECT_EQ(wall_reader.multicast_port(), data_multicast_port(domain_, name));
+  EXPECT_EQ(wall_recorder.multicast_port(), data_multicast_port(domain_, name));
+  EXPECT_EQ(lockstep_reader.multicast_port(), 0);
+  // The writer stays reliable in both modes, so either kind of reader matches and receives it.
+  ASSERT_TRUE(wait_until([&] { return writer.matched_readers() == 3; }, 3s));
+  msg::MotorState sample;
+  sample.t_s(4.0);
+  ASSERT_EQ(writer.write_stamped(sample), Result::kOk);
+  msg::MotorState got;
+  ASSERT_TRUE(wait_until([&] { return wall_reader.take(got) == Result::kOk; }, 2s));
+  EXPECT_EQ(got.t_s(), 4.0);
+  ASSERT_TRUE(wait_until([&] { return lockstep_reader.take(got) == Result::kOk; }, 2s));
+  EXPECT_EQ(got.t_s(), 4.0);
+}
+
+TEST_F(DdsTest, DataMulticastGroupIsValidatedAndPortsAreStablePerDomainAndTopic) {
+  ParticipantConfig config{std::string(qos::kParticipantLocalUdp), CDCR_QOS_FILE};
+  config.data_multicast_group = "127.0.0.1";
+  const std::string message = invalid_argument_message([&] { Participant p(domain_, config); });
+  EXPECT_NE(message.find("'127.0.0.1' is not an IPv4 multicast address"), std::string::npos) << message;
+  config.data_multicast_group = "239.255.0.300";
+  EXPECT_NE(invalid_argument_message([&] { Participant p(domain_, config); }).find("not an IPv4 multicast"),
+            std::string::npos);
+  // FNV-1a of the name: the same on every host and build; per domain its own 32 ports, above Fast DDS's.
+  EXPECT_EQ(data_multicast_port(0, "cdcr/motor_state"), data_multicast_port(0, "cdcr/motor_state"));
+  for (const std::string_view t : {topics::kMotorState.name, topics::kTipState.name, topics::kCableCmd.name}) {
+    EXPECT_EQ(data_multicast_port(5, t) - data_multicast_port(4, t), 32);
+    EXPECT_GE(data_multicast_port(0, t), 20000);
+    EXPECT_LT(data_multicast_port(kMaxDomainId, t), 20000 + 32 * (kMaxDomainId + 1));
+  }
+}
+
 TEST_F(DdsTest, LatchedTopicGivesTheLastDecisionToALateReader) {
   Participant supervisor = participant();
   Writer<msg::ActiveController> writer(supervisor, topic(std::string(topics::kActiveController.name)),

@@ -13,10 +13,18 @@ namespace cdcr::control::service_test {
 namespace {
 
 ControllerServiceConfig default_config() { return ControllerServiceConfig::from_yaml(YAML::Node(), "defaults"); }
+/// As the service configures its cycle in lockstep: every input of the cycle or nothing.
+ControllerServiceConfig lockstep_config() {
+  ControllerServiceConfig c = default_config();
+  c.settings.stale_input_max_cycles = 0;
+  return c;
+}
 
 struct Pair {
-  ControllerCycle a{"fnitsmc", dds::controller_id_of("A"), default_config()};
-  ControllerCycle b{"ann-fnitsmc", dds::controller_id_of("B"), default_config()};
+  explicit Pair(const ControllerServiceConfig& config = default_config())
+      : a("fnitsmc", dds::controller_id_of("A"), config), b("ann-fnitsmc", dds::controller_id_of("B"), config) {}
+  ControllerCycle a;
+  ControllerCycle b;
   Rig rig;
   msg::CableCmd cmd_a, cmd_b;
 
@@ -222,7 +230,7 @@ TEST(ControllerCycle, RogueReferencesAreRejectedAndCounted) {
 }
 
 TEST(ControllerCycle, MissingInputHoldsAndAGapReactivatesWithAHandover) {
-  Pair p;
+  Pair p(lockstep_config());
   p.rig.active().active_id(p.a.wire_id());
   p.rig.active().effective_cycle(1);
   msg::TipState tip;
@@ -255,6 +263,67 @@ TEST(ControllerCycle, MissingInputHoldsAndAGapReactivatesWithAHandover) {
   EXPECT_EQ(p.cmd_a.header().origin_stamp_ns(), tip.header().origin_stamp_ns());
   // Continuous with what the bridge held (T0 of cycle 500), within the switch test's scale.
   EXPECT_LT((task_force(p.cmd_a) - last_t0).norm(), 0.05);
+}
+
+// Wall clock: a missing input is stood in for by the newest one received, up to
+// stale_input_max_cycles (2) old, and counted; the stand-in motor_state's clock is advanced by the
+// cycles it lags. Older than that, the cycle is held as in lockstep.
+TEST(ControllerCycle, MissingInputIsStoodInForByTheNewestOneUpToItsAgeLimit) {
+  ControllerCycle c("fnitsmc", 9, default_config());
+  ASSERT_EQ(default_config().settings.stale_input_max_cycles, 2);
+  Rig rig;
+  rig.active().active_id(9);
+  rig.active().effective_cycle(1);
+  msg::TipState tip, tip_stale;
+  msg::Reference ref;
+  msg::MotorState motor;
+  msg::CableCmd cmd;
+  std::uint64_t k = 1;
+  for (; k <= 300; ++k) {
+    rig.inputs(k, tip, ref, motor);
+    c.step(k, &tip, &ref, &motor, &rig.active(), cmd);
+    rig.apply(k, cmd);
+  }
+  tip_stale = tip;   // of cycle 300
+  const std::uint64_t updates = c.counters().updates_total;
+  // Cycle 301 without its tip state, 302 without tip state and motor state: computed on the stand-ins.
+  rig.inputs(k, tip, ref, motor);
+  c.step(k, nullptr, &ref, &motor, &rig.active(), cmd);
+  EXPECT_EQ(cmd.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(cmd.header().origin_stamp_ns(), tip_stale.header().origin_stamp_ns());   // traced to the sample used
+  EXPECT_EQ(c.counters().stale_inputs_total, 1u);
+  rig.apply(k++, cmd);
+  rig.inputs(k, tip, ref, motor);
+  c.step(k, nullptr, &ref, nullptr, &rig.active(), cmd);
+  EXPECT_EQ(cmd.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(c.counters().stale_inputs_total, 3u);
+  EXPECT_EQ(c.counters().dt_fallbacks_total, 0u);   // the stand-in's clock advanced: dt stays the period
+  EXPECT_EQ(c.counters().updates_total, updates + 2);
+  EXPECT_EQ(c.counters().invalid_inputs_total, 0u);
+  rig.apply(k++, cmd);
+  // Cycle 303: the newest tip state is of 300, three cycles old: beyond the limit, the cycle is held.
+  rig.inputs(k, tip, ref, motor);
+  c.step(k, nullptr, &ref, &motor, &rig.active(), cmd);
+  EXPECT_EQ(cmd.update_status(), msg::UPDATE_INVALID_INPUT);
+  EXPECT_EQ(c.counters().input_deadline_misses_total, 1u);
+  EXPECT_EQ(c.counters().stale_inputs_total, 3u);
+  rig.hold(k++);
+  // The next complete cycle computes again (re-activated: the held cycle broke the continuity).
+  const std::uint64_t activations = c.counters().activations_total;
+  rig.inputs(k, tip, ref, motor);
+  c.step(k, &tip, &ref, &motor, &rig.active(), cmd);
+  EXPECT_EQ(cmd.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(c.counters().activations_total, activations + 1);
+  rig.apply(k++, cmd);
+  // Two cycles never emitted at all (the join skipped them), then a complete one: continued, not
+  // re-activated, as the bridge stood in this controller's command meanwhile.
+  rig.hold(k++);
+  rig.hold(k++);
+  rig.inputs(k, tip, ref, motor);
+  c.step(k, &tip, &ref, &motor, &rig.active(), cmd);
+  EXPECT_EQ(cmd.update_status(), msg::UPDATE_OK);
+  EXPECT_EQ(c.counters().activations_total, activations + 1);
+  EXPECT_EQ(c.counters().dt_fallbacks_total, 0u);
 }
 
 TEST(ControllerCycle, NonUniformTimeFallsBackToTheNominalPeriodAndCounts) {
