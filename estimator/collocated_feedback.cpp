@@ -18,6 +18,8 @@ void CollocatedParams::validate() const {
     throw std::invalid_argument(fmt::format("feedback.correction_order = {} must be 1 or 2", correction_order));
   if (!(max_mismatch_m > 0.0 && max_mismatch_m <= 0.3))
     throw std::invalid_argument(fmt::format("feedback.max_mismatch_m = {} must be in (0, 0.3] m", max_mismatch_m));
+  if (!(orientation_weight >= 0.0 && orientation_weight <= 1.0))
+    throw std::invalid_argument(fmt::format("feedback.orientation_weight = {} must be in [0, 1]", orientation_weight));
 }
 
 CollocatedFeedback::CollocatedFeedback(const CollocatedParams& params, const model::NominalModel& model)
@@ -113,6 +115,31 @@ bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, co
                           Vec3& p_WT_m) noexcept {
   return cable_length_m.allFinite() &&
          tip_from_orientation(model, q_WB, model.configuration_from_cable_lengths(cable_length_m).z(), p_WT_m);
+}
+
+bool absolute_tip(const CollocatedParams& params, const model::NominalModel& model, const Vec3& p_ekf_m,
+                  bool ekf_valid, const Quat* q_WB, const Vec4& cable_length_m, Vec3& p_WT_m) noexcept {
+  using Source = CollocatedParams::AbsoluteSource;
+  Vec3 p_orientation;
+  const bool have_orientation = params.absolute_source != Source::kEkf && q_WB != nullptr &&
+                                tip_from_orientation(model, *q_WB, cable_length_m, p_orientation);
+  switch (params.absolute_source) {
+    case Source::kEkf:
+      p_WT_m = p_ekf_m;
+      return ekf_valid;
+    case Source::kOrientation:
+      p_WT_m = p_orientation;
+      return have_orientation;
+    case Source::kFused:
+      if (!ekf_valid) {
+        p_WT_m = p_orientation;
+        return have_orientation;
+      }
+      p_WT_m = have_orientation ? ((1.0 - params.orientation_weight) * p_ekf_m + params.orientation_weight * p_orientation)
+                                : p_ekf_m;
+      return true;
+  }
+  return false;
 }
 
 }  // namespace cdcr::estimation

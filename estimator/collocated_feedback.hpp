@@ -43,11 +43,14 @@ struct CollocatedParams {
   /// Where the absolute tip comes from when the tip is estimated (on the rig, `estimate` runs):
   /// kEkf: the EKF's position (IMU accelerations, corrected by the cable lengths); kOrientation: the
   /// IMU's drift-free orientation and the cables' arc length under constant curvature
-  /// (tip_from_orientation). The EKF is the default: measured closer to the true tip on our plant
-  /// (docs/feedback.md), the orientation's tip suffers from the backbone not bending at constant
-  /// curvature and from the orientation's noise times the backbone's length.
-  enum class AbsoluteSource : std::uint8_t { kOrientation, kEkf };
-  AbsoluteSource absolute_source = AbsoluteSource::kEkf;
+  /// (tip_from_orientation).
+  /// kFused (the default): both, (1 - orientation_weight) x EKF + orientation_weight x the
+  /// orientation's tip (one of them alone when the other has nothing valid). Their errors differ in
+  /// kind (the EKF's double integral and encoder gate, the orientation's noise times the length and
+  /// its constant-curvature shape), and the mean beats either on our plant (docs/feedback.md).
+  enum class AbsoluteSource : std::uint8_t { kOrientation, kEkf, kFused };
+  AbsoluteSource absolute_source = AbsoluteSource::kFused;
+  double orientation_weight = 0.5;   ///< kFused only, in [0, 1]
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;
   /// From the `feedback:` section; missing keys keep the defaults, unknown keys throw.
@@ -117,5 +120,11 @@ bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, do
 /// L); false also for non-finite lengths.
 bool tip_from_orientation(const model::NominalModel& model, const Quat& q_WB, const Vec4& cable_length_m,
                           Vec3& p_WT_m) noexcept;
+
+/// Real-time safe. The absolute tip `params.absolute_source` asks for, from the EKF's position
+/// (`p_ekf_m`, valid or not) and, when `q_WB` is given, the IMU's orientation under constant
+/// curvature with the cable lengths. False when the source it needs has nothing valid.
+bool absolute_tip(const CollocatedParams& params, const model::NominalModel& model, const Vec3& p_ekf_m,
+                  bool ekf_valid, const Quat* q_WB, const Vec4& cable_length_m, Vec3& p_WT_m) noexcept;
 
 }  // namespace cdcr::estimation

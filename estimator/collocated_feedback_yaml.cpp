@@ -20,10 +20,12 @@ CollocatedParams CollocatedParams::from_yaml(const YAML::Node& node) {
       else if (key == "correction_time_constant_s") p.correction_time_constant_s = kv.second.as<double>();
       else if (key == "correction_order") p.correction_order = kv.second.as<int>();
       else if (key == "max_mismatch_m") p.max_mismatch_m = kv.second.as<double>();
+      else if (key == "orientation_weight") p.orientation_weight = kv.second.as<double>();
       else if (key == "absolute_source") {
         if (text == "orientation") p.absolute_source = CollocatedParams::AbsoluteSource::kOrientation;
         else if (text == "ekf") p.absolute_source = CollocatedParams::AbsoluteSource::kEkf;
-        else throw std::invalid_argument("feedback.absolute_source = '" + text + "' must be orientation or ekf");
+        else if (text == "fused") p.absolute_source = CollocatedParams::AbsoluteSource::kFused;
+        else throw std::invalid_argument("feedback.absolute_source = '" + text + "' must be orientation, ekf or fused");
       }
       else throw std::invalid_argument("feedback." + key + ": unknown key");
     } catch (const YAML::Exception&) {

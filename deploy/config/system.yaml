@@ -195,7 +195,8 @@ feedback:
   correction_time_constant_s: 0.5     # the slow correction (absolute tip - encoders' kinematic tip)
   correction_order: 1                 # 2: with a ramp state (no lag behind a steadily changing mismatch)
   max_mismatch_m: 0.03                # an absolute tip farther than this from the kinematic one is refused
-  absolute_source: ekf                # estimate feedback: the EKF's position (or orientation: the IMU's)
+  absolute_source: fused              # estimate feedback: the EKF's position and the IMU orientation's tip (or ekf, orientation)
+  orientation_weight: 0.5             # fused: the orientation's share, in [0, 1]
 
 # ---- from plant_service.yaml ----
 # cdcr-plant (plant/service/, docs/services.md). Every value here is the code default

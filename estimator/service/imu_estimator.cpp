@@ -271,10 +271,10 @@ void ImuEstimatorCore::publish_feedback(const msg::ImuRaw* imu, const msg::Motor
   const bool estimate_valid = (out.status_flags() & msg::TIP_VALID) != 0;
   Vec3 absolute = vec3(out.p_WT_m());
   bool have_absolute = estimate_valid;
-  if (imu != nullptr && config_.settings.source == ImuEstimatorSettings::Source::kEkf &&
-      config_.feedback.absolute_source == CollocatedParams::AbsoluteSource::kOrientation) {
+  if (imu != nullptr && config_.settings.source == ImuEstimatorSettings::Source::kEkf) {
     const ImuSample sample = to_sample(*imu);
-    have_absolute = tip_from_orientation(model_, sample.q_WB, lengths, absolute);
+    have_absolute = absolute_tip(config_.feedback, model_, vec3(out.p_WT_m()), estimate_valid, &sample.q_WB, lengths,
+                                 absolute);
   }
   // dt between encoder samples; the first has none behind it (the correction is set outright then).
   const double dt_s = have_last_motor_t_ ? motor->t_s() - last_motor_t_s_ : 1e-3;
@@ -556,7 +556,9 @@ struct ImuEstimatorService::Impl {
                  !config.feedback.collocated ? "the estimate itself"
                  : truth_source || config.feedback.absolute_source == CollocatedParams::AbsoluteSource::kEkf
                      ? "collocated, corrected by the estimate"
-                     : "collocated, corrected by the IMU's orientation",
+                 : config.feedback.absolute_source == CollocatedParams::AbsoluteSource::kOrientation
+                     ? "collocated, corrected by the IMU's orientation"
+                     : "collocated, corrected by the estimate and the IMU's orientation",
                  options.domain_id, dds::to_string(options.clock));
     const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
       acker.poll_hello(inputs_matched());

@@ -144,6 +144,38 @@ TEST(CollocatedFeedback, TipFromOrientationInvertsTheConstantCurvatureTip) {
   EXPECT_FALSE(tip_from_orientation(nominal(), q_WB, Vec4::Constant(std::nan("")), p_lengths));
 }
 
+// The absolute tip of each source, against tip_from_orientation and the EKF's position computed apart.
+TEST(CollocatedFeedback, AbsoluteTipIsTheChosenSourceOrTheWeightedMeanOfBoth) {
+  const double theta = std::hypot(kBentQ.x(), kBentQ.y()), phi = std::atan2(kBentQ.y(), kBentQ.x());
+  const Quat q_WB = Quat(Eigen::AngleAxisd(phi, Vec3::UnitZ())) * Quat(Eigen::AngleAxisd(theta, Vec3::UnitY())) *
+                    Quat(Eigen::AngleAxisd(-phi, Vec3::UnitZ()));
+  const Vec4 lengths = nominal().cable_lengths(kBentQ);
+  Vec3 p_orientation;
+  ASSERT_TRUE(tip_from_orientation(nominal(), q_WB, lengths, p_orientation));
+  const Vec3 p_ekf = p_orientation + Vec3(0.004, -0.002, 0.001);
+  CollocatedParams params;
+  ASSERT_EQ(params.absolute_source, CollocatedParams::AbsoluteSource::kFused);
+  params.orientation_weight = 0.25;
+  Vec3 p;
+  ASSERT_TRUE(absolute_tip(params, nominal(), p_ekf, true, &q_WB, lengths, p));
+  EXPECT_LT((p - (0.75 * p_ekf + 0.25 * p_orientation)).norm(), 1e-15);
+  // One of the two without a valid value: the other alone; neither: nothing.
+  ASSERT_TRUE(absolute_tip(params, nominal(), p_ekf, true, nullptr, lengths, p));
+  EXPECT_EQ(p, p_ekf);
+  ASSERT_TRUE(absolute_tip(params, nominal(), p_ekf, false, &q_WB, lengths, p));
+  EXPECT_EQ(p, p_orientation);
+  EXPECT_FALSE(absolute_tip(params, nominal(), p_ekf, false, nullptr, lengths, p));
+  // The single sources.
+  params.absolute_source = CollocatedParams::AbsoluteSource::kEkf;
+  ASSERT_TRUE(absolute_tip(params, nominal(), p_ekf, true, &q_WB, lengths, p));
+  EXPECT_EQ(p, p_ekf);
+  EXPECT_FALSE(absolute_tip(params, nominal(), p_ekf, false, &q_WB, lengths, p));
+  params.absolute_source = CollocatedParams::AbsoluteSource::kOrientation;
+  ASSERT_TRUE(absolute_tip(params, nominal(), p_ekf, true, &q_WB, lengths, p));
+  EXPECT_EQ(p, p_orientation);
+  EXPECT_FALSE(absolute_tip(params, nominal(), p_ekf, true, nullptr, lengths, p));
+}
+
 TEST(CollocatedFeedback, ParamsValidateAndParseNamingTheKey) {
   auto error_of = [](const std::string& text) {
     try {
@@ -157,6 +189,7 @@ TEST(CollocatedFeedback, ParamsValidateAndParseNamingTheKey) {
   EXPECT_NE(error_of("correction_order: 3").find("correction_order = 3"), std::string::npos);
   EXPECT_NE(error_of("max_mismatch_m: 5").find("max_mismatch_m = 5"), std::string::npos);
   EXPECT_NE(error_of("absolute_source: gps").find("'gps'"), std::string::npos);
+  EXPECT_NE(error_of("orientation_weight: 1.5").find("orientation_weight = 1.5 must be in [0, 1]"), std::string::npos);
   EXPECT_NE(error_of("colocated: true").find("feedback.colocated: unknown key"), std::string::npos);
   EXPECT_NE(error_of("collocated: maybe").find("true or false"), std::string::npos);
   const CollocatedParams p = CollocatedParams::from_yaml(YAML::Load("collocated: false\nabsolute_source: orientation"));
@@ -174,7 +207,8 @@ TEST(CollocatedFeedback, PresetSectionIsTheDefaults) {
   EXPECT_EQ(p.correction_order, d.correction_order);
   EXPECT_EQ(p.max_mismatch_m, d.max_mismatch_m);
   EXPECT_EQ(p.absolute_source, d.absolute_source);
-  EXPECT_EQ(section.size(), 5u);   // every field is in the preset
+  EXPECT_EQ(p.orientation_weight, d.orientation_weight);
+  EXPECT_EQ(section.size(), 6u);   // every field is in the preset
 }
 
 TEST(CollocatedFeedback, UpdateDoesNotAllocate) {

@@ -69,9 +69,11 @@ struct FeedbackChain {
     if (!collocated) return;
     const Vec4 lengths_m = collocated->cable_lengths_m(motors.angle_rad);
     const Vec3* absolute = &p_abs_m;
-    Vec3 p_orientation;
-    if (ekf && imu && collocated->params().absolute_source == estimation::CollocatedParams::AbsoluteSource::kOrientation)
-      absolute = estimation::tip_from_orientation(*model, imu->q_WB, lengths_m, p_orientation) ? &p_orientation : nullptr;
+    Vec3 p_chosen;
+    if (ekf && imu)
+      absolute = estimation::absolute_tip(collocated->params(), *model, p_abs_m, true, &imu->q_WB, lengths_m, p_chosen)
+                     ? &p_chosen
+                     : nullptr;
     collocated->update(lengths_m, collocated->cable_rates_mps(motors.speed_radps), absolute, dt_s);
   }
   Vec3 position_m() const noexcept { return collocated ? collocated->position_m() : p_abs_m; }
