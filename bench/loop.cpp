@@ -412,7 +412,7 @@ LoopResult run_loop(const LoopOptions& o) {
   run.start(kStandbyName, "cdcr-controller", {"--id", kStandbyName, "--algorithm", "ann-fnitsmc"});
   run.start("supervisor", "cdcr-supervisor", {"serve", "--active", kActiveName, "--standby", kStandbyName});
   run.start("recorder", "cdcr-recorder", {"--out", r.recording.string()});
-  progress("starting the 7 processes of the loop (domain {}, QoS profile {})", o.domain, o.qos_profile);
+  progress("started the 7 processes of the loop (domain {}, QoS profile {}); waiting for them", o.domain, o.qos_profile);
   run.client({"wait", "--ready", "--timeout-s", "90"}, 100s);
   progress("ready: asking for the circle");
   // The trajectory outlasts the window, the switch and the kill.

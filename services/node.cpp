@@ -200,12 +200,7 @@ int service_main(CLI::App& app, int argc, char** argv, std::string_view executab
 }
 
 std::uint32_t controller_id_of(std::string_view name) noexcept {
-  std::uint32_t hash = 2166136261u;
-  for (const char c : name) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= 16777619u;
-  }
-  return hash | 0x80000000u;
+  return fnv1a_32(name) | 0x80000000u;
 }
 
 StepAcker::StepAcker(const Participant& participant, std::uint32_t service_id, ClockMode mode) {

@@ -179,9 +179,7 @@ fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
 }  // namespace detail
 
 std::uint16_t data_multicast_port(std::uint32_t domain_id, std::string_view topic_name) noexcept {
-  std::uint32_t hash = 2166136261u;
-  for (const char c : topic_name) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
-  return static_cast<std::uint16_t>(20000u + 32u * domain_id + hash % 32u);
+  return static_cast<std::uint16_t>(20000u + 32u * domain_id + fnv1a_32(topic_name) % 32u);
 }
 
 Participant::Participant(std::uint32_t domain_id, const std::string& participant_profile,

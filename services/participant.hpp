@@ -52,6 +52,14 @@ struct ParticipantConfig {
   std::string data_multicast_group{};
 };
 
+/// 32-bit FNV-1a of `text`: a hash that is the same on every host and build (std::hash is not), for
+/// ids and ports every process must derive alike (controller_id_of, data_multicast_port).
+constexpr std::uint32_t fnv1a_32(std::string_view text) noexcept {
+  std::uint32_t hash = 2166136261u;
+  for (const char c : text) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
+  return hash;
+}
+
 /// The UDP port of `topic_name` in the data multicast group of domain `domain_id`: 20000 + 32 x domain
 /// + a stable (FNV-1a) hash of the name modulo 32, above Fast DDS's own ports (7400 + 250 x domain +
 /// offsets < 250 would collide with participants' unicast ports). Two topics sharing a port only cost

@@ -400,7 +400,7 @@ TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnes
 }
 
 TEST_F(DdsTest, DataMulticastGroupIsValidatedAndPortsAreStablePerDomainAndTopic) {
-  ParticipantConfig config{std::string(qos::kParticipantLocalUdp), CDCR_QOS_FILE};
+  ParticipantConfig config{std::string(qos::kParticipantLocalUdp), CDCR_QOS_FILE, {}, {}};
   config.data_multicast_group = "127.0.0.1";
   const std::string message = invalid_argument_message([&] { Participant p(domain_, config); });
   EXPECT_NE(message.find("'127.0.0.1' is not an IPv4 multicast address"), std::string::npos) << message;
