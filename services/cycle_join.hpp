@@ -47,6 +47,12 @@ class CycleJoin {
   bool complete() const noexcept { return mask_ == kAllInputs; }
   bool has(int index) const noexcept { return (mask_ & (1u << index)) != 0; }
   std::uint32_t mask() const noexcept { return mask_; }
+  /// True when a cycle is pending and every input it still lacks is in `inputs` (a bit mask). A
+  /// service that waits only on the inputs which complete a cycle uses it to poll for the others.
+  bool lacks_only(std::uint32_t inputs) const noexcept {
+    const std::uint32_t lacking = kAllInputs & ~mask_;
+    return mask_ != 0 && lacking != 0 && (lacking & ~inputs) == 0;
+  }
   std::uint64_t cycle() const noexcept { return cycle_; }
   /// True when a pending cycle has waited longer than timeout_ns since its first input.
   bool timed_out(std::uint64_t now_ns, std::uint64_t timeout_ns) const noexcept {

@@ -7,10 +7,16 @@
 #include <cstdint>
 #include <memory>
 #include <string_view>
+#include <utility>
 
 #include "services/endpoint.hpp"
 
 namespace cdcr::dds {
+
+/// A service waits only on the inputs that complete its cycle (the last to arrive along the chain)
+/// and takes the others when it wakes, one wake-up a cycle instead of one a sample. When such an
+/// input is the one still missing (it came late), the service polls at this period for it.
+inline constexpr std::chrono::microseconds kUnwatchedInputPoll{200};
 
 /// Why WaitLoop::wait() returned.
 enum class Wake : std::uint8_t {
@@ -45,8 +51,13 @@ class WaitLoop {
   /// on_wake returns false. Returns the Wake that ended the loop (kStop, kError, or the last one).
   template <class F>
   Wake run(std::chrono::nanoseconds timeout, F&& on_wake) {
+    return run_timed([timeout]() noexcept { return timeout; }, std::forward<F>(on_wake));
+  }
+  /// As run(), with each wait's timeout from `next_timeout()` (returns std::chrono::nanoseconds).
+  template <class T, class F>
+  Wake run_timed(T&& next_timeout, F&& on_wake) {
     for (;;) {
-      const Wake wake = wait(timeout);
+      const Wake wake = wait(next_timeout());
       if (wake == Wake::kStop || wake == Wake::kError) return wake;
       if (!on_wake(wake)) return wake;
     }

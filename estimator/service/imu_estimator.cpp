@@ -373,13 +373,13 @@ struct ImuEstimatorService::Impl {
         motor_reader(participant, dds::topics::kMotorState),
         tip_writer(participant, dds::topics::kTipState),
         acker(participant, msg::SERVICE_ID_IMU_ESTIMATOR, o.clock) {
-    if (truth_source) {
+    // The plant sends imu_raw(k) (or ground_truth(k)) with motor_raw(k), a hop before the bridge's
+    // motor_state(k): the primary input is taken when motor_state wakes the loop, not waited on
+    // (dds::kUnwatchedInputPoll).
+    if (truth_source)
       truth_reader = std::make_unique<dds::Reader<msg::GroundTruth>>(participant, dds::topics::kGroundTruth);
-      loop.attach(*truth_reader);
-    } else {
+    else
       imu_reader = std::make_unique<dds::Reader<msg::ImuRaw>>(participant, dds::topics::kImuRaw);
-      loop.attach(*imu_reader);
-    }
     loop.attach(motor_reader);
   }
 
@@ -560,7 +560,11 @@ struct ImuEstimatorService::Impl {
                      ? "collocated, corrected by the IMU's orientation"
                      : "collocated, corrected by the estimate and the IMU's orientation",
                  options.domain_id, dds::to_string(options.clock));
-    const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
+    const auto next_timeout = [&]() noexcept -> std::chrono::nanoseconds {
+      if (join.lacks_only(1u << kPrimary)) return dds::kUnwatchedInputPoll;
+      return std::chrono::milliseconds(10);
+    };
+    const dds::Wake end = loop.run_timed(next_timeout, [&](dds::Wake) {
       acker.poll_hello(inputs_matched());
       drain();
       if (acker.lockstep() && join.timed_out(dds::monotonic_ns(), timeout_ns)) emit();

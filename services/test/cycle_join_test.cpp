@@ -5,7 +5,6 @@
 
 #include "services/cycle_join.hpp"
 #include "services/rate_limit.hpp"
-#include "services/rate_limit.hpp"
 
 namespace cdcr::dds {
 namespace {
@@ -39,6 +38,19 @@ TEST(CycleJoin, ANewerCycleGivesUpOnThePendingOne) {
   j.store(2, 8, 0);
   EXPECT_EQ(j.cycle(), 8u);
   EXPECT_EQ(j.offer(7), Join::Offer::kLate);   // the given-up cycle's missing input, too late
+}
+
+TEST(CycleJoin, LacksOnlyTellsWhetherEveryMissingInputIsAmongTheGivenOnes) {
+  Join j;
+  EXPECT_FALSE(j.lacks_only(0b100u));   // nothing pending: nothing to poll for
+  j.store(0, 4, 0);
+  EXPECT_FALSE(j.lacks_only(0b100u));   // input 1 is missing too
+  EXPECT_TRUE(j.lacks_only(0b110u));
+  j.store(1, 4, 0);
+  EXPECT_TRUE(j.lacks_only(0b100u));
+  EXPECT_FALSE(j.lacks_only(0b010u));
+  j.store(2, 4, 0);
+  EXPECT_FALSE(j.lacks_only(0b111u));   // complete: nothing lacking
 }
 
 TEST(CycleJoin, TimesOutFromTheFirstInput) {

@@ -35,7 +35,9 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       // which a KEEP_LAST 1 reader loses when the estimator's tip_state(k) overwrites it while this
       // process is descheduled (measured on a loaded machine: the run then depends on timing).
       tip_state_(participant, dds::topics::kTipState.name, dds::qos::kRecordReader),
-      cable_cmd_(participant, dds::topics::kCableCmd),
+      // Deep too: it is taken once a cycle (below), and a KEEP_LAST 1 instance would lose a
+      // controller's command whenever two arrive between takes (counted as a skipped cycle).
+      cable_cmd_(participant, dds::topics::kCableCmd.name, dds::qos::kRecordReader),
       controller_status_(participant, dds::topics::kControllerStatus),
       requests_(participant, dds::topics::kSupervisorRequest),
       ground_truth_(participant, dds::topics::kGroundTruth),
@@ -46,12 +48,12 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       acker_(participant, msg::SERVICE_ID_SUPERVISOR, clock),
       status_period_ns_(static_cast<std::uint64_t>(std::llround(core_.settings().status_period_s * 1e9))) {
   core_.set_deadline_misses_degrade(clock == dds::ClockMode::kWall);
+  // One wake-up a cycle: motor_state (the reference is computed from it), plus the low-rate
+  // status and requests. tip_state, cable_cmd and ground_truth are only counted and remembered:
+  // they are taken at each wake (poll()), at most a cycle late, never waited on.
   loop_.attach(motor_state_);
-  loop_.attach(tip_state_);
-  loop_.attach(cable_cmd_);
   loop_.attach(controller_status_);
   loop_.attach(requests_);
-  loop_.attach(ground_truth_);
   spdlog::info("supervisor on domain {} ({} clock): status every {} s, switch lead {} cycles, approach {} + {} s",
                participant.domain_id(), dds::to_string(clock), core_.settings().status_period_s,
                core_.settings().switch_lead_cycles, core_.settings().approach_ramp_s, core_.settings().approach_hold_s);
