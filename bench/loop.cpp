@@ -269,9 +269,13 @@ void measure_one_hop(Run& run, const LoopOptions& o, LoopResult& r) {
   r.raw_one_hop_lost = j.at("lost").get<std::uint64_t>();
 }
 
-/// The plant's status lines: "cycle N t ... overruns O torque missing M late L timeouts ...".
+/// The plant's status lines: "cycle N t ... overruns O torque missing M late L timeouts ... command
+/// age 0/1/2/3+ A/B/C/D beyond delay E (pipeline delay P cycles), failsafe F ...".
 struct PlantCounters {
   std::uint64_t cycle = 0, overruns = 0, missing = 0, late = 0;
+  std::array<std::uint64_t, 4> steps_by_age{};
+  std::uint64_t beyond_delay = 0, pipeline_delay = 0, failsafe = 0;
+  bool has_age = false;
 };
 std::vector<PlantCounters> plant_counters(const fs::path& log) {
   std::vector<PlantCounters> out;
@@ -288,6 +292,20 @@ std::vector<PlantCounters> plant_counters(const fs::path& log) {
     p.overruns = std::stoull(line.substr(o + 9));
     p.missing = std::stoull(line.substr(m + 15));
     p.late = std::stoull(line.substr(l + 6));
+    const auto a = line.find("command age 0/1/2/3+ ");
+    const auto b = line.find("beyond delay ");
+    const auto d = line.find("(pipeline delay ");
+    const auto f = line.find("failsafe ");
+    if (a != std::string::npos && b != std::string::npos && d != std::string::npos && f != std::string::npos) {
+      std::istringstream ages(line.substr(a + 21));
+      char slash = 0;
+      ages >> p.steps_by_age[0] >> slash >> p.steps_by_age[1] >> slash >> p.steps_by_age[2] >> slash >>
+          p.steps_by_age[3];
+      p.beyond_delay = std::stoull(line.substr(b + 13));
+      p.pipeline_delay = std::stoull(line.substr(d + 16));
+      p.failsafe = std::stoull(line.substr(f + 9));
+      p.has_age = static_cast<bool>(ages);
+    }
     out.push_back(p);
   }
   return out;
@@ -623,6 +641,14 @@ LoopResult run_loop(const LoopOptions& o) {
     r.slot_misses = to->missing - from->missing;
     r.late_commands = to->late - from->late;
     r.overruns = to->overruns - from->overruns;
+    if (to->has_age) {
+      for (std::size_t a = 0; a < r.steps_by_command_age.size(); ++a)
+        r.steps_by_command_age[a] = to->steps_by_age[a] - from->steps_by_age[a];
+      r.steps_beyond_pipeline_delay = to->beyond_delay - from->beyond_delay;
+      r.steps_on_failsafe = to->failsafe - from->failsafe;
+      r.pipeline_delay_cycles = to->pipeline_delay;
+      r.command_age_measured = true;
+    }
     if (to->cycle + 1000 < last || from->cycle + 1000 < first)
       r.notes.push_back(fmt::format("plant counters cover cycles {}..{} of the window {}..{}", from->cycle, to->cycle,
                                     first, last));

@@ -5,6 +5,7 @@
 /// kill -9 of the active controller; every figure computed from cdcr-recorder's recording (stamps on
 /// CLOCK_MONOTONIC of this host) and the services' own counters. docs/performance.md explains each.
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -63,6 +64,14 @@ struct LoopResult {
   std::uint64_t slot_misses = 0;             ///< plant: cycle k's command not in by its tick ("torque missing")
   std::uint64_t late_commands = 0;           ///< plant: commands that arrived after their cycle's tick
   std::uint64_t overruns = 0;                ///< plant: timer more than a period behind
+  /// The plant's pipeline-delay count (plant/service/command_age.hpp): steps by the age (0, 1, 2,
+  /// 3+ cycles) of the sample behind their command, the ones beyond the documented delay, the ones
+  /// on a failsafe command.
+  bool command_age_measured = false;
+  std::array<std::uint64_t, 4> steps_by_command_age{};
+  std::uint64_t steps_beyond_pipeline_delay = 0;
+  std::uint64_t steps_on_failsafe = 0;
+  std::uint64_t pipeline_delay_cycles = 0;
   std::uint64_t cycles_without_command = 0;  ///< bridge counter
   std::uint64_t fallbacks = 0;               ///< bridge counter (none expected without a kill)
   std::map<std::string, std::uint64_t> dds_deadline_misses;   ///< topic -> QoS deadline misses (5 ms)

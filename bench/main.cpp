@@ -121,6 +121,18 @@ void print_loop(const cdcr::bench::LoopResult& r, double hop_bound_us, const std
   std::cout << fmt::format("  deadline misses: 1 ms slot (plant: command not in by the tick) {}, late commands {}, "
                            "overruns {}, bridge cycles without command {}, fallbacks {}\n",
                            r.slot_misses, r.late_commands, r.overruns, r.cycles_without_command, r.fallbacks);
+  if (r.command_age_measured) {
+    const std::uint64_t steps = r.steps_by_command_age[0] + r.steps_by_command_age[1] + r.steps_by_command_age[2] +
+                                r.steps_by_command_age[3];
+    const std::uint64_t all = steps + r.steps_on_failsafe;
+    std::cout << fmt::format("  plant steps by the age of their command's sample (cycles) 0/1/2/3+: {}/{}/{}/{}, "
+                             "on a failsafe command {}; beyond the pipeline delay of {} cycles: {} ({:.3f} %)\n",
+                             r.steps_by_command_age[0], r.steps_by_command_age[1], r.steps_by_command_age[2],
+                             r.steps_by_command_age[3], r.steps_on_failsafe, r.pipeline_delay_cycles,
+                             r.steps_beyond_pipeline_delay,
+                             all == 0 ? 0.0 : 100.0 * static_cast<double>(r.steps_beyond_pipeline_delay) /
+                                                  static_cast<double>(all));
+  }
   for (const auto& [topic, n] : r.dds_deadline_misses)
     std::cout << fmt::format("    QoS deadline (5 ms) misses {:<52} {}\n", topic, n);
   if (r.switch_measured)
@@ -319,6 +331,10 @@ int main(int argc, char** argv) {
            {"deadline_misses", r.slot_misses},
            {"late_commands", r.late_commands},
            {"overruns", r.overruns},
+           {"steps_by_command_age", r.command_age_measured ? nlohmann::json(r.steps_by_command_age) : nlohmann::json()},
+           {"steps_beyond_pipeline_delay", r.command_age_measured ? nlohmann::json(r.steps_beyond_pipeline_delay) : nlohmann::json()},
+           {"steps_on_failsafe_command", r.command_age_measured ? nlohmann::json(r.steps_on_failsafe) : nlohmann::json()},
+           {"pipeline_delay_cycles", r.command_age_measured ? nlohmann::json(r.pipeline_delay_cycles) : nlohmann::json()},
            {"cycles_without_command", r.cycles_without_command},
            {"fallbacks", r.fallbacks},
            {"dds_deadline_misses", r.dds_deadline_misses},

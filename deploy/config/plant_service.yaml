@@ -10,4 +10,5 @@ plant_service:
     min_controllers: 1      # and at least this many controllers
     ack_timeout_s: 2.0      # s wall: a silent member is dropped, a missing torque replaced by the previous
   realtime_factor: 1.0      # --clock wall only: simulated seconds per wall second
+  pipeline_delay_cycles: 2  # cycles: bound on the age of the sample behind an applied command (counted beyond)
   duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)

@@ -12,7 +12,7 @@ target_link_libraries(cdcr_plant_service PUBLIC cdcr::plant cdcr::services yaml-
 add_executable(cdcr-plant main.cpp)
 target_link_libraries(cdcr-plant PRIVATE cdcr::plant_service CLI11::CLI11)
 
-cdcr_add_tests(cdcr_plant_service_tests LIBS cdcr::plant_service SOURCES test/lockstep_gate_test.cpp)
+cdcr_add_tests(cdcr_plant_service_tests LIBS cdcr::plant_service SOURCES test/lockstep_gate_test.cpp test/command_age_test.cpp)
 target_compile_definitions(cdcr_plant_service_tests PRIVATE
   CDCR_PLANT_SERVICE_YAML="${PROJECT_SOURCE_DIR}/deploy/config/plant_service.yaml")
 # In-process DDS tests: the project's QoS file turns intraprocess delivery off (Fast DDS#3115).

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "plant/plant.hpp"
+#include "plant/service/command_age.hpp"
 #include "plant/service/lockstep_gate.hpp"
 #include "services/rate_limit.hpp"
 #include "services/wait_loop.hpp"
@@ -67,6 +68,7 @@ struct PlantService::Impl {
         motor_writer(participant, dds::topics::kMotorRaw),
         clock_writer(participant, dds::topics::kSimClock),
         torque_reader(participant, dds::topics::kMotorTorqueCmd),
+        command_age(cfg.pipeline_delay_cycles),
         gate(cfg.require_ids, cfg.min_controllers, static_cast<std::uint64_t>(cfg.ack_timeout_s * 1e9)) {
     if (lockstep) ack_reader = std::make_unique<dds::Reader<msg::StepAck>>(participant, dds::topics::kStepAck);
     loop.attach(torque_reader);
@@ -115,11 +117,16 @@ struct PlantService::Impl {
   std::uint64_t cycle = 0;            // last published
   Vec4 torque_Nm = Vec4::Zero();      // the command applied over the coming step
   std::uint64_t torque_cycle = 0;     // cycle of the newest command received
+  bool have_torque_cmd = false;       // a command arrived at all
+  bool torque_from_controller = false;  // ... from a controller (not the bridge's failsafe / e-stop)
+  std::uint64_t torque_origin_ns = 0;   // ... computed from the sample stamped so
+  CommandAge command_age;
   plant::PlantCounters last_plant_counters;
 
   // Stats, written by the loop thread only, read by stats().
   std::atomic<std::uint64_t> s_cycle{0}, s_overruns{0}, s_missing{0}, s_late{0}, s_timeouts{0}, s_drops{0},
-      s_joins{0}, s_non_finite{0}, s_clamped{0};
+      s_joins{0}, s_non_finite{0}, s_clamped{0}, s_beyond_delay{0};
+  std::array<std::atomic<std::uint64_t>, CommandAgeCounters::kBuckets> s_steps_by_age{};
   std::atomic<double> s_sim_time{0.0};
   std::uint64_t overruns = 0, missing = 0, late = 0, timeouts = 0;
 
@@ -164,6 +171,7 @@ void PlantService::Impl::publish(std::uint64_t k) noexcept {
   clock_sample.sim_time_s(t_s);
   clock_sample.step_s(config.period_s);
 
+  command_age.on_published(k, now);
   // Before the writes: a peer that received cycle k reads stats() of at least k.
   s_cycle.store(k, std::memory_order_relaxed);
   s_sim_time.store(t_s, std::memory_order_relaxed);
@@ -180,6 +188,11 @@ void PlantService::Impl::publish(std::uint64_t k) noexcept {
 }
 
 void PlantService::Impl::step() noexcept {
+  command_age.on_step(cycle, have_torque_cmd, torque_from_controller, torque_origin_ns);
+  const CommandAgeCounters& a = command_age.counters();
+  for (std::size_t i = 0; i < a.steps_by_age.size(); ++i)
+    s_steps_by_age[i].store(a.steps_by_age[i], std::memory_order_relaxed);
+  s_beyond_delay.store(a.beyond_delay_total, std::memory_order_relaxed);
   plant.set_torque_command(torque_Nm);
   const plant::PlantCounters& c = plant.counters();
   if (c.non_finite_commands != last_plant_counters.non_finite_commands ||
@@ -222,6 +235,9 @@ bool PlantService::Impl::take_torques(std::uint64_t want) noexcept {
     if (k >= torque_cycle) {
       torque_cycle = k;
       for (int i = 0; i < kNumCables; ++i) torque_Nm(i) = torque_sample.torque_Nm()[i];
+      have_torque_cmd = true;
+      torque_from_controller = torque_sample.bridge_mode() == msg::BRIDGE_APPLYING;
+      torque_origin_ns = torque_sample.header().origin_stamp_ns();
     }
     got = got || k == want;
   }
@@ -250,10 +266,14 @@ void PlantService::Impl::log_status(std::uint64_t now_ns) noexcept {
   const double wall_s = static_cast<double>(now_ns - status_wall_ns) * 1e-9;
   const double rtf = (plant.time_s() - status_sim_s) / wall_s;
   const plant::PlantCounters& c = plant.counters();
+  const CommandAgeCounters& a = command_age.counters();
   spdlog::info("cycle {} t {:.3f} s, real-time factor {:.3f}; overruns {} torque missing {} late {} timeouts {}, "
-               "members dropped {} joined {}; plant: clamped {} non-finite {} slack substeps {}",
+               "members dropped {} joined {}; plant: clamped {} non-finite {} slack substeps {}; command age "
+               "0/1/2/3+ {}/{}/{}/{} beyond delay {} (pipeline delay {} cycles), failsafe {} unknown origin {}",
                cycle, plant.time_s(), rtf, overruns, missing, late, timeouts, gate.drops_total(), gate.joins_total(),
-               c.torque_commands_clamped, c.non_finite_commands, c.slack_cable_steps);
+               c.torque_commands_clamped, c.non_finite_commands, c.slack_cable_steps, a.steps_by_age[0],
+               a.steps_by_age[1], a.steps_by_age[2], a.steps_by_age[3], a.beyond_delay_total,
+               command_age.pipeline_delay_cycles(), a.failsafe_total, a.unknown_origin_total);
   status_wall_ns = now_ns;
   status_sim_s = plant.time_s();
 }
@@ -407,6 +427,9 @@ PlantServiceStats PlantService::stats() const noexcept {
   s.member_joins_total = i.s_joins.load(std::memory_order_relaxed);
   s.non_finite_torque_total = i.s_non_finite.load(std::memory_order_relaxed);
   s.torque_clamped_total = i.s_clamped.load(std::memory_order_relaxed);
+  for (std::size_t k = 0; k < s.steps_by_command_age.size(); ++k)
+    s.steps_by_command_age[k] = i.s_steps_by_age[k].load(std::memory_order_relaxed);
+  s.commands_beyond_delay_total = i.s_beyond_delay.load(std::memory_order_relaxed);
   return s;
 }
 

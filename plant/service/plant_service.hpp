@@ -5,6 +5,7 @@
 /// command of cycle k for one period: on a 1 ms wall timer (wall clock), or once the motor bridge's
 /// rig/motor_torque_cmd(k) and every member's sim/step_ack(k) are in (lockstep, docs/services.md).
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -26,6 +27,9 @@ struct PlantServiceStats {
   std::uint64_t member_joins_total = 0;    ///< lockstep: hellos/acks of non-members (including rejoins)
   std::uint64_t non_finite_torque_total = 0;  ///< plant::PlantCounters::non_finite_commands
   std::uint64_t torque_clamped_total = 0;     ///< plant::PlantCounters::torque_commands_clamped
+  /// Steps by the age of the sample behind their command (CommandAgeCounters::steps_by_age).
+  std::array<std::uint64_t, 4> steps_by_command_age{};
+  std::uint64_t commands_beyond_delay_total = 0;  ///< steps whose command is older than pipeline_delay_cycles
 };
 
 /// One plant. Construct (not real-time safe), run() on one thread, request_stop() from any thread.

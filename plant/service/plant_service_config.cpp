@@ -22,12 +22,14 @@ std::uint32_t service_id_of_name(const std::string& name, const std::string& whe
 
 PlantServiceConfig PlantServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "plant_service", origin);
-  s.allow_only({"period_s", "water", "seed", "lockstep", "realtime_factor", "duration_s"});
+  s.allow_only({"period_s", "water", "seed", "lockstep", "realtime_factor", "pipeline_delay_cycles", "duration_s"});
   PlantServiceConfig c;
   c.period_s = s.number("period_s", c.period_s, 1e-4, 1.0);
   c.water = s.flag("water", c.water);
   c.seed = static_cast<std::uint64_t>(s.integer("seed", static_cast<long long>(c.seed), 0, (1LL << 62)));
   c.realtime_factor = s.number("realtime_factor", c.realtime_factor, 1e-3, 1e3);
+  c.pipeline_delay_cycles = static_cast<std::uint64_t>(
+      s.integer("pipeline_delay_cycles", static_cast<long long>(c.pipeline_delay_cycles), 0, 20));
   c.duration_s = s.number("duration_s", c.duration_s, 0.0, 1e7);
 
   YAML::Node wrapper(YAML::NodeType::Map);

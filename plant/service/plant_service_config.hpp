@@ -23,6 +23,9 @@ struct PlantServiceConfig {
   int min_controllers = 1;         ///< lockstep.min_controllers
   double ack_timeout_s = 2.0;      ///< lockstep.ack_timeout_s, wall time
   double realtime_factor = 1.0;    ///< wall mode: simulated seconds per wall second
+  /// The loop's documented bound on the age of the sample behind an applied command, in cycles
+  /// (the controllers' and the bridge's stand-ins go back at most 2). Steps beyond it are counted.
+  std::uint64_t pipeline_delay_cycles = 2;
   double duration_s = 0.0;         ///< simulated time after which the plant exits 0; 0 = forever
   plant::PlantParams plant;        ///< `plant:` section, water.enabled = water
 

@@ -68,9 +68,11 @@ struct Peers {
     a.header().cycle(step);
     ASSERT_EQ(acks.write_stamped(a), dds::Result::kOk);
   }
-  void send_torque(std::uint64_t k, double torque_Nm) {
+  /// origin_stamp_ns: the stamp of the sample the command answers (as a controller's command carries).
+  void send_torque(std::uint64_t k, double torque_Nm, std::uint64_t origin_stamp_ns = 0) {
     msg::MotorTorqueCmd c;
     c.header().cycle(k);
+    c.header().origin_stamp_ns(origin_stamp_ns);
     for (int i = 0; i < 4; ++i) c.torque_Nm()[i] = torque_Nm;
     c.bridge_mode(msg::BRIDGE_APPLYING);
     ASSERT_EQ(torque.write_stamped(c), dds::Result::kOk);
@@ -123,8 +125,9 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
       EXPECT_NEAR(imu.t_s(), peers.raw.t_s(), 1e-12);
       EXPECT_EQ(clock.step_s(), config.period_s);
     }
+    const std::uint64_t origin = peers.raw.header().stamp_ns();
     if (k % 2 == 1) {   // torque and the bridge's ack first, the supervisor's ack missing
-      peers.send_torque(k, kTorque);
+      peers.send_torque(k, kTorque, origin);
       peers.ack(kBridge, k);
       EXPECT_FALSE(peers.raw_after(k, 100ms)) << "cycle " << k + 1 << " before the supervisor's ack";
       peers.ack(kSupervisor, k);
@@ -132,7 +135,7 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
       peers.ack(kSupervisor, k);
       peers.ack(kBridge, k);
       EXPECT_FALSE(peers.raw_after(k, 100ms)) << "cycle " << k + 1 << " before the torque command";
-      peers.send_torque(k, kTorque);
+      peers.send_torque(k, kTorque, origin);
     }
     ASSERT_TRUE(peers.raw_of(k + 1, 2s)) << k + 1;
   }
@@ -142,6 +145,10 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
   EXPECT_EQ(s.cycle, kCycles + 1);
   EXPECT_EQ(s.torque_timeouts_total, 0u);
   EXPECT_EQ(s.member_drops_total, 0u);
+  // Lockstep steps cycle k with k's command: every step's command is of its own cycle's sample.
+  EXPECT_EQ(s.steps_by_command_age[0], kCycles);
+  for (std::size_t a = 1; a < s.steps_by_command_age.size(); ++a) EXPECT_EQ(s.steps_by_command_age[a], 0u) << a;
+  EXPECT_EQ(s.commands_beyond_delay_total, 0u);
   EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
 }
 
