@@ -67,9 +67,11 @@ SupervisorSettings SupervisorSettings::from_config(const YAML::Node& root, const
 
   const dds::ConfigSection fault(root["supervisor"] ? root["supervisor"] : YAML::Node(), "fault",
                                  origin + ": supervisor");
-  fault.allow_only({"after_lost_s", "failsafe_s"});
+  fault.allow_only({"after_lost_s", "failsafe_s", "starved_fraction", "starved_window_s"});
   out.fault_after_lost_s = fault.number("after_lost_s", out.fault_after_lost_s, 0.0, 600.0);
   out.fault_failsafe_s = fault.number("failsafe_s", out.fault_failsafe_s, 0.0, 600.0);
+  out.fault_starved_fraction = fault.number("starved_fraction", out.fault_starved_fraction, 0.0, 1.0);
+  out.fault_starved_window_s = fault.number("starved_window_s", out.fault_starved_window_s, 0.01, 600.0);
 
   const dds::ConfigSection ws(root["supervisor"] ? root["supervisor"] : YAML::Node(), "workspace",
                               origin + ": supervisor");
@@ -634,6 +636,7 @@ void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t
   check_drive_faults(sample);
   check_switch(sample);
   check_failsafe(sample);
+  check_starvation(sample);
   fill_reference(sample, out);
 }
 
@@ -767,6 +770,39 @@ void SupervisorCore::check_failsafe(const msg::MotorState& sample) noexcept {
   // (1e-9: plant times are sums of periods; 0.5 s after the first failsafe cycle is that cycle + 500.)
   if (sample.t_s() - failsafe_since_t_s_ >= settings_.fault_failsafe_s - 1e-9)
     enter_fault(fmt::format("bridge in failsafe for {:.2f} s: no live controller", sample.t_s() - failsafe_since_t_s_));
+}
+
+void SupervisorCore::check_starvation(const msg::MotorState& sample) noexcept {
+  const std::uint64_t total = sample.cycles_without_command_total();
+  const StarvationSnapshot now{sample.t_s(), sample.header().cycle(), total};
+  const StarvationSnapshot* newest =
+      starvation_count_ == 0 ? nullptr : &starvation_[(starvation_next_ + kStarvationSnapshots - 1) % kStarvationSnapshots];
+  // Only while running on commands; a counter or clock that went back is a restarted bridge or plant.
+  const bool watching = settings_.fault_starved_fraction > 0.0 && trajectory_active() && seen_applying_in_run_;
+  const bool went_back = newest != nullptr && (total < newest->without_command_total || now.cycle <= newest->cycle ||
+                                               !(now.t_s > newest->t_s));
+  if (!watching || went_back) {
+    starvation_count_ = 0;
+    starvation_next_ = 0;
+    newest = nullptr;
+    if (!watching) return;
+  }
+  const double spacing_s = settings_.fault_starved_window_s / static_cast<double>(kStarvationSnapshots - 1);
+  if (newest != nullptr && now.t_s - newest->t_s < spacing_s - 1e-9) return;
+  starvation_[starvation_next_] = now;
+  starvation_next_ = (starvation_next_ + 1) % kStarvationSnapshots;
+  if (starvation_count_ < kStarvationSnapshots) ++starvation_count_;
+  if (starvation_count_ < kStarvationSnapshots) return;   // not a whole window yet
+  const StarvationSnapshot& oldest = starvation_[starvation_next_];   // the slot written next
+  const std::uint64_t cycles = now.cycle - oldest.cycle;
+  const std::uint64_t without = now.without_command_total - oldest.without_command_total;
+  // Counters are untrusted: more cycles without a command than cycles is a forged or broken sample.
+  if (cycles == 0) return;
+  const double fraction = static_cast<double>(std::min(without, cycles)) / static_cast<double>(cycles);
+  if (fraction > settings_.fault_starved_fraction)
+    enter_fault(fmt::format("the loop is starved: {} of the last {} cycles ({:.1f} %, limit {:.1f} %) had no "
+                            "command at the motor bridge",
+                            without, cycles, 100.0 * fraction, 100.0 * settings_.fault_starved_fraction));
 }
 
 void SupervisorCore::enter_fault(std::string_view why) noexcept {

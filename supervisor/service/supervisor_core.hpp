@@ -18,6 +18,9 @@
 ///   rig: an alarm, a lost heartbeat, no position replies; services/motor_bridge hardware backend); while
 ///   it persists, `reset` re-enters FAULT on the next cycle (one cable less cannot be controlled, frozen
 ///   encoders would feed the estimator a wrong tip).
+/// - FAULT too when the loop starves (a host that cannot keep the rate): more than
+///   fault_starved_fraction of the cycles of the last fault_starved_window_s without a command at the
+///   bridge, while running. The stand-ins cover single late cycles; this many is no longer control.
 /// - E-stop: active_controller carries ACTIVE_ESTOP, reference trajectory_id 0; only `reset` leaves.
 
 #include <array>
@@ -50,6 +53,11 @@ struct SupervisorSettings {
   double deadline_window_s = 1.0;          ///< health.deadline_window_s: a miss within it -> DEGRADED
   double fault_after_lost_s = 5.0;         ///< bridge or estimator LOST this long while running -> FAULT
   double fault_failsafe_s = 0.5;           ///< bridge failsafe this long (plant time) while running -> FAULT
+  /// The loop starved: over the last fault_starved_window_s of plant time while running, more than
+  /// this fraction of the cycles had no command within the pipeline delay at the bridge
+  /// (MotorState.cycles_without_command_total) -> FAULT. 0 disables.
+  double fault_starved_fraction = 0.05;
+  double fault_starved_window_s = 1.0;
   double min_arc_length_m = 0.15;          ///< workspace: reachable tips have a nominal arc length ...
   double max_arc_length_m = 0.305;         ///< ... within these bounds (cables only shorten the backbone)
   double reachability_step_s = 0.001;      ///< trajectories are checked at this time step
@@ -222,6 +230,7 @@ class SupervisorCore {
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void check_failsafe(const msg::MotorState& sample) noexcept;
+  void check_starvation(const msg::MotorState& sample) noexcept;
   void check_drive_faults(const msg::MotorState& sample) noexcept;
   void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
   void enter_fault(std::string_view why) noexcept;
@@ -271,6 +280,17 @@ class SupervisorCore {
   bool in_failsafe_ = false;
   double failsafe_since_t_s_ = 0.0;
   std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
+  // The bridge's cycles_without_command_total sampled every tenth of the starvation window: the
+  // oldest of them is about a window ago.
+  struct StarvationSnapshot {
+    double t_s = 0.0;
+    std::uint64_t cycle = 0;
+    std::uint64_t without_command_total = 0;
+  };
+  static constexpr std::size_t kStarvationSnapshots = 11;
+  std::array<StarvationSnapshot, kStarvationSnapshots> starvation_{};
+  std::size_t starvation_count_ = 0;
+  std::size_t starvation_next_ = 0;
   double last_failsafe_log_t_s_ = 0.0;
 
   // tip

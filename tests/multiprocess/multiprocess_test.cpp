@@ -390,8 +390,11 @@ TEST_F(MultiProcess, WallClockDefaultsRunAt1kHzTrackTheCircleAndStopCleanly) {
     std::printf("[ note    ] wall clock: the system faulted before tracking (%s): the chain missed its 1 ms "
                 "slot; rate and tracking not asserted\n", event.c_str());
     RecordProperty("wall_tracking", "not asserted: faulted before tracking (overload)");
-    // The fault's event, or a fallback the bridge reported after it.
-    EXPECT_TRUE(event.find("failsafe") != std::string::npos || event.find("fell back") != std::string::npos) << event;
+    // The fault's event (the failsafe, or the supervisor's starvation rule), or a fallback the bridge
+    // reported after it.
+    EXPECT_TRUE(event.find("failsafe") != std::string::npos || event.find("fell back") != std::string::npos ||
+                event.find("the loop is starved") != std::string::npos)
+        << event;
     expect_torques_sane();
     return;
   }
@@ -468,11 +471,19 @@ TEST_F(MultiProcess, WallClockDefaultsRunAt1kHzTrackTheCircleAndStopCleanly) {
               static_cast<unsigned long long>(fallbacks), static_cast<unsigned long long>(failsafe_cycles),
               observer_->status.state());
   const bool failsafe_fault = failsafe_cycles > 0 && observer_->in_state(msg::SYSTEM_FAULT);
-  if (fallbacks > 0 || failsafe_fault) {
-    RecordProperty("wall_tracking", "not asserted: the machine could not run the chain at 1 kHz (fallbacks or a failsafe fault)");
-    std::printf("[ note    ] wall clock: the chain missed its 1 ms slot (%llu fallbacks, %llu failsafe cycles), "
+  // More than supervisor.fault.starved_fraction of a second's cycles without a command: the
+  // supervisor stops the run, naming it (the contract's safe stop on a host that cannot keep up).
+  const bool starved_fault = observer_->in_state(msg::SYSTEM_FAULT) &&
+                             std::string(dds::field_view(observer_->status.last_event())).find("the loop is starved") !=
+                                 std::string::npos;
+  if (fallbacks > 0 || failsafe_fault || starved_fault) {
+    RecordProperty("wall_tracking",
+                   "not asserted: the machine could not run the chain at 1 kHz (fallbacks, a failsafe or starvation fault)");
+    std::printf("[ note    ] wall clock: the chain missed its 1 ms slot (%llu fallbacks, %llu failsafe cycles%s), "
                 "tracking not asserted\n",
-                static_cast<unsigned long long>(fallbacks), static_cast<unsigned long long>(failsafe_cycles));
+                static_cast<unsigned long long>(fallbacks), static_cast<unsigned long long>(failsafe_cycles),
+                starved_fault ? ", the supervisor faulted: the loop is starved" : "");
+    expect_torques_sane();
     return;
   }
   EXPECT_TRUE(observer_->in_state(msg::SYSTEM_HOLD)) << dds::field_view(observer_->status.last_event());

@@ -45,6 +45,20 @@ def main(argv):
         n, c = get(j, "loop", key), cycles(j)
         return None if n is None or not c else 100.0 * n / c
 
+    def age_shares(j):
+        ages, failsafe = get(j, "loop", "steps_by_command_age"), get(j, "loop", "steps_on_failsafe_command")
+        if ages is None:
+            return "-"
+        total = sum(ages) + (failsafe or 0)
+        return " / ".join(fmt(100.0 * a / total, 1) for a in ages) if total else "-"
+
+    def beyond(j):
+        n, ages = get(j, "loop", "steps_beyond_pipeline_delay"), get(j, "loop", "steps_by_command_age")
+        if n is None or ages is None:
+            return "-"
+        total = sum(ages) + (get(j, "loop", "steps_on_failsafe_command") or 0)
+        return f"{fmt(100.0 * n / total, 3) if total else '-'} ({get(j, 'loop', 'pipeline_delay_cycles')})"
+
     rows = [
         ("window s / plant cycles", lambda j: f"{fmt(get(j, 'loop', 'window_s'), 0)} / {fmt(cycles(j))}"),
         ("sample-to-command p50 / p99 us", lambda j: f"{fmt(get(j, 'loop', 'p50_us'))} / {fmt(get(j, 'loop', 'p99_us'))}"),
@@ -55,6 +69,8 @@ def main(argv):
         ("period p50 / mean us", lambda j: f"{fmt(get(j, 'loop', 'period_p50_us'), 1)} / {fmt(get(j, 'loop', 'period_mean_us'), 1)}"),
         ("1 ms slot missed %", lambda j: fmt(share(j, "deadline_misses"), 1)),
         ("bridge cycles without command %", lambda j: fmt(share(j, "cycles_without_command"), 2)),
+        ("plant steps by command age 0 / 1 / 2 / 3+ cycles %", lambda j: age_shares(j)),
+        ("steps beyond the pipeline delay (cycles) %", lambda j: beyond(j)),
         ("fallbacks in the window", lambda j: fmt(get(j, "loop", "fallbacks"))),
         ("switch: missed cycles", lambda j: fmt(get(j, "switch_missed_cycles"))),
         ("kill -9: fallback cycles", lambda j: fmt(get(j, "fallback_cycles"))),

@@ -566,6 +566,51 @@ TEST(SupervisorCore, FaultWhenTheBridgeStaysInFailsafeOrTheEstimatorIsLost) {
   }
 }
 
+TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles) {
+  SupervisorSettings settings = short_settings();
+  settings.trajectory_duration_s = 20.0;   // running throughout
+  Harness h(settings);
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  // 4 % of the cycles without a command (inside the 5 % limit) for 3 s, with a restarted bridge
+  // (its counter back to 0) in the middle: no fault.
+  std::uint64_t without = 0;
+  for (int i = 0; i < 3000; ++i) {
+    if (i == 1500) without = 0;
+    if (i % 25 == 0) ++without;
+    h.ms.cycles_without_command_total(without);
+    h.step();
+  }
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  // Then one cycle in 10: FAULT within the window, naming the cause.
+  const std::uint64_t starved_from = h.k;
+  while (h.core.state() == msg::SYSTEM_RUNNING && h.k < starved_from + 3000) {
+    if (h.k % 10 == 0) ++without;
+    h.ms.cycles_without_command_total(without);
+    h.step();
+  }
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_LE(h.k - starved_from, 1200u);
+  EXPECT_NE(std::string(h.core.last_event()).find("the loop is starved"), std::string::npos) << h.core.last_event();
+  EXPECT_EQ(h.ref.trajectory_id(), 0u);
+  // A forged counter far beyond the cycles is bounded by them (and still a fault, the safe side).
+  Harness f(settings);
+  f.add_controller("a");
+  f.tip({0, 0, 0.3});
+  f.step();
+  ASSERT_EQ(f.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  f.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  for (int i = 0; i < 1200; ++i) f.step();
+  EXPECT_EQ(f.core.state(), msg::SYSTEM_RUNNING);
+  f.ms.cycles_without_command_total(1ull << 62);
+  for (int i = 0; i < 200; ++i) f.step();
+  EXPECT_EQ(f.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_NE(std::string(f.core.last_event()).find("100.0 %"), std::string::npos) << f.core.last_event();
+}
+
 TEST(SupervisorCore, DriveFaultInAnyStateIsAFaultThatResetCannotClearWhileItLasts) {
   Harness h;
   h.add_controller("a");
