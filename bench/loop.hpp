@@ -78,7 +78,10 @@ struct LoopResult {
   // --- anchor ------------------------------------------------------------------------------------
   Distribution raw_one_hop_us;               ///< ping-pong round trip / 2, same transport and profile
   std::uint64_t raw_one_hop_lost = 0;
-  int path_hops = 4;                         ///< DDS hops from the IMU sample to the torque command (derived)
+  /// DDS hops from the IMU sample to the torque command: plant -> estimator (bridge, supervisor: in
+  /// parallel) -> controller -> bridge (docs/services.md, "Cycles"; 4 before the estimator and the
+  /// supervisor read rig/motor_raw).
+  int path_hops = 3;
   // --- switch ------------------------------------------------------------------------------------
   bool switch_reply_ok = false;              ///< cdcr-supervisor switch answered OK
   bool switch_measured = false;              ///< the recording holds the decision and its first command

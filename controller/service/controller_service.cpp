@@ -305,10 +305,11 @@ struct ControllerService::Impl {
         cmd_writer(participant, dds::topics::kCableCmd),
         status_writer(participant, dds::topics::kControllerStatus),
         acker(participant, dds::controller_id_of(name), o.clock) {
-    // motor_state(k) arrives a hop before tip_state(k) and reference(k), which are computed from
-    // it: it is taken when they wake the loop, not waited on (dds::kUnwatchedInputPoll).
+    // tip_state(k), reference(k) and motor_state(k) are each one service away from the plant's
+    // cycle k (estimator, supervisor, bridge), so any of them may come last: all are waited on.
     loop.attach(tip_reader);
     loop.attach(reference_reader);
+    loop.attach(motor_reader);
     loop.attach(active_reader);
     status.controller_id(cycle.wire_id());
     status.algorithm(cycle.algorithm());
@@ -435,11 +436,7 @@ struct ControllerService::Impl {
     spdlog::info("running: --id {} (wire id {}), algorithm {}, domain {}, clock {}", name, cycle.wire_id(),
                  algorithm, options.domain_id, dds::to_string(options.clock));
     publish_status(dds::monotonic_ns());
-    const auto next_timeout = [&]() noexcept -> std::chrono::nanoseconds {
-      if (join.lacks_only(1u << kMotor)) return dds::kUnwatchedInputPoll;
-      return std::chrono::milliseconds(10);
-    };
-    const dds::Wake end = loop.run_timed(next_timeout, [&](dds::Wake) {
+    const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
       acker.poll_hello(inputs_matched());
       drain();
       const std::uint64_t now = dds::monotonic_ns();

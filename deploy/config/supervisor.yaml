@@ -20,8 +20,9 @@ supervisor:
     after_lost_s: 5.0           # motor bridge or estimator LOST this long while a trajectory runs: FAULT
                                 # (long enough for a lockstep member timeout (2 s) and an estimator restart)
     failsafe_s: 0.5             # the bridge in failsafe this long (plant time) after applying: FAULT
-    starved_fraction: 0.05      # more than this fraction of a window's cycles without a command at the
-                                # bridge while running: FAULT (the loop is starved); 0: off
+    starved_fraction: 0.05      # more than this fraction of a window's cycles without the applied
+                                # controller's command at the bridge in time (MotorState.commands_missing_total)
+                                # while running: FAULT (the loop is starved); 0: off
     starved_window_s: 1.0       # s plant time: that window
   workspace:
     min_arc_length_m: 0.15      # a reachable tip has a nominal arc length (model: rest_length_m 0.30) ...

@@ -146,9 +146,9 @@ subscribe_topics() {
   case "$1" in
     plant) echo "rig/motor_torque_cmd sim/step_ack" ;;
     motor_bridge) echo "rig/motor_raw cdcr/cable_cmd cdcr/active_controller" ;;
-    imu_estimator) echo "rig/imu_raw cdcr/motor_state sim/ground_truth" ;;
+    imu_estimator) echo "rig/imu_raw rig/motor_raw sim/ground_truth" ;;
     imu_driver) echo "rig/motor_raw" ;;
-    supervisor) echo "cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth" ;;
+    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth" ;;
     recorder) echo "rig/* cdcr/* sim/*" ;;
     operator) echo "cdcr/supervisor_reply cdcr/system_status cdcr/controller_status" ;;
     controller-*) echo "cdcr/tip_state cdcr/reference cdcr/motor_state cdcr/active_controller" ;;

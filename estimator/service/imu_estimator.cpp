@@ -334,6 +334,20 @@ void ImuEstimatorCore::compute_truth(std::uint64_t cycle, const msg::GroundTruth
   last_ = out;
 }
 
+void encoder_state_from_raw(const msg::MotorRaw& raw, double rest_length_m, double spool_radius_m,
+                            msg::MotorState& out) noexcept {
+  out.header() = raw.header();
+  out.header().origin_stamp_ns(raw.header().stamp_ns());   // as the bridge: the encoders' sample
+  out.t_s(raw.t_s());
+  for (int i = 0; i < msg::NUM_CABLES; ++i) {
+    out.angle_rad()[i] = raw.angle_rad()[i];
+    out.speed_radps()[i] = raw.speed_radps()[i];
+    out.torque_Nm()[i] = raw.torque_Nm()[i];
+    out.cable_length_m()[i] = rest_length_m - spool_radius_m * raw.angle_rad()[i];
+  }
+  out.fault_flags(raw.drive_fault_flags());
+}
+
 // ---- DDS service -------------------------------------------------------------------------------------
 
 struct ImuEstimatorService::Impl {
@@ -347,7 +361,9 @@ struct ImuEstimatorService::Impl {
   dds::Participant participant;
   std::unique_ptr<dds::Reader<msg::ImuRaw>> imu_reader;
   std::unique_ptr<dds::Reader<msg::GroundTruth>> truth_reader;
-  dds::Reader<msg::MotorState> motor_reader;
+  // The encoders straight from the plant (on the rig: from the bridge's drive tick), one hop before
+  // the bridge's cdcr/motor_state would bring them (docs/performance.md, "Three hops").
+  dds::Reader<msg::MotorRaw> motor_reader;
   dds::Writer<msg::TipState> tip_writer;
   dds::StepAcker acker;
   dds::WaitLoop loop;   // after the readers it waits on
@@ -355,7 +371,8 @@ struct ImuEstimatorService::Impl {
   dds::CycleJoin<2> join;
   msg::ImuRaw imu_slot{}, imu_in{};
   msg::GroundTruth truth_slot{}, truth_in{};
-  msg::MotorState motor_slot{}, motor_in{};
+  msg::MotorState motor_slot{};
+  msg::MotorRaw motor_in{};
   msg::TipState out{};
   dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log, absolute_log;
   std::uint64_t uninitialised_seen = 0;
@@ -370,12 +387,11 @@ struct ImuEstimatorService::Impl {
         truth_source(c.settings.source == ImuEstimatorSettings::Source::kGroundTruth),
         core(c),
         participant(dds::make_participant(o)),
-        motor_reader(participant, dds::topics::kMotorState),
+        motor_reader(participant, dds::topics::kMotorRaw),
         tip_writer(participant, dds::topics::kTipState),
         acker(participant, msg::SERVICE_ID_IMU_ESTIMATOR, o.clock) {
-    // The plant sends imu_raw(k) (or ground_truth(k)) with motor_raw(k), a hop before the bridge's
-    // motor_state(k): the primary input is taken when motor_state wakes the loop, not waited on
-    // (dds::kUnwatchedInputPoll).
+    // The plant sends imu_raw(k) (or ground_truth(k)) just before motor_raw(k): the primary input
+    // is taken when motor_raw wakes the loop, not waited on (dds::kUnwatchedInputPoll).
     if (truth_source)
       truth_reader = std::make_unique<dds::Reader<msg::GroundTruth>>(participant, dds::topics::kGroundTruth);
     else
@@ -517,7 +533,7 @@ struct ImuEstimatorService::Impl {
         break;
     }
     if (index == kMotor)
-      motor_slot = motor_in;
+      encoder_state_from_raw(motor_in, config.model.rest_length_m, config.ekf.spool_radius_m, motor_slot);
     else if (truth_source)
       truth_slot = truth_in;
     else

@@ -164,6 +164,14 @@ class ImuEstimatorCore {
   ImuEstimatorCounters counters_;
 };
 
+/// The motor_state fields the estimator reads (cycle, stamps, t_s, angles, speeds, torques, drive
+/// faults and the cable lengths) from rig/motor_raw, with the motor bridge's conversion: cable length
+/// = rest_length_m - spool_radius_m * angle. Real-time safe. The estimator reads the encoders from the
+/// plant (on the rig, from the bridge's drive tick) rather than through the bridge's motor_state, a
+/// hop earlier in the cycle.
+void encoder_state_from_raw(const msg::MotorRaw& raw, double rest_length_m, double spool_radius_m,
+                            msg::MotorState& out) noexcept;
+
 /// The DDS service: readers, the cycle join, the writer and the lockstep acknowledgement.
 class ImuEstimatorService {
  public:

@@ -240,6 +240,7 @@ const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
     } else if (applied != 0) {
       ++missing_cycles_;
       ++counters_.cycles_without_command_total;
+      ++counters_.commands_missing_total;
       const bool lost = missing_cycles_ >= params_.fallback_after_cycles || liveliness_lost_pending_;
       const std::uint32_t standby = d.standby_id != applied ? d.standby_id : 0;
       const CableCommand* s = command_of(standby, k);

@@ -84,6 +84,7 @@ struct BridgeCounters {
   std::uint64_t commands_rejected_total = 0;
   std::uint64_t commands_ignored_total = 0;
   std::uint64_t cycles_without_command_total = 0;
+  std::uint64_t commands_missing_total = 0;   ///< of those: the applied controller's command did not come
   std::uint64_t fallbacks_total = 0;
   std::uint64_t switches_total = 0;
   std::uint64_t torque_clamps_total = 0;    ///< setpoints (one per motor) clamped at the limit

@@ -320,6 +320,7 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   s.commands_rejected_total(n.commands_rejected_total);
   s.commands_ignored_total(n.commands_ignored_total);
   s.cycles_without_command_total(n.cycles_without_command_total);
+  s.commands_missing_total(n.commands_missing_total);
   s.fallbacks_total(n.fallbacks_total);
   s.switches_total(n.switches_total);
   s.late_handovers_total(n.late_handovers_total);

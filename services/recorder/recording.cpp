@@ -117,6 +117,7 @@ void visit(V& v, const msg::MotorState& s) {
   v.value("switches_total", u(s.switches_total()));
   v.value("late_handovers_total", u(s.late_handovers_total()));
   v.value("torque_clamps_total", u(s.torque_clamps_total()));
+  v.value("commands_missing_total", u(s.commands_missing_total()));
 }
 template <class V>
 void visit(V& v, const msg::Reference& s) {

@@ -603,14 +603,29 @@ bool SupervisorCore::trajectory_active() const noexcept {
 }
 
 void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept {
-  const std::uint64_t k = sample.header().cycle();
-  const double t_s = sample.t_s();
+  begin_cycle(sample.header().cycle(), sample.t_s());
+  on_bridge_state(sample, now_ns);
+  fill_reference(sample.header().cycle(), sample.header().origin_stamp_ns(), sample.t_s(), out);
+}
+
+void SupervisorCore::on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns,
+                                    msg::Reference& out) noexcept {
+  begin_cycle(cycle, t_s);
+  fill_reference(cycle, origin_stamp_ns, t_s, out);
+}
+
+void SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
   if (pending_run_.active && k >= pending_run_.start_cycle) start_pending_run(k);
   if (have_cycle_ && k == cycle_ + 1 && t_s > cycle_t_s_) period_s_ = t_s - cycle_t_s_;
-  const bool first = !have_cycle_;
   cycle_ = k;
   cycle_t_s_ = t_s;
   have_cycle_ = true;
+}
+
+void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_t now_ns) noexcept {
+  const std::uint64_t k = sample.header().cycle();
+  const bool first = !have_bridge_state_;
+  have_bridge_state_ = true;
   bridge_.seen = true;
   bridge_.last_seen_ns = now_ns;
   last_motor_ns_ = now_ns;
@@ -637,7 +652,6 @@ void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t
   check_switch(sample);
   check_failsafe(sample);
   check_starvation(sample);
-  fill_reference(sample, out);
 }
 
 void SupervisorCore::check_drive_faults(const msg::MotorState& sample) noexcept {
@@ -773,13 +787,13 @@ void SupervisorCore::check_failsafe(const msg::MotorState& sample) noexcept {
 }
 
 void SupervisorCore::check_starvation(const msg::MotorState& sample) noexcept {
-  const std::uint64_t total = sample.cycles_without_command_total();
+  const std::uint64_t total = sample.commands_missing_total();
   const StarvationSnapshot now{sample.t_s(), sample.header().cycle(), total};
   const StarvationSnapshot* newest =
       starvation_count_ == 0 ? nullptr : &starvation_[(starvation_next_ + kStarvationSnapshots - 1) % kStarvationSnapshots];
   // Only while running on commands; a counter or clock that went back is a restarted bridge or plant.
   const bool watching = settings_.fault_starved_fraction > 0.0 && trajectory_active() && seen_applying_in_run_;
-  const bool went_back = newest != nullptr && (total < newest->without_command_total || now.cycle <= newest->cycle ||
+  const bool went_back = newest != nullptr && (total < newest->missing_total || now.cycle <= newest->cycle ||
                                                !(now.t_s > newest->t_s));
   if (!watching || went_back) {
     starvation_count_ = 0;
@@ -795,13 +809,13 @@ void SupervisorCore::check_starvation(const msg::MotorState& sample) noexcept {
   if (starvation_count_ < kStarvationSnapshots) return;   // not a whole window yet
   const StarvationSnapshot& oldest = starvation_[starvation_next_];   // the slot written next
   const std::uint64_t cycles = now.cycle - oldest.cycle;
-  const std::uint64_t without = now.without_command_total - oldest.without_command_total;
+  const std::uint64_t without = now.missing_total - oldest.missing_total;
   // Counters are untrusted: more cycles without a command than cycles is a forged or broken sample.
   if (cycles == 0) return;
   const double fraction = static_cast<double>(std::min(without, cycles)) / static_cast<double>(cycles);
   if (fraction > settings_.fault_starved_fraction)
     enter_fault(fmt::format("the loop is starved: {} of the last {} cycles ({:.1f} %, limit {:.1f} %) had no "
-                            "command at the motor bridge",
+                            "command of the applied controller at the motor bridge in time",
                             without, cycles, 100.0 * fraction, 100.0 * settings_.fault_starved_fraction));
 }
 
@@ -819,8 +833,8 @@ void SupervisorCore::enter_fault(std::string_view why) noexcept {
                 cycle_, why);
 }
 
-void SupervisorCore::fill_reference(const msg::MotorState& sample, msg::Reference& out) noexcept {
-  const double t_s = sample.t_s();
+void SupervisorCore::fill_reference(std::uint64_t cycle, std::uint64_t origin_stamp_ns, double t_s,
+                                    msg::Reference& out) noexcept {
   ReferenceSample s;
   switch (state_) {
     case msg::SYSTEM_RUNNING: {
@@ -862,8 +876,8 @@ void SupervisorCore::fill_reference(const msg::MotorState& sample, msg::Referenc
       if (state_ == msg::SYSTEM_IDLE) trajectory_time_s_ = 0.0;
       break;
   }
-  out.header().cycle(sample.header().cycle());
-  out.header().origin_stamp_ns(sample.header().origin_stamp_ns());
+  out.header().cycle(cycle);
+  out.header().origin_stamp_ns(origin_stamp_ns);
   out.t_s(trajectory_time_s_);
   out.p_WT_m(to_array(s.p_m));
   out.v_WT_mps(to_array(s.v_mps));

@@ -54,8 +54,9 @@ struct SupervisorSettings {
   double fault_after_lost_s = 5.0;         ///< bridge or estimator LOST this long while running -> FAULT
   double fault_failsafe_s = 0.5;           ///< bridge failsafe this long (plant time) while running -> FAULT
   /// The loop starved: over the last fault_starved_window_s of plant time while running, more than
-  /// this fraction of the cycles had no command within the pipeline delay at the bridge
-  /// (MotorState.cycles_without_command_total) -> FAULT. 0 disables.
+  /// this fraction of the cycles had no command of the applied controller within the pipeline
+  /// delay at the bridge (MotorState.commands_missing_total; commands it sent as not applicable, a
+  /// sensing outage, do not count) -> FAULT. 0 disables.
   double fault_starved_fraction = 0.05;
   double fault_starved_window_s = 1.0;
   double min_arc_length_m = 0.15;          ///< workspace: reachable tips have a nominal arc length ...
@@ -96,9 +97,15 @@ class SupervisorCore {
   SupervisorCore& operator=(const SupervisorCore&) = delete;
 
   // ---- inputs (now_ns: the supervisor's monotonic clock) ----------------------------------------
-  /// One control cycle: fills `out` (cdcr/reference of the same cycle), confirms switches, records
-  /// fallbacks, detects the failsafe fault.
+  /// One control cycle (lockstep): on_bridge_state(sample), then `out`, cdcr/reference of the same
+  /// cycle, from the state that left.
   void on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept;
+  /// Wall clock, the reference half: cdcr/reference of `cycle` at plant time t_s into `out`, as soon
+  /// as the plant's cycle is known (rig/motor_raw), without waiting for the bridge's motor_state.
+  void on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns, msg::Reference& out) noexcept;
+  /// Wall clock, the bridge half: confirms switches, records fallbacks, detects the failsafe, drive
+  /// and starvation faults (in cycle order; a cycle after the reference of it went out).
+  void on_bridge_state(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void on_tip_state(const msg::TipState& sample, std::uint64_t now_ns) noexcept;
   void on_controller_status(const msg::ControllerStatus& sample, std::uint64_t now_ns) noexcept;
   void on_cable_cmd(const msg::CableCmd& sample, std::uint64_t now_ns) noexcept;
@@ -226,7 +233,8 @@ class SupervisorCore {
   bool reachable(const Vec3& p_WT_m, Vec3& q) const noexcept;
 
   // cycles
-  void fill_reference(const msg::MotorState& sample, msg::Reference& out) noexcept;
+  void begin_cycle(std::uint64_t cycle, double t_s) noexcept;
+  void fill_reference(std::uint64_t cycle, std::uint64_t origin_stamp_ns, double t_s, msg::Reference& out) noexcept;
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void check_failsafe(const msg::MotorState& sample) noexcept;
@@ -272,6 +280,7 @@ class SupervisorCore {
   double cycle_t_s_ = 0.0;
   double period_s_ = 0.0;                  // plant period from consecutive motor_state cycles
   bool have_cycle_ = false;
+  bool have_bridge_state_ = false;
   std::uint64_t last_motor_ns_ = 0;
   std::uint32_t last_applied_id_ = 0;
   std::uint64_t bridge_fallbacks_seen_ = 0;
@@ -280,12 +289,12 @@ class SupervisorCore {
   bool in_failsafe_ = false;
   double failsafe_since_t_s_ = 0.0;
   std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
-  // The bridge's cycles_without_command_total sampled every tenth of the starvation window: the
+  // The bridge's commands_missing_total sampled every tenth of the starvation window: the
   // oldest of them is about a window ago.
   struct StarvationSnapshot {
     double t_s = 0.0;
     std::uint64_t cycle = 0;
-    std::uint64_t without_command_total = 0;
+    std::uint64_t missing_total = 0;
   };
   static constexpr std::size_t kStarvationSnapshots = 11;
   std::array<StarvationSnapshot, kStarvationSnapshots> starvation_{};

@@ -48,10 +48,16 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       acker_(participant, msg::SERVICE_ID_SUPERVISOR, clock),
       status_period_ns_(static_cast<std::uint64_t>(std::llround(core_.settings().status_period_s * 1e9))) {
   core_.set_deadline_misses_degrade(clock == dds::ClockMode::kWall);
-  // One wake-up a cycle: motor_state (the reference is computed from it), plus the low-rate
-  // status and requests. tip_state, cable_cmd and ground_truth are only counted and remembered:
-  // they are taken at each wake (poll()), at most a cycle late, never waited on.
-  loop_.attach(motor_state_);
+  // One wake-up a cycle: the input the reference is computed from (lockstep: motor_state; wall:
+  // motor_raw), plus the low-rate status and requests. tip_state, cable_cmd, ground_truth (and in
+  // wall clock motor_state) are only counted and remembered: they are taken at each wake (poll()),
+  // at most a cycle late, never waited on.
+  if (clock == dds::ClockMode::kWall) {
+    motor_raw_.emplace(participant, dds::topics::kMotorRaw);
+    loop_.attach(*motor_raw_);
+  } else {
+    loop_.attach(motor_state_);
+  }
   loop_.attach(controller_status_);
   loop_.attach(requests_);
   spdlog::info("supervisor on domain {} ({} clock): status every {} s, switch lead {} cycles, approach {} + {} s",
@@ -90,9 +96,23 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
     publish_outputs();
     next_status_ns_ = 0;   // a client's next look at the status sees the request's effect
   }
-  // Every cycle in order (KEEP_LAST 1: in lockstep there is one; in wall mode an older one may have
-  // been overwritten, which the cycle numbers show).
-  while (motor_state_.take(motor_state_sample_) == dds::Result::kOk) {
+  if (motor_raw_) {
+    // Wall clock: the bridge's state first (its cycle k-1 usually), then the reference of each new
+    // plant cycle.
+    while (motor_state_.take(motor_state_sample_) == dds::Result::kOk) {
+      core_.on_bridge_state(motor_state_sample_, now_ns);
+      publish_outputs();
+    }
+    while (motor_raw_->take(motor_raw_sample_) == dds::Result::kOk) {
+      while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
+      const msg::SampleHeader& h = motor_raw_sample_.header();
+      core_.on_plant_cycle(h.cycle(), motor_raw_sample_.t_s(), h.stamp_ns(), reference_sample_);
+      count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
+      publish_outputs();
+    }
+  }
+  // Lockstep: every cycle in order (KEEP_LAST 1, one a cycle there).
+  while (!motor_raw_ && motor_state_.take(motor_state_sample_) == dds::Result::kOk) {
     // Every estimate up to this cycle: a run starting at cycle k plans its approach from
     // tip_state(k-1), written before the plant started k, so it is here unless delivery lagged (the
     // core logs that).

@@ -6,6 +6,7 @@
 /// cdcr/system_status (latched, every status_period_s) follow.
 
 #include <cstdint>
+#include <optional>
 #include <memory>
 #include <string>
 
@@ -45,6 +46,9 @@ class SupervisorNode {
 
   SupervisorCore core_;
   dds::Reader<msg::MotorState> motor_state_;
+  // Wall clock only: the plant's cycles (on the rig the bridge's drive ticks), so the reference of
+  // cycle k goes out without waiting for the bridge's motor_state(k) (one hop less on the path).
+  std::optional<dds::Reader<msg::MotorRaw>> motor_raw_;
   dds::Reader<msg::TipState> tip_state_;
   dds::Reader<msg::CableCmd> cable_cmd_;
   dds::Reader<msg::ControllerStatus> controller_status_;
@@ -59,6 +63,7 @@ class SupervisorNode {
 
   // Preallocated samples: the loop never allocates to receive or publish.
   msg::MotorState motor_state_sample_;
+  msg::MotorRaw motor_raw_sample_;
   msg::TipState tip_state_sample_;
   msg::CableCmd cable_cmd_sample_;
   msg::ControllerStatus controller_status_sample_;

@@ -72,6 +72,19 @@ msg::MotorState motor_msg(plant::Plant& plant, std::uint64_t k) {
   return m;
 }
 
+/// What the plant publishes of its encoders (rig/motor_raw), the estimator's input.
+msg::MotorRaw raw_msg(plant::Plant& plant, std::uint64_t k) {
+  const MotorReading r = plant.read_motors();
+  msg::MotorRaw m;
+  m.header().cycle(k);
+  m.t_s(r.t_s);
+  for (int i = 0; i < 4; ++i) {
+    m.angle_rad()[i] = r.angle_rad(i);
+    m.speed_radps()[i] = r.speed_radps(i);
+  }
+  return m;
+}
+
 Vec3 p_of(const msg::TipState& s) { return Vec3(s.p_WT_m()[0], s.p_WT_m()[1], s.p_WT_m()[2]); }
 
 // The peers: a real plant held still at pretension, and the bridge's cable-length conversion.
@@ -80,7 +93,7 @@ class FakeRig {
   explicit FakeRig(std::uint32_t domain)
       : participant_(domain, "cdcr_local", CDCR_QOS_FILE),
         imu_(participant_, dds::topics::kImuRaw),
-        motor_(participant_, dds::topics::kMotorState),
+        motor_(participant_, dds::topics::kMotorRaw),
         tip_(participant_, dds::topics::kTipState),
         ack_(participant_, dds::topics::kStepAck),
         plant_(plant::PlantParams{}, 7) {
@@ -101,9 +114,9 @@ class FakeRig {
     last_imu_stamp_ns_ = m.header().stamp_ns();
   }
   void publish_motor(std::uint64_t k) {
-    msg::MotorState m = motor_msg(plant_, k);
+    msg::MotorRaw m = raw_msg(plant_, k);
     motor_.write_stamped(m);
-    last_motor_ = m;
+    last_motor_ = motor_msg(plant_, k);
   }
   const msg::MotorState& last_motor() const { return last_motor_; }
   /// Waits for tip_state(k); counts every tip_state sample seen for cycle k.
@@ -153,7 +166,7 @@ class FakeRig {
  private:
   dds::Participant participant_;
   dds::Writer<msg::ImuRaw> imu_;
-  dds::Writer<msg::MotorState> motor_;
+  dds::Writer<msg::MotorRaw> motor_;
   dds::Reader<msg::TipState> tip_;
   dds::Reader<msg::StepAck> ack_;
   plant::Plant plant_;
@@ -179,6 +192,30 @@ class RunningService {
   int code_ = -1;
   std::thread thread_;
 };
+
+// The estimator reads rig/motor_raw: its conversion gives the cable lengths the bridge's motor_state
+// carries (motor_msg above is the bridge's formula, written out), to the last bit.
+TEST(ImuEstimatorCore, EncoderStateFromRawIsTheBridgesConversion) {
+  plant::Plant plant(plant::PlantParams{}, 3);
+  plant.reset();
+  plant.set_torque_command(Vec4(0.05, 0.01, 0.03, 0.02));
+  for (int i = 0; i < 300; ++i) plant.step(1e-3);
+  msg::MotorRaw raw = raw_msg(plant, 301);
+  raw.header().stamp_ns(123456789);
+  raw.drive_fault_flags(msg::MOTOR_DRIVE_FAULT);
+  msg::MotorState got;
+  encoder_state_from_raw(raw, model::NominalParams{}.rest_length_m, EkfParams{}.spool_radius_m, got);
+  const msg::MotorState bridge = motor_msg(plant, 301);
+  EXPECT_EQ(got.header().cycle(), 301u);
+  EXPECT_EQ(got.header().origin_stamp_ns(), 123456789u);
+  EXPECT_EQ(got.t_s(), bridge.t_s());
+  EXPECT_EQ(got.fault_flags(), msg::MOTOR_DRIVE_FAULT);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NE(raw.angle_rad()[i], 0.0) << i;   // the cables moved: the conversion is exercised
+    EXPECT_EQ(got.cable_length_m()[i], bridge.cable_length_m()[i]) << i;
+    EXPECT_EQ(got.speed_radps()[i], raw.speed_radps()[i]) << i;
+  }
+}
 
 TEST(ImuEstimatorCore, StartsAtTheNominalRestTipAndFlagsMissingInputs) {
   ImuEstimatorCore core{ImuEstimatorConfig{}};
@@ -399,12 +436,15 @@ TEST(ImuEstimatorService, GroundTruthSourcePublishesTruthWithNoise) {
   constexpr std::uint32_t kDomain = 23;
   dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
   dds::Writer<msg::GroundTruth> truth_w(peers, dds::topics::kGroundTruth);
-  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
+  dds::Writer<msg::MotorRaw> motor_w(peers, dds::topics::kMotorRaw);
   dds::Reader<msg::TipState> tip_r(peers, dds::topics::kTipState);
   dds::Reader<msg::StepAck> ack_r(peers, dds::topics::kStepAck);
   ImuEstimatorConfig config;
   config.settings.source = ImuEstimatorSettings::Source::kGroundTruth;
   config.settings.truth_position_noise_m = 1e-3;
+  // The feedback is the noisy truth itself (collocated feedback would blend in the encoders' tip,
+  // which the still cables here put at the rest pose).
+  config.feedback.collocated = false;
   RunningService running(kDomain, config);
   ASSERT_TRUE(wait_until([&] { return truth_w.matched_readers() > 0 && motor_w.matched_readers() > 0 &&
                                       tip_r.matched_writers() > 0; }, 5s));
@@ -421,7 +461,7 @@ TEST(ImuEstimatorService, GroundTruthSourcePublishesTruthWithNoise) {
     truth.header().cycle(k);
     truth.t_s(1e-3 * k);
     truth.p_WT_m() = {0.05, -0.02, 0.28};
-    msg::MotorState motor;
+    msg::MotorRaw motor;
     motor.header().cycle(k);
     truth_w.write_stamped(truth);
     motor_w.write_stamped(motor);

@@ -187,6 +187,7 @@ TEST_F(BridgeLogicTest, FallsBackAfterNMissingCyclesHoldsThenTakesTheStandby) {
   EXPECT_EQ(out.applied_controller_id, kB);
   EXPECT_DOUBLE_EQ(out.tension_N[0], 50.0 + k);
   EXPECT_EQ(logic.counters().cycles_without_command_total, static_cast<std::uint64_t>(n + 1));
+  EXPECT_EQ(logic.counters().commands_missing_total, static_cast<std::uint64_t>(n));   // the hold: A's did not come
   // A comes back under the old decision: no switch back to it until a newer decision says so.
   ++k;
   logic.offer(command(kA, k, 10.0 + k, kRoleActive));
@@ -267,6 +268,7 @@ TEST_F(BridgeLogicTest, NotActiveCommandsAreNotAppliedAndDoNotTriggerFallback) {
     EXPECT_EQ(out.applied_controller_id, kA);
   }
   EXPECT_EQ(logic.counters().cycles_without_command_total, 10u);
+  EXPECT_EQ(logic.counters().commands_missing_total, 0u);   // sent, only not applicable: no starvation
   EXPECT_EQ(logic.counters().fallbacks_total, 0u);
   logic.offer(command(kA, 21, 31.0, kRoleActive, kUpdateTensionSaturated));
   EXPECT_EQ(logic.complete(21, time_of(21)).mode, Mode::kApplying);

@@ -581,7 +581,7 @@ TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles)
   for (int i = 0; i < 3000; ++i) {
     if (i == 1500) without = 0;
     if (i % 25 == 0) ++without;
-    h.ms.cycles_without_command_total(without);
+    h.ms.commands_missing_total(without);
     h.step();
   }
   EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
@@ -589,7 +589,7 @@ TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles)
   const std::uint64_t starved_from = h.k;
   while (h.core.state() == msg::SYSTEM_RUNNING && h.k < starved_from + 3000) {
     if (h.k % 10 == 0) ++without;
-    h.ms.cycles_without_command_total(without);
+    h.ms.commands_missing_total(without);
     h.step();
   }
   EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
@@ -605,7 +605,7 @@ TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles)
   f.ms.bridge_mode(msg::BRIDGE_APPLYING);
   for (int i = 0; i < 1200; ++i) f.step();
   EXPECT_EQ(f.core.state(), msg::SYSTEM_RUNNING);
-  f.ms.cycles_without_command_total(1ull << 62);
+  f.ms.commands_missing_total(1ull << 62);
   for (int i = 0; i < 200; ++i) f.step();
   EXPECT_EQ(f.core.state(), msg::SYSTEM_FAULT);
   EXPECT_NE(std::string(f.core.last_event()).find("100.0 %"), std::string::npos) << f.core.last_event();

@@ -43,7 +43,8 @@ bool eventually(F&& condition, std::chrono::milliseconds timeout) {
   return condition();
 }
 
-/// Plays the motor bridge (motor_state(k), then waits for reference(k); applied_controller_id follows
+/// Plays the plant (rig/motor_raw(k): the wall-clock supervisor's cycle), the motor bridge
+/// (motor_state(k), then waits for reference(k); applied_controller_id follows
 /// active_controller from its effective cycle), the estimator (tip = last reference: perfect
 /// tracking) and two controllers ("a", "b": status and cable commands).
 class FakeSystem {
@@ -51,6 +52,7 @@ class FakeSystem {
   explicit FakeSystem(std::uint32_t domain)
       : p_(participant(domain)),
         motor_state_(p_, dds::topics::kMotorState),
+        motor_raw_(p_, dds::topics::kMotorRaw),
         tip_state_(p_, dds::topics::kTipState),
         status_(p_, dds::topics::kControllerStatus),
         cable_cmd_(p_, dds::topics::kCableCmd),
@@ -99,7 +101,8 @@ class FakeSystem {
 
   void run() {
     // Start once the supervisor listens, so no cycle is lost to discovery.
-    while (!loop_.stop_requested() && (motor_state_.matched_readers() == 0 || reference_.matched_writers() == 0))
+    while (!loop_.stop_requested() && (motor_state_.matched_readers() == 0 || motor_raw_.matched_readers() == 0 ||
+                                       reference_.matched_writers() == 0))
       loop_.wait(5ms);
     msg::ActiveController decision;
     msg::Reference ref;
@@ -107,6 +110,7 @@ class FakeSystem {
     tip.p_WT_m({0.0, 0.0, 0.30});
     tip.status_flags(msg::TIP_VALID);
     msg::MotorState ms;
+    msg::MotorRaw raw;
     for (std::uint64_t k = 1; !loop_.stop_requested(); ++k) {
       const auto next = std::chrono::steady_clock::now() + 500us;   // pacing only: ~2 kHz at most
       if (active_.take_latest(decision) == dds::Result::kOk) {
@@ -132,6 +136,12 @@ class FakeSystem {
       ms.applied_controller_id(applied);
       ms.bridge_mode(applied != 0 ? msg::BRIDGE_APPLYING : msg::BRIDGE_FAILSAFE_PRETENSION);
       motor_state_.write_stamped(ms);
+      // The plant's sample of the cycle, stamped as the motor_state's origin (write(), not stamped).
+      raw.header().cycle(k);
+      raw.header().stamp_ns(1000 * k);
+      raw.header().origin_stamp_ns(1000 * k);
+      raw.t_s(ms.t_s());
+      motor_raw_.write(raw);
       cycle = k;
       // Lockstep-like: the supervisor answers every motor_state(k) with reference(k).
       bool got = false;
@@ -160,6 +170,7 @@ class FakeSystem {
 
   dds::Participant p_;
   dds::Writer<msg::MotorState> motor_state_;
+  dds::Writer<msg::MotorRaw> motor_raw_;
   dds::Writer<msg::TipState> tip_state_;
   dds::Writer<msg::ControllerStatus> status_;
   dds::Writer<msg::CableCmd> cable_cmd_;
