@@ -362,7 +362,7 @@ struct ImuEstimatorService::Impl {
   std::unique_ptr<dds::Reader<msg::ImuRaw>> imu_reader;
   std::unique_ptr<dds::Reader<msg::GroundTruth>> truth_reader;
   // The encoders straight from the plant (on the rig: from the bridge's drive tick), one hop before
-  // the bridge's cdcr/motor_state would bring them (docs/performance.md, "Three hops").
+  // the bridge's cdcr/motor_state would bring them (docs/services.md, "Cycles").
   dds::Reader<msg::MotorRaw> motor_reader;
   dds::Writer<msg::TipState> tip_writer;
   dds::StepAcker acker;
@@ -462,7 +462,7 @@ struct ImuEstimatorService::Impl {
       uninitialised_seen = core.counters().uninitialised_cycles_total;
       std::uint64_t suppressed = 0;
       if (uninit_log.should_log(dds::monotonic_ns(), suppressed))
-        spdlog::warn("cycle {}: no usable cdcr/motor_state since the start: the tip is unknown, tip_state not "
+        spdlog::warn("cycle {}: no usable rig/motor_raw since the start: the tip is unknown, tip_state not "
                      "valid ({} such cycles)", cycle, uninitialised_seen);
     } else if (core.settling()) {
       std::uint64_t suppressed = 0;
@@ -477,7 +477,7 @@ struct ImuEstimatorService::Impl {
       std::uint64_t suppressed = 0;
       if (stale_log.should_log(dds::monotonic_ns(), suppressed))
         spdlog::warn("cycle {}: gave up waiting for {} ({} more such cycles not logged)", cycle,
-                     has_primary ? "cdcr/motor_state" : (truth_source ? "sim/ground_truth" : "rig/imu_raw"),
+                     has_primary ? "rig/motor_raw" : (truth_source ? "sim/ground_truth" : "rig/imu_raw"),
                      suppressed);
     }
     if (core.ekf().skipped_count() != skipped_before || core.counters().corrections_rejected_total != rejected_before) {

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// cdcr-imu-estimator (docs/services.md): cycle k's rig/imu_raw + cdcr/motor_state -> cdcr/tip_state(k)
+/// cdcr-imu-estimator (docs/services.md): cycle k's rig/imu_raw + rig/motor_raw -> cdcr/tip_state(k)
 /// through the tip EKF, or (source ground_truth) sim/ground_truth(k) + white noise, for comparisons
 /// with the offline study's `truth` feedback.
 
@@ -67,7 +67,7 @@ struct ImuEstimatorConfig {
 struct ImuEstimatorCounters {
   std::uint64_t cycles_total = 0;            ///< tip_state samples produced
   std::uint64_t imu_stale_total = 0;         ///< cycles given up without their IMU (or ground truth) sample
-  std::uint64_t encoder_stale_total = 0;     ///< cycles given up without their motor_state
+  std::uint64_t encoder_stale_total = 0;     ///< cycles given up without their rig/motor_raw (the encoders)
   std::uint64_t corrections_rejected_total = 0;  ///< corrections gated, unreachable or invalid
   std::uint64_t late_samples_total = 0;      ///< inputs of a cycle already published (dropped)
   /// Started inside a running system: the first cable lengths put the tip more than 3 initial

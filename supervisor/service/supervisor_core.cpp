@@ -809,14 +809,14 @@ void SupervisorCore::check_starvation(const msg::MotorState& sample) noexcept {
   if (starvation_count_ < kStarvationSnapshots) return;   // not a whole window yet
   const StarvationSnapshot& oldest = starvation_[starvation_next_];   // the slot written next
   const std::uint64_t cycles = now.cycle - oldest.cycle;
-  const std::uint64_t without = now.missing_total - oldest.missing_total;
-  // Counters are untrusted: more cycles without a command than cycles is a forged or broken sample.
   if (cycles == 0) return;
-  const double fraction = static_cast<double>(std::min(without, cycles)) / static_cast<double>(cycles);
+  // Counters are untrusted: more missing commands than cycles is a forged or broken sample.
+  const std::uint64_t missing = std::min(now.missing_total - oldest.missing_total, cycles);
+  const double fraction = static_cast<double>(missing) / static_cast<double>(cycles);
   if (fraction > settings_.fault_starved_fraction)
     enter_fault(fmt::format("the loop is starved: {} of the last {} cycles ({:.1f} %, limit {:.1f} %) had no "
                             "command of the applied controller at the motor bridge in time",
-                            without, cycles, 100.0 * fraction, 100.0 * settings_.fault_starved_fraction));
+                            missing, cycles, 100.0 * fraction, 100.0 * settings_.fault_starved_fraction));
 }
 
 void SupervisorCore::enter_fault(std::string_view why) noexcept {

@@ -566,15 +566,21 @@ TEST(SupervisorCore, FaultWhenTheBridgeStaysInFailsafeOrTheEstimatorIsLost) {
   }
 }
 
-TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles) {
-  SupervisorSettings settings = short_settings();
-  settings.trajectory_duration_s = 20.0;   // running throughout
-  Harness h(settings);
+/// A circle running, the bridge applying the controller's commands.
+void start_run_on_commands(Harness& h) {
   h.add_controller("a");
   h.tip({0, 0, 0.3});
   h.step();
   ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
   h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+}
+
+TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles) {
+  SupervisorSettings settings = short_settings();
+  settings.trajectory_duration_s = 20.0;   // running throughout
+  Harness h(settings);
+  start_run_on_commands(h);
+  if (HasFatalFailure()) return;
   // 4 % of the cycles without a command (inside the 5 % limit) for 3 s, with a restarted bridge
   // (its counter back to 0) in the middle: no fault.
   std::uint64_t without = 0;
@@ -598,11 +604,8 @@ TEST(SupervisorCore, FaultWhenTheLoopIsStarvedOfCommandsButNotForAFewLateCycles)
   EXPECT_EQ(h.ref.trajectory_id(), 0u);
   // A forged counter far beyond the cycles is bounded by them (and still a fault, the safe side).
   Harness f(settings);
-  f.add_controller("a");
-  f.tip({0, 0, 0.3});
-  f.step();
-  ASSERT_EQ(f.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
-  f.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  start_run_on_commands(f);
+  if (HasFatalFailure()) return;
   for (int i = 0; i < 1200; ++i) f.step();
   EXPECT_EQ(f.core.state(), msg::SYSTEM_RUNNING);
   f.ms.commands_missing_total(1ull << 62);
