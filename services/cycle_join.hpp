@@ -64,6 +64,12 @@ class CycleJoin {
     const std::uint64_t waited = now_ns - first_ns_;
     return waited >= timeout_ns ? 0 : timeout_ns - waited;
   }
+  /// Forgets the pending cycle (not emitted) and the last emitted one: after a CycleGuard
+  /// re-synchronised an input (cycle_guard.hpp), the cycles it now trusts may be below them.
+  void resync() noexcept {
+    mask_ = 0;
+    emitted_any_ = false;
+  }
   /// The pending cycle was emitted (complete or given up): later samples of it are late.
   void clear() noexcept {
     if (mask_ != 0) {

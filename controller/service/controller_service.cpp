@@ -261,6 +261,7 @@ ControllerServiceConfig for_clock(ControllerServiceConfig c, dds::ClockMode cloc
 
 struct ControllerService::Impl {
   static constexpr int kTip = 0, kReference = 1, kMotor = 2;
+  static constexpr std::array<const char*, 3> kInputNames{"cdcr/tip_state", "cdcr/reference", "cdcr/motor_state"};
   using Join = dds::CycleJoin<3>;
 
   dds::NodeOptions options;
@@ -289,7 +290,9 @@ struct ControllerService::Impl {
   std::uint64_t last_status_ns = 0;
   std::uint64_t last_update_ns = 0;
   std::uint64_t late_samples_total = 0;
-  dds::RateLimit late_log, input_log, reject_log, dt_log;
+  std::uint64_t inputs_ahead_total = 0;
+  std::array<dds::CycleGuard, 3> guards{};
+  dds::RateLimit late_log, input_log, reject_log, dt_log, guard_log;
 
   Impl(const dds::NodeOptions& o, std::string n, std::string_view alg, const ControllerServiceConfig& c)
       : options(o),
@@ -359,6 +362,20 @@ struct ControllerService::Impl {
 
   template <class T>
   void store(int index, std::uint64_t k, T& slot, const T& in) noexcept {
+    // Each input's cycle through its own guard: a forged cycle of one source cannot stall the others.
+    const dds::CycleGuard::Verdict verdict = dds::admit(guards[static_cast<std::size_t>(index)], join, k);
+    if (verdict == dds::CycleGuard::Verdict::kAhead || verdict == dds::CycleGuard::Verdict::kResync) {
+      std::uint64_t suppressed = 0;
+      if (verdict == dds::CycleGuard::Verdict::kAhead) ++inputs_ahead_total;
+      if (guard_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("input {} of cycle {}: {} ({} inputs too far ahead so far, {} more not logged)", kInputNames[index],
+                     k,
+                     verdict == dds::CycleGuard::Verdict::kAhead
+                         ? "more than the allowed lead ahead of the newest cycle: dropped (forged or stale)"
+                         : "a new run of cycles: re-synchronised to it",
+                     inputs_ahead_total, suppressed);
+      if (verdict == dds::CycleGuard::Verdict::kAhead) return;
+    }
     switch (join.offer(k)) {
       case Join::Offer::kLate: {
         ++late_samples_total;
@@ -448,10 +465,10 @@ struct ControllerService::Impl {
     const ControllerCounters& c = cycle.counters();
     spdlog::info("stopped: {} cycles, {} updates, {} saturated, {} invalid inputs ({} rejected references, "
                  "{} input deadline misses), {} inputs stood in for by an older one, {} idle, {} activations "
-                 "({} handovers), {} dt fallbacks, {} late samples",
+                 "({} handovers), {} dt fallbacks, {} late samples, {} too far ahead (dropped)",
                  c.cycles_total, c.updates_total, c.saturations_total, c.invalid_inputs_total,
                  c.rejected_references_total, c.input_deadline_misses_total, c.stale_inputs_total, c.not_active_total,
-                 c.activations_total, c.handovers_total, c.dt_fallbacks_total, late_samples_total);
+                 c.activations_total, c.handovers_total, c.dt_fallbacks_total, late_samples_total, inputs_ahead_total);
     return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
   }
 };

@@ -16,6 +16,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
+#include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
 #include "services/rate_limit.hpp"
 #include "idl/cdcr_msgs.h"

@@ -374,7 +374,9 @@ struct ImuEstimatorService::Impl {
   msg::MotorState motor_slot{};
   msg::MotorRaw motor_in{};
   msg::TipState out{};
-  dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log, absolute_log;
+  dds::RateLimit late_log, stale_log, filter_log, settle_log, uninit_log, absolute_log, guard_log;
+  std::array<dds::CycleGuard, 2> guards{};
+  std::uint64_t inputs_ahead_total = 0;
   std::uint64_t uninitialised_seen = 0;
   std::uint64_t joined_logged = 0, settled_logged = 0, velocity_logged = 0, velocity_rejected_logged = 0, rejoins_logged = 0, join_cycle = 0;
   bool published_any = false;
@@ -515,8 +517,21 @@ struct ImuEstimatorService::Impl {
     published[13] = c.absolute_refused_total;
   }
 
-  /// One input sample of `cycle` (already in its *_in buffer): the input rule.
+  /// One input sample of `cycle` (already in its *_in buffer): the cycle rule, then the input rule.
   void offer(int index, std::uint64_t cycle) noexcept {
+    const dds::CycleGuard::Verdict verdict = dds::admit(guards[static_cast<std::size_t>(index)], join, cycle);
+    if (verdict == dds::CycleGuard::Verdict::kAhead || verdict == dds::CycleGuard::Verdict::kResync) {
+      std::uint64_t suppressed = 0;
+      if (verdict == dds::CycleGuard::Verdict::kAhead) ++inputs_ahead_total;
+      if (guard_log.should_log(dds::monotonic_ns(), suppressed))
+        spdlog::warn("{} of cycle {}: {} ({} inputs too far ahead so far, {} more not logged)",
+                     index == kMotor ? "rig/motor_raw" : (truth_source ? "sim/ground_truth" : "rig/imu_raw"), cycle,
+                     verdict == dds::CycleGuard::Verdict::kAhead
+                         ? "more than the allowed lead ahead of the newest cycle: dropped (forged or stale)"
+                         : "a new run of cycles: re-synchronised to it",
+                     inputs_ahead_total, suppressed);
+      if (verdict == dds::CycleGuard::Verdict::kAhead) return;
+    }
     switch (join.offer(cycle)) {
       case dds::CycleJoin<2>::Offer::kLate: {
         ++core.counters().late_samples_total;
@@ -590,10 +605,11 @@ struct ImuEstimatorService::Impl {
     spdlog::info("stopped: {} cycles, {} IMU-stale, {} encoder-stale, {} corrections rejected, {} late samples, "
                  "{} starts inside a running system ({} settled; {} cycles not valid while settling, {} corrections "
                  "ungated, {} restarts on a run-away), {} cycles not valid before the first motor state, {} absolute "
-                 "tips refused by the collocated feedback",
+                 "tips refused by the collocated feedback, {} inputs too far ahead (dropped)",
                  c.cycles_total, c.imu_stale_total, c.encoder_stale_total, c.corrections_rejected_total,
                  c.late_samples_total, c.joined_running_total, c.settled_total, c.settling_cycles_total,
-                 c.settling_ungated_total, c.rejoins_total, c.uninitialised_cycles_total, c.absolute_refused_total);
+                 c.settling_ungated_total, c.rejoins_total, c.uninitialised_cycles_total, c.absolute_refused_total,
+                 inputs_ahead_total);
     return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
   }
 };

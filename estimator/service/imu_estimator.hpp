@@ -11,6 +11,7 @@
 #include <random>
 #include <string>
 
+#include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
 #include "services/rate_limit.hpp"
 #include "estimator/collocated_feedback.hpp"

@@ -125,14 +125,14 @@ struct PlantService::Impl {
 
   // Stats, written by the loop thread only, read by stats().
   std::atomic<std::uint64_t> s_cycle{0}, s_overruns{0}, s_missing{0}, s_late{0}, s_timeouts{0}, s_drops{0},
-      s_joins{0}, s_non_finite{0}, s_clamped{0}, s_beyond_delay{0};
+      s_joins{0}, s_non_finite{0}, s_clamped{0}, s_beyond_delay{0}, s_ahead{0};
   std::array<std::atomic<std::uint64_t>, CommandAgeCounters::kBuckets> s_steps_by_age{};
   std::atomic<double> s_sim_time{0.0};
-  std::uint64_t overruns = 0, missing = 0, late = 0, timeouts = 0;
+  std::uint64_t overruns = 0, missing = 0, late = 0, timeouts = 0, ahead = 0;
 
   std::uint64_t status_wall_ns = 0;
   double status_sim_s = 0.0;
-  RateLimit status_log, overrun_log, torque_log, late_log, plant_log;
+  RateLimit status_log, overrun_log, torque_log, late_log, plant_log, ahead_log;
   RateLimit start_log{2 * kSecondNs};
 };
 
@@ -224,6 +224,17 @@ bool PlantService::Impl::take_torques(std::uint64_t want) noexcept {
   bool got = false;
   while (torque_reader.take(torque_sample) == dds::Result::kOk) {
     const std::uint64_t k = torque_sample.header().cycle();
+    if (k > cycle) {
+      // The plant numbers the cycles: a command for one not yet published is forged or from before a
+      // restart. Latched, it would be the newest for ever (docs/services.md, "Cycles").
+      ++ahead;
+      s_ahead.store(ahead, std::memory_order_relaxed);
+      const std::uint64_t now = dds::monotonic_ns();
+      if (ahead_log.allow(now))
+        spdlog::warn("torque command of cycle {} ignored: the newest cycle published is {} ({} so far)", k, cycle,
+                     ahead);
+      continue;
+    }
     if (k < want) {
       ++late;
       s_late.store(late, std::memory_order_relaxed);
@@ -430,6 +441,7 @@ PlantServiceStats PlantService::stats() const noexcept {
   for (std::size_t k = 0; k < s.steps_by_command_age.size(); ++k)
     s.steps_by_command_age[k] = i.s_steps_by_age[k].load(std::memory_order_relaxed);
   s.commands_beyond_delay_total = i.s_beyond_delay.load(std::memory_order_relaxed);
+  s.torque_ahead_total = i.s_ahead.load(std::memory_order_relaxed);
   return s;
 }
 

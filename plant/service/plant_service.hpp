@@ -22,6 +22,7 @@ struct PlantServiceStats {
   std::uint64_t overruns_total = 0;        ///< wall: ticks that started late by more than a period
   std::uint64_t torque_missing_total = 0;  ///< wall: ticks without the command of the cycle (newest applied)
   std::uint64_t torque_late_total = 0;     ///< commands that arrived after their cycle was stepped
+  std::uint64_t torque_ahead_total = 0;    ///< commands for a cycle not yet published: ignored (forged)
   std::uint64_t torque_timeouts_total = 0; ///< lockstep: cycles stepped with the previous torque
   std::uint64_t member_drops_total = 0;    ///< lockstep: members dropped after ack_timeout_s
   std::uint64_t member_joins_total = 0;    ///< lockstep: hellos/acks of non-members (including rejoins)

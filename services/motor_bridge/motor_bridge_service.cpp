@@ -9,6 +9,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/cycle_guard.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::bridge {
@@ -166,6 +167,7 @@ struct MotorBridgeService::Impl {
   std::uint64_t open_raw_stamp_ns = 0;
   std::uint64_t opened_ns = 0;
   std::uint64_t last_raw_cycle = 0;
+  dds::CycleGuard raw_guard;
   std::uint64_t liveliness_losses_seen = 0;
 
   std::uint64_t give_ups_total = 0;       // cycles written without waiting for the applied command
@@ -276,10 +278,19 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
 
 void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept {
   const std::uint64_t k = raw.header().cycle();
+  // The bridge's decisions only go forward: an older cycle (a restarted plant, a replay) is ignored.
   if (k <= last_raw_cycle) {
     ++raw_out_of_order_total;
     if (gap_log.allow(now_ns))
       spdlog::warn("motor_raw cycle {} after cycle {}: ignored ({} so far)", k, last_raw_cycle, raw_out_of_order_total);
+    return;
+  }
+  // The cycle rule (services/cycle_guard.hpp): a jump beyond the lead is forged or stale, unless a
+  // run of consecutive cycles confirms it.
+  if (raw_guard.check(k) == dds::CycleGuard::Verdict::kAhead) {
+    if (gap_log.allow(now_ns))
+      spdlog::warn("motor_raw cycle {} ignored: more than {} cycles ahead of cycle {} (forged or stale; {} so far)", k,
+                   dds::CycleGuard::kMaxLeadCycles, last_raw_cycle, raw_guard.ahead_total());
     return;
   }
   if (last_raw_cycle != 0 && k > last_raw_cycle + 1) {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
 #include "services/rate_limit.hpp"
 
@@ -77,6 +78,76 @@ TEST(CycleJoin, CycleOneAgainIsARestartedPlant) {
   EXPECT_TRUE(j.complete());
   j.clear();
   EXPECT_EQ(j.offer(2), Join::Offer::kStore);
+}
+
+// Issue 14's wedge, reproduced at the join: one sample of cycle 1e15 (a forged reference) made the
+// join take every real cycle after it for late. Through the guard it is dropped, and the real cycles
+// go on.
+TEST(CycleGuard, AForgedFarAheadCycleIsDroppedAndTheRealCyclesGoOn) {
+  constexpr std::uint64_t kForged = 1'000'000'000'000'000ull;
+  {
+    CycleJoin<1> bare;   // what the services did before the guard
+    bare.store(0, 10, 0);
+    bare.clear();
+    ASSERT_EQ(bare.offer(kForged), CycleJoin<1>::Offer::kStore);
+    bare.store(0, kForged, 0);
+    bare.clear();
+    EXPECT_EQ(bare.offer(11), CycleJoin<1>::Offer::kLate);   // wedged
+  }
+  CycleGuard guard;
+  CycleJoin<1> join;
+  std::uint64_t emitted = 0;
+  auto feed = [&](std::uint64_t k) {
+    if (admit(guard, join, k) == CycleGuard::Verdict::kAhead) return false;
+    if (join.offer(k) == CycleJoin<1>::Offer::kLate) return false;
+    join.store(0, k, 0);
+    join.clear();
+    ++emitted;
+    return true;
+  };
+  for (std::uint64_t k = 1; k <= 10; ++k) EXPECT_TRUE(feed(k));
+  EXPECT_FALSE(feed(kForged));
+  EXPECT_FALSE(feed(10 + CycleGuard::kMaxLeadCycles + 1));   // just beyond the lead
+  for (std::uint64_t k = 11; k <= 50; ++k) EXPECT_TRUE(feed(k)) << k;
+  EXPECT_EQ(emitted, 50u);
+  EXPECT_EQ(guard.ahead_total(), 2u);
+  EXPECT_EQ(guard.resyncs_total(), 0u);
+  EXPECT_TRUE(feed(50 + CycleGuard::kMaxLeadCycles));   // a stall within the lead is a gap, not a forgery
+}
+
+TEST(CycleGuard, ARunOfConsecutiveCyclesResynchronisesAfterAForgedFirstSampleOrALongStall) {
+  CycleGuard guard;
+  CycleJoin<1> join;
+  // The very first sample is trusted as it is, even a forged one; the real stream, all "old" to it,
+  // is trusted again on its kResyncRun-th consecutive cycle, and the join forgets the forged cycle.
+  EXPECT_EQ(admit(guard, join, 5'000'000), CycleGuard::Verdict::kTrusted);
+  join.store(0, 5'000'000, 0);
+  join.clear();
+  std::uint64_t k = 100;
+  for (int i = 1; i < CycleGuard::kResyncRun; ++i, ++k) EXPECT_EQ(admit(guard, join, k), CycleGuard::Verdict::kOld);
+  EXPECT_EQ(admit(guard, join, k), CycleGuard::Verdict::kResync);
+  EXPECT_EQ(join.offer(k), CycleJoin<1>::Offer::kStore);   // not late: the join was re-synchronised
+  EXPECT_EQ(guard.newest(), k);
+  // A stall longer than the lead (a process descheduled for 0.3 s): rejected until a run confirms it.
+  std::uint64_t j = k + 300;
+  for (int i = 1; i < CycleGuard::kResyncRun; ++i, ++j) EXPECT_EQ(guard.check(j), CycleGuard::Verdict::kAhead);
+  EXPECT_EQ(guard.check(j), CycleGuard::Verdict::kResync);
+  EXPECT_EQ(guard.resyncs_total(), 2u);
+  // Scattered forged cycles never form a run.
+  for (int i = 0; i < 3 * CycleGuard::kResyncRun; ++i) EXPECT_FALSE(CycleGuard::trusted(guard.check(j + 1000 + 2 * i)));
+  EXPECT_TRUE(CycleGuard::trusted(guard.check(j + 1)));
+}
+
+TEST(CycleGuard, CycleOneIsARestartAndAForgedOneCostsOneSample) {
+  CycleGuard guard;
+  for (std::uint64_t k = 500; k <= 510; ++k) ASSERT_TRUE(CycleGuard::trusted(guard.check(k)));
+  EXPECT_EQ(guard.check(1), CycleGuard::Verdict::kResync);   // a restarted plant
+  EXPECT_EQ(guard.check(2), CycleGuard::Verdict::kTrusted);  // ... goes on from 1
+  CycleGuard forged;
+  for (std::uint64_t k = 500; k <= 510; ++k) ASSERT_TRUE(CycleGuard::trusted(forged.check(k)));
+  EXPECT_EQ(forged.check(1), CycleGuard::Verdict::kResync);   // forged: indistinguishable at first
+  EXPECT_EQ(forged.check(511), CycleGuard::Verdict::kTrusted);   // the real stream is trusted at once
+  EXPECT_EQ(forged.check(512), CycleGuard::Verdict::kTrusted);
 }
 
 TEST(RateLimit, AtMostOncePerPeriodAndCountsTheRest) {

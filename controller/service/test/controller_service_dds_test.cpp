@@ -136,6 +136,57 @@ TEST(ControllerServiceDds, AnswersEveryCycleInLockstep) {
   EXPECT_EQ(controller.stop(), dds::exit_code::kOk);
 }
 
+// Issue 14: one reference with a cycle far ahead (forged, or from a supervisor of another run) used
+// to stall the controller for good: its cycle join took every real cycle after it for late. The cycle
+// rule drops it (services/cycle_guard.hpp), and every real cycle is still answered.
+TEST(ControllerServiceDds, AForgedFarAheadReferenceIsDroppedAndEveryCycleIsStillAnswered) {
+  constexpr std::uint32_t kDomain = 27;
+  dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
+  dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
+  dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);
+  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
+  dds::Writer<msg::ActiveController> active_w(peers, dds::topics::kActiveController);
+  dds::Reader<msg::CableCmd> cmd_r(peers, dds::topics::kCableCmd);
+  RunningController controller(kDomain, "ctl_test_F", "fnitsmc");
+  ASSERT_TRUE(wait_until([&] { return cmd_r.matched_writers() > 0 && ref_w.matched_readers() > 0 &&
+                                      tip_w.matched_readers() > 0 && motor_w.matched_readers() > 0; }, 5s));
+  Rig rig;
+  msg::ActiveController active;
+  active.active_id(controller.wire_id());
+  active.effective_cycle(1);
+  rig.active() = active;
+  active_w.write_stamped(active);
+  constexpr std::uint64_t kForgedAt = 20, kCycles = 60;
+  for (std::uint64_t k = 1; k <= kCycles; ++k) {
+    msg::TipState tip;
+    msg::Reference ref;
+    msg::MotorState motor;
+    rig.inputs(k, tip, ref, motor);
+    if (k == kForgedAt) {
+      msg::Reference forged = ref;
+      forged.header().cycle(1'000'000'000'000'000ull);
+      ASSERT_EQ(ref_w.write_stamped(forged), dds::Result::kOk);
+      std::this_thread::sleep_for(100ms);   // taken on its own (the reader keeps one sample)
+    }
+    ASSERT_EQ(tip_w.write_stamped(tip), dds::Result::kOk);
+    ASSERT_EQ(ref_w.write_stamped(ref), dds::Result::kOk);
+    ASSERT_EQ(motor_w.write_stamped(motor), dds::Result::kOk);
+    std::optional<msg::CableCmd> cmd;
+    ASSERT_TRUE(wait_until(
+        [&] {
+          msg::CableCmd c;
+          while (cmd_r.take(c) == dds::Result::kOk)
+            if (c.header().cycle() == k) cmd = c;
+          return cmd.has_value();
+        },
+        2s))
+        << "no command for cycle " << k << (k >= kForgedAt ? " after the forged reference" : "");
+    EXPECT_EQ(cmd->update_status(), msg::UPDATE_OK) << "cycle " << k;
+    rig.apply(k, *cmd);
+  }
+  EXPECT_EQ(controller.stop(), dds::exit_code::kOk);
+}
+
 // A cycle whose reference never comes is given up after input_timeout_s (lockstep): the command
 // is still published, marked invalid, and the step acknowledged.
 TEST(ControllerServiceDds, GivesUpOnAMissingInputAfterTheTimeout) {

@@ -253,7 +253,8 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
   decision.flags(msg::ACTIVE_ESTOP);
   ASSERT_EQ(peers.active.write_stamped(decision), dds::Result::kOk);
   bool stopped = false;
-  for (std::uint64_t j = k + 3; !stopped && j < k + 3 + kMaxProbeCycles; ++j) {
+  std::uint64_t j = k + 3;
+  for (; !stopped && j < k + 3 + kMaxProbeCycles; ++j) {
     peers.send_raw(j, 0.0);
     ASSERT_TRUE(take_cycle(peers.state, state, j, 2s));
     peers.send_cmd(kA, j, 30.0, msg::ROLE_ACTIVE);
@@ -267,8 +268,9 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
     EXPECT_EQ(torque.source_controller_id(), 0u);
   }
   EXPECT_TRUE(stopped);
-  peers.send_raw(k + 3 + kMaxProbeCycles, 0.0);
-  ASSERT_TRUE(take_cycle(peers.state, state, k + 3 + kMaxProbeCycles, 2s));
+  // The next cycle (a jump beyond the cycle rule's lead would be ignored: services/cycle_guard.hpp).
+  peers.send_raw(j, 0.0);
+  ASSERT_TRUE(take_cycle(peers.state, state, j, 2s));
   EXPECT_GE(state.estop_cycles_total(), 1u);
   EXPECT_EQ(bridge.stop(), dds::exit_code::kOk);
 }
