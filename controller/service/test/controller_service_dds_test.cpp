@@ -140,7 +140,7 @@ TEST(ControllerServiceDds, AnswersEveryCycleInLockstep) {
 // to stall the controller for good: its cycle join took every real cycle after it for late. The cycle
 // rule drops it (services/cycle_guard.hpp), and every real cycle is still answered.
 TEST(ControllerServiceDds, AForgedFarAheadReferenceIsDroppedAndEveryCycleIsStillAnswered) {
-  constexpr std::uint32_t kDomain = 27;
+  constexpr std::uint32_t kDomain = 28;
   dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
   dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
   dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);

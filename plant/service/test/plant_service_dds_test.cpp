@@ -152,6 +152,39 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
   EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
 }
 
+// Issue 14: one torque command for cycle 2^62 used to be latched as the newest for ever, and the
+// plant ran on its torque while the real commands were taken for old. The plant numbers the cycles:
+// a command for one it has not published is ignored and counted.
+TEST(PlantServiceDds, ATorqueCommandForACycleNotYetPublishedIsIgnored) {
+  const PlantServiceConfig config = config_of(
+      "plant_service: {water: false, lockstep: {require: [motor_bridge, supervisor], min_controllers: 0}}");
+  Peers peers(19);
+  RunningPlant plant(dds::test::node_options(19, dds::ClockMode::kLockstep), config);
+  ASSERT_TRUE(wait_until([&] { return peers.matched(true); }, 5s));
+  peers.ack(kBridge, 0);
+  peers.ack(kSupervisor, 0);
+  ASSERT_TRUE(peers.raw_of(1, 3s));
+  constexpr double kTorque = 0.3, kForgedTorque = 5.0;
+  constexpr std::uint64_t kCycles = 12;
+  for (std::uint64_t k = 1; k <= kCycles; ++k) {
+    if (k == 3) {
+      peers.send_torque(1ull << 62, kForgedTorque);
+      std::this_thread::sleep_for(100ms);   // taken on its own (the reader keeps one sample)
+    }
+    peers.send_torque(k, kTorque);
+    peers.ack(kBridge, k);
+    peers.ack(kSupervisor, k);
+    ASSERT_TRUE(peers.raw_of(k + 1, 2s)) << k + 1;
+  }
+  // The drives follow the real command (0.3 N m), not the forged one (5 N m).
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(peers.raw.torque_Nm()[i], 0.5 * kTorque) << i;
+    EXPECT_LT(peers.raw.torque_Nm()[i], 2.0 * kTorque) << i;
+  }
+  EXPECT_EQ(plant.stats().torque_ahead_total, 1u);
+  EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
+}
+
 TEST(PlantServiceDds, LockstepDropsAMemberThatNeverAcksAfterTheTimeout) {
   constexpr double kTimeoutS = 0.3;
   const PlantServiceConfig config = config_of(
