@@ -11,11 +11,15 @@
 /// trusted cycle that was itself forged, shows as a run of consecutive cycles the rule rejects: after
 /// kResyncRun of them the guard trusts that run (re-synchronised, counted). The first sample is
 /// trusted as it is. Cycle 1 is always trusted: it is a restarted plant, and the services start over
-/// from it. DDS-free and real-time safe.
+/// from it. DDS-free and real-time safe (admit_logged logs, rate-limited).
 
 #include <cstdint>
+#include <string_view>
+
+#include <spdlog/spdlog.h>
 
 #include "services/cycle_join.hpp"
+#include "services/rate_limit.hpp"
 
 namespace cdcr::dds {
 
@@ -94,6 +98,24 @@ CycleGuard::Verdict admit(CycleGuard& guard, CycleJoin<N>& join, std::uint64_t c
   const CycleGuard::Verdict v = guard.check(cycle);
   if (v == CycleGuard::Verdict::kResync && cycle != 1) join.resync();
   return v;
+}
+
+/// admit() for a service's input: a dropped sample counted in `ahead_total`, a drop or a
+/// re-synchronisation logged (rate-limited) with the input's name. True: offer the sample to the join.
+template <int N>
+bool admit_logged(CycleGuard& guard, CycleJoin<N>& join, std::uint64_t cycle, std::string_view input,
+                  std::uint64_t& ahead_total, RateLimit& log, std::uint64_t now_ns) noexcept {
+  const CycleGuard::Verdict v = admit(guard, join, cycle);
+  if (v == CycleGuard::Verdict::kTrusted || v == CycleGuard::Verdict::kOld) return true;
+  if (v == CycleGuard::Verdict::kAhead) ++ahead_total;
+  std::uint64_t suppressed = 0;
+  if (log.should_log(now_ns, suppressed))
+    spdlog::warn("{} of cycle {}: {} ({} inputs too far ahead so far, {} more not logged)", input, cycle,
+                 v == CycleGuard::Verdict::kAhead
+                     ? "more than the allowed lead ahead of the newest cycle: dropped (forged or stale)"
+                     : "a new run of cycles: re-synchronised to it",
+                 ahead_total, suppressed);
+  return v != CycleGuard::Verdict::kAhead;
 }
 
 }  // namespace cdcr::dds

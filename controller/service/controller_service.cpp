@@ -261,7 +261,7 @@ ControllerServiceConfig for_clock(ControllerServiceConfig c, dds::ClockMode cloc
 
 struct ControllerService::Impl {
   static constexpr int kTip = 0, kReference = 1, kMotor = 2;
-  static constexpr std::array<const char*, 3> kInputNames{"cdcr/tip_state", "cdcr/reference", "cdcr/motor_state"};
+  static constexpr std::array<std::string_view, 3> kInputNames{"cdcr/tip_state", "cdcr/reference", "cdcr/motor_state"};
   using Join = dds::CycleJoin<3>;
 
   dds::NodeOptions options;
@@ -363,19 +363,9 @@ struct ControllerService::Impl {
   template <class T>
   void store(int index, std::uint64_t k, T& slot, const T& in) noexcept {
     // Each input's cycle through its own guard: a forged cycle of one source cannot stall the others.
-    const dds::CycleGuard::Verdict verdict = dds::admit(guards[static_cast<std::size_t>(index)], join, k);
-    if (verdict == dds::CycleGuard::Verdict::kAhead || verdict == dds::CycleGuard::Verdict::kResync) {
-      std::uint64_t suppressed = 0;
-      if (verdict == dds::CycleGuard::Verdict::kAhead) ++inputs_ahead_total;
-      if (guard_log.should_log(dds::monotonic_ns(), suppressed))
-        spdlog::warn("input {} of cycle {}: {} ({} inputs too far ahead so far, {} more not logged)", kInputNames[index],
-                     k,
-                     verdict == dds::CycleGuard::Verdict::kAhead
-                         ? "more than the allowed lead ahead of the newest cycle: dropped (forged or stale)"
-                         : "a new run of cycles: re-synchronised to it",
-                     inputs_ahead_total, suppressed);
-      if (verdict == dds::CycleGuard::Verdict::kAhead) return;
-    }
+    if (!dds::admit_logged(guards[static_cast<std::size_t>(index)], join, k, kInputNames[index], inputs_ahead_total,
+                           guard_log, dds::monotonic_ns()))
+      return;
     switch (join.offer(k)) {
       case Join::Offer::kLate: {
         ++late_samples_total;

@@ -519,19 +519,11 @@ struct ImuEstimatorService::Impl {
 
   /// One input sample of `cycle` (already in its *_in buffer): the cycle rule, then the input rule.
   void offer(int index, std::uint64_t cycle) noexcept {
-    const dds::CycleGuard::Verdict verdict = dds::admit(guards[static_cast<std::size_t>(index)], join, cycle);
-    if (verdict == dds::CycleGuard::Verdict::kAhead || verdict == dds::CycleGuard::Verdict::kResync) {
-      std::uint64_t suppressed = 0;
-      if (verdict == dds::CycleGuard::Verdict::kAhead) ++inputs_ahead_total;
-      if (guard_log.should_log(dds::monotonic_ns(), suppressed))
-        spdlog::warn("{} of cycle {}: {} ({} inputs too far ahead so far, {} more not logged)",
-                     index == kMotor ? "rig/motor_raw" : (truth_source ? "sim/ground_truth" : "rig/imu_raw"), cycle,
-                     verdict == dds::CycleGuard::Verdict::kAhead
-                         ? "more than the allowed lead ahead of the newest cycle: dropped (forged or stale)"
-                         : "a new run of cycles: re-synchronised to it",
-                     inputs_ahead_total, suppressed);
-      if (verdict == dds::CycleGuard::Verdict::kAhead) return;
-    }
+    const std::string_view input =
+        index == kMotor ? "rig/motor_raw" : (truth_source ? "sim/ground_truth" : "rig/imu_raw");
+    if (!dds::admit_logged(guards[static_cast<std::size_t>(index)], join, cycle, input, inputs_ahead_total, guard_log,
+                           dds::monotonic_ns()))
+      return;
     switch (join.offer(cycle)) {
       case dds::CycleJoin<2>::Offer::kLate: {
         ++core.counters().late_samples_total;

@@ -20,6 +20,23 @@ using dds::test::wait_until;
 
 using namespace std::chrono_literals;
 
+/// The controller's peers: the writers of its inputs and the reader of its commands.
+struct Peers {
+  explicit Peers(std::uint32_t domain)
+      : participant(domain, "cdcr_local", CDCR_QOS_FILE),
+        tip(participant, dds::topics::kTipState),
+        reference(participant, dds::topics::kReference),
+        motor(participant, dds::topics::kMotorState),
+        active(participant, dds::topics::kActiveController),
+        commands(participant, dds::topics::kCableCmd) {}
+  dds::Participant participant;
+  dds::Writer<msg::TipState> tip;
+  dds::Writer<msg::Reference> reference;
+  dds::Writer<msg::MotorState> motor;
+  dds::Writer<msg::ActiveController> active;
+  dds::Reader<msg::CableCmd> commands;
+};
+
 class RunningController {
  public:
   RunningController(std::uint32_t domain, const std::string& name, std::string_view algorithm)
@@ -50,12 +67,8 @@ class RunningController {
 
 TEST(ControllerServiceDds, AnswersEveryCycleInLockstep) {
   constexpr std::uint32_t kDomain = 25;
-  dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
-  dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
-  dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);
-  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
-  dds::Writer<msg::ActiveController> active_w(peers, dds::topics::kActiveController);
-  dds::Reader<msg::CableCmd> cmd_r(peers, dds::topics::kCableCmd);
+  Peers p(kDomain);
+  auto& [peers, tip_w, ref_w, motor_w, active_w, cmd_r] = p;
   dds::Reader<msg::StepAck> ack_r(peers, dds::topics::kStepAck);
   dds::Reader<msg::ControllerStatus> status_r(peers, dds::topics::kControllerStatus);
 
@@ -141,12 +154,8 @@ TEST(ControllerServiceDds, AnswersEveryCycleInLockstep) {
 // rule drops it (services/cycle_guard.hpp), and every real cycle is still answered.
 TEST(ControllerServiceDds, AForgedFarAheadReferenceIsDroppedAndEveryCycleIsStillAnswered) {
   constexpr std::uint32_t kDomain = 28;
-  dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
-  dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
-  dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);
-  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
-  dds::Writer<msg::ActiveController> active_w(peers, dds::topics::kActiveController);
-  dds::Reader<msg::CableCmd> cmd_r(peers, dds::topics::kCableCmd);
+  Peers p(kDomain);
+  auto& [peers, tip_w, ref_w, motor_w, active_w, cmd_r] = p;
   RunningController controller(kDomain, "ctl_test_F", "fnitsmc");
   ASSERT_TRUE(wait_until([&] { return cmd_r.matched_writers() > 0 && ref_w.matched_readers() > 0 &&
                                       tip_w.matched_readers() > 0 && motor_w.matched_readers() > 0; }, 5s));
@@ -191,12 +200,8 @@ TEST(ControllerServiceDds, AForgedFarAheadReferenceIsDroppedAndEveryCycleIsStill
 // is still published, marked invalid, and the step acknowledged.
 TEST(ControllerServiceDds, GivesUpOnAMissingInputAfterTheTimeout) {
   constexpr std::uint32_t kDomain = 26;
-  dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
-  dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
-  dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);
-  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
-  dds::Writer<msg::ActiveController> active_w(peers, dds::topics::kActiveController);
-  dds::Reader<msg::CableCmd> cmd_r(peers, dds::topics::kCableCmd);
+  Peers p(kDomain);
+  auto& [peers, tip_w, ref_w, motor_w, active_w, cmd_r] = p;
   RunningController controller(kDomain, "ctl_test_B", "pid");
   ASSERT_TRUE(wait_until([&] { return cmd_r.matched_writers() > 0 && ref_w.matched_readers() > 0; }, 5s));
   Rig rig;
@@ -219,12 +224,8 @@ TEST(ControllerServiceDds, GivesUpOnAMissingInputAfterTheTimeout) {
 // peers, then SIGTERM -> exit 0.
 TEST(ControllerServiceDds, ExecutableRunsInLockstepAndStopsCleanlyOnSigterm) {
   constexpr std::uint32_t kDomain = 27;
-  dds::Participant peers(kDomain, "cdcr_local", CDCR_QOS_FILE);
-  dds::Writer<msg::TipState> tip_w(peers, dds::topics::kTipState);
-  dds::Writer<msg::Reference> ref_w(peers, dds::topics::kReference);
-  dds::Writer<msg::MotorState> motor_w(peers, dds::topics::kMotorState);
-  dds::Writer<msg::ActiveController> active_w(peers, dds::topics::kActiveController);
-  dds::Reader<msg::CableCmd> cmd_r(peers, dds::topics::kCableCmd);
+  Peers p(kDomain);
+  auto& [peers, tip_w, ref_w, motor_w, active_w, cmd_r] = p;
   dds::Reader<msg::StepAck> ack_r(peers, dds::topics::kStepAck);
   const std::uint32_t id = dds::controller_id_of("proc_pid");
   cdcr::test::ChildProcess child({CDCR_CONTROLLER_EXE, "--id", "proc_pid", "--algorithm", "pid", "--domain",
