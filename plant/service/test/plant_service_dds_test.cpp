@@ -169,7 +169,8 @@ TEST(PlantServiceDds, ATorqueCommandForACycleNotYetPublishedIsIgnored) {
   for (std::uint64_t k = 1; k <= kCycles; ++k) {
     if (k == 3) {
       peers.send_torque(1ull << 62, kForgedTorque);
-      std::this_thread::sleep_for(100ms);   // taken on its own (the reader keeps one sample)
+      // Taken on its own before the real one (the reader keeps one sample), however slow the host.
+      ASSERT_TRUE(wait_until([&] { return plant.stats().torque_ahead_total == 1; }, 2s));
     }
     peers.send_torque(k, kTorque);
     peers.ack(kBridge, k);
