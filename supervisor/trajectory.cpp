@@ -1,6 +1,7 @@
 #include "supervisor/trajectory.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -304,6 +305,42 @@ std::unique_ptr<Trajectory> make_trajectory(std::string_view name_or_file, doubl
   if (path.extension() == ".csv" || std::filesystem::is_regular_file(path)) return load_waypoints_csv(path);
   throw std::invalid_argument("trajectory = '" + std::string(name_or_file) +
                               "' is neither 'circle', 'spiral' nor a CSV file");
+}
+
+std::unique_ptr<Trajectory> make_requested_trajectory(std::string_view name, const std::filesystem::path& dir,
+                                                      double duration_s) {
+  if (name == "circle" || name == "spiral") return make_trajectory(name, duration_s);
+  constexpr std::size_t kMaxNameLength = 64;
+  constexpr std::string_view kSuffix = ".csv";
+  const bool allowed_chars = std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '-' || c == '.';
+  });
+  // The name is echoed only once it passed the character rule (no control characters in a reply).
+  if (!allowed_chars || name.size() > kMaxNameLength || name.size() <= kSuffix.size() || name.front() == '.' ||
+      !name.ends_with(kSuffix)) {
+    throw std::invalid_argument(
+        allowed_chars ? "trajectory = '" + std::string(name) + "' is neither 'circle', 'spiral' nor the name of a " +
+                            "CSV file in the supervisor's trajectory_dir (a name like 'square.csv': letters, digits, " +
+                            "'_', '-', '.', at most " + std::to_string(kMaxNameLength) + " characters, no folder)"
+                      : std::string("the trajectory name holds a character other than letters, digits, '_', '-', "
+                                    "'.': a request names circle, spiral or a CSV file in the supervisor's "
+                                    "trajectory_dir, never a path"));
+  }
+  if (dir.empty()) {
+    throw std::invalid_argument("trajectory = '" + std::string(name) +
+                                "' refused: supervisor.trajectory_dir is not set, so only circle and spiral can run");
+  }
+  std::error_code ec;
+  const std::filesystem::path folder = std::filesystem::canonical(dir, ec);
+  if (ec) throw std::invalid_argument("supervisor.trajectory_dir = '" + dir.string() + "' is not a folder: " + ec.message());
+  const std::filesystem::path file = std::filesystem::weakly_canonical(folder / std::string(name), ec);
+  if (ec || file.parent_path() != folder) {
+    throw std::invalid_argument("trajectory = '" + std::string(name) + "' leads out of supervisor.trajectory_dir");
+  }
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw std::invalid_argument("trajectory = '" + std::string(name) + "' is not a file in supervisor.trajectory_dir");
+  }
+  return load_waypoints_csv(file);
 }
 
 std::unique_ptr<Trajectory> make_configuration_blend(const model::NominalModel& model, const Vec3& q_from,

@@ -41,6 +41,15 @@ std::unique_ptr<Trajectory> make_configuration_blend(const model::NominalModel& 
                                                      const Vec3& q_to, double ramp_s, double hold_s);
 
 /// "circle", "spiral", or a path to a CSV file. Throws std::invalid_argument / std::runtime_error.
+/// For names from the local command line; a remote request goes through make_requested_trajectory.
 std::unique_ptr<Trajectory> make_trajectory(std::string_view name_or_file, double duration_s = 5.0);
+
+/// A trajectory a remote request names: "circle", "spiral", or the name of a CSV file inside `dir`
+/// (letters, digits, '_', '-', '.', ending in ".csv", at most 64 characters, no folder, not
+/// starting with '.'; a symbolic link leading out of `dir` is refused too). Empty `dir`: files are
+/// refused. Throws std::invalid_argument naming the request and the rule, std::runtime_error for a
+/// malformed file (its message names the file and line).
+std::unique_ptr<Trajectory> make_requested_trajectory(std::string_view name, const std::filesystem::path& dir,
+                                                      double duration_s);
 
 }  // namespace cdcr::supervisor

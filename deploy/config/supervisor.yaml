@@ -4,6 +4,8 @@ supervisor:
   approach_ramp_s: 4.0          # run: minimum-jerk blend in configuration space to the trajectory's start ...
   approach_hold_s: 2.0          # ... then hold it (as the offline study's warm-up, deploy/config/study.yaml)
   trajectory_duration_s: 5.0    # circle/spiral duration when `run --duration-s` is not given (the paper's 5 s)
+  trajectory_dir: ../trajectories  # `run NAME.csv` reads NAME.csv from this folder, never another path
+                                #   (relative to this file; "": circle and spiral only)
   switch_lead_cycles: 50        # `switch NAME` without --at-s takes effect this many cycles ahead
   switch_min_lead_cycles: 2     # `switch --at-s T` refused when T is closer than this
   switch_reply_timeout_s: 2.0   # RESULT_FAILED when the bridge has not applied the new controller this long

@@ -76,7 +76,7 @@ int supervisor_main(int argc, char** argv) {
   add_client(run_cmd, 2.0);
   std::string trajectory;
   double duration_s = 0.0;
-  run_cmd->add_option("TRAJECTORY", trajectory, "circle, spiral, or a CSV file (t_s,x_m,y_m,z_m)")->required();
+  run_cmd->add_option("TRAJECTORY", trajectory, "circle, spiral, or the name of a CSV file (t_s,x_m,y_m,z_m) in the supervisor's trajectory_dir, e.g. square.csv (a name, never a path: the file is read on the supervisor's host)")->required();
   auto* duration_opt = run_cmd->add_option("--duration-s", duration_s,
                                            "duration of circle/spiral (default: supervisor.trajectory_duration_s, 5 s)")
                            ->check(cdcr::cli::kPositive);

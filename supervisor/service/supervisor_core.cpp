@@ -42,7 +42,7 @@ std::string cm_text(const Vec3& p_m) {
 SupervisorSettings SupervisorSettings::from_config(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "supervisor", origin);
   s.allow_only({"approach_ramp_s", "approach_hold_s", "switch_lead_cycles", "switch_min_lead_cycles",
-                "switch_reply_timeout_s", "status_period_s", "trajectory_duration_s", "default_active",
+                "switch_reply_timeout_s", "status_period_s", "trajectory_duration_s", "trajectory_dir", "default_active",
                 "default_standby", "controller_alive_s", "health", "fault", "workspace", "reachability_step_s"});
   SupervisorSettings out;
   out.approach_ramp_s = s.number("approach_ramp_s", out.approach_ramp_s, 0.0, 600.0);
@@ -54,6 +54,15 @@ SupervisorSettings SupervisorSettings::from_config(const YAML::Node& root, const
   out.switch_reply_timeout_s = s.number("switch_reply_timeout_s", out.switch_reply_timeout_s, 0.01, 600.0);
   out.status_period_s = s.number("status_period_s", out.status_period_s, 0.001, 10.0);
   out.trajectory_duration_s = s.number("trajectory_duration_s", out.trajectory_duration_s, 0.001, 86400.0);
+  if (const std::string dir = s.text("trajectory_dir", ""); !dir.empty()) {
+    const std::filesystem::path p(dir);
+    // Relative to the file that says it, so a preset works from any working folder.
+    out.trajectory_dir = p.is_absolute() || origin == "defaults" ? p : std::filesystem::path(origin).parent_path() / p;
+    std::error_code ec;
+    if (!std::filesystem::is_directory(out.trajectory_dir, ec))
+      throw std::invalid_argument(fmt::format("{} = '{}' is not a folder ({})", s.where("trajectory_dir"), dir,
+                                              out.trajectory_dir.string()));
+  }
   out.default_active = s.text("default_active", out.default_active);
   out.default_standby = s.text("default_standby", out.default_standby);
   out.controller_alive_s = s.number("controller_alive_s", out.controller_alive_s, 0.01, 60.0);
@@ -291,7 +300,7 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
     return;
   }
   if (argument.empty()) {
-    reply(client, msg::RESULT_INVALID_ARGUMENT, "run needs a trajectory: circle, spiral or a CSV file");
+    reply(client, msg::RESULT_INVALID_ARGUMENT, "run needs a trajectory: circle, spiral or the name of a CSV file in supervisor.trajectory_dir");
     return;
   }
   if (pending_run_.active) {
@@ -307,7 +316,7 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
   }
   std::unique_ptr<Trajectory> track;
   try {
-    track = make_trajectory(argument, duration_s);
+    track = make_requested_trajectory(argument, settings_.trajectory_dir, duration_s);
   } catch (const std::exception& e) {
     reply(client, msg::RESULT_INVALID_ARGUMENT, e.what());
     return;

@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -46,6 +47,10 @@ struct SupervisorSettings {
   double switch_reply_timeout_s = 2.0;     ///< plant time after the effective cycle before RESULT_FAILED
   double status_period_s = 0.1;            ///< cdcr/system_status period (wall)
   double trajectory_duration_s = 5.0;      ///< circle/spiral duration when the request names none
+  /// Where `run NAME.csv` finds waypoint files: a request names a file in this folder, never a path
+  /// (a remote request must not open /etc/passwd). Empty: only circle and spiral can be run.
+  /// From a file, a relative value is relative to that file's folder.
+  std::filesystem::path trajectory_dir;
   std::string default_active;              ///< "" : the first controller seen
   std::string default_standby;             ///< "" : the second controller seen
   double controller_alive_s = 1.0;         ///< a controller without status this long cannot be switched to

@@ -20,8 +20,16 @@ constexpr std::uint64_t kMsNs = 1'000'000;
 
 Vec3 vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
 
+/// The folder the harness's supervisor reads `run NAME.csv` from.
+std::filesystem::path trajectory_folder() {
+  const auto dir = std::filesystem::temp_directory_path() / "cdcr_supervisor_core_test_trajectories";
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 SupervisorSettings short_settings() {
   SupervisorSettings s;
+  s.trajectory_dir = trajectory_folder();
   s.approach_ramp_s = 0.3;
   s.approach_hold_s = 0.1;
   s.trajectory_duration_s = 1.0;
@@ -108,7 +116,7 @@ struct Harness {
 };
 
 std::filesystem::path write_file(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() / name;
+  const auto path = trajectory_folder() / name;
   std::ofstream(path) << text;
   return path;
 }
@@ -403,27 +411,67 @@ TEST(SupervisorCore, BadFileAndUnreachableTrajectoriesAreRefused) {
   Harness h;
   h.tip({0, 0, 0.3});
   h.step();
-  const auto bad = write_file("sup_bad.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n0.5,zero,0,0.25\n");
-  auto r = h.request(msg::COMMAND_RUN, bad.string());
+  write_file("sup_bad.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n0.5,zero,0,0.25\n");
+  auto r = h.request(msg::COMMAND_RUN, "sup_bad.csv");
   EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT);
   EXPECT_NE(h.text(r).find("sup_bad.csv:3"), std::string::npos) << h.text(r);
 
-  const auto far_start = write_file("sup_far.csv", "t_s,x_m,y_m,z_m\n0,0,0,1.0\n1,0,0,0.25\n");
-  r = h.request(msg::COMMAND_RUN, far_start.string());
+  write_file("sup_far.csv", "t_s,x_m,y_m,z_m\n0,0,0,1.0\n1,0,0,0.25\n");
+  r = h.request(msg::COMMAND_RUN, "sup_far.csv");
   EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT);
   EXPECT_NE(h.text(r).find("workspace"), std::string::npos) << h.text(r);
 
   // Reachable ends, unreachable middle (below the base beside the axis).
-  const auto far_middle = write_file("sup_mid.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n1,0.05,0,-0.2\n2,0,0,0.25\n");
-  r = h.request(msg::COMMAND_RUN, far_middle.string());
+  write_file("sup_mid.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n1,0.05,0,-0.2\n2,0,0,0.25\n");
+  r = h.request(msg::COMMAND_RUN, "sup_mid.csv");
   EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT) << h.text(r);
 
   EXPECT_EQ(h.request(msg::COMMAND_RUN, "no_such_trajectory").result(), msg::RESULT_INVALID_ARGUMENT);
   EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
   EXPECT_EQ(h.step().trajectory_id(), 0u);
-  // The project's own file is fine.
-  EXPECT_EQ(h.request(msg::COMMAND_RUN, std::string(CDCR_SOURCE_DIR) + "/deploy/trajectories/square.csv").result(),
-            msg::RESULT_OK);
+  // The project's own file is fine, named inside the folder.
+  std::filesystem::copy_file(std::filesystem::path(CDCR_SOURCE_DIR) / "deploy/trajectories/square.csv",
+                             trajectory_folder() / "square.csv", std::filesystem::copy_options::overwrite_existing);
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "square.csv").result(), msg::RESULT_OK);
+}
+
+TEST(SupervisorCore, ARunRequestOpensNoFileOutsideTheTrajectoryFolderAndEchoesNone) {
+  // Issue 14: `run /etc/passwd` was answered with the file's first line.
+  namespace fs = std::filesystem;
+  const fs::path outside = fs::temp_directory_path() / "cdcr_supervisor_secret.csv";
+  std::ofstream(outside) << "root:x:0:0:secret-first-line\n";
+  const fs::path link = trajectory_folder() / "link_out.csv";
+  fs::remove(link);
+  fs::create_symlink(outside, link);
+  write_file("inside.csv", "t_s,x_m,y_m,z_m\n0,0,0,0.25\n1,0.005,0,0.25\n");
+
+  Harness h;
+  h.tip({0, 0, 0.3});
+  h.step();
+  std::vector<std::string> names = {"/etc/passwd", outside.string(), "../cdcr_supervisor_secret.csv", "link_out.csv",
+                                    ".hidden.csv", "inside.csv/", "in\nside.csv", "inside"};
+  names.push_back(std::string(70, 'a').append(".csv"));
+  for (const std::string& name : names) {
+    const auto r = h.request(msg::COMMAND_RUN, name);
+    EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT) << name << ": " << h.text(r);
+    EXPECT_EQ(h.text(r).find("secret-first-line"), std::string::npos) << h.text(r);
+    EXPECT_EQ(h.text(r).find("root:"), std::string::npos) << h.text(r);
+  }
+  EXPECT_EQ(h.step().trajectory_id(), 0u) << "nothing started";
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "inside.csv").result(), msg::RESULT_OK);
+
+  // Without a folder, only the built-in trajectories run.
+  SupervisorSettings no_folder = short_settings();
+  no_folder.trajectory_dir.clear();
+  Harness bare(no_folder);
+  bare.tip({0, 0, 0.3});
+  bare.step();
+  const auto r = bare.request(msg::COMMAND_RUN, "inside.csv");
+  EXPECT_EQ(r.result(), msg::RESULT_INVALID_ARGUMENT);
+  EXPECT_NE(bare.text(r).find("trajectory_dir is not set"), std::string::npos) << bare.text(r);
+  EXPECT_EQ(bare.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  fs::remove(link);
+  fs::remove(outside);
 }
 
 TEST(SupervisorCore, RequestsWithoutTipUnknownCommandUnterminatedArgumentAndDuplicates) {
@@ -733,9 +781,14 @@ TEST(SupervisorSettings, FromConfigChecksKeysAndLimits) {
   EXPECT_NE(message("supervisor: {status_period_s: 0}").find("status_period_s"), std::string::npos);
   EXPECT_NE(message("supervisor: {health: {lost_after: 1}}").find("lost_after"), std::string::npos);
   EXPECT_NE(message("supervisor: {default_active: a, default_standby: a}").find("default_standby"), std::string::npos);
-  // The deployed file is valid and at the defaults.
-  const auto file = SupervisorSettings::from_config(
-      YAML::LoadFile(std::string(CDCR_SOURCE_DIR) + "/deploy/config/supervisor.yaml"), "supervisor.yaml");
+  EXPECT_NE(message("supervisor: {trajectory_dir: /no/such/folder}").find("supervisor.trajectory_dir"),
+            std::string::npos);
+  // The deployed file is valid and at the defaults; its trajectory folder is relative to the file.
+  const std::string deployed = std::string(CDCR_SOURCE_DIR) + "/deploy/config/supervisor.yaml";
+  const auto file = SupervisorSettings::from_config(YAML::LoadFile(deployed), deployed);
+  EXPECT_TRUE(std::filesystem::equivalent(file.trajectory_dir,
+                                          std::filesystem::path(CDCR_SOURCE_DIR) / "deploy/trajectories"))
+      << file.trajectory_dir;
   EXPECT_EQ(file.switch_lead_cycles, SupervisorSettings{}.switch_lead_cycles);
   EXPECT_EQ(file.approach_ramp_s, SupervisorSettings{}.approach_ramp_s);
   EXPECT_EQ(file.fault_after_lost_s, SupervisorSettings{}.fault_after_lost_s);
