@@ -21,7 +21,8 @@ supervisor:
   fault:
     after_lost_s: 5.0           # motor bridge or estimator LOST this long while a trajectory runs: FAULT
                                 # (long enough for a lockstep member timeout (2 s) and an estimator restart)
-    failsafe_s: 0.5             # the bridge in failsafe this long (plant time) after applying: FAULT
+    failsafe_s: 0.5             # the bridge in failsafe this long (plant time) after applying: FAULT;
+                                #   also in an e-stop this supervisor did not order (a forged decision)
     starved_fraction: 0.05      # more than this fraction of a window's cycles without the applied
                                 # controller's command at the bridge in time (MotorState.commands_missing_total)
                                 # while running: FAULT (the loop is starved); 0: off

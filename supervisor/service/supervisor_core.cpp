@@ -661,6 +661,28 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
   check_switch(sample);
   check_failsafe(sample);
   check_starvation(sample);
+  check_unordered_estop(sample);
+}
+
+void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexcept {
+  if (state_ == msg::SYSTEM_FAULT || state_ == msg::SYSTEM_ESTOP || sample.bridge_mode() != msg::BRIDGE_ESTOP) {
+    unordered_estop_ = false;
+    return;
+  }
+  if (!unordered_estop_) {
+    // Also the few cycles after a reset, before the bridge took the new decision: say it again,
+    // the bridge keeps the newest decision it received.
+    unordered_estop_ = true;
+    unordered_estop_since_t_s_ = sample.t_s();
+    decision_dirty_ = true;
+    spdlog::debug("the motor bridge reports an e-stop at cycle {} that this supervisor did not order: "
+                  "re-publishing its decision", sample.header().cycle());
+    return;
+  }
+  if (sample.t_s() - unordered_estop_since_t_s_ >= settings_.fault_failsafe_s - 1e-9)
+    enter_fault(fmt::format("the bridge has been in e-stop for {:.2f} s although this supervisor ordered none: "
+                            "another participant writes cdcr/active_controller",
+                            sample.t_s() - unordered_estop_since_t_s_));
 }
 
 void SupervisorCore::check_drive_faults(const msg::MotorState& sample) noexcept {

@@ -57,7 +57,9 @@ struct SupervisorSettings {
   double lost_after_s = 1.0;               ///< health.lost_after_s: nothing received this long -> LOST
   double deadline_window_s = 1.0;          ///< health.deadline_window_s: a miss within it -> DEGRADED
   double fault_after_lost_s = 5.0;         ///< bridge or estimator LOST this long while running -> FAULT
-  double fault_failsafe_s = 0.5;           ///< bridge failsafe this long (plant time) while running -> FAULT
+  /// Bridge failsafe this long (plant time) while running -> FAULT; also a bridge e-stop this
+  /// supervisor did not order (another writer of cdcr/active_controller), in any state.
+  double fault_failsafe_s = 0.5;
   /// The loop starved: over the last fault_starved_window_s of plant time while running, more than
   /// this fraction of the cycles had no command of the applied controller within the pipeline
   /// delay at the bridge (MotorState.commands_missing_total; commands it sent as not applicable, a
@@ -244,6 +246,9 @@ class SupervisorCore {
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void check_failsafe(const msg::MotorState& sample) noexcept;
   void check_starvation(const msg::MotorState& sample) noexcept;
+  /// The bridge in e-stop although this supervisor's decision says otherwise: another participant
+  /// wrote cdcr/active_controller. Re-publishes the decision once, FAULT if it lasts.
+  void check_unordered_estop(const msg::MotorState& sample) noexcept;
   void check_drive_faults(const msg::MotorState& sample) noexcept;
   void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
   void enter_fault(std::string_view why) noexcept;
@@ -292,6 +297,8 @@ class SupervisorCore {
   std::uint64_t bridge_commands_rejected_total_ = 0;
   bool seen_applying_in_run_ = false;
   bool in_failsafe_ = false;
+  bool unordered_estop_ = false;           // the bridge reports an e-stop this supervisor did not order
+  double unordered_estop_since_t_s_ = 0.0;
   double failsafe_since_t_s_ = 0.0;
   std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
   // The bridge's commands_missing_total sampled every tenth of the starvation window: the

@@ -285,6 +285,45 @@ TEST(SupervisorCore, RunAtCycleIsCancelledByEstopAndHold) {
   }
 }
 
+TEST(SupervisorCore, ABridgeEstopThisSupervisorDidNotOrderIsReassertedThenFaults) {
+  // Issue 14: a forged cdcr/active_controller with ACTIVE_ESTOP held the bridge at zero torque while
+  // the supervisor reported "running".
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  msg::ActiveController ac;
+  ASSERT_TRUE(h.core.take_active_controller(ac));
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  for (int i = 0; i < 20; ++i) h.step();
+  h.ms.bridge_mode(msg::BRIDGE_ESTOP);   // the forged decision reached the bridge
+  h.step();
+  ASSERT_TRUE(h.core.take_active_controller(ac)) << "the supervisor says its decision again";
+  EXPECT_EQ(ac.flags() & msg::ACTIVE_ESTOP, 0u);
+  const std::uint64_t since = h.k;
+  while (h.core.state() != msg::SYSTEM_FAULT && h.k < since + 2000) h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_EQ(h.k, since + 500) << "fault.failsafe_s = 0.5 s of 1 ms cycles";
+  EXPECT_NE(h.core.last_event().find("ordered none"), std::string_view::npos) << h.core.last_event();
+  EXPECT_EQ(h.step().trajectory_id(), 0u);
+}
+
+TEST(SupervisorCore, TheBridgeLeavingAnOrderedEstopLateIsNoFault) {
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_ESTOP).result(), msg::RESULT_OK);
+  h.ms.bridge_mode(msg::BRIDGE_ESTOP);
+  for (int i = 0; i < 1000; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+  for (int i = 0; i < 30; ++i) h.step();   // the bridge takes a while to hear the reset
+  h.ms.bridge_mode(msg::BRIDGE_FAILSAFE_PRETENSION);
+  for (int i = 0; i < 1000; ++i) h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE) << h.core.last_event();
+}
+
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");
