@@ -146,6 +146,7 @@ Participant make_participant(const NodeOptions& options) {
   // cycle's samples. Writers stay reliable either way, so each reader's request decides.
   if (options.clock == ClockMode::kWall)
     config.reader_profile_overrides = {{std::string(qos::kControlReader), std::string(qos::kControlReaderWall)},
+                                       {std::string(qos::kCableCmdReader), std::string(qos::kCableCmdReaderWall)},
                                        {std::string(qos::kRecordReader), std::string(qos::kRecordReaderWall)}};
   // And, on loopback, one multicast send per sample for all the host's readers instead of one unicast
   // send per reader (measured: docs/performance.md). Not with security (per-reader protection) nor

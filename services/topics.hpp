@@ -40,6 +40,9 @@ inline constexpr std::string_view kControlWriter = "control_writer";
 inline constexpr std::string_view kControlReader = "control_reader";
 /// The wall clock's control_reader: best effort (make_participant swaps it in; docs/performance.md).
 inline constexpr std::string_view kControlReaderWall = "control_reader_wall";
+/// control_reader with 8 samples per instance: the motor bridge's cable_cmd (every command taken).
+inline constexpr std::string_view kCableCmdReader = "cable_cmd_reader";
+inline constexpr std::string_view kCableCmdReaderWall = "cable_cmd_reader_wall";
 inline constexpr std::string_view kImuWriter = "imu_writer";
 inline constexpr std::string_view kImuReader = "imu_reader";
 inline constexpr std::string_view kStatusWriter = "status_writer";

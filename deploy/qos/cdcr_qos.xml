@@ -181,6 +181,45 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
+    <!-- ==== cdcr/cable_cmd at the motor bridge ===================================================
+         control_reader(_wall) with 8 samples per controller instead of 1: the bridge takes every
+         command, so a sample of the same controller id written between a real one's arrival and the
+         bridge's take (a forged one, or the controller's next cycle) cannot overwrite it in the
+         reader's history (issue 14). make_participant swaps in the _wall twin as for control_reader. -->
+    <data_reader profile_name="cable_cmd_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos><max_samples>512</max_samples><max_instances>64</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+    <data_reader profile_name="cable_cmd_reader_wall">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos><max_samples>512</max_samples><max_instances>64</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>5000000</nanosec></period></deadline>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
 
     <!-- ==== rig/imu_raw =========================================================================
          As the control path, but: deadline 25 ms = 2.5 periods of the MTi-630's slowest useful rate

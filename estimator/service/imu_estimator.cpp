@@ -339,7 +339,7 @@ void encoder_state_from_raw(const msg::MotorRaw& raw, double rest_length_m, doub
   out.header() = raw.header();
   out.header().origin_stamp_ns(raw.header().stamp_ns());   // as the bridge: the encoders' sample
   out.t_s(raw.t_s());
-  for (int i = 0; i < msg::NUM_CABLES; ++i) {
+  for (std::uint32_t i = 0; i < msg::NUM_CABLES; ++i) {
     out.angle_rad()[i] = raw.angle_rad()[i];
     out.speed_radps()[i] = raw.speed_radps()[i];
     out.torque_Nm()[i] = raw.torque_Nm()[i];

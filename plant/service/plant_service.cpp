@@ -68,8 +68,8 @@ struct PlantService::Impl {
         motor_writer(participant, dds::topics::kMotorRaw),
         clock_writer(participant, dds::topics::kSimClock),
         torque_reader(participant, dds::topics::kMotorTorqueCmd),
-        command_age(cfg.pipeline_delay_cycles),
-        gate(cfg.require_ids, cfg.min_controllers, static_cast<std::uint64_t>(cfg.ack_timeout_s * 1e9)) {
+        gate(cfg.require_ids, cfg.min_controllers, static_cast<std::uint64_t>(cfg.ack_timeout_s * 1e9)),
+        command_age(cfg.pipeline_delay_cycles) {
     if (lockstep) ack_reader = std::make_unique<dds::Reader<msg::StepAck>>(participant, dds::topics::kStepAck);
     loop.attach(torque_reader);
     if (ack_reader) loop.attach(*ack_reader);

@@ -78,28 +78,32 @@ Offer BridgeLogic::offer(const CableCommand& cmd) noexcept {
     ++counters_.stale_commands_total;
     if (cmd.cycle + static_cast<std::uint64_t>(params_.command_max_age_cycles) <= out_.cycle) return Offer::kStale;
   }
+  // Where it goes: its own (controller, cycle) slot (the newest arrival for a cycle wins), a free
+  // one, one no cycle can use any more, else the one of the farthest cycle if this one is nearer.
+  const auto max_age = static_cast<std::uint64_t>(params_.command_max_age_cycles);
+  const auto useless = [&](const Slot& s) {
+    return !s.used || s.cmd.cycle + max_age <= out_.cycle || !known_id(s.cmd.controller_id);
+  };
   Slot* target = nullptr;
-  for (Slot& s : slots_) {
-    if (s.used && s.cmd.controller_id == cmd.controller_id) {
-      target = &s;
-      break;
-    }
-  }
-  if (target == nullptr) {
-    for (Slot& s : slots_) {
-      if (!s.used) {
+  for (Slot& s : slots_)
+    if (s.used && s.cmd.controller_id == cmd.controller_id && s.cmd.cycle == cmd.cycle) target = &s;
+  if (target == nullptr)
+    for (Slot& s : slots_)
+      if (useless(s)) {
         target = &s;
         break;
       }
-    }
-  }
-  if (target == nullptr) {   // full: replace the oldest command (all of them are known ids)
-    target = &slots_[0];
+  if (target == nullptr) {
+    Slot* farthest = &slots_[0];
     for (Slot& s : slots_)
-      if (s.cmd.cycle < target->cmd.cycle) target = &s;
+      if (s.cmd.cycle > farthest->cmd.cycle) farthest = &s;
+    if (farthest->cmd.cycle <= cmd.cycle) {
+      ++counters_.commands_dropped_full_total;
+      return Offer::kDropped;
+    }
+    ++counters_.commands_dropped_full_total;
+    target = farthest;
   }
-  if (target->used && target->cmd.controller_id == cmd.controller_id && target->cmd.cycle > cmd.cycle)
-    return late ? Offer::kStale : Offer::kStored;   // an older one arriving after a newer one: keep the newer
   target->used = true;
   target->cmd = cmd;
   return late ? Offer::kStale : Offer::kStored;

@@ -75,6 +75,7 @@ enum class Offer : std::uint8_t {
   kRejected,     ///< non-finite value or tension outside [0, max_tension_N]
   kIgnored,      ///< valid, but from an id that is neither applied, standby nor about to be
   kStale,        ///< for a cycle already decided
+  kDropped,      ///< every slot holds a nearer cycle (a flood of commands ahead): not kept
 };
 
 /// Counters of MotorState plus the bridge's own.
@@ -92,6 +93,7 @@ struct BridgeCounters {
   std::uint64_t stale_applied_total = 0;    ///< wall clock: a previous cycle's command applied (command_max_age_cycles)   ///< cycles >= effective_cycle still on the old controller
   std::uint64_t stale_commands_total = 0;   ///< commands that arrived after their cycle was decided
   std::uint64_t not_applicable_total = 0;   ///< applied controller said NOT_ACTIVE/INVALID_INPUT/UNREACHABLE
+  std::uint64_t commands_dropped_full_total = 0;   ///< every slot held a nearer cycle: the farthest one dropped
 };
 
 /// The outcome of one cycle.
@@ -116,8 +118,11 @@ struct CycleOutput {
 /// every active_controller sample, then complete(k, t_s) once, either when ready(k) or on giving up.
 class BridgeLogic {
  public:
-  /// Controllers whose newest command is kept (applied, standby, candidate and a few stale ones).
-  static constexpr int kSlots = 8;
+  /// Commands kept, one per (controller, cycle): the applied controller, the standby and a switch's
+  /// candidate, each for the open cycle, a few ahead and the stale ones that may stand in. One per
+  /// cycle, not one per controller: a command for a later cycle (forged, or a controller ahead of
+  /// the bridge) must not displace the commands of the cycles before it.
+  static constexpr int kSlots = 16;
 
   explicit BridgeLogic(const BridgeParams& params) noexcept;
 

@@ -109,7 +109,7 @@ struct MotorBridgeService::Impl {
         lockstep(options.clock == dds::ClockMode::kLockstep),
         hardware(cfg.backend == "hardware"),
         participant(dds::make_participant(options)),
-        cable_cmd(participant, dds::topics::kCableCmd),
+        cable_cmd(participant, dds::topics::kCableCmd.name, dds::qos::kCableCmdReader),
         active(participant, dds::topics::kActiveController),
         torque_writer(participant, dds::topics::kMotorTorqueCmd),
         state_writer(participant, dds::topics::kMotorState),
@@ -221,6 +221,10 @@ void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
       continue;
     }
     const Offer result = logic.offer(c);
+    if (result == Offer::kDropped && rejected_log.allow(c.controller_id, now_ns))
+      spdlog::warn("cable_cmd of controller {} cycle {} dropped: every slot holds a command of a nearer cycle (a "
+                   "flood of commands ahead; {} dropped so far)",
+                   c.controller_id, c.cycle, logic.counters().commands_dropped_full_total);
     if (result == Offer::kRejected && rejected_log.allow(c.controller_id, now_ns)) {
       spdlog::warn("cable_cmd of controller {} cycle {} refused: tensions [{}, {}, {}, {}] N must be finite and "
                    "within [0, {}] N, every other value finite ({} refused so far)",
@@ -422,11 +426,11 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   const BridgeCounters& n = logic.counters();
   const CycleOutput& o = logic.last();
   spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
-               "clamps {} late-handovers {} stale {} ahead {} give-ups {} motor_raw gaps {} out-of-order {}",
+               "clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {}",
                o.cycle, mode_name(o.mode), o.applied_controller_id, n.commands_applied_total,
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
                n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total,
-               commands_ahead_total, give_ups_total, raw_gaps_total, raw_out_of_order_total);
+               commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total);
   if (hardware) {
     const innfos::MotorGroup::Counters& d = drives->counters();
     spdlog::info("drives {}: replies {} bad {} send errors {} position timeouts {} current clamps {} rejected "

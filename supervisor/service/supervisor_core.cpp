@@ -299,6 +299,15 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
     reply(client, msg::RESULT_REJECTED, fmt::format("run refused in state {}: reset first", state_name(state_)));
     return;
   }
+  // A run needs the loop: with a service LOST (killed, a restarted plant not stepping yet) it would be
+  // accepted and tracked by nothing (issue 14).
+  for (const TopicService* s : {&plant_, &bridge_, &estimator_})
+    if (s->health == msg::HEALTH_LOST) {
+      reply(client, msg::RESULT_REJECTED,
+            fmt::format("run refused: {} is lost (nothing received for more than {} s)", topic_service_name(s->id),
+                        settings_.lost_after_s));
+      return;
+    }
   if (argument.empty()) {
     reply(client, msg::RESULT_INVALID_ARGUMENT, "run needs a trajectory: circle, spiral or the name of a CSV file in supervisor.trajectory_dir");
     return;

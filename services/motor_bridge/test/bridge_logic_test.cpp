@@ -61,6 +61,43 @@ class BridgeLogicTest : public ::testing::Test {
   BridgeLogic logic{params};
 };
 
+// Issue 14: a cable_cmd 50 cycles ahead under the active id was kept as that controller's newest
+// command; every real command of the cycles before it was dropped as older, the bridge held, and at
+// the forged cycle the forged tension was applied. One slot per (controller, cycle) keeps them apart.
+TEST_F(BridgeLogicTest, ACommandForALaterCycleDisplacesNoneOfTheCyclesBeforeIt) {
+  start_with_a(10);
+  ASSERT_EQ(logic.offer(command(kA, 60, 300.0)), Offer::kStored);   // forged, 50 ahead
+  for (std::uint64_t k = 11; k < 60; ++k) {
+    ASSERT_EQ(logic.offer(command(kA, k, 10.0 + k)), Offer::kStored) << k;
+    ASSERT_EQ(logic.offer(command(kB, k, 50.0 + k, kRoleShadow)), Offer::kStored) << k;
+    ASSERT_TRUE(logic.ready(k)) << k;
+    const CycleOutput& out = logic.complete(k, time_of(k));
+    ASSERT_EQ(out.mode, Mode::kApplying) << k;
+    ASSERT_DOUBLE_EQ(out.tension_N[0], 10.0 + k) << k;
+  }
+  // The real command of the forged cycle, arriving after it, replaces it.
+  ASSERT_EQ(logic.offer(command(kA, 60, 70.0)), Offer::kStored);
+  ASSERT_TRUE(logic.ready(60));
+  EXPECT_DOUBLE_EQ(logic.complete(60, time_of(60)).tension_N[0], 70.0);
+  EXPECT_EQ(logic.counters().fallbacks_total, 0u);
+  EXPECT_EQ(logic.counters().cycles_without_command_total, 0u);
+}
+
+// A flood of commands ahead fills every slot: the nearest cycles are still kept, the farthest dropped
+// and counted.
+TEST_F(BridgeLogicTest, AFloodOfCommandsAheadKeepsTheNearestCycles) {
+  start_with_a(10);
+  for (std::uint64_t k = 100; k < 100 + 3 * BridgeLogic::kSlots; ++k) logic.offer(command(kA, k, 300.0));
+  EXPECT_GT(logic.counters().commands_dropped_full_total, 0u);
+  for (std::uint64_t k = 11; k <= 40; ++k) {
+    logic.offer(command(kA, k, 10.0 + k));
+    logic.offer(command(kB, k, 50.0 + k, kRoleShadow));
+    ASSERT_TRUE(logic.ready(k)) << k;
+    ASSERT_DOUBLE_EQ(logic.complete(k, time_of(k)).tension_N[0], 10.0 + k) << k;
+  }
+  EXPECT_EQ(logic.counters().fallbacks_total, 0u);
+}
+
 // Wall clock: a command at most command_max_age_cycles old stands in for a missing one (no fallback
 // from a late chain), but a silent controller still falls back once its newest command is too old.
 TEST_F(BridgeLogicTest, WallClockAppliesARecentCommandThenFallsBackWhenItIsTooOld) {

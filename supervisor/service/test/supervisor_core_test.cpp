@@ -324,6 +324,22 @@ TEST(SupervisorCore, TheBridgeLeavingAnOrderedEstopLateIsNoFault) {
   EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE) << h.core.last_event();
 }
 
+TEST(SupervisorCore, RunIsRefusedWhileTheBridgeThePlantOrTheEstimatorIsLost) {
+  // Issue 14: after kill -9 of the plant, `run` was accepted with the plant and the bridge LOST.
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  HealthInputs in = h.all_alive();
+  in.motor_state.matched = false;   // the bridge's writer went away
+  h.core.update_health(in, h.now_ns);
+  const auto r = h.request(msg::COMMAND_RUN, "circle");
+  EXPECT_EQ(r.result(), msg::RESULT_REJECTED);
+  EXPECT_NE(h.text(r).find("the motor bridge is lost"), std::string::npos) << h.text(r);
+  h.core.update_health(h.all_alive(), h.now_ns);   // back
+  EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+}
+
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");

@@ -207,8 +207,8 @@ SupervisorSettings quick_settings() {
   // Long enough that a status of the track segment (every 0.1 s) reaches a `wait` whose new reader
   // is still being discovered on a loaded host: the fake runs up to 2x real time.
   s.trajectory_duration_s = 3.0;
-  s.default_active = "a";
-  s.default_standby = "b";
+  s.default_active = std::string("a");   // std::string: GCC 12 warns falsely (-Wrestrict) on the literal
+  s.default_standby = std::string("b");
   return s;
 }
 
