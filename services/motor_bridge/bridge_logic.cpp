@@ -50,6 +50,17 @@ void BridgeLogic::set_decision(const Decision& decision) noexcept {
   }
 }
 
+void BridgeLogic::restart() noexcept {
+  Decision decision = has_pending_ ? pending_ : current_;
+  decision.effective_cycle = 0;   // counted in the old plant's cycles
+  const BridgeCounters counters = counters_;
+  const bool estop = estop_;
+  *this = BridgeLogic(params_);
+  counters_ = counters;
+  current_ = decision;
+  estop_ = estop;
+}
+
 Decision BridgeLogic::decision_for(std::uint64_t k) const noexcept {
   return has_pending_ && k >= pending_.effective_cycle ? pending_ : current_;
 }

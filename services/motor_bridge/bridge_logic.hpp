@@ -130,6 +130,10 @@ class BridgeLogic {
   void set_decision(const Decision& decision) noexcept;
   /// Validates and keeps `cmd` for its cycle. Rejected and ignored commands are counted here.
   Offer offer(const CableCommand& cmd) noexcept;
+  /// The plant restarted (its cycles count from 1 again): forgets the cycles, the commands and the
+  /// failsafe's time base, keeps the counters and the supervisor's decision (in force at once; the
+  /// first command of its active controller takes over as at the start).
+  void restart() noexcept;
   /// A writer of cdcr/cable_cmd lost its liveliness (the reader cannot say which): if the applied
   /// controller's command of the next decided cycle is missing, fall back at once.
   void note_liveliness_lost() noexcept { liveliness_lost_pending_ = true; }

@@ -185,6 +185,7 @@ struct MotorBridgeService::Impl {
   std::uint64_t hw_last_reenable_ns = 0;
   std::uint32_t hw_last_faults = 0;
   bool hw_estop_disabled = false;
+  std::uint64_t plant_restarts_total = 0;    // motor_raw started over at cycle 1
   std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
@@ -282,16 +283,28 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
 
 void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept {
   const std::uint64_t k = raw.header().cycle();
-  // The bridge's decisions only go forward: an older cycle (a restarted plant, a replay) is ignored.
+  // The cycle rule (services/cycle_guard.hpp): a jump beyond the lead is forged or stale, unless a
+  // run of consecutive cycles confirms it; cycle 1 is a restarted plant.
+  const dds::CycleGuard::Verdict verdict = raw_guard.check(k);
+  if (verdict == dds::CycleGuard::Verdict::kResync && k == 1 && last_raw_cycle >= 1) {
+    // Without this the bridge ignored the new plant until its cycles passed the old count (7 s after
+    // a restart at cycle 7 000). A forged cycle 1 costs the open cycle: the real next one is within
+    // the guard's lead of the cycle before it.
+    ++plant_restarts_total;
+    spdlog::warn("motor_raw cycle 1 after cycle {}: the plant restarted, the bridge starts over ({} restarts)",
+                 last_raw_cycle, plant_restarts_total);
+    cycle_open = false;
+    last_raw_cycle = 0;
+    logic.restart();
+  }
+  // The bridge's decisions only go forward: an older cycle (a replay, a late sample) is ignored.
   if (k <= last_raw_cycle) {
     ++raw_out_of_order_total;
     if (gap_log.allow(now_ns))
       spdlog::warn("motor_raw cycle {} after cycle {}: ignored ({} so far)", k, last_raw_cycle, raw_out_of_order_total);
     return;
   }
-  // The cycle rule (services/cycle_guard.hpp): a jump beyond the lead is forged or stale, unless a
-  // run of consecutive cycles confirms it.
-  if (raw_guard.check(k) == dds::CycleGuard::Verdict::kAhead) {
+  if (verdict == dds::CycleGuard::Verdict::kAhead) {
     if (gap_log.allow(now_ns))
       spdlog::warn("motor_raw cycle {} ignored: more than {} cycles ahead of cycle {} (forged or stale; {} so far)", k,
                    dds::CycleGuard::kMaxLeadCycles, last_raw_cycle, raw_guard.ahead_total());
@@ -426,11 +439,13 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   const BridgeCounters& n = logic.counters();
   const CycleOutput& o = logic.last();
   spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
-               "clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {}",
+               "clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {} "
+               "plant restarts {}",
                o.cycle, mode_name(o.mode), o.applied_controller_id, n.commands_applied_total,
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
                n.switches_total, n.torque_clamps_total, n.late_handovers_total, n.stale_commands_total,
-               commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total);
+               commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total,
+               plant_restarts_total);
   if (hardware) {
     const innfos::MotorGroup::Counters& d = drives->counters();
     spdlog::info("drives {}: replies {} bad {} send errors {} position timeouts {} current clamps {} rejected "

@@ -620,24 +620,65 @@ bool SupervisorCore::trajectory_active() const noexcept {
   return (state_ == msg::SYSTEM_RUNNING || state_ == msg::SYSTEM_HOLD) && reference_id_ != 0;
 }
 
-void SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept {
-  begin_cycle(sample.header().cycle(), sample.t_s());
+bool SupervisorCore::on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept {
+  if (!begin_cycle(sample.header().cycle(), sample.t_s())) return false;
   on_bridge_state(sample, now_ns);
   fill_reference(sample.header().cycle(), sample.header().origin_stamp_ns(), sample.t_s(), out);
+  return true;
 }
 
-void SupervisorCore::on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns,
+bool SupervisorCore::on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns,
                                     msg::Reference& out) noexcept {
-  begin_cycle(cycle, t_s);
+  if (!begin_cycle(cycle, t_s)) return false;
   fill_reference(cycle, origin_stamp_ns, t_s, out);
+  return true;
 }
 
-void SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
+bool SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
+  // The plant time drives the trajectory: checked before the cycle rule sees the cycle, so a sample
+  // refused for its time does not move the newest trusted cycle either.
+  const char* refused = nullptr;
+  if (!std::isfinite(t_s)) {
+    refused = "its plant time is not finite";
+  } else if (have_cycle_ && k > cycle_ && k != 1) {
+    const double lead_s = static_cast<double>(k - cycle_) * std::max(period_s_, 0.0) + kMaxPlantTimeLead_s;
+    const bool follows = t_s >= cycle_t_s_ && t_s <= cycle_t_s_ + lead_s;
+    // A real jump of the plant's clock (a long overrun on the rig) shows as a run of such cycles: the
+    // kResyncRun-th in a row is taken, as the cycle rule does.
+    time_refusals_in_a_row_ = follows ? 0 : time_refusals_in_a_row_ + 1;
+    if (!follows && time_refusals_in_a_row_ < dds::CycleGuard::kResyncRun)
+      refused = "its plant time does not follow the cycles";
+    if (!follows && refused == nullptr) {
+      time_refusals_in_a_row_ = 0;
+      spdlog::warn("plant cycle {} at t = {} s: {} cycles in a row had a plant time off the cycles, taken now", k,
+                   t_s, dds::CycleGuard::kResyncRun);
+    }
+  }
+  const dds::CycleGuard::Verdict verdict =
+      refused != nullptr ? dds::CycleGuard::Verdict::kAhead : plant_cycle_guard_.check(k);
+  if (refused == nullptr && !dds::CycleGuard::trusted(verdict))
+    refused = verdict == dds::CycleGuard::Verdict::kOld ? "it is not newer than the current cycle"
+                                                        : "it is more than the allowed lead ahead";
+  if (refused != nullptr) {
+    ++plant_cycles_refused_total_;
+    if (plant_cycles_refused_total_ % 1000 == 1)   // the first and every 1000th
+      spdlog::warn("plant cycle {} at t = {} s refused: {} (cycle {} at t = {} s; {} refused so far)", k, t_s, refused,
+                   cycle_, cycle_t_s_, plant_cycles_refused_total_);
+    return false;
+  }
+  if (k == 1 && have_cycle_ && cycle_ > 1) {
+    spdlog::warn("the plant restarted: cycle 1 after cycle {}", cycle_);
+    if (trajectory_active() || pending_run_.active)
+      enter_fault(fmt::format("the plant restarted (cycle 1 after cycle {}) during a run", cycle_));
+    have_cycle_ = false;
+    period_s_ = 0.0;
+  }
   if (pending_run_.active && k >= pending_run_.start_cycle) start_pending_run(k);
   if (have_cycle_ && k == cycle_ + 1 && t_s > cycle_t_s_) period_s_ = t_s - cycle_t_s_;
   cycle_ = k;
   cycle_t_s_ = t_s;
   have_cycle_ = true;
+  return true;
 }
 
 void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_t now_ns) noexcept {

@@ -32,6 +32,7 @@
 
 #include "idl/cdcr_msgs.h"
 #include "model/nominal_model.hpp"
+#include "services/cycle_guard.hpp"
 #include "supervisor/trajectory.hpp"
 
 namespace YAML { class Node; }
@@ -105,11 +106,19 @@ class SupervisorCore {
 
   // ---- inputs (now_ns: the supervisor's monotonic clock) ----------------------------------------
   /// One control cycle (lockstep): on_bridge_state(sample), then `out`, cdcr/reference of the same
-  /// cycle, from the state that left.
-  void on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept;
+  /// cycle, from the state that left. False (nothing done, `out` untouched): the cycle was refused
+  /// by the cycle rule (see on_plant_cycle).
+  bool on_motor_state(const msg::MotorState& sample, std::uint64_t now_ns, msg::Reference& out) noexcept;
   /// Wall clock, the reference half: cdcr/reference of `cycle` at plant time t_s into `out`, as soon
   /// as the plant's cycle is known (rig/motor_raw), without waiting for the bridge's motor_state.
-  void on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns, msg::Reference& out) noexcept;
+  /// False (`out` untouched, counted in plant_cycles_refused_total): a cycle the cycle rule
+  /// (services/cycle_guard.hpp) refuses, or a plant time that is not finite, goes back, or runs more
+  /// than kMaxPlantTimeLead_s ahead of the cycles (a forged sample must not jump the trajectory). A
+  /// restarted plant (cycle 1) during a run is a FAULT.
+  bool on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns, msg::Reference& out) noexcept;
+  /// Plant time a cycle may run ahead of its count times the measured period.
+  static constexpr double kMaxPlantTimeLead_s = 0.1;
+  std::uint64_t plant_cycles_refused_total() const noexcept { return plant_cycles_refused_total_; }
   /// Wall clock, the bridge half: confirms switches, records fallbacks, detects the failsafe, drive
   /// and starvation faults (in cycle order; a cycle after the reference of it went out).
   void on_bridge_state(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
@@ -240,7 +249,7 @@ class SupervisorCore {
   bool reachable(const Vec3& p_WT_m, Vec3& q) const noexcept;
 
   // cycles
-  void begin_cycle(std::uint64_t cycle, double t_s) noexcept;
+  bool begin_cycle(std::uint64_t cycle, double t_s) noexcept;
   void fill_reference(std::uint64_t cycle, std::uint64_t origin_stamp_ns, double t_s, msg::Reference& out) noexcept;
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
@@ -288,6 +297,9 @@ class SupervisorCore {
   // cycles
   std::uint64_t cycle_ = 0;
   double cycle_t_s_ = 0.0;
+  dds::CycleGuard plant_cycle_guard_;
+  std::uint64_t plant_cycles_refused_total_ = 0;
+  int time_refusals_in_a_row_ = 0;
   double period_s_ = 0.0;                  // plant period from consecutive motor_state cycles
   bool have_cycle_ = false;
   bool have_bridge_state_ = false;

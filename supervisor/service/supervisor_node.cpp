@@ -106,7 +106,7 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
     while (motor_raw_->take(motor_raw_sample_) == dds::Result::kOk) {
       while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
       const msg::SampleHeader& h = motor_raw_sample_.header();
-      core_.on_plant_cycle(h.cycle(), motor_raw_sample_.t_s(), h.stamp_ns(), reference_sample_);
+      if (!core_.on_plant_cycle(h.cycle(), motor_raw_sample_.t_s(), h.stamp_ns(), reference_sample_)) continue;
       count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
       publish_outputs();
     }
@@ -117,9 +117,11 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
     // tip_state(k-1), written before the plant started k, so it is here unless delivery lagged (the
     // core logs that).
     while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
-    core_.on_motor_state(motor_state_sample_, now_ns, reference_sample_);
-    count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
-    publish_outputs();
+    // A refused cycle (forged, replayed) gets no reference; the ack still says this process is alive.
+    if (core_.on_motor_state(motor_state_sample_, now_ns, reference_sample_)) {
+      count_write(reference_.write_stamped(reference_sample_), "cdcr/reference");
+      publish_outputs();
+    }
     acker_.ack(motor_state_sample_.header().cycle());
   }
   acker_.poll_hello(motor_state_.matched_writers() > 0);

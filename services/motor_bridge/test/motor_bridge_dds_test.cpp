@@ -272,6 +272,22 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
   peers.send_raw(j, 0.0);
   ASSERT_TRUE(take_cycle(peers.state, state, j, 2s));
   EXPECT_GE(state.estop_cycles_total(), 1u);
+
+  // The plant restarts (issue 14): its cycles count from 1 again. The bridge ignored them until they
+  // passed the old count; now it starts over at once, keeps the decision and applies A again.
+  decision.flags(0);
+  ASSERT_EQ(peers.active.write_stamped(decision), dds::Result::kOk);
+  bool resumed = false;
+  std::uint64_t r = 1;
+  for (; !resumed && r <= kMaxProbeCycles; ++r) {
+    peers.send_raw(r, 0.0);
+    ASSERT_TRUE(take_cycle(peers.state, state, r, 2s)) << "cycle " << r << " after the restart";
+    peers.send_cmd(kA, r, 40.0, msg::ROLE_ACTIVE);
+    ASSERT_TRUE(take_cycle(peers.torque, torque, r, 2s)) << "cycle " << r << " after the restart";
+    resumed = torque.bridge_mode() == msg::BRIDGE_APPLYING && torque.source_controller_id() == kA;
+  }
+  EXPECT_TRUE(resumed);
+  EXPECT_NEAR(torque.torque_Nm()[3], 43.0 * torque_per_newton, 1e-12);
   EXPECT_EQ(bridge.stop(), dds::exit_code::kOk);
 }
 

@@ -340,6 +340,55 @@ TEST(SupervisorCore, RunIsRefusedWhileTheBridgeThePlantOrTheEstimatorIsLost) {
   EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
 }
 
+TEST(SupervisorCore, AForgedPlantCycleOrTimeMovesNeitherTheCycleNorTheTrajectory) {
+  // Issue 14: the supervisor took any cycle and plant time; one sample at t = 1000 s jumped the
+  // trajectory to its end (a step of the reference), one at cycle 1e15 moved its cycle there.
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  for (int i = 0; i < 500; ++i) h.step();
+  const double before_s = h.ref.t_s();
+  msg::Reference forged_out;
+  forged_out.trajectory_id(4242);
+  EXPECT_FALSE(h.core.on_plant_cycle(h.k + 1, 1000.0, 0, forged_out)) << "plant time far ahead";
+  EXPECT_FALSE(h.core.on_plant_cycle(h.k + 1, std::nan(""), 0, forged_out)) << "not finite";
+  EXPECT_FALSE(h.core.on_plant_cycle(h.k + 1, -5.0, 0, forged_out)) << "time going back";
+  EXPECT_FALSE(h.core.on_plant_cycle(1'000'000'000'000'000ull, static_cast<double>(h.k) * h.dt_s, 0, forged_out))
+      << "cycle far ahead";
+  EXPECT_FALSE(h.core.on_plant_cycle(h.k - 3, static_cast<double>(h.k - 3) * h.dt_s, 0, forged_out)) << "replayed";
+  EXPECT_EQ(forged_out.trajectory_id(), 4242u) << "nothing written for a refused cycle";
+  EXPECT_EQ(h.core.plant_cycles_refused_total(), 5u);
+  const msg::Reference& next = h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  EXPECT_EQ(next.segment(), msg::SEGMENT_TRACK);
+  EXPECT_NEAR(next.t_s(), before_s + h.dt_s, 1e-9) << "the trajectory went on from where it was";
+
+  // A plant that really restarted (cycle 1) during the run: FAULT, naming it.
+  msg::Reference out;
+  EXPECT_TRUE(h.core.on_plant_cycle(1, 0.0, 0, out));
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_NE(h.core.last_event().find("the plant restarted"), std::string_view::npos) << h.core.last_event();
+}
+
+TEST(SupervisorCore, ARealJumpOfThePlantClockIsTakenAfterARunOfCycles) {
+  Harness h;
+  for (int i = 0; i < 40; ++i) h.step();
+  msg::Reference out;
+  // The rig's clock jumped 1 s (an overrun): refused for kResyncRun - 1 cycles, then taken.
+  std::uint64_t k = h.k;
+  int refused = 0;
+  const auto jumped_s = [&](std::uint64_t cycle) { return 1.0 + static_cast<double>(cycle) * h.dt_s; };
+  for (int i = 1; i <= dds::CycleGuard::kResyncRun; ++i) {
+    ++k;
+    if (!h.core.on_plant_cycle(k, jumped_s(k), 0, out)) ++refused;
+  }
+  EXPECT_EQ(refused, dds::CycleGuard::kResyncRun - 1);
+  ++k;
+  EXPECT_TRUE(h.core.on_plant_cycle(k, jumped_s(k), 0, out)) << "in step again";
+}
+
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");
