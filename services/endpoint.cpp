@@ -92,6 +92,12 @@ std::int32_t WriterCore::matched_readers() const noexcept {
   return status.current_count;
 }
 
+std::int32_t WriterCore::matched_readers_total() const noexcept {
+  fdds::PublicationMatchedStatus status;
+  if (writer_->get_publication_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+  return status.total_count;
+}
+
 std::uint64_t WriterCore::offered_deadline_missed_total() const noexcept {
   fdds::OfferedDeadlineMissedStatus status;
   if (writer_->get_offered_deadline_missed_status(status) != ReturnCode_t::RETCODE_OK) return 0;

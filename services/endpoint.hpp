@@ -75,6 +75,8 @@ class WriterCore {
 
   Result write(const void* sample) noexcept;
   std::int32_t matched_readers() const noexcept;
+  /// Readers matched since creation (PublicationMatchedStatus.total_count): grows when a new one comes.
+  std::int32_t matched_readers_total() const noexcept;
   std::uint64_t offered_deadline_missed_total() const noexcept;
   const std::string& topic_name() const noexcept { return topic_name_; }
 
@@ -144,6 +146,7 @@ class Writer {
 
   /// Readers currently matched (0: nobody listens).
   std::int32_t matched_readers() const noexcept { return core_->matched_readers(); }
+  std::int32_t matched_readers_total() const noexcept { return core_->matched_readers_total(); }
   /// Times this writer failed to write within its offered deadline, since creation.
   std::uint64_t offered_deadline_missed_total() const noexcept {
     return core_->offered_deadline_missed_total();

@@ -211,9 +211,16 @@ StepAcker::StepAcker(const Participant& participant, std::uint32_t service_id, C
 }
 
 void StepAcker::poll_hello(bool inputs_matched) noexcept {
-  if (!writer_ || acked_any_ || !inputs_matched) return;
+  if (!writer_ || !inputs_matched) return;
   constexpr std::uint64_t kHelloPeriodNs = 200'000'000;
   const std::uint64_t now = monotonic_ns();
+  if (acked_any_) {
+    // While steps come, nothing to say: a tool that subscribes to the acks mid-run changes nothing.
+    if (now - last_ack_ns_ < kHelloPeriodNs || writer_->matched_readers_total() == readers_at_ack_) return;
+    acked_any_ = false;
+    spdlog::warn("a new reader of sim/step_ack and no step for {} ms: a restarted plant? saying hello again",
+                 kHelloPeriodNs / 1'000'000);
+  }
   if (last_hello_ns_ != 0 && now - last_hello_ns_ < kHelloPeriodNs) return;
   last_hello_ns_ = now;
   sample_.step(0);
@@ -224,6 +231,8 @@ void StepAcker::poll_hello(bool inputs_matched) noexcept {
 void StepAcker::ack(std::uint64_t step) noexcept {
   if (!writer_) return;
   acked_any_ = true;
+  last_ack_ns_ = monotonic_ns();
+  readers_at_ack_ = writer_->matched_readers_total();
   sample_.step(step);
   sample_.header().cycle(step);
   writer_->write_stamped(sample_);

@@ -285,6 +285,48 @@ TEST_F(MultiProcess, EstimatorRestartControllersHoldThenResume) {
   expect_torques_sane();
 }
 
+// (3c) Issue 14: kill -9 of the plant and a new one, in lockstep. The new plant waited for hellos
+// for ever (the services had said theirs once), and the bridge would have ignored its cycles until
+// they passed the old count. Now every service says hello again to the new reader of its acks, the
+// loop cycles from 1 again, and the supervisor FAULTs the run that the restart broke, naming it.
+TEST_F(MultiProcess, APlantRestartInLockstepCyclesAgainAndFaultsTheBrokenRun) {
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  start_system(48, "lockstep");
+  system_->start_default();
+  wait_idle();
+  run_circle_until(0.5);
+  killed_ = true;
+  ASSERT_TRUE(system_->group().signal(system_->id("plant"), SIGKILL));
+  ASSERT_FALSE(system_->group().wait(system_->id("plant"), 10s).running());
+  const std::uint64_t kill_cycle = observer_->newest_cycle;
+  const std::uint64_t killed_ns = dds::monotonic_ns();   // the services' stamps use the same clock
+  ASSERT_GT(kill_cycle, 300u);
+  system_->start("plant_2", kPlantExe);
+  system_->track(shm_);
+  // The bridge's motor_state of the new plant's cycles: cycle 1 again, then on.
+  constexpr std::uint64_t kNewCycles = 200;
+  std::uint64_t first_new = 0, newest_new = 0;
+  ASSERT_TRUE(observer_->wait_for(
+      [&] {
+        system_->track(shm_);
+        for (const auto& [k, ms] : observer_->motor_state)
+          if (ms.header().stamp_ns() > killed_ns && k < kill_cycle) {
+            if (first_new == 0 || k < first_new) first_new = k;
+            newest_new = std::max(newest_new, k);
+          }
+        return newest_new >= kNewCycles && observer_->in_state(msg::SYSTEM_FAULT);
+      },
+      60s))
+      << "the new plant did not cycle (newest new cycle " << newest_new << ") or no FAULT\n"
+      << system_->log_tail("plant_2") << system_->log_tail("motor_bridge") << system_->log_tail("supervisor");
+  EXPECT_EQ(first_new, 1u) << "the new plant's cycles, from the bridge's motor_state";
+  EXPECT_EQ(first_new, 1u) << "the new plant's cycles, from the bridge's motor_state";
+  const std::string event(dds::field_view(observer_->status.last_event()));
+  EXPECT_NE(event.find("the plant restarted"), std::string::npos) << event;
+  std::printf("[ figures ] plant killed at cycle >= %llu; the new plant's cycles reached %llu; supervisor: %s\n",
+              static_cast<unsigned long long>(kill_cycle), static_cast<unsigned long long>(newest_new), event.c_str());
+}
+
 // (4) Rogue writers: NaN / out-of-range cable commands and out-of-range references are rejected,
 // counted in the status, and the robot does not notice.
 TEST_F(MultiProcess, RogueWritersAreRejectedCountedAndHarmless) {
