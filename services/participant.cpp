@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -12,10 +13,15 @@
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <spdlog/spdlog.h>
 
 #include "services/participant_core.hpp"
 
@@ -25,6 +31,50 @@ namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace detail {
+
+namespace {
+
+std::string_view policy_name(fdds::QosPolicyId_t id) noexcept {
+  switch (id) {
+    case fdds::DURABILITY_QOS_POLICY_ID: return "durability";
+    case fdds::PRESENTATION_QOS_POLICY_ID: return "presentation";
+    case fdds::DEADLINE_QOS_POLICY_ID: return "deadline";
+    case fdds::LATENCYBUDGET_QOS_POLICY_ID: return "latency budget";
+    case fdds::OWNERSHIP_QOS_POLICY_ID: return "ownership";
+    case fdds::LIVELINESS_QOS_POLICY_ID: return "liveliness";
+    case fdds::RELIABILITY_QOS_POLICY_ID: return "reliability";
+    case fdds::DESTINATIONORDER_QOS_POLICY_ID: return "destination order";
+    case fdds::DATAREPRESENTATION_QOS_POLICY_ID: return "data representation";
+    case fdds::DISABLEPOSITIVEACKS_QOS_POLICY_ID: return "disable positive acks";
+    default: return "another policy";
+  }
+}
+
+}  // namespace
+
+/// Fast DDS calls the participant's listener for the statuses its endpoints do not handle (they
+/// have none). Only the two incompatible-QoS statuses are enabled: a discovery-time event, never
+/// on the data path.
+class IncompatibleQosLogger final : public fdds::DomainParticipantListener {
+ public:
+  void on_requested_incompatible_qos(fdds::DataReader* reader,
+                                     const fdds::RequestedIncompatibleQosStatus& status) override {
+    total_.fetch_add(1, std::memory_order_relaxed);
+    spdlog::warn("reader of '{}': a writer on the topic offers an incompatible {} QoS; they never match ({} times "
+                 "on this reader)",
+                 reader->get_topicdescription()->get_name(), policy_name(status.last_policy_id), status.total_count);
+  }
+  void on_offered_incompatible_qos(fdds::DataWriter* writer, const fdds::OfferedIncompatibleQosStatus& status) override {
+    total_.fetch_add(1, std::memory_order_relaxed);
+    spdlog::warn("writer of '{}': a reader on the topic requests an incompatible {} QoS; they never match ({} times "
+                 "on this writer)",
+                 writer->get_topic()->get_name(), policy_name(status.last_policy_id), status.total_count);
+  }
+  std::uint64_t total() const noexcept { return total_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<std::uint64_t> total_{0};
+};
 
 namespace {
 
@@ -116,7 +166,10 @@ ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfi
     add_security_properties(config.security, qos);
     secure_ = true;
   }
-  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
+  qos_logger_ = std::make_unique<IncompatibleQosLogger>();
+  participant_ = factory->create_participant(
+      static_cast<fdds::DomainId_t>(domain_id), qos, qos_logger_.get(),
+      fdds::StatusMask::requested_incompatible_qos() << fdds::StatusMask::offered_incompatible_qos());
   if (participant_ == nullptr) {
     throw std::runtime_error("dds: cannot create participant '" + participant_profile + "' in domain " +
                              std::to_string(domain_id) +
@@ -132,6 +185,8 @@ ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfi
 }
 
 ParticipantCore::~ParticipantCore() { destroy(); }
+
+std::uint64_t ParticipantCore::incompatible_qos_total() const noexcept { return qos_logger_ ? qos_logger_->total() : 0; }
 
 void ParticipantCore::destroy() noexcept {
   if (participant_ == nullptr) return;
@@ -196,5 +251,6 @@ std::uint32_t Participant::domain_id() const noexcept { return core_->domain_id(
 const std::string& Participant::profiles_file() const noexcept { return core_->profiles_file(); }
 
 bool Participant::secure() const noexcept { return core_->secure(); }
+std::uint64_t Participant::incompatible_qos_total() const noexcept { return core_->incompatible_qos_total(); }
 
 }  // namespace cdcr::dds

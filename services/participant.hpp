@@ -98,6 +98,10 @@ class Participant {
   const std::string& profiles_file() const noexcept;
   /// True when the participant runs with DDS Security.
   bool secure() const noexcept;
+  /// Times one of this participant's readers or writers found a remote endpoint on its topic whose
+  /// QoS it cannot match (they never exchange data). Each is logged as a warning naming the topic
+  /// and the policy: a wrong profile is otherwise silent.
+  std::uint64_t incompatible_qos_total() const noexcept;
 
   /// For Writer/Reader: the shared entity owner.
   const std::shared_ptr<detail::ParticipantCore>& core() const noexcept { return core_; }

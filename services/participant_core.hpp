@@ -24,6 +24,8 @@ struct ParticipantConfig;
 
 namespace cdcr::dds::detail {
 
+class IncompatibleQosLogger;
+
 class ParticipantCore {
  public:
   ParticipantCore(std::uint32_t domain_id, const ParticipantConfig& config);
@@ -43,6 +45,9 @@ class ParticipantCore {
   bool secure() const noexcept { return secure_; }
   /// ParticipantConfig::data_multicast_group (validated), empty when off.
   const std::string& data_multicast_group() const noexcept { return data_multicast_group_; }
+  /// Endpoints of this participant that found a remote one on their topic whose QoS cannot match
+  /// (each such discovery once; logged as it happens).
+  std::uint64_t incompatible_qos_total() const noexcept;
   /// `profile`, or its replacement from ParticipantConfig::reader_profile_overrides.
   std::string_view reader_profile(std::string_view profile) const noexcept {
     for (const auto& [from, to] : reader_profile_overrides_)
@@ -58,6 +63,7 @@ class ParticipantCore {
   bool secure_ = false;
   std::vector<std::pair<std::string, std::string>> reader_profile_overrides_;
   std::string data_multicast_group_;
+  std::unique_ptr<IncompatibleQosLogger> qos_logger_;   // outlives participant_ (deleted in destroy())
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

@@ -305,6 +305,28 @@ TEST_F(DdsTest, ConfigurationErrorsNameTheValueAndTheLimit) {
   shm_.track(::getpid());
 }
 
+// Issue 14: a well-formed profile that cannot match never matched, and nothing said so.
+TEST_F(DdsTest, IncompatibleQosIsCountedOnBothSides) {
+  Participant writer_side = participant();
+  Participant reader_side = participant();
+  const std::string name = topic("cdcr/tip_state");
+  // A VOLATILE writer cannot serve a TRANSIENT_LOCAL reader.
+  Writer<msg::TipState> writer(writer_side, name, qos::kLockstepWriter);
+  Reader<msg::TipState> reader(reader_side, name, qos::kControlReader);
+  shm_.track(::getpid());
+  EXPECT_TRUE(wait_until(
+      [&] { return writer_side.incompatible_qos_total() > 0 && reader_side.incompatible_qos_total() > 0; }, 5s))
+      << "writer side " << writer_side.incompatible_qos_total() << ", reader side "
+      << reader_side.incompatible_qos_total();
+  EXPECT_EQ(reader.matched_writers(), 0);
+  // A compatible pair on another topic adds nothing.
+  const std::uint64_t before = reader_side.incompatible_qos_total();
+  Writer<msg::TipState> good_writer(writer_side, topic("cdcr/tip_state_ok"), qos::kControlWriter);
+  Reader<msg::TipState> good_reader(reader_side, topic("cdcr/tip_state_ok"), qos::kControlReader);
+  ASSERT_TRUE(wait_until([&] { return good_reader.matched_writers() == 1; }, 5s));
+  EXPECT_EQ(reader_side.incompatible_qos_total(), before);
+}
+
 TEST_F(DdsTest, EndpointsOutliveTheParticipantObjectThatMadeThem) {
   std::optional<Participant> p(participant());
   const std::string name = topic("cdcr/motor_state");
