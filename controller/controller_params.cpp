@@ -34,6 +34,15 @@ void require_non_negative(std::string_view section, std::string_view key, double
   require_finite(section, key, value);
   if (value < 0.0) fail(section, key, value, "is below the minimum 0");
 }
+/// An upper bound: a gain of 1e12 was accepted and pinned every tension at its limit (issue 14).
+void require_at_most(std::string_view section, std::string_view key, double value, double max, std::string_view why) {
+  if (value > max) fail(section, key, value, "is above the maximum " + number(max) + " (" + std::string(why) + ")");
+}
+
+// Gains far beyond any tuning (the paper's are 5-20): at the 1 kHz loop a reaching gain k_m above
+// 1000 1/s leaves k_m * dt >= 1, half-way to the explicit update's stability limit of 2.
+constexpr double kMaxGain = 1000.0;
+constexpr std::string_view kGainWhy = "more than 50 x the paper's gains; the loop could not follow it";
 
 /// Reads the keys of one YAML map and rejects every key nobody asked for.
 class Section {
@@ -160,6 +169,9 @@ void TsmcParams::validate() const {
   require_positive(sec, "k_m", k_m);
   require_non_negative(sec, "k_n", k_n);
   require_positive(sec, "handover_decay_s", handover_decay_s);
+  for (const auto& [key, v] : {std::pair<const char*, double>{"beta1", beta1}, {"beta2", beta2}, {"k_m", k_m}, {"k_n", k_n}})
+    require_at_most(sec, key, v, kMaxGain, kGainWhy);
+  require_at_most(sec, "handover_decay_s", handover_decay_s, 60.0, "a handover longer than a minute");
 }
 
 FnitsmcParams FnitsmcParams::from_yaml(const YAML::Node& node, std::string_view section) {
@@ -185,6 +197,13 @@ void FnitsmcParams::validate(std::string_view sec) const {
   require_positive(sec, "k_m", k_m);
   require_non_negative(sec, "k_n", k_n);
   require_positive(sec, "sigmoid_delta_cmps", sigmoid_delta_cmps);
+  for (const auto& [key, v] : {std::pair<const char*, double>{"phi1", phi1}, {"phi2", phi2}, {"k_m", k_m}, {"k_n", k_n}})
+    require_at_most(sec, key, v, kMaxGain, kGainWhy);
+  for (const auto& [key, v] : {std::pair<const char*, double>{"rho1", rho1}, {"rho2", rho2}})
+    require_at_most(sec, key, v, 100.0, "a power beyond 100 under- or overflows near the switch point");
+  for (const auto& [key, v] : {std::pair<const char*, double>{"eps1_cm", eps1_cm}, {"eps2_cmps", eps2_cmps},
+                               {"sigmoid_delta_cmps", sigmoid_delta_cmps}})
+    require_at_most(sec, key, v, 100.0, "beyond the 30 cm robot's whole range");
 }
 
 void RbfParams::validate(std::string_view sec) const {
@@ -193,6 +212,8 @@ void RbfParams::validate(std::string_view sec) const {
   require_non_negative(sec, "eta_f", eta_f);
   require_positive(sec, "w_max", w_max);
   for (double scale : input_scale) require_positive(sec, "rbf_input_scale", scale);
+  require_at_most(sec, "eta_f", eta_f, 1.0, "200 x the paper's learning rate");
+  require_at_most(sec, "w_max", w_max, kMaxGain, "the network's output would dwarf the controller's");
 }
 
 AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
@@ -239,6 +260,10 @@ void PidParams::validate() const {
   require_non_negative(sec, "integral_limit_cm_s", integral_limit_cm_s);
   // Routh-Hurwitz for s^3 + Kd s^2 + Kp s + Ki: gains that destabilise even the nominal double
   // integrator are a configuration error, not a tuning choice.
+  // omega = 100 rad/s (25 x the default bandwidth, a tenth of the loop rate) at most.
+  require_at_most(sec, "kp_per_s2", kp_per_s2, 3.0e4, "3 omega^2 for omega = 100 rad/s");
+  require_at_most(sec, "kd_per_s", kd_per_s, 300.0, "3 omega for omega = 100 rad/s");
+  require_at_most(sec, "ki_per_s3", ki_per_s3, 1.0e6, "omega^3 for omega = 100 rad/s");
   if (!(kd_per_s * kp_per_s2 > ki_per_s3))
     fail(sec, "ki_per_s3", ki_per_s3,
          "must be below kd_per_s * kp_per_s2 = " + number(kd_per_s * kp_per_s2) + " (Routh-Hurwitz)");

@@ -52,6 +52,14 @@ void NominalParams::validate() const {
   require(motor_viscous_friction_Nms_per_rad >= 0.0,
           "motor_viscous_friction_Nms_per_rad = " + std::to_string(motor_viscous_friction_Nms_per_rad) + " must be >= 0");
   require(spool_radius_m > 0.0, "spool_radius_m = " + std::to_string(spool_radius_m) + " must be > 0");
+  // Upper bounds: a CDCR of this class, not any number (rest_length_m: 1e6 was accepted, issue 14).
+  require(rest_length_m <= 2.0, "rest_length_m = " + std::to_string(rest_length_m) + " is above the maximum 2 m");
+  require(cable_radius_m <= 0.5 * rest_length_m, "cable_radius_m = " + std::to_string(cable_radius_m) +
+                                                     " is above the maximum rest_length_m / 2");
+  require(spool_radius_m <= 0.1, "spool_radius_m = " + std::to_string(spool_radius_m) + " is above the maximum 0.1 m");
+  require(moving_mass_kg <= 10.0, "moving_mass_kg = " + std::to_string(moving_mass_kg) + " is above the maximum 10 kg");
+  require(std::abs(net_weight_N) <= 100.0,
+          "net_weight_N = " + std::to_string(net_weight_N) + " is beyond the maximum magnitude 100 N");
   // The allocation needs the cables to span both bending axes: (sum cos^2)(sum sin^2) - (sum cos sin)^2 > 0.
   double cc = 0, ss = 0, cs = 0;
   for (double a : cable_angle_rad) {

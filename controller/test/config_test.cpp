@@ -43,6 +43,12 @@ TEST(ControllerConfig, BadGainsAreRejectedWithKeyValueAndLimit) {
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {w_max: 0}", {"w_max", "0", "> 0"});
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {rbf_centres: [1, 2]}", {"rbf_centres", "list of 7"});
   expect_rejected("pid", "allocation: {pretension_N: 400}", {"controllers.allocation.max_tension_N", "360", "400"});
+  // Upper bounds (issue 14: phi1 1e12 and k_m 1e9 were accepted and pinned every tension).
+  expect_rejected("fnitsmc", "fnitsmc: {phi1: 1e12}", {"controllers.fnitsmc.phi1", "1e+12", "maximum 1000"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {k_m: 1e9}", {"controllers.ann-fnitsmc.k_m", "maximum 1000"});
+  expect_rejected("tsmc", "tsmc: {k_n: 5000}", {"controllers.tsmc.k_n", "5000", "maximum 1000"});
+  expect_rejected("pid", "pid: {kp_per_s2: 1e6}", {"controllers.pid.kp_per_s2", "maximum 30000"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {eta_f: 5}", {"eta_f", "maximum 1"});
 }
 
 TEST(ControllerConfig, UnknownKeysAndSectionsAreErrors) {

@@ -150,6 +150,18 @@ TEST(NominalParams, ValidationNamesTheValue) {
   EXPECT_THROW(NominalParams::from_yaml(YAML::Load("mass_points: 0")), std::invalid_argument);
   EXPECT_THROW(NominalParams::from_yaml(YAML::Load("moving_mass_kg: heavy")), std::invalid_argument);
   EXPECT_DOUBLE_EQ(NominalParams::from_yaml(YAML::Load("moving_mass_kg: 0.2")).moving_mass_kg, 0.2);
+  // Upper bounds (issue 14: rest_length_m 1e6 was accepted).
+  for (const char* yaml : {"rest_length_m: 1e6", "spool_radius_m: 1", "moving_mass_kg: 1e3", "cable_radius_m: 0.2",
+                           "net_weight_N: -1e4"}) {
+    try {
+      NominalParams::from_yaml(YAML::Load(yaml));
+      ADD_FAILURE() << "accepted " << yaml;
+    } catch (const std::invalid_argument& e) {
+      const std::string key = std::string(yaml).substr(0, std::string(yaml).find(':'));
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("maximum"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -37,7 +37,8 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
   BridgeParams& p = c.logic;
   p.spool_radius_m = s.number("spool_radius_m", p.spool_radius_m, 1e-4, 1.0);
   p.motor_efficiency = s.number("motor_efficiency", p.motor_efficiency, 0.05, 1.0);
-  p.torque_limit_Nm = s.number("torque_limit_Nm", p.torque_limit_Nm, 1e-3, 1000.0);
+  // At most the QDD-NU80-6's peak torque (docs/hardware.md): 1000 N m was accepted (issue 14).
+  p.torque_limit_Nm = s.number("torque_limit_Nm", p.torque_limit_Nm, 1e-3, 19.8);
   p.pretension_N = s.number("pretension_N", p.pretension_N, 0.0, 1e4);
   p.max_tension_N = s.number("max_tension_N", p.max_tension_N, 1e-3, 1e5);
   p.fallback_after_cycles = static_cast<int>(s.integer("fallback_after_cycles", p.fallback_after_cycles, 1, 100000));

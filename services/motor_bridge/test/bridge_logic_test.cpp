@@ -443,6 +443,10 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
             std::string::npos);
   EXPECT_NE(message("motor_bridge: {pretension_N: 500}").find("pretension_N"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {spool_radius: 1}").find("spool_radius"), std::string::npos);
+  // At most the drive's peak torque (issue 14: 1000 N m was accepted).
+  EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("motor_bridge.torque_limit_Nm"), std::string::npos);
+  EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("19.8"), std::string::npos)
+      << message("motor_bridge: {torque_limit_Nm: 1000}");
   // deploy/config/motor_bridge.yaml mirrors the code defaults one to one.
   const BridgeConfig f = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
   EXPECT_EQ(f.logic.spool_radius_m, d.logic.spool_radius_m);
