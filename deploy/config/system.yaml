@@ -312,6 +312,8 @@ supervisor:
                                 # controller's command at the bridge in time (MotorState.commands_missing_total)
                                 # while running: FAULT (the loop is starved); 0: off
     starved_window_s: 1.0       # s plant time: that window
+    tracking_error_m: 0.08      # the estimator's tip farther than this from the reference ...
+    tracking_error_s: 1.0       # ... for this long (plant time) while a trajectory runs: FAULT; 0 m: off
   workspace:
     min_arc_length_m: 0.15      # a reachable tip has a nominal arc length (model: rest_length_m 0.30) ...
     max_arc_length_m: 0.305     # ... within these bounds: the cables only shorten the backbone

@@ -76,11 +76,14 @@ SupervisorSettings SupervisorSettings::from_config(const YAML::Node& root, const
 
   const dds::ConfigSection fault(root["supervisor"] ? root["supervisor"] : YAML::Node(), "fault",
                                  origin + ": supervisor");
-  fault.allow_only({"after_lost_s", "failsafe_s", "starved_fraction", "starved_window_s"});
+  fault.allow_only({"after_lost_s", "failsafe_s", "starved_fraction", "starved_window_s", "tracking_error_m",
+                    "tracking_error_s"});
   out.fault_after_lost_s = fault.number("after_lost_s", out.fault_after_lost_s, 0.0, 600.0);
   out.fault_failsafe_s = fault.number("failsafe_s", out.fault_failsafe_s, 0.0, 600.0);
   out.fault_starved_fraction = fault.number("starved_fraction", out.fault_starved_fraction, 0.0, 1.0);
   out.fault_starved_window_s = fault.number("starved_window_s", out.fault_starved_window_s, 0.01, 600.0);
+  out.fault_tracking_error_m = fault.number("tracking_error_m", out.fault_tracking_error_m, 0.0, 1.0);
+  out.fault_tracking_error_s = fault.number("tracking_error_s", out.fault_tracking_error_s, 0.0, 600.0);
 
   const dds::ConfigSection ws(root["supervisor"] ? root["supervisor"] : YAML::Node(), "workspace",
                               origin + ": supervisor");
@@ -982,7 +985,34 @@ void SupervisorCore::on_tip_state(const msg::TipState& sample, std::uint64_t now
     tip_cycle_ = sample.header().cycle();
     tip_history_[tip_history_next_] = TipRecord{tip_cycle_, p};
     tip_history_next_ = (tip_history_next_ + 1) % kTipHistory;
+    check_tracking_error(p);
   }
+}
+
+void SupervisorCore::check_tracking_error(const Vec3& p_WT_m) noexcept {
+  if (settings_.fault_tracking_error_m <= 0.0 || !trajectory_active() || !have_reference_p_) {
+    off_track_ = false;
+    return;
+  }
+  const double error_m = (p_WT_m - last_reference_p_m_).norm();
+  if (error_m <= settings_.fault_tracking_error_m) {
+    off_track_ = false;
+    return;
+  }
+  if (!off_track_) {
+    off_track_ = true;
+    off_track_since_t_s_ = cycle_t_s_;
+    off_track_peak_m_ = error_m;
+    spdlog::warn("the tip is {:.1f} cm from the reference at cycle {} (limit {:.1f} cm)", error_m * kCmPerM, cycle_,
+                 settings_.fault_tracking_error_m * kCmPerM);
+    return;
+  }
+  off_track_peak_m_ = std::max(off_track_peak_m_, error_m);
+  if (cycle_t_s_ - off_track_since_t_s_ >= settings_.fault_tracking_error_s - 1e-9)
+    enter_fault(fmt::format("the tip has been more than {:.1f} cm from the reference for {:.2f} s (up to {:.1f} cm): "
+                            "the loop does not follow it",
+                            settings_.fault_tracking_error_m * kCmPerM, cycle_t_s_ - off_track_since_t_s_,
+                            off_track_peak_m_ * kCmPerM));
 }
 
 void SupervisorCore::on_ground_truth(std::uint64_t now_ns) noexcept {

@@ -21,6 +21,10 @@
 /// - FAULT too when the loop starves (a host that cannot keep the rate): more than
 ///   fault_starved_fraction of the cycles of the last fault_starved_window_s without a command at the
 ///   bridge, while running. The stand-ins cover single late cycles; this many is no longer control.
+/// - FAULT when the tip is farther than fault_tracking_error_m from the reference for
+///   fault_tracking_error_s while running (the following-error limit), when the bridge sits in an
+///   e-stop this supervisor did not order for fault_failsafe_s (a forged decision), and when the plant
+///   restarts (cycle 1) during a run.
 /// - E-stop: active_controller carries ACTIVE_ESTOP, reference trajectory_id 0; only `reset` leaves.
 
 #include <array>
@@ -67,6 +71,11 @@ struct SupervisorSettings {
   /// sensing outage, do not count) -> FAULT. 0 disables.
   double fault_starved_fraction = 0.05;
   double fault_starved_window_s = 1.0;
+  /// The following-error limit: the estimator's tip farther than this from the reference for
+  /// fault_tracking_error_s of plant time while a trajectory runs -> FAULT (a gain that pins the
+  /// tensions, a cable off its spool: health said "ok" 18 cm off, issue 14). 0 disables.
+  double fault_tracking_error_m = 0.08;
+  double fault_tracking_error_s = 1.0;
   double min_arc_length_m = 0.15;          ///< workspace: reachable tips have a nominal arc length ...
   double max_arc_length_m = 0.305;         ///< ... within these bounds (cables only shorten the backbone)
   double reachability_step_s = 0.001;      ///< trajectories are checked at this time step
@@ -258,6 +267,8 @@ class SupervisorCore {
   /// The bridge in e-stop although this supervisor's decision says otherwise: another participant
   /// wrote cdcr/active_controller. Re-publishes the decision once, FAULT if it lasts.
   void check_unordered_estop(const msg::MotorState& sample) noexcept;
+  /// The following-error limit (SupervisorSettings::fault_tracking_error_m), on each valid tip.
+  void check_tracking_error(const Vec3& p_WT_m) noexcept;
   void check_drive_faults(const msg::MotorState& sample) noexcept;
   void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
   void enter_fault(std::string_view why) noexcept;
@@ -309,6 +320,9 @@ class SupervisorCore {
   std::uint64_t bridge_commands_rejected_total_ = 0;
   bool seen_applying_in_run_ = false;
   bool in_failsafe_ = false;
+  bool off_track_ = false;                 // the tip beyond fault_tracking_error_m of the reference
+  double off_track_since_t_s_ = 0.0;
+  double off_track_peak_m_ = 0.0;
   bool unordered_estop_ = false;           // the bridge reports an e-stop this supervisor did not order
   double unordered_estop_since_t_s_ = 0.0;
   double failsafe_since_t_s_ = 0.0;

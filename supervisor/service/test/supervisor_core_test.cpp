@@ -75,7 +75,8 @@ struct Harness {
     if (k % 20 == 0) {
       msg::TipState t;
       t.status_flags(msg::TIP_VALID);
-      t.p_WT_m(ref.p_WT_m());
+      t.p_WT_m({ref.p_WT_m()[0] + tip_offset_m.x(), ref.p_WT_m()[1] + tip_offset_m.y(),
+                ref.p_WT_m()[2] + tip_offset_m.z()});
       core.on_tip_state(t, now_ns);
       core.on_ground_truth(now_ns);
       core.update_health(all_alive(), now_ns);
@@ -109,6 +110,7 @@ struct Harness {
   msg::MotorState ms;
   msg::Reference ref;
   std::vector<std::string> names;
+  Vec3 tip_offset_m = Vec3::Zero();   // the estimator's tip, off the reference by this
   std::uint64_t now_ns = 10'000 * kMsNs;
   std::uint64_t k = 0;
   double dt_s = 0.001;
@@ -387,6 +389,30 @@ TEST(SupervisorCore, ARealJumpOfThePlantClockIsTakenAfterARunOfCycles) {
   EXPECT_EQ(refused, dds::CycleGuard::kResyncRun - 1);
   ++k;
   EXPECT_TRUE(h.core.on_plant_cycle(k, jumped_s(k), 0, out)) << "in step again";
+}
+
+TEST(SupervisorCore, ATipFarFromTheReferenceForASecondFaultsAShortExcursionDoesNot) {
+  // Issue 14: a gain of 1e12 pinned the tensions, the tip sat 18 cm off and health said "ok".
+  Harness h;
+  h.add_controller("a");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  for (int i = 0; i < 100; ++i) h.step();
+  // 0.5 s at 10 cm: no fault.
+  h.tip_offset_m = Vec3(0.10, 0.0, 0.0);
+  for (int i = 0; i < 500; ++i) h.step();
+  h.tip_offset_m = Vec3::Zero();
+  for (int i = 0; i < 100; ++i) h.step();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING) << h.core.last_event();
+  // 18 cm for good: FAULT after 1 s (tips every 20 cycles: within 20 cycles of it).
+  h.tip_offset_m = Vec3(0.0, 0.18, 0.0);
+  const std::uint64_t from = h.k;
+  while (h.core.state() != msg::SYSTEM_FAULT && h.k < from + 3000) h.step();
+  ASSERT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_GE(h.k, from + 1000);
+  EXPECT_LE(h.k, from + 1040);
+  EXPECT_NE(h.core.last_event().find("from the reference"), std::string_view::npos) << h.core.last_event();
 }
 
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
