@@ -212,7 +212,7 @@ void RbfParams::validate(std::string_view sec) const {
   require_non_negative(sec, "eta_f", eta_f);
   require_positive(sec, "w_max", w_max);
   for (double scale : input_scale) require_positive(sec, "rbf_input_scale", scale);
-  require_at_most(sec, "eta_f", eta_f, 1.0, "200 x the paper's learning rate");
+  require_at_most(sec, "eta_f", eta_f, 10.0, "2000 x the paper's learning rate; docs/study.md sweeps up to 2");
   require_at_most(sec, "w_max", w_max, kMaxGain, "the network's output would dwarf the controller's");
 }
 

@@ -48,7 +48,7 @@ TEST(ControllerConfig, BadGainsAreRejectedWithKeyValueAndLimit) {
   expect_rejected("ann-fnitsmc", "ann-fnitsmc: {k_m: 1e9}", {"controllers.ann-fnitsmc.k_m", "maximum 1000"});
   expect_rejected("tsmc", "tsmc: {k_n: 5000}", {"controllers.tsmc.k_n", "5000", "maximum 1000"});
   expect_rejected("pid", "pid: {kp_per_s2: 1e6}", {"controllers.pid.kp_per_s2", "maximum 30000"});
-  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {eta_f: 5}", {"eta_f", "maximum 1"});
+  expect_rejected("ann-fnitsmc", "ann-fnitsmc: {eta_f: 50}", {"eta_f", "maximum 10"});
 }
 
 TEST(ControllerConfig, UnknownKeysAndSectionsAreErrors) {
