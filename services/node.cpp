@@ -215,8 +215,18 @@ void StepAcker::poll_hello(bool inputs_matched) noexcept {
   constexpr std::uint64_t kHelloPeriodNs = 200'000'000;
   const std::uint64_t now = monotonic_ns();
   if (acked_any_) {
-    // While steps come, nothing to say: a tool that subscribes to the acks mid-run changes nothing.
-    if (now - last_ack_ns_ < kHelloPeriodNs || writer_->matched_readers_total() == readers_at_ack_) return;
+    // While steps come, nothing to say (a tool that subscribes to the acks mid-run changes nothing),
+    // but the acks' matched readers are noted, 10 times a second (not per step: the status call
+    // takes the writer's lock).
+    constexpr std::uint64_t kReadersCheckNs = 100'000'000;
+    if (now - last_ack_ns_ < kHelloPeriodNs) {
+      if (now - last_readers_check_ns_ >= kReadersCheckNs) {
+        last_readers_check_ns_ = now;
+        readers_at_ack_ = writer_->matched_readers_total();
+      }
+      return;
+    }
+    if (writer_->matched_readers_total() == readers_at_ack_) return;
     acked_any_ = false;
     spdlog::warn("a new reader of sim/step_ack and no step for {} ms: a restarted plant? saying hello again",
                  kHelloPeriodNs / 1'000'000);
@@ -230,9 +240,9 @@ void StepAcker::poll_hello(bool inputs_matched) noexcept {
 
 void StepAcker::ack(std::uint64_t step) noexcept {
   if (!writer_) return;
+  if (!acked_any_) readers_at_ack_ = writer_->matched_readers_total();
   acked_any_ = true;
   last_ack_ns_ = monotonic_ns();
-  readers_at_ack_ = writer_->matched_readers_total();
   sample_.step(step);
   sample_.header().cycle(step);
   writer_->write_stamped(sample_);

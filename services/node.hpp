@@ -147,7 +147,8 @@ class StepAcker {
   bool acked_any_ = false;
   std::uint64_t last_hello_ns_ = 0;
   std::uint64_t last_ack_ns_ = 0;
-  std::int32_t readers_at_ack_ = 0;   // the acks' matched readers (total) at the last ack
+  std::int32_t readers_at_ack_ = 0;   // the acks' matched readers (total) while steps came
+  std::uint64_t last_readers_check_ns_ = 0;
 };
 
 }  // namespace cdcr::dds
