@@ -223,6 +223,8 @@ motor_bridge:
   torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
   pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N
   max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
+  max_tension_step_N: 10.0     # N per cycle an applied command may move a cable's tension (0: off;
+                               #   the controllers' largest step is 1.4 N: this stops a forged jump)
   fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
   command_max_age_cycles: 2    # wall clock only: a command this many cycles old still counts (0 in lockstep)
   failsafe:                    # nobody commands: hold the last tensions, then ramp to pretension

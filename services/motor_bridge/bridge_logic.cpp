@@ -153,6 +153,13 @@ bool BridgeLogic::ready(std::uint64_t k) const noexcept {
 
 void BridgeLogic::apply(const CableCommand& cmd) noexcept {
   out_.tension_N = cmd.tension_N;
+  const double step = params_.max_tension_step_N;
+  if (step > 0.0)
+    for (int c = 0; c < kCables; ++c) {
+      const double limited = std::clamp(cmd.tension_N[c], last_tension_N_[c] - step, last_tension_N_[c] + step);
+      if (limited != cmd.tension_N[c]) ++counters_.tension_step_clamps_total;
+      out_.tension_N[c] = limited;
+    }
   out_.task_force_N = cmd.task_force_N;
   out_.applied_cycle = cmd.cycle;
   out_.source_controller_id = cmd.controller_id;

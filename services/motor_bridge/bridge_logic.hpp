@@ -20,6 +20,10 @@ struct BridgeParams {
   double torque_limit_Nm = 6.0;      ///< |torque| above it is clamped (and counted)
   double pretension_N = 2.0;         ///< failsafe target; equals the controllers' allocation floor
   double max_tension_N = 360.0;      ///< commands with a tension outside [0, max] are refused
+  /// An applied command moves each cable's tension by at most this much from the last cycle's (0:
+  /// off). The controllers' largest step in a lockstep run is 1.4 N (a switch included), so 10 N
+  /// never acts on them; a forged 300 N command becomes a 10 N step (issue 14). Counted.
+  double max_tension_step_N = 10.0;
   int fallback_after_cycles = 3;     ///< consecutive missing cycles of the applied controller
   /// Wall clock only (the service sets 0 in lockstep): when the applied controller's command of cycle k
   /// is not there when k is given up, its newest command of the last this-many cycles is applied
@@ -93,7 +97,8 @@ struct BridgeCounters {
   std::uint64_t stale_applied_total = 0;    ///< wall clock: a previous cycle's command applied (command_max_age_cycles)   ///< cycles >= effective_cycle still on the old controller
   std::uint64_t stale_commands_total = 0;   ///< commands that arrived after their cycle was decided
   std::uint64_t not_applicable_total = 0;   ///< applied controller said NOT_ACTIVE/INVALID_INPUT/UNREACHABLE
-  std::uint64_t commands_dropped_full_total = 0;   ///< every slot held a nearer cycle: the farthest one dropped
+  std::uint64_t commands_dropped_full_total = 0;
+  std::uint64_t tension_step_clamps_total = 0;   ///< tensions limited to max_tension_step_N from the last   ///< every slot held a nearer cycle: the farthest one dropped
 };
 
 /// The outcome of one cycle.

@@ -55,6 +55,7 @@ class BridgeLogicTest : public ::testing::Test {
   static BridgeParams exact() {
     BridgeParams p;
     p.command_max_age_cycles = 0;
+    p.max_tension_step_N = 0.0;   // the tests' tensions jump; the step limit has a test of its own
     return p;
   }
   BridgeParams params = exact();
@@ -360,6 +361,7 @@ TEST_F(BridgeLogicTest, RejectsNonFiniteNegativeAndTooLargeTensions) {
 TEST_F(BridgeLogicTest, TorqueIsClampedAtTheLimitAndCounted) {
   BridgeParams p;
   p.max_tension_N = 1000.0;   // allows commands beyond the motor's limit
+  p.max_tension_step_N = 0.0;   // straight from pretension to them
   BridgeLogic l(p);
   l.set_decision({kA, 0, 1, false});
   CableCommand c = command(kA, 1, 0.0);
@@ -372,6 +374,30 @@ TEST_F(BridgeLogicTest, TorqueIsClampedAtTheLimitAndCounted) {
   EXPECT_DOUBLE_EQ(out.torque_Nm[3], p.torque_limit_Nm);
   EXPECT_EQ(out.clamped_mask, 0b1001u);
   EXPECT_EQ(l.counters().torque_clamps_total, 2u);
+}
+
+// Issue 14: a forged 300 N on one cable was applied as it came. An applied command moves a tension by
+// at most max_tension_step_N a cycle (10 N; the controllers' largest step in a lockstep run is 1.4 N).
+TEST(BridgeLogicStep, AnAppliedTensionMovesAtMostTheStepLimitACycleAndIsCounted) {
+  const BridgeParams p;
+  ASSERT_DOUBLE_EQ(p.max_tension_step_N, 10.0);
+  BridgeLogic l(p);
+  l.set_decision({kA, 0, 1, false});
+  l.offer(command(kA, 1, 9.0));   // 9, 10, 11, 12 N from the 2 N pretension: within the step
+  const CycleOutput& one = l.complete(1, time_of(1));
+  EXPECT_DOUBLE_EQ(one.tension_N[0], 9.0);
+  EXPECT_DOUBLE_EQ(one.tension_N[3], 12.0);
+  EXPECT_EQ(l.counters().tension_step_clamps_total, 0u);
+  CableCommand forged = command(kA, 2, 0.0);
+  forged.tension_N = {300.0, 10.0, 11.0, 0.0};
+  l.offer(forged);
+  const CycleOutput& two = l.complete(2, time_of(2));
+  EXPECT_DOUBLE_EQ(two.tension_N[0], 19.0);
+  EXPECT_DOUBLE_EQ(two.tension_N[1], 10.0);
+  EXPECT_DOUBLE_EQ(two.tension_N[3], 2.0) << "down from 12 N by at most 10 N";
+  EXPECT_EQ(l.counters().tension_step_clamps_total, 2u);
+  l.offer(command(kA, 3, 20.0));
+  EXPECT_DOUBLE_EQ(l.complete(3, time_of(3)).tension_N[0], 20.0) << "within the step again";
 }
 
 TEST(BridgeLogicRandom, GarbageInNeverGivesANaNOrATorqueBeyondTheLimit) {

@@ -93,7 +93,9 @@ constexpr std::uint32_t kB = 0x80000202u;
 constexpr std::uint32_t kRogue = 0x80000303u;
 
 TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueCommands) {
-  const BridgeConfig config = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
+  // The tensions below jump by tens of newtons: the step limit (tested in bridge_logic_test) is off.
+  const BridgeConfig config = BridgeConfig::from_yaml(
+      YAML::Load("motor_bridge: {max_tension_step_N: 0}"), "the test");
   const BridgeParams& p = config.logic;
   Peers peers(11);
   RunningBridge bridge(dds::test::node_options(11, dds::ClockMode::kLockstep), config);
@@ -205,7 +207,7 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
 }
 
 TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
-  const BridgeConfig config = BridgeConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
+  const BridgeConfig config = BridgeConfig::from_yaml(YAML::Load("motor_bridge: {max_tension_step_N: 0}"), "the test");
   const double torque_per_newton = config.logic.spool_radius_m / config.logic.motor_efficiency;
   Peers peers(12);
   RunningBridge bridge(dds::test::node_options(12, dds::ClockMode::kWall), config);
