@@ -718,23 +718,41 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
 }
 
 void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexcept {
-  if (state_ == msg::SYSTEM_FAULT || state_ == msg::SYSTEM_ESTOP || sample.bridge_mode() != msg::BRIDGE_ESTOP) {
+  // An episode: from the first e-stop this supervisor did not order until 1 s without one. Its first
+  // e-stop may be the bridge still holding one after a reset: the decision is said again (the bridge
+  // keeps the newest). A second one after the bridge had left it, or one that lasts
+  // fault_failsafe_s, is another writer of cdcr/active_controller: FAULT.
+  constexpr double kEpisodeQuiet_s = 1.0;
+  const bool estop = sample.bridge_mode() == msg::BRIDGE_ESTOP;
+  if (state_ == msg::SYSTEM_FAULT || state_ == msg::SYSTEM_ESTOP) {
     unordered_estop_ = false;
     return;
   }
+  if (!estop) {
+    if (unordered_estop_) {
+      estop_left_in_episode_ = true;
+      if (sample.t_s() - last_unordered_estop_t_s_ >= kEpisodeQuiet_s) unordered_estop_ = false;
+    }
+    return;
+  }
+  last_unordered_estop_t_s_ = sample.t_s();
   if (!unordered_estop_) {
-    // Also the few cycles after a reset, before the bridge took the new decision: say it again,
-    // the bridge keeps the newest decision it received.
     unordered_estop_ = true;
+    estop_left_in_episode_ = false;
     unordered_estop_since_t_s_ = sample.t_s();
     decision_dirty_ = true;
-    spdlog::debug("the motor bridge reports an e-stop at cycle {} that this supervisor did not order: "
-                  "re-publishing its decision", sample.header().cycle());
+    spdlog::warn("the motor bridge reports an e-stop at cycle {} that this supervisor did not order: "
+                 "re-publishing its decision", sample.header().cycle());
+    return;
+  }
+  if (estop_left_in_episode_) {
+    enter_fault(fmt::format("another writer of cdcr/active_controller: an e-stop not ordered here, again after {:.3f} s",
+                            sample.t_s() - unordered_estop_since_t_s_));
     return;
   }
   if (sample.t_s() - unordered_estop_since_t_s_ >= settings_.fault_failsafe_s - 1e-9)
-    enter_fault(fmt::format("the bridge has been in e-stop for {:.2f} s although this supervisor ordered none: "
-                            "another participant writes cdcr/active_controller",
+    enter_fault(fmt::format("another writer of cdcr/active_controller: the bridge in an e-stop not ordered here for "
+                            "{:.2f} s",
                             sample.t_s() - unordered_estop_since_t_s_));
 }
 
@@ -1009,8 +1027,7 @@ void SupervisorCore::check_tracking_error(const Vec3& p_WT_m) noexcept {
   }
   off_track_peak_m_ = std::max(off_track_peak_m_, error_m);
   if (cycle_t_s_ - off_track_since_t_s_ >= settings_.fault_tracking_error_s - 1e-9)
-    enter_fault(fmt::format("the tip has been more than {:.1f} cm from the reference for {:.2f} s (up to {:.1f} cm): "
-                            "the loop does not follow it",
+    enter_fault(fmt::format("the tip more than {:.1f} cm from the reference for {:.2f} s (up to {:.1f} cm)",
                             settings_.fault_tracking_error_m * kCmPerM, cycle_t_s_ - off_track_since_t_s_,
                             off_track_peak_m_ * kCmPerM));
 }

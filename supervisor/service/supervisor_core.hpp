@@ -325,6 +325,8 @@ class SupervisorCore {
   double off_track_peak_m_ = 0.0;
   bool unordered_estop_ = false;           // the bridge reports an e-stop this supervisor did not order
   double unordered_estop_since_t_s_ = 0.0;
+  double last_unordered_estop_t_s_ = 0.0;
+  bool estop_left_in_episode_ = false;     // the bridge left the unordered e-stop since it began
   double failsafe_since_t_s_ = 0.0;
   std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
   // The bridge's commands_missing_total sampled every tenth of the starvation window: the

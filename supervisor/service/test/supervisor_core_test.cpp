@@ -49,6 +49,12 @@ struct Harness {
     t.status_flags(msg::TIP_VALID);
     core.on_tip_state(t, now_ns);
   }
+  /// One controller `name`, the tip at rest and 40 cycles: idle, ready to run.
+  void settle_with(const std::string& name) {
+    add_controller(name);
+    tip({0, 0, 0.3});
+    for (int i = 0; i < 40; ++i) step();
+  }
   std::uint32_t add_controller(const std::string& name) {
     names.push_back(name);
     status(name);
@@ -291,9 +297,7 @@ TEST(SupervisorCore, ABridgeEstopThisSupervisorDidNotOrderIsReassertedThenFaults
   // Issue 14: a forged cdcr/active_controller with ACTIVE_ESTOP held the bridge at zero torque while
   // the supervisor reported "running".
   Harness h;
-  h.add_controller("a");
-  h.tip({0, 0, 0.3});
-  for (int i = 0; i < 40; ++i) h.step();
+  h.settle_with("a");
   msg::ActiveController ac;
   ASSERT_TRUE(h.core.take_active_controller(ac));
   ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
@@ -307,15 +311,37 @@ TEST(SupervisorCore, ABridgeEstopThisSupervisorDidNotOrderIsReassertedThenFaults
   while (h.core.state() != msg::SYSTEM_FAULT && h.k < since + 2000) h.step();
   EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
   EXPECT_EQ(h.k, since + 500) << "fault.failsafe_s = 0.5 s of 1 ms cycles";
-  EXPECT_NE(h.core.last_event().find("ordered none"), std::string_view::npos) << h.core.last_event();
+  EXPECT_NE(h.core.last_event().find("another writer of cdcr/active_controller"), std::string_view::npos)
+      << h.core.last_event();
   EXPECT_EQ(h.step().trajectory_id(), 0u);
+}
+
+TEST(SupervisorCore, AForgedEstopOnceCostsACycleTwiceIsAFault) {
+  Harness h;
+  h.settle_with("a");
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  for (int i = 0; i < 20; ++i) h.step();
+  const auto blip = [&] {
+    h.ms.bridge_mode(msg::BRIDGE_ESTOP);
+    h.step();
+    h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+    for (int i = 0; i < 5; ++i) h.step();
+  };
+  blip();   // one forged decision, answered by the supervisor's own: the robot lost a cycle
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  for (int i = 0; i < 1100; ++i) h.step();   // a quiet second ends the episode
+  blip();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_RUNNING) << h.core.last_event();
+  blip();   // again within the episode: someone keeps writing
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_NE(h.core.last_event().find("cdcr/active_controller: an e-stop not ordered here, again"), std::string_view::npos)
+      << h.core.last_event();
 }
 
 TEST(SupervisorCore, TheBridgeLeavingAnOrderedEstopLateIsNoFault) {
   Harness h;
-  h.add_controller("a");
-  h.tip({0, 0, 0.3});
-  for (int i = 0; i < 40; ++i) h.step();
+  h.settle_with("a");
   ASSERT_EQ(h.request(msg::COMMAND_ESTOP).result(), msg::RESULT_OK);
   h.ms.bridge_mode(msg::BRIDGE_ESTOP);
   for (int i = 0; i < 1000; ++i) h.step();
@@ -329,9 +355,7 @@ TEST(SupervisorCore, TheBridgeLeavingAnOrderedEstopLateIsNoFault) {
 TEST(SupervisorCore, RunIsRefusedWhileTheBridgeThePlantOrTheEstimatorIsLost) {
   // Issue 14: after kill -9 of the plant, `run` was accepted with the plant and the bridge LOST.
   Harness h;
-  h.add_controller("a");
-  h.tip({0, 0, 0.3});
-  for (int i = 0; i < 40; ++i) h.step();
+  h.settle_with("a");
   HealthInputs in = h.all_alive();
   in.motor_state.matched = false;   // the bridge's writer went away
   h.core.update_health(in, h.now_ns);
@@ -346,9 +370,7 @@ TEST(SupervisorCore, AForgedPlantCycleOrTimeMovesNeitherTheCycleNorTheTrajectory
   // Issue 14: the supervisor took any cycle and plant time; one sample at t = 1000 s jumped the
   // trajectory to its end (a step of the reference), one at cycle 1e15 moved its cycle there.
   Harness h;
-  h.add_controller("a");
-  h.tip({0, 0, 0.3});
-  for (int i = 0; i < 40; ++i) h.step();
+  h.settle_with("a");
   ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
   for (int i = 0; i < 500; ++i) h.step();
   const double before_s = h.ref.t_s();
@@ -394,9 +416,7 @@ TEST(SupervisorCore, ARealJumpOfThePlantClockIsTakenAfterARunOfCycles) {
 TEST(SupervisorCore, ATipFarFromTheReferenceForASecondFaultsAShortExcursionDoesNot) {
   // Issue 14: a gain of 1e12 pinned the tensions, the tip sat 18 cm off and health said "ok".
   Harness h;
-  h.add_controller("a");
-  h.tip({0, 0, 0.3});
-  for (int i = 0; i < 40; ++i) h.step();
+  h.settle_with("a");
   ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
   for (int i = 0; i < 100; ++i) h.step();
   // 0.5 s at 10 cm: no fault.
