@@ -63,7 +63,7 @@ option(CDCR_SERVICES "build the service executables" ON)
 if(CDCR_SERVICES)
 foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
                     supervisor/service tools/launch tests/support tests/multiprocess tests/multihost
-                    tests/security tests/deploy tests/hardware tests/cli)
+                    tests/security tests/attack tests/deploy tests/hardware tests/cli)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()
