@@ -108,11 +108,8 @@ Offer BridgeLogic::offer(const CableCommand& cmd) noexcept {
     Slot* farthest = &slots_[0];
     for (Slot& s : slots_)
       if (s.cmd.cycle > farthest->cmd.cycle) farthest = &s;
-    if (farthest->cmd.cycle <= cmd.cycle) {
-      ++counters_.commands_dropped_full_total;
-      return Offer::kDropped;
-    }
-    ++counters_.commands_dropped_full_total;
+    ++counters_.commands_dropped_full_total;   // this one or the farthest
+    if (farthest->cmd.cycle <= cmd.cycle) return Offer::kDropped;
     target = farthest;
   }
   target->used = true;

@@ -607,7 +607,10 @@ void SupervisorCore::request_reset(ClientEntry& client) {
           fmt::format("reset only leaves fault or e-stop (state {}): use hold or estop", state_name(state_)));
     return;
   }
-  if (state_ == msg::SYSTEM_ESTOP) decision_dirty_ = true;
+  if (state_ == msg::SYSTEM_ESTOP) {
+    decision_dirty_ = true;
+    estop_released_t_s_ = cycle_t_s_;   // the bridge leaves its e-stop a few cycles later
+  }
   const std::string_view from = state_name(state_);
   state_ = msg::SYSTEM_IDLE;
   reference_id_ = 0;
@@ -657,11 +660,12 @@ bool SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
                    t_s, dds::CycleGuard::kResyncRun);
     }
   }
-  const dds::CycleGuard::Verdict verdict =
-      refused != nullptr ? dds::CycleGuard::Verdict::kAhead : plant_cycle_guard_.check(k);
-  if (refused == nullptr && !dds::CycleGuard::trusted(verdict))
-    refused = verdict == dds::CycleGuard::Verdict::kOld ? "it is not newer than the current cycle"
-                                                        : "it is more than the allowed lead ahead";
+  if (refused == nullptr) {
+    const dds::CycleGuard::Verdict verdict = plant_cycle_guard_.check(k);
+    if (!dds::CycleGuard::trusted(verdict))
+      refused = verdict == dds::CycleGuard::Verdict::kOld ? "it is not newer than the current cycle"
+                                                          : "it is more than the allowed lead ahead";
+  }
   if (refused != nullptr) {
     ++plant_cycles_refused_total_;
     if (plant_cycles_refused_total_ % 1000 == 1)   // the first and every 1000th
@@ -741,8 +745,12 @@ void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexce
     estop_left_in_episode_ = false;
     unordered_estop_since_t_s_ = sample.t_s();
     decision_dirty_ = true;
-    spdlog::warn("the motor bridge reports an e-stop at cycle {} that this supervisor did not order: "
-                 "re-publishing its decision", sample.header().cycle());
+    // Right after this supervisor's own reset it is the bridge catching up: no warning for that.
+    const bool after_reset = estop_released_t_s_ >= 0.0 && sample.t_s() - estop_released_t_s_ < kEpisodeQuiet_s;
+    spdlog::log(after_reset ? spdlog::level::debug : spdlog::level::warn,
+                "the motor bridge reports an e-stop at cycle {} that this supervisor did not order: re-publishing "
+                "its decision",
+                sample.header().cycle());
     return;
   }
   if (estop_left_in_episode_) {

@@ -326,7 +326,8 @@ class SupervisorCore {
   bool unordered_estop_ = false;           // the bridge reports an e-stop this supervisor did not order
   double unordered_estop_since_t_s_ = 0.0;
   double last_unordered_estop_t_s_ = 0.0;
-  bool estop_left_in_episode_ = false;     // the bridge left the unordered e-stop since it began
+  bool estop_left_in_episode_ = false;
+  double estop_released_t_s_ = -1.0;       // plant time of the last reset out of e-stop (-1: none)     // the bridge left the unordered e-stop since it began
   double failsafe_since_t_s_ = 0.0;
   std::uint64_t failsafe_entries_total_ = 0;   // logged, rate-limited
   // The bridge's commands_missing_total sampled every tenth of the starvation window: the
