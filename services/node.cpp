@@ -213,23 +213,16 @@ StepAcker::StepAcker(const Participant& participant, std::uint32_t service_id, C
 void StepAcker::poll_hello(bool inputs_matched) noexcept {
   if (!writer_ || !inputs_matched) return;
   constexpr std::uint64_t kHelloPeriodNs = 200'000'000;
+  // No step for this long: the plant is gone or a new one waits for hellos (it counts a service from
+  // its hello, and the old hello went to the old plant). A running plant steps every few ms, and one
+  // stalled this long on a silent member drops it anyway; a hello from a member just rejoins it.
+  constexpr std::uint64_t kRehelloAfterNs = 1'000'000'000;
   const std::uint64_t now = monotonic_ns();
   if (acked_any_) {
-    // While steps come, nothing to say (a tool that subscribes to the acks mid-run changes nothing),
-    // but the acks' matched readers are noted, 10 times a second (not per step: the status call
-    // takes the writer's lock).
-    constexpr std::uint64_t kReadersCheckNs = 100'000'000;
-    if (now - last_ack_ns_ < kHelloPeriodNs) {
-      if (now - last_readers_check_ns_ >= kReadersCheckNs) {
-        last_readers_check_ns_ = now;
-        readers_at_ack_ = writer_->matched_readers_total();
-      }
-      return;
-    }
-    if (writer_->matched_readers_total() == readers_at_ack_) return;
+    if (now - last_ack_ns_ < kRehelloAfterNs) return;
     acked_any_ = false;
-    spdlog::warn("a new reader of sim/step_ack and no step for {} ms: a restarted plant? saying hello again",
-                 kHelloPeriodNs / 1'000'000);
+    spdlog::warn("no lockstep step for {} s: saying hello again (a restarted plant waits for it)",
+                 kRehelloAfterNs / 1'000'000'000);
   }
   if (last_hello_ns_ != 0 && now - last_hello_ns_ < kHelloPeriodNs) return;
   last_hello_ns_ = now;
@@ -240,7 +233,6 @@ void StepAcker::poll_hello(bool inputs_matched) noexcept {
 
 void StepAcker::ack(std::uint64_t step) noexcept {
   if (!writer_) return;
-  if (!acked_any_) readers_at_ack_ = writer_->matched_readers_total();
   acked_any_ = true;
   last_ack_ns_ = monotonic_ns();
   sample_.step(step);

@@ -125,9 +125,9 @@ std::string_view field_view(const std::array<char, N>& field) noexcept {
 }
 
 /// The service side of the lockstep protocol (docs/services.md, "Lockstep"): a hello (step 0) every
-/// 200 ms until the first acknowledged step, then one StepAck per finished cycle. A new reader of the
-/// acks (a restarted plant) and no step for 200 ms since: hello again until the next step, or the
-/// new plant waits for ever. In wall mode every call is a no-op, so services call it unconditionally.
+/// 200 ms until the first acknowledged step, then one StepAck per finished cycle. No step for 1 s (the
+/// plant died, or a restarted one waits for hellos): hello again until the next step, or a new plant
+/// waits for ever. In wall mode every call is a no-op, so services call it unconditionally.
 class StepAcker {
  public:
   /// Not real-time safe (creates a writer). service_id: SERVICE_ID_* or controller_id_of(name).
@@ -147,8 +147,6 @@ class StepAcker {
   bool acked_any_ = false;
   std::uint64_t last_hello_ns_ = 0;
   std::uint64_t last_ack_ns_ = 0;
-  std::int32_t readers_at_ack_ = 0;   // the acks' matched readers (total) while steps came
-  std::uint64_t last_readers_check_ns_ = 0;
 };
 
 }  // namespace cdcr::dds

@@ -189,6 +189,15 @@ TEST(StepAcker, SaysHelloUntilTheFirstAckThenAcknowledgesSteps) {
   acker.poll_hello(true);
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   EXPECT_EQ(acks.take(got), Result::kNoData);
+  // No step for a second (the plant died; a new one counts only hellos): hello again (issue 14).
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  bool hello_again = false;
+  while (!hello_again && std::chrono::steady_clock::now() < deadline + std::chrono::seconds(5)) {
+    acker.poll_hello(true);
+    while (acks.take(got) == Result::kOk) hello_again = hello_again || got.step() == 0u;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(hello_again);
 }
 
 }  // namespace

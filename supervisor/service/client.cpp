@@ -184,39 +184,34 @@ WaitResult wait_for_status(const dds::Participant& participant, const WaitCondit
 }
 
 StatusReport query_status(const dds::Participant& participant, const ClientOptions& options) {
-  // Readers first: their discovery runs while the request is on its way.
+  // The reader first: its discovery runs while the request is on its way. Only the supervisor's
+  // topics: the controller names come in the status itself (a short-lived reader of a controller's
+  // writer is the trigger of a Fast DDS 2.9.1 deadlock, issue 14).
   dds::Reader<msg::SystemStatus> status_reader(participant, dds::topics::kSystemStatus);
-  dds::Reader<msg::ControllerStatus> names_reader(participant, dds::topics::kControllerStatus);
   StatusReport report;
   report.reply = send_request(participant, msg::COMMAND_STATUS, "", -1.0, options);
   if (report.reply.exit_code != dds::exit_code::kOk) return report;
 
-  // The latched status arrives right after the match; controller names come at the controllers'
-  // status rate (10-100 Hz). Best effort within one second.
+  // The supervisor publishes a status right after answering: prefer that one to the latched sample
+  // from before the request. Best effort within one second.
   const std::uint64_t deadline = dds::monotonic_ns() + kNsPerS;
   dds::WaitLoop loop;
   loop.attach(status_reader);
-  loop.attach(names_reader);
   msg::SystemStatus status;
-  msg::ControllerStatus c;
   for (;;) {
-    // The supervisor publishes a status right after answering: prefer that one to the latched
-    // sample from before the request.
     if (status_reader.take_latest(status) == dds::Result::kOk) report.status = status;
-    while (names_reader.take(c) == dds::Result::kOk) {
-      std::array<char, 32> name = c.name();
-      name.back() = '\0';
-      report.names[c.controller_id()] = std::string(dds::field_view(name));
-    }
-    bool complete = report.status.has_value() && report.status->header().stamp_ns() >= report.reply.stamp_ns;
-    if (complete)
-      for (std::uint32_t i = 0; i < report.status->service_count() && i < msg::MAX_SERVICES; ++i) {
-        const std::uint32_t id = report.status->services()[i].service_id();
-        if (id >= msg::CONTROLLER_ID_FIRST && !report.names.contains(id)) complete = false;
-      }
-    if (complete || dds::monotonic_ns() >= deadline) return report;
+    if (report.status.has_value() && report.status->header().stamp_ns() >= report.reply.stamp_ns) break;
+    if (dds::monotonic_ns() >= deadline) break;
     loop.wait(kPollTimeout);
   }
+  if (!report.status) return report;
+  for (std::uint32_t i = 0; i < report.status->service_count() && i < msg::MAX_SERVICES; ++i) {
+    const msg::ServiceHealth& h = report.status->services()[i];
+    std::array<char, 32> name = h.name();
+    name.back() = '\0';
+    if (name[0] != '\0') report.names[h.service_id()] = std::string(dds::field_view(name));
+  }
+  return report;
 }
 
 std::string format_status_text(const StatusReport& report) {

@@ -65,7 +65,7 @@ WaitResult wait_for_status(const dds::Participant& participant, const WaitCondit
 struct StatusReport {
   ClientReply reply;
   std::optional<msg::SystemStatus> status;
-  std::map<std::uint32_t, std::string> names;   ///< controller id -> name (from cdcr/controller_status)
+  std::map<std::uint32_t, std::string> names;   ///< controller id -> name (from SystemStatus.services)
 };
 StatusReport query_status(const dds::Participant& participant, const ClientOptions& options);
 std::string format_status_text(const StatusReport& report);

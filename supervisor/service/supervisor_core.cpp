@@ -1221,7 +1221,9 @@ void SupervisorCore::fill_status(msg::SystemStatus& out) const noexcept {
   out.header().cycle(cycle_);
   out.state(state_);
   std::uint32_t n = 0;
-  auto put = [&](std::uint32_t id, std::uint32_t health, std::uint64_t misses, std::uint64_t losses, std::uint64_t seen) {
+  const std::array<char, 32> no_name{};
+  auto put = [&](std::uint32_t id, std::uint32_t health, std::uint64_t misses, std::uint64_t losses, std::uint64_t seen,
+                 const std::array<char, 32>& name) {
     if (n >= msg::MAX_SERVICES) return;
     msg::ServiceHealth& h = out.services()[n++];
     h.service_id(id);
@@ -1229,13 +1231,17 @@ void SupervisorCore::fill_status(msg::SystemStatus& out) const noexcept {
     h.deadline_misses_total(misses);
     h.liveliness_losses_total(losses);
     h.last_seen_ns(seen);
+    h.name(name);
   };
   for (const TopicService* s : {&plant_, &bridge_, &estimator_})
-    put(s->id, s->health, s->misses_total, s->losses_total, s->last_seen_ns);
+    put(s->id, s->health, s->misses_total, s->losses_total, s->last_seen_ns, no_name);
   std::uint64_t inputs_rejected = 0;
   for (const ControllerEntry& c : controllers_) {
     if (c.id == 0) continue;
-    put(c.id, c.health, c.gaps_total, c.losses_total, std::max(c.last_status_ns, c.last_cmd_ns));
+    // The name travels here so that a client need not subscribe to cdcr/controller_status: a
+    // short-lived reader of a control-side writer is the trigger of a Fast DDS 2.9.1 deadlock
+    // (issue 14; docs/security.md).
+    put(c.id, c.health, c.gaps_total, c.losses_total, std::max(c.last_status_ns, c.last_cmd_ns), c.name);
     inputs_rejected += c.invalid_inputs_total;
   }
   for (std::uint32_t i = n; i < msg::MAX_SERVICES; ++i) out.services()[i] = msg::ServiceHealth{};

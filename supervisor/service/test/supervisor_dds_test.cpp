@@ -79,6 +79,8 @@ class FakeSystem {
   std::atomic<std::uint32_t> decision_standby{0};
   /// Set: on the next cycle the bridge falls back to the decision's standby, as if the active died.
   std::atomic<bool> fall_back{false};
+  /// Readers the controllers' status writer ever matched (the supervisor's, and any client's).
+  std::int32_t controller_status_readers_total() const { return status_.matched_readers_total(); }
 
  private:
   void publish_controllers(std::uint64_t k) {
@@ -263,9 +265,13 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   EXPECT_EQ(done.status->active_controller_id(), dds::controller_id_of("b"));
   EXPECT_EQ(done.status->switches_total(), 1u);
 
-  // status: the table names the controllers.
+  // status: the table names the controllers, without a reader of a controller's topic (issue 14: a
+  // leaving client's reader of cdcr/controller_status triggered a Fast DDS 2.9.1 deadlock).
+  const std::int32_t status_readers_before = fake.controller_status_readers_total();
   const StatusReport report = query_status(client, options);
   ASSERT_EQ(report.reply.exit_code, dds::exit_code::kOk) << report.reply.message;
+  std::this_thread::sleep_for(300ms);   // a reader it made would have been matched by now
+  EXPECT_EQ(fake.controller_status_readers_total(), status_readers_before);
   const std::string text = format_status_text(report);
   EXPECT_NE(text.find("active:     b"), std::string::npos) << text;
   EXPECT_NE(text.find("standby:    a"), std::string::npos) << text;
