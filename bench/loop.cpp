@@ -525,7 +525,7 @@ LoopResult run_loop(const LoopOptions& o) {
   std::map<std::string, Wanted, std::less<>> t;
   t["cdcr/motor_state"].columns = {"header.cycle",    "header.origin_stamp_ns", "cycles_without_command_total",
                                    "fallbacks_total", "switches_total",         "applied_controller_id",
-                                   "header.stamp_ns"};
+                                   "header.stamp_ns", "applied_cycle"};
   t["rig/motor_torque_cmd"].columns = {"header.cycle", "header.stamp_ns", "header.origin_stamp_ns",
                                        "source_controller_id", "bridge_mode"};
   t["cdcr/tip_state"].columns = {"header.cycle", "header.origin_stamp_ns", "header.stamp_ns"};
@@ -741,9 +741,13 @@ LoopResult run_loop(const LoopOptions& o) {
   }
 
   // The kill: the killed controller's last cable command, then the first torque command from the standby.
+  // Its last commands died with it in its unsent record batch (up to 50 ms), so the bridge's record of
+  // the last one it applied (motor_state.applied_cycle) counts too.
   if (r.killed_id != 0) {
     for (const Row& row : t["cdcr/cable_cmd"].rows)
       if (row[0] == r.killed_id) r.killed_last_command_cycle = std::max(r.killed_last_command_cycle, row[1]);
+    for (const Row& row : t["cdcr/motor_state"].rows)
+      if (row[5] == r.killed_id) r.killed_last_command_cycle = std::max(r.killed_last_command_cycle, row[7]);
     for (auto it = torque.upper_bound(r.killed_last_command_cycle); it != torque.end(); ++it) {
       if ((*it->second)[3] == r.standby_id) {
         r.fallback_first_cycle = it->first;

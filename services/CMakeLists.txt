@@ -9,6 +9,7 @@ add_library(cdcr_services
   stop_signals.cpp
   node.cpp
   config.cpp
+  record_batch.cpp
 )
 add_library(cdcr::services ALIAS cdcr_services)
 target_include_directories(cdcr_services PUBLIC ${PROJECT_SOURCE_DIR})
@@ -38,3 +39,9 @@ target_compile_definitions(cdcr_services_tests PRIVATE
   CDCR_DDS_TEST_HELPER="$<TARGET_FILE:cdcr_dds_test_helper>")
 target_compile_definitions(cdcr_dds_test_helper PRIVATE
   CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml")
+
+# The record batch framing and batcher; its own binary because it interposes malloc to count
+# allocations (tests/support/malloc_counter.hpp).
+cdcr_add_tests(cdcr_record_batch_tests LIBS cdcr::services LABELS dds
+               SOURCES test/record_batch_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
+target_compile_definitions(cdcr_record_batch_tests PRIVATE CDCR_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml")

@@ -131,8 +131,21 @@ class Writer {
   Writer(const Participant& participant, const TopicSpec<T>& topic)
       : Writer(participant, topic.name, topic.writer_profile) {}
 
-  /// Real-time path: never throws; a sample no reader receives is still kOk (best effort).
-  Result write(const T& sample) noexcept { return core_->write(&sample); }
+  /// Real-time path: never throws; a sample no reader receives is still kOk (best effort). A written
+  /// sample also goes to the writer's tap, if it has one (record_into, record_batch.hpp).
+  Result write(const T& sample) noexcept {
+    const Result result = core_->write(&sample);
+    if (result == Result::kOk && tap_.copy != nullptr) tap_.copy(tap_.context, tap_.topic, &sample);
+    return result;
+  }
+
+  /// Something that keeps a copy of every sample written (a RecordBatcher). Set once, before the loop.
+  struct Tap {
+    void (*copy)(void* context, std::uint8_t topic, const void* sample) noexcept = nullptr;
+    void* context = nullptr;
+    std::uint8_t topic = 0;
+  };
+  void set_tap(Tap tap) noexcept { tap_ = tap; }
 
   /// Sets sample.header() (stamp_ns = monotonic_ns(), seq = 1, 2, ... per writer) and writes it.
   /// The sequence number advances even if the write fails, so readers see the gap.
@@ -156,6 +169,7 @@ class Writer {
  private:
   std::unique_ptr<detail::WriterCore> core_;
   std::uint64_t seq_ = 0;
+  Tap tap_;
 };
 
 /// Receives samples of T from one topic. Not copyable, movable.

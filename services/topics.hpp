@@ -30,6 +30,7 @@ CDCR_DDS_PUBSUB_TYPE(SupervisorReply);
 CDCR_DDS_PUBSUB_TYPE(SystemStatus);
 CDCR_DDS_PUBSUB_TYPE(SimClock);
 CDCR_DDS_PUBSUB_TYPE(StepAck);
+CDCR_DDS_PUBSUB_TYPE(RecordBatch);
 #undef CDCR_DDS_PUBSUB_TYPE
 
 /// Participant and endpoint profile names of deploy/qos/cdcr_qos.xml.
@@ -55,6 +56,9 @@ inline constexpr std::string_view kLockstepWriter = "lockstep_writer";
 inline constexpr std::string_view kLockstepReader = "lockstep_reader";
 inline constexpr std::string_view kRecordReader = "record_reader";   ///< any topic, deep history
 inline constexpr std::string_view kRecordReaderWall = "record_reader_wall";   ///< its best-effort twin
+/// cdcr/record_batch: reliable, 2 s of batches per source (services/record_batch.hpp).
+inline constexpr std::string_view kRecordBatchWriter = "record_batch_writer";
+inline constexpr std::string_view kRecordBatchReader = "record_batch_reader";
 }  // namespace qos
 
 namespace topics {
@@ -88,6 +92,8 @@ inline constexpr TopicSpec<msg::SimClock> kSimClock{
     "sim/clock", qos::kLockstepWriter, qos::kLockstepReader};
 inline constexpr TopicSpec<msg::StepAck> kStepAck{
     "sim/step_ack", qos::kLockstepWriter, qos::kLockstepReader};
+inline constexpr TopicSpec<msg::RecordBatch> kRecordBatch{
+    "cdcr/record_batch", qos::kRecordBatchWriter, qos::kRecordBatchReader};
 }  // namespace topics
 
 }  // namespace cdcr::dds

@@ -11,6 +11,7 @@
 
 #include "controller/controller_params.hpp"
 #include "services/config.hpp"
+#include "services/record_batch.hpp"
 
 namespace cdcr::control {
 namespace {
@@ -274,6 +275,7 @@ struct ControllerService::Impl {
   dds::Reader<msg::Reference> reference_reader;
   dds::Reader<msg::MotorState> motor_reader;
   dds::Reader<msg::ActiveController> active_reader;
+  dds::RecordBatcher batcher;   // before the writer recorded into it
   dds::Writer<msg::CableCmd> cmd_writer;
   dds::Writer<msg::ControllerStatus> status_writer;
   dds::StepAcker acker;
@@ -305,6 +307,7 @@ struct ControllerService::Impl {
         reference_reader(participant, dds::topics::kReference),
         motor_reader(participant, dds::topics::kMotorState),
         active_reader(participant, dds::topics::kActiveController),
+        batcher(participant, dds::controller_id_of(name)),
         cmd_writer(participant, dds::topics::kCableCmd),
         status_writer(participant, dds::topics::kControllerStatus),
         acker(participant, dds::controller_id_of(name), o.clock) {
@@ -314,6 +317,7 @@ struct ControllerService::Impl {
     loop.attach(reference_reader);
     loop.attach(motor_reader);
     loop.attach(active_reader);
+    dds::record_into(cmd_writer, batcher);
     status.controller_id(cycle.wire_id());
     status.algorithm(cycle.algorithm());
     dds::copy_to_field(status.name(), name);
@@ -444,11 +448,12 @@ struct ControllerService::Impl {
                  algorithm, options.domain_id, dds::to_string(options.clock));
     publish_status(dds::monotonic_ns());
     const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
-      acker.poll_hello(inputs_matched());
+      if (acker.lockstep()) acker.poll_hello(inputs_matched());   // status calls: lockstep only
       drain();
       const std::uint64_t now = dds::monotonic_ns();
       if (acker.lockstep() && join.timed_out(now, timeout_ns)) emit();
       if (now - last_status_ns >= status_ns) publish_status(now);
+      batcher.poll(now);
       return true;
     });
     publish_status(dds::monotonic_ns());

@@ -469,6 +469,51 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
+    <!-- cdcr/record_batch (services/record_batch.hpp): each service's 1 kHz samples, about 20 batches
+         of up to 32 kB a second. Reliable: a lost batch would be 50 samples missing from the
+         recording, and at 20 Hz its heartbeats and acknowledgements cost nothing. 40 batches (2 s)
+         per source kept on both sides: the recorder takes them every 10 ms, the supervisor at its
+         wakes. No deadline: the supervisor judges each source's batches by their arrival. -->
+    <data_writer profile_name="record_batch_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>40</depth></historyQos>
+        <resourceLimitsQos><max_samples>40</max_samples><max_instances>1</max_instances><max_samples_per_instance>40</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>5000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="record_batch_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>40</depth></historyQos>
+        <resourceLimitsQos><max_samples>1280</max_samples><max_instances>32</max_instances><max_samples_per_instance>40</max_samples_per_instance><allocated_samples>16</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
   </profiles>
   <!-- Intraprocess delivery off: with two participants in one process (a test and the service it
        drives, the recorder beside a writer) Fast DDS 2.9.1 can deadlock on liveliness announcements

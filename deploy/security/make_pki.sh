@@ -130,15 +130,15 @@ is_identity() {
 # operator writes cdcr/supervisor_request.
 publish_topics() {
   case "$1" in
-    plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock" ;;
+    plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock cdcr/record_batch" ;;
     # rig/motor_raw: on the rig the bridge's hardware backend numbers the cycles (docs/hardware.md).
-    motor_bridge) echo "rig/motor_raw rig/motor_torque_cmd cdcr/motor_state sim/step_ack" ;;
-    imu_estimator) echo "cdcr/tip_state sim/step_ack" ;;
+    motor_bridge) echo "rig/motor_raw rig/motor_torque_cmd cdcr/motor_state sim/step_ack cdcr/record_batch" ;;
+    imu_estimator) echo "cdcr/tip_state sim/step_ack cdcr/record_batch" ;;
     imu_driver) echo "rig/imu_raw" ;;
-    supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack" ;;
+    supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack cdcr/record_batch" ;;
     recorder) echo "" ;;
     operator) echo "cdcr/supervisor_request" ;;
-    controller-*) echo "cdcr/cable_cmd cdcr/controller_status sim/step_ack" ;;
+    controller-*) echo "cdcr/cable_cmd cdcr/controller_status sim/step_ack cdcr/record_batch" ;;
     *) die "no role for identity '$1'" ;;
   esac
 }
@@ -148,7 +148,7 @@ subscribe_topics() {
     motor_bridge) echo "rig/motor_raw cdcr/cable_cmd cdcr/active_controller" ;;
     imu_estimator) echo "rig/imu_raw rig/motor_raw sim/ground_truth" ;;
     imu_driver) echo "rig/motor_raw" ;;
-    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth" ;;
+    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth cdcr/record_batch" ;;
     recorder) echo "rig/* cdcr/* sim/*" ;;
     operator) echo "cdcr/supervisor_reply cdcr/system_status cdcr/controller_status" ;;
     controller-*) echo "cdcr/tip_state cdcr/reference cdcr/motor_state cdcr/active_controller" ;;

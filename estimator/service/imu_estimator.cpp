@@ -10,6 +10,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "services/config.hpp"
+#include "services/record_batch.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::estimation {
@@ -364,6 +365,7 @@ struct ImuEstimatorService::Impl {
   // The encoders straight from the plant (on the rig: from the bridge's drive tick), one hop before
   // the bridge's cdcr/motor_state would bring them (docs/services.md, "Cycles").
   dds::Reader<msg::MotorRaw> motor_reader;
+  dds::RecordBatcher batcher;   // before the writer recorded into it
   dds::Writer<msg::TipState> tip_writer;
   dds::StepAcker acker;
   dds::WaitLoop loop;   // after the readers it waits on
@@ -390,6 +392,7 @@ struct ImuEstimatorService::Impl {
         core(c),
         participant(dds::make_participant(o)),
         motor_reader(participant, dds::topics::kMotorRaw),
+        batcher(participant, msg::SERVICE_ID_IMU_ESTIMATOR),
         tip_writer(participant, dds::topics::kTipState),
         acker(participant, msg::SERVICE_ID_IMU_ESTIMATOR, o.clock) {
     // The plant sends imu_raw(k) (or ground_truth(k)) just before motor_raw(k): the primary input
@@ -399,6 +402,7 @@ struct ImuEstimatorService::Impl {
     else
       imu_reader = std::make_unique<dds::Reader<msg::ImuRaw>>(participant, dds::topics::kImuRaw);
     loop.attach(motor_reader);
+    dds::record_into(tip_writer, batcher);
   }
 
   bool inputs_matched() const noexcept {
@@ -588,9 +592,11 @@ struct ImuEstimatorService::Impl {
       return std::chrono::milliseconds(10);
     };
     const dds::Wake end = loop.run_timed(next_timeout, [&](dds::Wake) {
-      acker.poll_hello(inputs_matched());
+      if (acker.lockstep()) acker.poll_hello(inputs_matched());   // status calls: lockstep only
       drain();
-      if (acker.lockstep() && join.timed_out(dds::monotonic_ns(), timeout_ns)) emit();
+      const std::uint64_t now = dds::monotonic_ns();
+      if (acker.lockstep() && join.timed_out(now, timeout_ns)) emit();
+      batcher.poll(now);
       return true;
     });
     const ImuEstimatorCounters& c = core.counters();

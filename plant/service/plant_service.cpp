@@ -12,6 +12,7 @@
 #include "plant/service/command_age.hpp"
 #include "plant/service/lockstep_gate.hpp"
 #include "services/rate_limit.hpp"
+#include "services/record_batch.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::plant_service {
@@ -64,6 +65,7 @@ struct PlantService::Impl {
         plant(cfg.plant, cfg.seed),
         participant(dds::make_participant(options)),
         imu_writer(participant, dds::topics::kImuRaw),
+        batcher(participant, msg::SERVICE_ID_PLANT),
         truth_writer(participant, dds::topics::kGroundTruth),
         motor_writer(participant, dds::topics::kMotorRaw),
         clock_writer(participant, dds::topics::kSimClock),
@@ -73,6 +75,7 @@ struct PlantService::Impl {
     if (lockstep) ack_reader = std::make_unique<dds::Reader<msg::StepAck>>(participant, dds::topics::kStepAck);
     loop.attach(torque_reader);
     if (ack_reader) loop.attach(*ack_reader);
+    dds::record_into(truth_writer, batcher);
     plant.reset();
     torque_Nm.setZero();
   }
@@ -98,6 +101,7 @@ struct PlantService::Impl {
   plant::Plant plant;
   dds::Participant participant;
   dds::Writer<msg::ImuRaw> imu_writer;
+  dds::RecordBatcher batcher;   // before the writer recorded into it
   dds::Writer<msg::GroundTruth> truth_writer;
   dds::Writer<msg::MotorRaw> motor_writer;
   dds::Writer<msg::SimClock> clock_writer;

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "services/cycle_guard.hpp"
+#include "services/record_batch.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::bridge {
@@ -111,10 +112,13 @@ struct MotorBridgeService::Impl {
         participant(dds::make_participant(options)),
         cable_cmd(participant, dds::topics::kCableCmd.name, dds::qos::kCableCmdReader),
         active(participant, dds::topics::kActiveController),
+        batcher(participant, msg::SERVICE_ID_MOTOR_BRIDGE),
         torque_writer(participant, dds::topics::kMotorTorqueCmd),
         state_writer(participant, dds::topics::kMotorState),
         acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
         logic(params_for(cfg.logic, options.clock)) {
+    dds::record_into(torque_writer, batcher);
+    dds::record_into(state_writer, batcher);
     if (hardware) {
       // Before the drives are enabled: a DDS failure must not leave them powered.
       motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
@@ -148,6 +152,7 @@ struct MotorBridgeService::Impl {
   std::unique_ptr<innfos::MotorGroup> drives;                   // backend hardware
   dds::Reader<msg::CableCmd> cable_cmd;
   dds::Reader<msg::ActiveController> active;
+  dds::RecordBatcher batcher;   // before the writers recorded into it
   dds::Writer<msg::MotorTorqueCmd> torque_writer;
   dds::Writer<msg::MotorState> state_writer;
   dds::StepAcker acker;
@@ -484,7 +489,7 @@ int MotorBridgeService::Impl::run() {
       return dds::exit_code::kRuntimeError;
     }
     const std::uint64_t now = dds::monotonic_ns();
-    if (!hardware)
+    if (!hardware && lockstep)   // status calls: lockstep only
       acker.poll_hello(motor_raw->matched_writers() > 0 && cable_cmd.matched_writers() > 0 &&
                        active.matched_writers() > 0);
     take_decisions();
@@ -503,6 +508,7 @@ int MotorBridgeService::Impl::run() {
     }
     if (cycle_open && logic.ready(open_cycle)) finish_cycle(now, false);
     if (cycle_open && lockstep && now - opened_ns >= input_timeout_ns) finish_cycle(now, true);
+    batcher.poll(now);
     log_status(now);
   }
   if (hardware) {

@@ -8,24 +8,32 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "services/record_batch.hpp"
 #include "services/recorder/recording.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::recording {
 namespace {
 
-/// How often the recorder takes what arrived: 100 batches a second instead of a wake-up per sample.
+/// How often the recorder takes what arrived: 100 takes a second instead of a wake-up per sample.
 constexpr std::chrono::milliseconds kBatchPeriod{10};
 
-/// One recorded topic: its reader and its "#columns" line, written before its first sample.
+/// One recorded topic's file side: its "#columns" line, written before its first sample, and the
+/// last sequence number of each writer instance (key; 0 for unkeyed topics) to count gaps.
+struct TopicLog {
+  explicit TopicLog(std::string_view topic) : name(topic) {}
+  std::string name;
+  bool header_written = false;
+  std::map<std::uint64_t, std::uint64_t> last_seq;
+};
+
+/// A topic read directly (the slow ones): its reader and its log.
 template <class T>
 struct Channel {
   Channel(const dds::Participant& participant, const dds::TopicSpec<T>& topic, std::string_view profile)
-      : reader(participant, topic.name, profile), name(topic.name) {}
+      : reader(participant, topic.name, profile), log(topic.name) {}
   dds::Reader<T> reader;
-  std::string name;
-  bool header_written = false;
-  std::map<std::uint64_t, std::uint64_t> last_seq;   // per writer instance (key), 0 for unkeyed
+  TopicLog log;
 };
 
 template <class T>
@@ -38,49 +46,106 @@ std::uint64_t instance_key(const T& s) {
 
 struct Recorder::Impl {
   explicit Impl(const dds::Participant& p)
-      : channels(Channel<msg::GroundTruth>(p, dds::topics::kGroundTruth, dds::qos::kRecordReader),
-                 Channel<msg::MotorTorqueCmd>(p, dds::topics::kMotorTorqueCmd, dds::qos::kRecordReader),
-                 Channel<msg::TipState>(p, dds::topics::kTipState, dds::qos::kRecordReader),
-                 Channel<msg::MotorState>(p, dds::topics::kMotorState, dds::qos::kRecordReader),
-                 Channel<msg::Reference>(p, dds::topics::kReference, dds::qos::kRecordReader),
-                 Channel<msg::CableCmd>(p, dds::topics::kCableCmd, dds::qos::kRecordReader),
-                 Channel<msg::ControllerStatus>(p, dds::topics::kControllerStatus, dds::qos::kRecordReader),
+      : batches(p, dds::topics::kRecordBatch),
+        channels(Channel<msg::ControllerStatus>(p, dds::topics::kControllerStatus, dds::qos::kRecordReader),
                  // Latched topics with their own (transient local) profile: a recorder started late
                  // still learns the current decision and state.
                  Channel<msg::ActiveController>(p, dds::topics::kActiveController, dds::qos::kLatchedReader),
-                 Channel<msg::SystemStatus>(p, dds::topics::kSystemStatus, dds::qos::kLatchedReader)) {}
+                 Channel<msg::SystemStatus>(p, dds::topics::kSystemStatus, dds::qos::kLatchedReader)),
+        batch(std::make_unique<msg::RecordBatch>()) {}
+
+  template <class T>
+  void write(TopicLog& log, const T& sample) {
+    if (!log.header_written) {
+      line = "#columns " + log.name;
+      for (const auto& c : columns(sample)) line += "," + c;
+      line += '\n';
+      out << line;
+      log.header_written = true;
+    }
+    line = log.name;
+    line += ',';
+    append_row(line, sample);
+    line += '\n';
+    out << line;
+    const std::uint64_t seq = sample.header().seq();
+    auto [it, inserted] = log.last_seq.try_emplace(instance_key(sample), seq);
+    if (!inserted) {
+      if (seq > it->second + 1) counters.sequence_gaps += seq - it->second - 1;
+      it->second = seq;
+    }
+    ++counters.samples;
+    ++counters.samples_per_topic[log.name];
+  }
 
   template <class T>
   void drain(Channel<T>& channel) {
     T sample;
-    while (channel.reader.take(sample) == dds::Result::kOk) {
-      if (!channel.header_written) {
-        line = "#columns " + channel.name;
-        for (const auto& c : columns(sample)) line += "," + c;
-        line += '\n';
-        out << line;
-        channel.header_written = true;
-      }
-      line = channel.name;
-      line += ',';
-      append_row(line, sample);
-      line += '\n';
-      out << line;
-      const std::uint64_t seq = sample.header().seq();
-      auto [it, inserted] = channel.last_seq.try_emplace(instance_key(sample), seq);
+    while (channel.reader.take(sample) == dds::Result::kOk) write(channel.log, sample);
+  }
+
+  enum class Entry { kRecorded, kMalformed, kForeign };
+
+  /// Decodes one batch entry of type T into its topic's log, if it is a whole T its source may write.
+  template <class T>
+  Entry record_entry(const dds::RecordEntry& entry, std::uint32_t source, TopicLog& log) {
+    T sample;
+    if (!dds::decode(entry, sample)) return Entry::kMalformed;
+    if (!dds::source_may_batch(source, sample)) return Entry::kForeign;
+    write(log, sample);
+    return Entry::kRecorded;
+  }
+
+  void record_entry(const dds::RecordEntry& entry, std::uint32_t source) {
+    Entry e = Entry::kMalformed;
+    switch (entry.topic) {
+      case msg::RECORD_TOPIC_GROUND_TRUTH: e = record_entry<msg::GroundTruth>(entry, source, ground_truth); break;
+      case msg::RECORD_TOPIC_MOTOR_TORQUE_CMD: e = record_entry<msg::MotorTorqueCmd>(entry, source, torque_cmd); break;
+      case msg::RECORD_TOPIC_TIP_STATE: e = record_entry<msg::TipState>(entry, source, tip_state); break;
+      case msg::RECORD_TOPIC_MOTOR_STATE: e = record_entry<msg::MotorState>(entry, source, motor_state); break;
+      case msg::RECORD_TOPIC_REFERENCE: e = record_entry<msg::Reference>(entry, source, reference); break;
+      case msg::RECORD_TOPIC_CABLE_CMD: e = record_entry<msg::CableCmd>(entry, source, cable_cmd); break;
+      default: break;
+    }
+    if (e == Entry::kMalformed) ++counters.malformed_entries;
+    if (e == Entry::kForeign) ++counters.foreign_entries;
+  }
+
+  void drain_batches() {
+    while (batches.take(*batch) == dds::Result::kOk) {
+      ++counters.batches;
+      const std::uint64_t seq = batch->header().seq();
+      auto [it, inserted] = last_batch_seq.try_emplace(batch->source_id(), seq);
       if (!inserted) {
-        if (seq > it->second + 1) counters.sequence_gaps += seq - it->second - 1;
+        if (seq > it->second + 1) counters.batch_gaps += seq - it->second - 1;
         it->second = seq;
       }
-      ++counters.samples;
-      ++counters.samples_per_topic[channel.name];
+      const std::uint32_t source = batch->source_id();
+      if (!dds::for_each_entry(*batch, [&](const dds::RecordEntry& e) { record_entry(e, source); })) {
+        ++counters.malformed_batches;
+        if (malformed_log_ns + 1'000'000'000ull < dds::monotonic_ns()) {
+          malformed_log_ns = dds::monotonic_ns();
+          spdlog::warn("a malformed cdcr/record_batch from source {}: its entries after the first bad one are "
+                       "not recorded ({} malformed batches so far)", batch->source_id(), counters.malformed_batches);
+        }
+      }
     }
   }
 
-  std::tuple<Channel<msg::GroundTruth>, Channel<msg::MotorTorqueCmd>, Channel<msg::TipState>,
-             Channel<msg::MotorState>, Channel<msg::Reference>, Channel<msg::CableCmd>,
-             Channel<msg::ControllerStatus>, Channel<msg::ActiveController>, Channel<msg::SystemStatus>>
-      channels;
+  void drain_all() {
+    drain_batches();
+    std::apply([this](auto&... channel) { (drain(channel), ...); }, channels);
+  }
+
+  dds::Reader<msg::RecordBatch> batches;
+  std::tuple<Channel<msg::ControllerStatus>, Channel<msg::ActiveController>, Channel<msg::SystemStatus>> channels;
+  // The 1 kHz topics, from the batches (in kRecordedTopics' order).
+  TopicLog ground_truth{dds::topics::kGroundTruth.name}, torque_cmd{dds::topics::kMotorTorqueCmd.name},
+      tip_state{dds::topics::kTipState.name}, motor_state{dds::topics::kMotorState.name},
+      reference{dds::topics::kReference.name}, cable_cmd{dds::topics::kCableCmd.name};
+  std::unique_ptr<msg::RecordBatch> batch;   // 32 kB: taken into, not on the stack
+  std::map<std::uint32_t, std::uint64_t> last_batch_seq;   // per source
+  std::uint64_t malformed_log_ns = 0;
   dds::WaitLoop loop;
   std::ofstream out;
   std::string line;
@@ -93,8 +158,8 @@ Recorder::Recorder(const dds::Participant& participant, const std::filesystem::p
   if (!impl_->out) throw std::invalid_argument(fmt::format("recorder: cannot write the recording '{}'", out.string()));
   impl_->out << "# cdcr recording v1\n";
   // The readers are not attached: the loop wakes every kBatchPeriod (or on a stop) and takes what
-  // arrived, instead of waking for each of the ~10 samples of every 1 ms cycle (docs/performance.md,
-  // "Fewer wake-ups"). The readers' 4000-sample histories hold 4 s of a 1 kHz topic.
+  // arrived. The 1 kHz topics come in each service's cdcr/record_batch, about 20 a second per
+  // source, instead of ~7 samples every 1 ms cycle (docs/performance.md, "Issue 17, third step").
 }
 
 Recorder::~Recorder() = default;
@@ -107,7 +172,7 @@ void Recorder::run(double duration_s) {
   const auto start = clock::now();
   auto last_log = start;
   impl_->loop.run(kBatchPeriod, [&](dds::Wake) {
-    std::apply([this](auto&... channel) { (impl_->drain(channel), ...); }, impl_->channels);
+    impl_->drain_all();
     const auto now = clock::now();
     if (now - last_log > std::chrono::seconds(5)) {
       last_log = now;
@@ -116,15 +181,21 @@ void Recorder::run(double duration_s) {
     return duration_s <= 0 || std::chrono::duration<double>(now - start).count() < duration_s;
   });
   // What arrived while stopping is still written.
-  std::apply([this](auto&... channel) { (impl_->drain(channel), ...); }, impl_->channels);
+  impl_->drain_all();
   std::string per_topic;
   for (const auto& [topic, n] : impl_->counters.samples_per_topic) per_topic += fmt::format(" {}={}", topic, n);
-  impl_->out << fmt::format("# end samples={} sequence_gaps={}{}\n", impl_->counters.samples,
-                            impl_->counters.sequence_gaps, per_topic);
+  const RecorderCounters& c = impl_->counters;
+  impl_->out << fmt::format("# end samples={} sequence_gaps={} batches={} batch_gaps={} malformed_batches={} "
+                            "malformed_entries={} foreign_entries={}{}\n",
+                            c.samples, c.sequence_gaps, c.batches, c.batch_gaps, c.malformed_batches,
+                            c.malformed_entries, c.foreign_entries, per_topic);
   impl_->out.flush();
   if (!impl_->out) throw std::runtime_error("recorder: writing the recording failed (disk full?)");
-  if (impl_->counters.sequence_gaps > 0)
-    spdlog::warn("{} samples were lost on the way (sequence gaps)", impl_->counters.sequence_gaps);
+  if (c.sequence_gaps > 0) spdlog::warn("{} samples were lost on the way (sequence gaps)", c.sequence_gaps);
+  if (c.batch_gaps > 0) spdlog::warn("{} record batches were lost on the way", c.batch_gaps);
+  if (c.malformed_batches + c.malformed_entries + c.foreign_entries > 0)
+    spdlog::warn("not recorded: {} malformed record batches, {} malformed entries, {} entries of a topic their "
+                 "source does not write", c.malformed_batches, c.malformed_entries, c.foreign_entries);
   spdlog::info("recording closed: {} samples", impl_->counters.samples);
 }
 

@@ -1,9 +1,10 @@
 #pragma once
 /// @file
-/// cdcr-recorder: subscribes to every recorded topic (recording.hpp) and writes each sample it
-/// receives to a recording file. Not on the control path: it acknowledges no lockstep step; its readers
-/// keep 4000 samples per instance (QoS profile record_reader), so it may fall seconds behind without a
-/// loss, and the samples' sequence numbers tell any gap.
+/// cdcr-recorder: writes every sample of the recorded topics (recording.hpp) to a recording file.
+/// The 1 kHz topics come batched in cdcr/record_batch (services/record_batch.hpp), the slow ones
+/// from their own readers. Not on the control path: it acknowledges no lockstep step; its readers
+/// keep 2 s of batches per source and 4000 samples per slow instance, so it may fall behind without
+/// a loss, and the samples' and batches' sequence numbers tell any gap.
 
 #include <cstdint>
 #include <filesystem>
@@ -19,6 +20,11 @@ namespace cdcr::recording {
 struct RecorderCounters {
   std::uint64_t samples = 0;
   std::uint64_t sequence_gaps = 0;   ///< samples missing between consecutive seq numbers of one writer
+  std::uint64_t batches = 0;          ///< cdcr/record_batch samples taken
+  std::uint64_t batch_gaps = 0;       ///< batches missing between consecutive seq numbers of one source
+  std::uint64_t malformed_batches = 0;  ///< batches whose entries did not parse (recorded up to the bad one)
+  std::uint64_t malformed_entries = 0;  ///< entries of an unknown topic or not a whole sample of theirs
+  std::uint64_t foreign_entries = 0;    ///< whole samples their batch's source does not write (forged)
   std::map<std::string, std::uint64_t> samples_per_topic;
 };
 

@@ -35,12 +35,9 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       // which a KEEP_LAST 1 reader loses when the estimator's tip_state(k) overwrites it while this
       // process is descheduled (measured on a loaded machine: the run then depends on timing).
       tip_state_(participant, dds::topics::kTipState.name, dds::qos::kRecordReader),
-      // Deep too: it is taken once a cycle (below), and a KEEP_LAST 1 instance would lose a
-      // controller's command whenever two arrive between takes (counted as a skipped cycle).
-      cable_cmd_(participant, dds::topics::kCableCmd.name, dds::qos::kRecordReader),
       controller_status_(participant, dds::topics::kControllerStatus),
       requests_(participant, dds::topics::kSupervisorRequest),
-      ground_truth_(participant, dds::topics::kGroundTruth),
+      batcher_(participant, msg::SERVICE_ID_SUPERVISOR),
       reference_(participant, dds::topics::kReference),
       active_controller_(participant, dds::topics::kActiveController),
       system_status_(participant, dds::topics::kSystemStatus),
@@ -48,14 +45,21 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       acker_(participant, msg::SERVICE_ID_SUPERVISOR, clock),
       status_period_ns_(static_cast<std::uint64_t>(std::llround(core_.settings().status_period_s * 1e9))) {
   core_.set_deadline_misses_degrade(clock == dds::ClockMode::kWall);
+  dds::record_into(reference_, batcher_);
   // One wake-up a cycle: the input the reference is computed from (lockstep: motor_state; wall:
   // motor_raw), plus the low-rate status and requests. tip_state, cable_cmd, ground_truth (and in
   // wall clock motor_state) are only counted and remembered: they are taken at each wake (poll()),
   // at most a cycle late, never waited on.
   if (clock == dds::ClockMode::kWall) {
     motor_raw_.emplace(participant, dds::topics::kMotorRaw);
+    batches_.emplace(participant, dds::topics::kRecordBatch);
+    batch_sample_ = std::make_unique<msg::RecordBatch>();
     loop_.attach(*motor_raw_);
   } else {
+    // Deep: it is taken once a cycle (below), and a KEEP_LAST 1 instance would lose a controller's
+    // command whenever two arrive between takes (counted as a skipped cycle).
+    cable_cmd_.emplace(participant, dds::topics::kCableCmd.name, dds::qos::kRecordReader);
+    ground_truth_.emplace(participant, dds::topics::kGroundTruth);
     loop_.attach(motor_state_);
   }
   loop_.attach(controller_status_);
@@ -88,9 +92,13 @@ void SupervisorNode::publish_outputs() noexcept {
 void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
   while (controller_status_.take(controller_status_sample_) == dds::Result::kOk)
     core_.on_controller_status(controller_status_sample_, now_ns);
-  while (cable_cmd_.take(cable_cmd_sample_) == dds::Result::kOk) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
+  if (cable_cmd_)
+    while (cable_cmd_->take(cable_cmd_sample_) == dds::Result::kOk) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
   while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
-  if (ground_truth_.take_latest(ground_truth_sample_) == dds::Result::kOk) core_.on_ground_truth(now_ns);
+  if (ground_truth_ && ground_truth_->take_latest(ground_truth_sample_) == dds::Result::kOk)
+    core_.on_ground_truth(now_ns);
+  if (batches_)
+    while (batches_->take(*batch_sample_) == dds::Result::kOk) on_batch(*batch_sample_, now_ns);
   while (requests_.take(request_sample_) == dds::Result::kOk) {
     core_.handle_request(request_sample_, now_ns);
     publish_outputs();
@@ -128,15 +136,68 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
 
   if (now_ns >= next_health_ns_) {
     next_health_ns_ = now_ns + kHealthPeriodNs;
-    const HealthInputs inputs{liveness_of(motor_state_), liveness_of(tip_state_), liveness_of(ground_truth_)};
+    const HealthInputs inputs{liveness_of(motor_state_), liveness_of(tip_state_),
+                              ground_truth_ ? liveness_of(*ground_truth_) : plant_batch_liveness(now_ns)};
     core_.update_health(inputs, now_ns);
     publish_outputs();
   }
+  batcher_.poll(now_ns);
   if (now_ns >= next_status_ns_) {
     next_status_ns_ = now_ns + status_period_ns_;
     core_.fill_status(status_sample_);
     count_write(system_status_.write_stamped(status_sample_), "cdcr/system_status");
   }
+}
+
+void SupervisorNode::on_batch(const msg::RecordBatch& batch, std::uint64_t now_ns) noexcept {
+  const std::uint32_t source = batch.source_id();
+  bool truth = false;
+  std::uint64_t refused = 0;
+  const bool well_formed = dds::for_each_entry(batch, [&](const dds::RecordEntry& e) {
+    if (e.topic == msg::RECORD_TOPIC_CABLE_CMD) {
+      // A controller batches only its own commands (dds::source_may_batch).
+      if (!dds::decode(e, cable_cmd_sample_) || !dds::source_may_batch(source, cable_cmd_sample_)) {
+        ++refused;
+        return;
+      }
+      core_.on_cable_cmd(cable_cmd_sample_, now_ns);
+    } else if (e.topic == msg::RECORD_TOPIC_GROUND_TRUTH) {
+      if (!dds::decode(e, ground_truth_sample_) || !dds::source_may_batch(source, ground_truth_sample_)) {
+        ++refused;
+        return;
+      }
+      const std::uint64_t seq = ground_truth_sample_.header().seq();
+      if (ground_truth_seq_ != 0 && seq > ground_truth_seq_ + 1) ground_truth_gaps_total_ += seq - ground_truth_seq_ - 1;
+      ground_truth_seq_ = seq;
+      truth = true;
+    }
+  });
+  if (truth) {
+    plant_batch_ns_ = now_ns;
+    core_.on_ground_truth(now_ns);
+  }
+  if (!well_formed) ++malformed_batches_total_;
+  if (refused > 0) batch_entries_refused_total_.fetch_add(refused, std::memory_order_relaxed);
+  if ((refused > 0 || !well_formed) && now_ns - last_refusal_log_ns_ > 1'000'000'000ull) {
+    last_refusal_log_ns_ = now_ns;
+    spdlog::warn("cdcr/record_batch from source {}: {} entries refused (not its own, or not whole samples){}; "
+                 "{} refused and {} malformed batches so far",
+                 source, refused, well_formed ? "" : ", the batch malformed", batch_entries_refused_total(),
+                 malformed_batches_total_);
+  }
+}
+
+TopicLiveness SupervisorNode::plant_batch_liveness(std::uint64_t now_ns) noexcept {
+  // As the ground-truth reader's liveliness would say (its lease is 1 s): a batch at least every
+  // 50 ms while the plant runs.
+  constexpr std::uint64_t kBatchLeaseNs = 1'000'000'000;
+  const bool alive = plant_batch_ns_ != 0 && now_ns - plant_batch_ns_ <= kBatchLeaseNs;
+  if (plant_batches_alive_ && !alive) ++plant_batch_losses_total_;
+  plant_batches_alive_ = alive;
+  // "Matched" once a plant batch came: on the rig there is no plant, and the plant's health then
+  // mirrors the bridge's (SupervisorCore::update_health), as with an unmatched ground-truth reader.
+  return {plant_batch_ns_ != 0, alive ? 1 : 0, plant_batch_ns_ != 0 && !alive ? 1 : 0, plant_batch_losses_total_,
+          ground_truth_gaps_total_};
 }
 
 bool SupervisorNode::run() {

@@ -5,6 +5,7 @@
 /// step acknowledgement; replies, the active_controller decision (latched, on change) and
 /// cdcr/system_status (latched, every status_period_s) follow.
 
+#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <memory>
@@ -12,6 +13,7 @@
 
 #include "model/nominal_model.hpp"
 #include "services/node.hpp"
+#include "services/record_batch.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
 #include "supervisor/service/supervisor_core.hpp"
@@ -35,6 +37,11 @@ class SupervisorNode {
   dds::WaitLoop& loop() noexcept { return loop_; }
   /// The logic; read it from the serving thread only (or after run() returned).
   const SupervisorCore& core() const noexcept { return core_; }
+  /// Wall clock: record-batch entries refused (another source's samples, or not whole samples).
+  /// Thread-safe.
+  std::uint64_t batch_entries_refused_total() const noexcept {
+    return batch_entries_refused_total_.load(std::memory_order_relaxed);
+  }
 
   /// One pass over every reader and timer (what run() does after each wake). Real-time path except
   /// for requests (see SupervisorCore::handle_request).
@@ -42,6 +49,10 @@ class SupervisorNode {
 
  private:
   void publish_outputs() noexcept;
+  /// Wall clock: a record batch's cable commands (from the controller that wrote them) and ground
+  /// truth (from the plant) to the core; any other entry or source is not read.
+  void on_batch(const msg::RecordBatch& batch, std::uint64_t now_ns) noexcept;
+  TopicLiveness plant_batch_liveness(std::uint64_t now_ns) noexcept;
   void count_write(dds::Result result, const char* topic) noexcept;
 
   SupervisorCore core_;
@@ -50,10 +61,15 @@ class SupervisorNode {
   // cycle k goes out without waiting for the bridge's motor_state(k) (one hop less on the path).
   std::optional<dds::Reader<msg::MotorRaw>> motor_raw_;
   dds::Reader<msg::TipState> tip_state_;
-  dds::Reader<msg::CableCmd> cable_cmd_;
+  // Lockstep: every controller's commands and the plant's ground truth as they come. Wall clock:
+  // the same samples from the services' record batches (services/record_batch.hpp), about 60
+  // deliveries a second instead of 3 000 on the 1 kHz path; they only feed the health table.
+  std::optional<dds::Reader<msg::CableCmd>> cable_cmd_;
+  std::optional<dds::Reader<msg::GroundTruth>> ground_truth_;
+  std::optional<dds::Reader<msg::RecordBatch>> batches_;
   dds::Reader<msg::ControllerStatus> controller_status_;
   dds::Reader<msg::SupervisorRequest> requests_;
-  dds::Reader<msg::GroundTruth> ground_truth_;
+  dds::RecordBatcher batcher_;   // before the writer recorded into it
   dds::Writer<msg::Reference> reference_;
   dds::Writer<msg::ActiveController> active_controller_;
   dds::Writer<msg::SystemStatus> system_status_;
@@ -69,6 +85,17 @@ class SupervisorNode {
   msg::ControllerStatus controller_status_sample_;
   msg::SupervisorRequest request_sample_;
   msg::GroundTruth ground_truth_sample_;
+  std::unique_ptr<msg::RecordBatch> batch_sample_;   // 32 kB, allocated once
+
+  // The plant's batches stand in for its ground-truth reader's liveliness in wall clock.
+  std::uint64_t plant_batch_ns_ = 0;                 // last arrival; 0: none yet
+  bool plant_batches_alive_ = false;
+  std::uint64_t plant_batch_losses_total_ = 0;       // alive -> silent for kBatchLease
+  std::uint64_t ground_truth_seq_ = 0;
+  std::uint64_t ground_truth_gaps_total_ = 0;        // samples missing between batches' entries
+  std::atomic<std::uint64_t> batch_entries_refused_total_{0};   // another source's, or not whole samples
+  std::uint64_t malformed_batches_total_ = 0;
+  std::uint64_t last_refusal_log_ns_ = 0;
   msg::Reference reference_sample_;
   msg::ActiveController active_sample_;
   msg::SystemStatus status_sample_;

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "services/record_batch.hpp"
+
 #include "services/recorder/recorder.hpp"
 #include "services/recorder/recording.hpp"
 
@@ -103,20 +105,24 @@ TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
   const dds::Participant recorder_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
   const dds::Participant writer_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
   Recorder recorder(recorder_side, file);
+  // As the motor bridge writes it: the sample on its topic and, through the tap, into its batch.
+  dds::RecordBatcher batcher(writer_side, msg::SERVICE_ID_MOTOR_BRIDGE);
   dds::Writer<msg::MotorState> writer(writer_side, dds::topics::kMotorState);
+  dds::record_into(writer, batcher);
   std::thread thread([&] { recorder.run(0); });
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+  while (batcher.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  ASSERT_GT(writer.matched_readers(), 0);
-  // The writer may see the reader before the reader sees the writer; a sample written then is lost.
+  ASSERT_GT(batcher.matched_readers(), 0);
+  // The writer may see the reader before the reader sees the writer; a batch written then is lost.
   // Warm-up samples (cycle 0) until one is recorded, so the series below starts on a matched pair.
   std::uint64_t seq = 0;
   while (recorder.counters().samples == 0 && std::chrono::steady_clock::now() < deadline) {
     msg::MotorState warm = motor_state(0);
     warm.header().seq(++seq);
     ASSERT_EQ(writer.write(warm), dds::Result::kOk);
-    // Long enough for a delivered sample to be counted before the next warm-up is written.
+    batcher.flush();
+    // Long enough for a delivered batch to be counted before the next warm-up is written.
     const auto patience = std::chrono::steady_clock::now() + std::chrono::milliseconds(100);
     while (recorder.counters().samples == 0 && std::chrono::steady_clock::now() < patience)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -130,12 +136,14 @@ TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
     ASSERT_EQ(writer.write(s), dds::Result::kOk);
     std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
+  batcher.flush();
   while (recorder.counters().samples < warm_received + 50 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   recorder.loop().request_stop();
   thread.join();
   EXPECT_EQ(recorder.counters().samples, warm_received + 50);
   EXPECT_EQ(recorder.counters().sequence_gaps, 10u);
+  EXPECT_EQ(recorder.counters().batch_gaps, 0u);
   const Recording r = read_recording(file);
   const Table* t = r.find("cdcr/motor_state");
   ASSERT_NE(t, nullptr);
@@ -145,6 +153,81 @@ TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
   ASSERT_EQ(cycles.size(), 50u);
   for (std::size_t i = 0; i < 50; ++i) EXPECT_EQ(cycles[i], i + 1);
   EXPECT_NE(r.end_summary.find("samples=" + std::to_string(warm_received + 50)), std::string::npos) << r.end_summary;
+  std::filesystem::remove(file);
+}
+
+TEST(Recorder, CountsLostMalformedAndForeignBatchEntriesAndRecordsNoneOfThem) {
+  const auto file = temp_file("cdcr_recorder_batches");
+  constexpr std::uint32_t kDomain = 53;
+  const dds::Participant recorder_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  const dds::Participant writer_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  Recorder recorder(recorder_side, file);
+  // A writer of batches that is not a RecordBatcher: it sets every field itself.
+  dds::Writer<msg::RecordBatch> writer(writer_side, dds::topics::kRecordBatch);
+  std::thread thread([&] { recorder.run(0); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched_readers(), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));   // reliable: both directions matched
+
+  auto batch = std::make_unique<msg::RecordBatch>();
+  batch->source_id(msg::SERVICE_ID_MOTOR_BRIDGE);
+  auto send = [&](std::uint64_t seq) {
+    batch->header().seq(seq);
+    ASSERT_EQ(writer.write(*batch), dds::Result::kOk);
+  };
+  // seq 1: two whole samples.
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(1)));
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(2)));
+  send(1);
+  // seq 4 (2 and 3 lost): one whole sample, then an entry running past the batch's end.
+  *batch = msg::RecordBatch{};
+  batch->source_id(msg::SERVICE_ID_MOTOR_BRIDGE);
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(3)));
+  const std::uint32_t one = batch->size_bytes();
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(4)));
+  batch->data()[one + 2] = 0xff;
+  batch->data()[one + 3] = 0x7f;
+  send(4);
+  // seq 5: framing intact, but one entry's code names a topic whose sample it is not.
+  *batch = msg::RecordBatch{};
+  batch->source_id(msg::SERVICE_ID_MOTOR_BRIDGE);
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(5)));
+  batch->data()[0] = msg::RECORD_TOPIC_TIP_STATE;
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(6)));
+  send(5);
+  // From a controller's source (its own writer: one source per writer): a motor state is the
+  // bridge's to write, not recorded.
+  dds::Writer<msg::RecordBatch> controller_writer(writer_side, dds::topics::kRecordBatch);
+  while (controller_writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  *batch = msg::RecordBatch{};
+  batch->source_id(0x80000011u);
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(7)));
+  batch->header().seq(1);
+  ASSERT_EQ(controller_writer.write(*batch), dds::Result::kOk);
+
+  while (recorder.counters().batches < 4 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  recorder.loop().request_stop();
+  thread.join();
+  EXPECT_EQ(recorder.counters().batches, 4u);
+  EXPECT_EQ(recorder.counters().batch_gaps, 2u);
+  EXPECT_EQ(recorder.counters().foreign_entries, 1u);
+  EXPECT_EQ(recorder.counters().malformed_batches, 1u);
+  EXPECT_EQ(recorder.counters().malformed_entries, 1u);
+  const Recording r = read_recording(file);
+  const Table* t = r.find("cdcr/motor_state");
+  ASSERT_NE(t, nullptr);
+  std::vector<std::uint64_t> cycles;
+  for (std::size_t row = 0; row < t->rows(); ++row) cycles.push_back(t->unsigned_integer(row, t->column("header.cycle")));
+  EXPECT_EQ(cycles, (std::vector<std::uint64_t>{1, 2, 3, 6}));
+  EXPECT_EQ(r.find("cdcr/tip_state"), nullptr);
+  EXPECT_NE(r.end_summary.find("batch_gaps=2 malformed_batches=1 malformed_entries=1 foreign_entries=1"),
+            std::string::npos)
+      << r.end_summary;
   std::filesystem::remove(file);
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "services/node.hpp"
+#include "services/record_batch.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
 #include "supervisor/service/client.hpp"
@@ -55,9 +56,17 @@ class FakeSystem {
         motor_raw_(p_, dds::topics::kMotorRaw),
         tip_state_(p_, dds::topics::kTipState),
         status_(p_, dds::topics::kControllerStatus),
-        cable_cmd_(p_, dds::topics::kCableCmd),
+        cmd_a_(p_, dds::topics::kCableCmd),
+        cmd_b_(p_, dds::topics::kCableCmd),
+        batches_a_(p_, dds::controller_id_of("a")),
+        batches_b_(p_, dds::controller_id_of("b")),
+        forged_(p_, dds::topics::kRecordBatch),
         reference_(p_, dds::topics::kReference),
         active_(p_, dds::topics::kActiveController) {
+    // As the controllers do: each command goes on cdcr/cable_cmd and into the controller's record
+    // batch, which is where the wall-clock supervisor reads it.
+    dds::record_into(cmd_a_, batches_a_);
+    dds::record_into(cmd_b_, batches_b_);
     loop_.attach(reference_);
     thread_ = std::thread([this] { run(); });
   }
@@ -79,8 +88,14 @@ class FakeSystem {
   std::atomic<std::uint32_t> decision_standby{0};
   /// Set: on the next cycle the bridge falls back to the decision's standby, as if the active died.
   std::atomic<bool> fall_back{false};
+  /// Set: b skips every 10th cycle's command (a controller that misses cycles).
+  std::atomic<bool> b_skips{false};
+  /// Set: a batch under a's id carrying commands of b for every cycle (a's batch is no place for them).
+  std::atomic<bool> forge_b_in_a{false};
   /// Readers the controllers' status writer ever matched (the supervisor's, and any client's).
   std::int32_t controller_status_readers_total() const { return status_.matched_readers_total(); }
+  /// Readers of a's cdcr/cable_cmd writer (the wall-clock supervisor has none).
+  std::int32_t cable_cmd_readers() const { return cmd_a_.matched_readers(); }
 
  private:
   void publish_controllers(std::uint64_t k) {
@@ -97,7 +112,19 @@ class FakeSystem {
       msg::CableCmd c;
       c.controller_id(id);
       c.header().cycle(k);
-      cable_cmd_.write_stamped(c);
+      if (name[0] == 'a') cmd_a_.write_stamped(c);
+      else if (!(b_skips && k % 10 == 0)) cmd_b_.write_stamped(c);
+    }
+    if (forge_b_in_a && k % 50 == 0) {
+      auto batch = std::make_unique<msg::RecordBatch>();
+      batch->source_id(dds::controller_id_of("a"));
+      for (std::uint64_t j = k - 49; j <= k; ++j) {
+        msg::CableCmd c;
+        c.controller_id(dds::controller_id_of("b"));
+        c.header().cycle(j);
+        dds::append_entry(*batch, c);
+      }
+      forged_.write_stamped(*batch);
     }
   }
 
@@ -175,7 +202,9 @@ class FakeSystem {
   dds::Writer<msg::MotorRaw> motor_raw_;
   dds::Writer<msg::TipState> tip_state_;
   dds::Writer<msg::ControllerStatus> status_;
-  dds::Writer<msg::CableCmd> cable_cmd_;
+  dds::Writer<msg::CableCmd> cmd_a_, cmd_b_;
+  dds::RecordBatcher batches_a_, batches_b_;
+  dds::Writer<msg::RecordBatch> forged_;
   dds::Reader<msg::Reference> reference_;
   dds::Reader<msg::ActiveController> active_;
   dds::WaitLoop loop_;
@@ -194,6 +223,7 @@ class SupervisorThread {
     thread_.join();
   }
   bool ok() const { return ok_; }
+  std::uint64_t batch_entries_refused_total() const { return node_.batch_entries_refused_total(); }
 
  private:
   dds::Participant p_;
@@ -324,6 +354,47 @@ TEST(SupervisorDds, BridgeFallbackIsRecordedAndTheDecisionRepublished) {
   EXPECT_NE(dds::field_view(last.last_event()).find("fallback from a to b"), std::string_view::npos)
       << dds::field_view(last.last_event());
   EXPECT_EQ(last.state(), msg::SYSTEM_IDLE) << "a fallback alone is no fault";
+}
+
+TEST(SupervisorDds, WallClockHealthComesFromTheControllersRecordBatches) {
+  // The wall-clock supervisor reads no cdcr/cable_cmd: a controller's skipped cycles reach its
+  // health table through the controller's record batches, and a batch may carry only its own
+  // source's commands.
+  constexpr std::uint32_t kDomain = 54;
+  SupervisorThread supervisor(kDomain, quick_settings());
+  FakeSystem fake(kDomain);
+  const dds::Participant observer = participant(kDomain);
+  dds::Reader<msg::SystemStatus> status(observer, dds::topics::kSystemStatus);
+  const std::uint32_t a = dds::controller_id_of("a");
+  const std::uint32_t b = dds::controller_id_of("b");
+  msg::SystemStatus last;
+  const auto entry = [&](std::uint32_t id) -> const msg::ServiceHealth* {
+    for (std::uint32_t i = 0; i < last.service_count() && i < msg::MAX_SERVICES; ++i)
+      if (last.services()[i].service_id() == id) return &last.services()[i];
+    return nullptr;
+  };
+  ASSERT_TRUE(eventually([&] { status.take_latest(last); return entry(a) != nullptr && entry(b) != nullptr; }, 5000ms));
+  ASSERT_TRUE(eventually([&] { return fake.cycle > 200; }, 5000ms));
+  status.take_latest(last);
+  const std::uint64_t b_misses_before = entry(b)->deadline_misses_total();
+  fake.b_skips = true;
+  EXPECT_TRUE(eventually(
+      [&] {
+        status.take_latest(last);
+        return entry(b) != nullptr && entry(b)->deadline_misses_total() >= b_misses_before + 5 &&
+               entry(b)->health() == msg::HEALTH_DEGRADED;
+      },
+      5000ms))
+      << "b's skipped cycles never reached the health table";
+  EXPECT_EQ(entry(a)->deadline_misses_total(), 0u);
+  EXPECT_EQ(fake.cable_cmd_readers(), 0) << "the wall-clock supervisor subscribed to cdcr/cable_cmd";
+  fake.b_skips = false;
+  // Forged: b's commands in a batch under a's id. They are refused, so b's count does not move
+  // from them (b itself sends every cycle again).
+  fake.forge_b_in_a = true;
+  EXPECT_TRUE(eventually([&] { return supervisor.batch_entries_refused_total() >= 100; }, 5000ms))
+      << "refused " << supervisor.batch_entries_refused_total();
+  EXPECT_TRUE(supervisor.ok());
 }
 
 TEST(SupervisorDds, ClientWithoutSupervisorExitsThreeWithinTheTimeout) {
