@@ -48,6 +48,37 @@ std::size_t record_sample_bytes() noexcept {
   return bytes;
 }
 
+/// Serialises `sample` as Fast DDS puts it on the wire (CDR with its 4-byte encapsulation header)
+/// into `out`; returns the byte count, or 0 when `room` is too small. Real-time safe.
+template <class T>
+std::size_t serialise_cdr(const T& sample, char* out, std::size_t room) noexcept {
+  try {
+    eprosima::fastcdr::FastBuffer buffer(out, room);
+    eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
+    cdr.serialize_encapsulation();
+    sample.serialize(cdr);
+    return cdr.getSerializedDataLength();
+  } catch (...) {
+    return 0;   // fastcdr throws NotEnoughMemoryException when the room is too small
+  }
+}
+
+/// Deserialises exactly `size` bytes of wire CDR (serialise_cdr's output) into `out`. False when
+/// they are not one whole sample of T. Real-time safe.
+template <class T>
+bool deserialise_cdr(const char* bytes, std::size_t size, T& out) noexcept {
+  try {
+    // FastBuffer takes a mutable pointer but deserialising only reads.
+    eprosima::fastcdr::FastBuffer buffer(const_cast<char*>(bytes), size);
+    eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
+    cdr.read_encapsulation();
+    out.deserialize(cdr);
+    return cdr.getSerializedDataLength() == size;
+  } catch (...) {
+    return false;
+  }
+}
+
 /// Appends `sample` to `batch` as one entry (serialised as on the wire, padded to 4 bytes). False,
 /// with `batch` unchanged, when it does not fit. Real-time safe: noexcept, no allocation.
 template <class T>
@@ -57,16 +88,8 @@ bool append_entry(msg::RecordBatch& batch, const T& sample) noexcept {
   if (at + kRecordEntryHeaderBytes >= msg::RECORD_BATCH_BYTES) return false;
   auto* data = reinterpret_cast<char*>(batch.data().data());
   const std::size_t room = msg::RECORD_BATCH_BYTES - at - kRecordEntryHeaderBytes;
-  std::size_t bytes = 0;
-  try {
-    eprosima::fastcdr::FastBuffer buffer(data + at + kRecordEntryHeaderBytes, room);
-    eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
-    cdr.serialize_encapsulation();
-    sample.serialize(cdr);
-    bytes = cdr.getSerializedDataLength();
-  } catch (...) {
-    return false;   // fastcdr throws NotEnoughMemoryException when the room is too small
-  }
+  const std::size_t bytes = serialise_cdr(sample, data + at + kRecordEntryHeaderBytes, room);
+  if (bytes == 0) return false;
   const std::size_t padded = (bytes + 3) & ~std::size_t{3};
   if (bytes > 0xffff || at + kRecordEntryHeaderBytes + padded > msg::RECORD_BATCH_BYTES) return false;
   data[at] = static_cast<char>(record_topic_of<T>());
@@ -215,16 +238,7 @@ bool source_may_batch(std::uint32_t source_id, const T& sample) noexcept {
 template <class T>
 bool decode(const RecordEntry& entry, T& out) noexcept {
   if (entry.topic != record_topic_of<T>() || entry.size != record_sample_bytes<T>()) return false;
-  try {
-    // FastBuffer takes a mutable pointer but deserialising only reads.
-    eprosima::fastcdr::FastBuffer buffer(const_cast<char*>(entry.bytes), entry.size);
-    eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
-    cdr.read_encapsulation();
-    out.deserialize(cdr);
-    return cdr.getSerializedDataLength() == entry.size;
-  } catch (...) {
-    return false;
-  }
+  return deserialise_cdr(entry.bytes, entry.size, out);
 }
 
 }  // namespace cdcr::dds

@@ -16,6 +16,8 @@ packages=(
   openssl iproute2
   python3                    # the study and CLI tests check JSON and the docs with it
   clang libclang-rt-14-dev   # the Xbus parser's libFuzzer run (hardware/xbus/fuzz)
+  libzstd-dev                # MCAP recordings' chunk compression (services/recorder/mcap.hpp)
+  nodejs                     # tests/mcap: the MCAP format's reference reader (@mcap/core, npm)
 )
 
 missing=()
@@ -31,6 +33,12 @@ if ((${#missing[@]})); then
   "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "setup: all ${#packages[@]} packages present"
+fi
+
+# The npm packages of tests/mcap (pinned by its package-lock.json), for the MCAP writer's test.
+if [ ! -d tests/mcap/node_modules ] || [ tests/mcap/package-lock.json -nt tests/mcap/node_modules ]; then
+  echo "setup: npm ci in tests/mcap"
+  (cd tests/mcap && npm ci --no-audit --no-fund --loglevel=error)
 fi
 
 [ "${1:-}" = "--no-build" ] && exit 0

@@ -1,5 +1,5 @@
 // cdcr-recorder: writes every cdcr/* topic, the motor torque commands and the ground truth to a file
-// that `cdcr-sim --recording FILE` turns into the study's tables and figures.
+// (text rows or MCAP) that `cdcr-sim --recording FILE` turns into the study's tables and figures.
 #include <stdexcept>
 #include <string>
 
@@ -13,9 +13,14 @@
 int main(int argc, char** argv) {
   using namespace cdcr;
   std::string out = "cdcr_recording.csv";
+  std::string format;
   double duration_s = 0;
   CLI::App app{"Records the distributed system's topics to a file for cdcr-sim --recording.", "cdcr-recorder"};
   app.add_option("--out,-o", out, "recording file to write (replaced if it exists)")->capture_default_str();
+  app.add_option("--format", format,
+                 "text (rows, recording.hpp) or mcap (Foxglove, PlotJuggler, rosbag2: the samples' CDR bytes, "
+                 "the IDL as omgidl schemas, zstd chunks); default: mcap for a .mcap file, else text")
+      ->check(CLI::IsMember({"text", "mcap"}));
   app.add_option("--duration-s", duration_s, "stop after this much wall time (0: until SIGINT/SIGTERM)")
       ->capture_default_str()
       ->check(cdcr::cli::kNonNegative);
@@ -24,7 +29,7 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("--config " + node.config_file + ": cdcr-recorder reads no configuration file");
     dds::setup_logging("recorder", node.log_level);
     const dds::Participant participant = dds::make_participant(node);
-    recording::Recorder recorder(participant, out);
+    recording::Recorder recorder(participant, out, recording::format_for(format, out));
     dds::StopOnSignals stop(recorder.loop());
     spdlog::info("recording domain {} to {}", node.domain_id, out);
     recorder.run(duration_s);

@@ -1,14 +1,19 @@
 #include "services/recorder/recorder.hpp"
 
+#include <array>
 #include <chrono>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <tuple>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "services/record_batch.hpp"
+#include "services/recorder/idl_text.hpp"
+#include "services/recorder/mcap.hpp"
 #include "services/recorder/recording.hpp"
 #include "services/wait_loop.hpp"
 
@@ -25,7 +30,22 @@ struct TopicLog {
   std::string name;
   bool header_written = false;
   std::map<std::uint64_t, std::uint64_t> last_seq;
+  std::uint16_t mcap_channel = 0;   // MCAP: its channel, once header_written
 };
+
+/// The fully qualified IDL name of a recorded type (the MCAP schema's name).
+template <class T>
+constexpr std::string_view idl_name() {
+  if constexpr (std::is_same_v<T, msg::GroundTruth>) return "cdcr::msg::GroundTruth";
+  else if constexpr (std::is_same_v<T, msg::MotorTorqueCmd>) return "cdcr::msg::MotorTorqueCmd";
+  else if constexpr (std::is_same_v<T, msg::TipState>) return "cdcr::msg::TipState";
+  else if constexpr (std::is_same_v<T, msg::MotorState>) return "cdcr::msg::MotorState";
+  else if constexpr (std::is_same_v<T, msg::Reference>) return "cdcr::msg::Reference";
+  else if constexpr (std::is_same_v<T, msg::CableCmd>) return "cdcr::msg::CableCmd";
+  else if constexpr (std::is_same_v<T, msg::ControllerStatus>) return "cdcr::msg::ControllerStatus";
+  else if constexpr (std::is_same_v<T, msg::ActiveController>) return "cdcr::msg::ActiveController";
+  else if constexpr (std::is_same_v<T, msg::SystemStatus>) return "cdcr::msg::SystemStatus";
+}
 
 /// A topic read directly (the slow ones): its reader and its log.
 template <class T>
@@ -54,20 +74,25 @@ struct Recorder::Impl {
                  Channel<msg::SystemStatus>(p, dds::topics::kSystemStatus, dds::qos::kLatchedReader)),
         batch(std::make_unique<msg::RecordBatch>()) {}
 
+  /// One sample to the file; `wire`: its CDR bytes when they came in a batch (MCAP keeps them).
   template <class T>
-  void write(TopicLog& log, const T& sample) {
-    if (!log.header_written) {
-      line = "#columns " + log.name;
-      for (const auto& c : columns(sample)) line += "," + c;
+  void write(TopicLog& log, const T& sample, const dds::RecordEntry* wire = nullptr) {
+    if (mcap) {
+      write_mcap(log, sample, wire);
+    } else {
+      if (!log.header_written) {
+        line = "#columns " + log.name;
+        for (const auto& c : columns(sample)) line += "," + c;
+        line += '\n';
+        out << line;
+        log.header_written = true;
+      }
+      line = log.name;
+      line += ',';
+      append_row(line, sample);
       line += '\n';
       out << line;
-      log.header_written = true;
     }
-    line = log.name;
-    line += ',';
-    append_row(line, sample);
-    line += '\n';
-    out << line;
     const std::uint64_t seq = sample.header().seq();
     auto [it, inserted] = log.last_seq.try_emplace(instance_key(sample), seq);
     if (!inserted) {
@@ -76,6 +101,31 @@ struct Recorder::Impl {
     }
     ++counters.samples;
     ++counters.samples_per_topic[log.name];
+  }
+
+  template <class T>
+  void write_mcap(TopicLog& log, const T& sample, const dds::RecordEntry* wire) {
+    if (!log.header_written) {
+      const std::uint16_t schema = mcap->add_schema(std::string(idl_name<T>()), "omgidl", std::string(kIdlText));
+      log.mcap_channel = mcap->add_channel(schema, log.name, "cdr");
+      log.header_written = true;
+    }
+    const char* bytes = nullptr;
+    std::size_t size = 0;
+    if (wire != nullptr) {
+      bytes = wire->bytes;
+      size = wire->size;
+    } else {
+      size = dds::serialise_cdr(sample, cdr.data(), cdr.size());
+      bytes = cdr.data();
+      if (size == 0) {
+        ++counters.malformed_entries;   // never expected: every type is far below the buffer
+        return;
+      }
+    }
+    // The writer's stamp (CLOCK_MONOTONIC of its host) for both times: one timeline across topics.
+    const std::uint64_t stamp = sample.header().stamp_ns();
+    mcap->write(log.mcap_channel, static_cast<std::uint32_t>(sample.header().seq()), stamp, stamp, bytes, size);
   }
 
   template <class T>
@@ -92,7 +142,7 @@ struct Recorder::Impl {
     T sample;
     if (!dds::decode(entry, sample)) return Entry::kMalformed;
     if (!dds::source_may_batch(source, sample)) return Entry::kForeign;
-    write(log, sample);
+    write(log, sample, &entry);
     return Entry::kRecorded;
   }
 
@@ -147,16 +197,29 @@ struct Recorder::Impl {
   std::map<std::uint32_t, std::uint64_t> last_batch_seq;   // per source
   std::uint64_t malformed_log_ns = 0;
   dds::WaitLoop loop;
-  std::ofstream out;
+  std::ofstream out;                      // text
+  std::optional<mcap::Writer> mcap;       // or MCAP
+  std::array<char, 8192> cdr{};           // a slow topic's sample serialised for MCAP
   std::string line;
   RecorderCounters counters;
 };
 
-Recorder::Recorder(const dds::Participant& participant, const std::filesystem::path& out)
+Format format_for(std::string_view format, const std::filesystem::path& out) {
+  if (format == "text") return Format::kText;
+  if (format == "mcap") return Format::kMcap;
+  if (format.empty()) return out.extension() == ".mcap" ? Format::kMcap : Format::kText;
+  throw std::invalid_argument("recording format '" + std::string(format) + "' is not one of text, mcap");
+}
+
+Recorder::Recorder(const dds::Participant& participant, const std::filesystem::path& out, Format format)
     : impl_(std::make_unique<Impl>(participant)) {
-  impl_->out.open(out, std::ios::out | std::ios::trunc);
-  if (!impl_->out) throw std::invalid_argument(fmt::format("recorder: cannot write the recording '{}'", out.string()));
-  impl_->out << "# cdcr recording v1\n";
+  if (format == Format::kMcap) {
+    impl_->mcap.emplace(out, mcap::Writer::Options{});   // throws std::invalid_argument naming the file
+  } else {
+    impl_->out.open(out, std::ios::out | std::ios::trunc);
+    if (!impl_->out) throw std::invalid_argument(fmt::format("recorder: cannot write the recording '{}'", out.string()));
+    impl_->out << "# cdcr recording v1\n";
+  }
   // The readers are not attached: the loop wakes every kBatchPeriod (or on a stop) and takes what
   // arrived. The 1 kHz topics come in each service's cdcr/record_batch, about 20 a second per
   // source, instead of ~7 samples every 1 ms cycle (docs/performance.md, "Issue 17, third step").
@@ -185,12 +248,19 @@ void Recorder::run(double duration_s) {
   std::string per_topic;
   for (const auto& [topic, n] : impl_->counters.samples_per_topic) per_topic += fmt::format(" {}={}", topic, n);
   const RecorderCounters& c = impl_->counters;
-  impl_->out << fmt::format("# end samples={} sequence_gaps={} batches={} batch_gaps={} malformed_batches={} "
-                            "malformed_entries={} foreign_entries={}{}\n",
-                            c.samples, c.sequence_gaps, c.batches, c.batch_gaps, c.malformed_batches,
-                            c.malformed_entries, c.foreign_entries, per_topic);
-  impl_->out.flush();
-  if (!impl_->out) throw std::runtime_error("recorder: writing the recording failed (disk full?)");
+  const std::string end = fmt::format("samples={} sequence_gaps={} batches={} batch_gaps={} malformed_batches={} "
+                                      "malformed_entries={} foreign_entries={}{}",
+                                      c.samples, c.sequence_gaps, c.batches, c.batch_gaps, c.malformed_batches,
+                                      c.malformed_entries, c.foreign_entries, per_topic);
+  if (impl_->mcap) {
+    // As the text format's "# end" line: recording.cpp reads it back as Recording::end_summary.
+    impl_->mcap->add_metadata(std::string(kMcapEndMetadata), {{"end", end}});
+    impl_->mcap->close();   // throws std::runtime_error on a write error
+  } else {
+    impl_->out << "# end " << end << "\n";
+    impl_->out.flush();
+    if (!impl_->out) throw std::runtime_error("recorder: writing the recording failed (disk full?)");
+  }
   if (c.sequence_gaps > 0) spdlog::warn("{} samples were lost on the way (sequence gaps)", c.sequence_gaps);
   if (c.batch_gaps > 0) spdlog::warn("{} record batches were lost on the way", c.batch_gaps);
   if (c.malformed_batches + c.malformed_entries + c.foreign_entries > 0)

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "services/node.hpp"
 #include "services/wait_loop.hpp"
@@ -28,11 +29,18 @@ struct RecorderCounters {
   std::map<std::string, std::uint64_t> samples_per_topic;
 };
 
+/// The recording file's format: the text rows of recording.hpp, or MCAP (mcap.hpp: one channel per
+/// topic, each sample's wire CDR bytes, the IDL text as the omgidl schema, zstd chunks).
+enum class Format : std::uint8_t { kText, kMcap };
+/// "text" or "mcap"; "" picks by the file's extension (.mcap: MCAP). Throws std::invalid_argument
+/// naming the value otherwise.
+Format format_for(std::string_view format, const std::filesystem::path& out);
+
 class Recorder {
  public:
   /// Opens `out` for writing (throws std::invalid_argument naming it if it cannot) and creates the
   /// readers (throws as Reader).
-  Recorder(const dds::Participant& participant, const std::filesystem::path& out);
+  Recorder(const dds::Participant& participant, const std::filesystem::path& out, Format format = Format::kText);
   ~Recorder();
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;

@@ -1,5 +1,8 @@
 #include "services/recorder/recording.hpp"
 
+#include "services/record_batch.hpp"
+#include "services/recorder/mcap.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -274,7 +277,55 @@ const Table* Recording::find(std::string_view topic) const {
   return it == topics.end() ? nullptr : &it->second;
 }
 
+namespace {
+
+/// Decodes one MCAP message of `topic` into its text cells (what the text format's row would hold).
+template <class T>
+void add_mcap_row(Recording& recording, const std::string& topic, const mcap::Message& m, const std::string& file,
+                  std::string& line) {
+  T sample;
+  if (!dds::deserialise_cdr(m.data.data(), m.data.size(), sample))
+    throw std::runtime_error(fmt::format("{}: a message on {} (sequence {}) is not a whole {} sample", file, topic,
+                                         m.sequence, topic));
+  auto it = recording.topics.find(topic);
+  if (it == recording.topics.end()) it = recording.topics.emplace(topic, Table(columns(sample))).first;
+  line.clear();
+  append_row(line, sample);
+  it->second.add_row(split(line));
+}
+
+Recording read_mcap_recording(const std::filesystem::path& file) {
+  const mcap::File f = mcap::read_file(file);
+  Recording recording;
+  std::string line;
+  const std::string name = file.string();
+  for (const mcap::Message& m : f.messages) {
+    const std::string& topic = f.channels.at(m.channel_id).topic;
+    if (topic == "sim/ground_truth") add_mcap_row<msg::GroundTruth>(recording, topic, m, name, line);
+    else if (topic == "rig/motor_torque_cmd") add_mcap_row<msg::MotorTorqueCmd>(recording, topic, m, name, line);
+    else if (topic == "cdcr/tip_state") add_mcap_row<msg::TipState>(recording, topic, m, name, line);
+    else if (topic == "cdcr/motor_state") add_mcap_row<msg::MotorState>(recording, topic, m, name, line);
+    else if (topic == "cdcr/reference") add_mcap_row<msg::Reference>(recording, topic, m, name, line);
+    else if (topic == "cdcr/cable_cmd") add_mcap_row<msg::CableCmd>(recording, topic, m, name, line);
+    else if (topic == "cdcr/controller_status") add_mcap_row<msg::ControllerStatus>(recording, topic, m, name, line);
+    else if (topic == "cdcr/active_controller") add_mcap_row<msg::ActiveController>(recording, topic, m, name, line);
+    else if (topic == "cdcr/system_status") add_mcap_row<msg::SystemStatus>(recording, topic, m, name, line);
+    // Other channels (another recorder's) are not the study's business.
+  }
+  if (const auto it = f.metadata.find(std::string(kMcapEndMetadata)); it != f.metadata.end())
+    if (const auto end = it->second.find("end"); end != it->second.end()) recording.end_summary = end->second;
+  return recording;
+}
+
+}  // namespace
+
 Recording read_recording(const std::filesystem::path& file) {
+  {
+    std::ifstream probe(file, std::ios::binary);
+    char magic[5] = {};
+    if (probe.read(magic, 5) && std::string_view(magic, 5) == std::string_view("\x89MCAP", 5))
+      return read_mcap_recording(file);
+  }
   std::ifstream in(file);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open the recording", file.string()));
   Recording recording;

@@ -72,6 +72,9 @@ class Table {
   std::vector<std::vector<std::string>> cells_;
 };
 
+/// The MCAP Metadata record that carries the recorder's end summary (the text format's "# end").
+inline constexpr std::string_view kMcapEndMetadata = "cdcr_recorder";
+
 /// A whole recording: one table per topic that appeared.
 struct Recording {
   std::map<std::string, Table, std::less<>> topics;
@@ -79,8 +82,10 @@ struct Recording {
   const Table* find(std::string_view topic) const;
 };
 
-/// Reads a recording. Throws std::runtime_error naming the file and line for a malformed line (a row
-/// before its #columns, a wrong number of cells, an unknown header line).
+/// Reads a recording, text or MCAP (told apart by the MCAP magic). Throws std::runtime_error naming
+/// the file and line for a malformed line (a row before its #columns, a wrong number of cells, an
+/// unknown header line), or, for MCAP, the byte (mcap::read_file) or the message that does not decode
+/// as its topic's type. MCAP rows are the same cells the text format would hold.
 Recording read_recording(const std::filesystem::path& file);
 
 }  // namespace cdcr::recording

@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "services/record_batch.hpp"
+#include "services/recorder/idl_text.hpp"
+#include "services/recorder/mcap.hpp"
 
 #include "services/recorder/recorder.hpp"
 #include "services/recorder/recording.hpp"
@@ -228,6 +230,79 @@ TEST(Recorder, CountsLostMalformedAndForeignBatchEntriesAndRecordsNoneOfThem) {
   EXPECT_NE(r.end_summary.find("batch_gaps=2 malformed_batches=1 malformed_entries=1 foreign_entries=1"),
             std::string::npos)
       << r.end_summary;
+  std::filesystem::remove(file);
+}
+
+TEST(Recorder, AnMcapRecordingHoldsTheSameRowsAndTheIdlAsItsSchemas) {
+  const auto file = std::filesystem::temp_directory_path() / ("cdcr_recorder_" + std::to_string(::getpid()) + ".mcap");
+  ASSERT_EQ(format_for("", file), Format::kMcap);
+  ASSERT_EQ(format_for("", "x.csv"), Format::kText);
+  EXPECT_THROW(format_for("bag", file), std::invalid_argument);
+  constexpr std::uint32_t kDomain = 55;
+  const dds::Participant recorder_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  const dds::Participant writer_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  Recorder recorder(recorder_side, file, Format::kMcap);
+  dds::RecordBatcher batcher(writer_side, msg::SERVICE_ID_MOTOR_BRIDGE);
+  dds::Writer<msg::MotorState> writer(writer_side, dds::topics::kMotorState);
+  dds::record_into(writer, batcher);
+  dds::Writer<msg::ControllerStatus> status(writer_side, dds::topics::kControllerStatus);
+  std::thread thread([&] { recorder.run(0); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while ((batcher.matched_readers() == 0 || status.matched_readers() == 0) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));   // reliable: both directions matched
+  for (std::uint64_t k = 1; k <= 30; ++k) {
+    msg::MotorState s = motor_state(k);
+    s.header().seq(k);
+    ASSERT_EQ(writer.write(s), dds::Result::kOk);
+  }
+  batcher.flush();
+  msg::ControllerStatus cs;
+  cs.controller_id(0x80000011u);
+  dds::copy_to_field(cs.name(), "fnitsmc-a");
+  cs.header().seq(1);
+  ASSERT_EQ(status.write(cs), dds::Result::kOk);
+  while (recorder.counters().samples < 31 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  recorder.loop().request_stop();
+  thread.join();
+  ASSERT_EQ(recorder.counters().samples, 31u);
+
+  const Recording r = read_recording(file);
+  const Table* t = r.find("cdcr/motor_state");
+  ASSERT_NE(t, nullptr);
+  ASSERT_EQ(t->rows(), 30u);
+  // The same cells as the text format: the sample's fields, one row each, in order.
+  std::string expected;
+  msg::MotorState seventh = motor_state(7);
+  seventh.header().seq(7);
+  append_row(expected, seventh);
+  const std::vector<std::string> columns_text = columns(msg::MotorState{});
+  EXPECT_EQ(t->column_names(), columns_text);
+  std::vector<std::string> expected_cells;
+  for (std::size_t from = 0;;) {
+    const std::size_t comma = expected.find(',', from);
+    expected_cells.push_back(expected.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
+    if (comma == std::string::npos) break;
+    from = comma + 1;
+  }
+  ASSERT_EQ(expected_cells.size(), columns_text.size());
+  for (std::size_t c = 0; c < columns_text.size(); ++c)
+    EXPECT_EQ(t->text(6, c), expected_cells[c]) << columns_text[c];
+  const Table* st = r.find("cdcr/controller_status");
+  ASSERT_NE(st, nullptr);
+  EXPECT_EQ(st->text(0, st->column("name")), "fnitsmc-a");
+  EXPECT_NE(r.end_summary.find("samples=31"), std::string::npos) << r.end_summary;
+  // Each channel carries the IDL as its omgidl schema, named by the fully qualified type.
+  const mcap::File f = mcap::read_file(file);
+  bool found = false;
+  for (const auto& [id, s] : f.schemas) {
+    EXPECT_EQ(s.encoding, "omgidl");
+    EXPECT_EQ(s.data, std::string(kIdlText));
+    if (s.name == "cdcr::msg::MotorState") found = true;
+  }
+  EXPECT_TRUE(found);
+  for (const auto& [id, c] : f.channels) EXPECT_EQ(c.message_encoding, "cdr");
   std::filesystem::remove(file);
 }
 

@@ -1,0 +1,217 @@
+// The MCAP writer against two readers: our own (every length, offset and CRC checked) and the
+// format's reference reader, @mcap/core (tests/mcap/check_mcap.mjs, run with node), which nobody
+// here wrote. CRC-32 against zlib's.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <zlib.h>
+
+#include "services/recorder/mcap.hpp"
+
+namespace cdcr::recording::mcap {
+namespace {
+
+std::filesystem::path temp_file(const std::string& stem) {
+  return std::filesystem::temp_directory_path() / (stem + "_" + std::to_string(::getpid()) + ".mcap");
+}
+
+std::string hex(const std::string& bytes) {
+  static const char* digits = "0123456789abcdef";
+  std::string out;
+  for (unsigned char c : bytes) {
+    out += digits[c >> 4];
+    out += digits[c & 15];
+  }
+  return out;
+}
+
+struct Sent {
+  std::uint16_t channel;
+  std::uint64_t time;
+  std::string data;
+};
+
+/// Three channels on two schemas, `n` messages each, interleaved in time; returns what was sent.
+std::vector<Sent> write_sample_file(const std::filesystem::path& path, Compression compression, std::size_t chunk_size,
+                                    int n) {
+  Writer::Options options;
+  options.compression = compression;
+  options.chunk_size = chunk_size;
+  options.profile = "";
+  Writer w(path, options);
+  const std::uint16_t tip = w.add_schema("cdcr::msg::TipState", "omgidl", "module cdcr { module msg { struct TipState { double t_s; }; }; };");
+  const std::uint16_t cmd = w.add_schema("cdcr::msg::CableCmd", "omgidl", "module cdcr { module msg { struct CableCmd { double x; }; }; };");
+  EXPECT_EQ(w.add_schema("cdcr::msg::TipState", "omgidl", "ignored: same name"), tip);
+  const std::uint16_t a = w.add_channel(tip, "cdcr/tip_state", "cdr");
+  const std::uint16_t b = w.add_channel(cmd, "cdcr/cable_cmd", "cdr", {{"controller", "fnitsmc-a"}});
+  const std::uint16_t c = w.add_channel(cmd, "cdcr/cable_cmd_b", "cdr");
+  std::mt19937 rng(7);
+  std::vector<Sent> sent;
+  for (int k = 0; k < n; ++k) {
+    for (const std::uint16_t ch : {a, b, c}) {
+      std::string data(8 + rng() % 200, '\0');
+      for (char& x : data) x = static_cast<char>(rng());
+      const std::uint64_t t = 1'000'000'000ull + 1'000'000ull * static_cast<std::uint64_t>(k) + ch;
+      w.write(ch, static_cast<std::uint32_t>(k), t, t - 5, data.data(), data.size());
+      sent.push_back({ch, t, data});
+    }
+  }
+  w.add_metadata("cdcr_recorder", {{"end", "samples=3"}, {"format", "test"}});
+  w.close();
+  EXPECT_EQ(w.messages_written(), sent.size());
+  return sent;
+}
+
+/// Runs @mcap/core over `path`; the JSON it printed, or a failure naming why.
+nlohmann::json reference_reader(const std::filesystem::path& path) {
+  const std::filesystem::path dir = CDCR_MCAP_CHECK_DIR;
+  if (!std::filesystem::exists(dir / "node_modules" / "@mcap" / "core")) {
+    ADD_FAILURE() << dir / "node_modules" << " is missing: tools/setup.sh installs it (npm ci in tests/mcap)";
+    return {};
+  }
+  const std::string command = std::string(CDCR_NODE) + " " + (dir / "check_mcap.mjs").string() + " " + path.string() + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (pipe == nullptr) {
+    ADD_FAILURE() << "cannot run " << command;
+    return {};
+  }
+  std::string out;
+  char buffer[4096];
+  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) out.append(buffer, n);
+  const int status = ::pclose(pipe);
+  if (status != 0) {
+    ADD_FAILURE() << "@mcap/core refused the file: " << out;
+    return {};
+  }
+  return nlohmann::json::parse(out);
+}
+
+TEST(Mcap, Crc32IsZlibs) {
+  std::mt19937 rng(3);
+  for (std::size_t size : {0u, 1u, 7u, 64u, 1000u, 65537u}) {
+    std::string data(size, '\0');
+    for (char& c : data) c = static_cast<char>(rng());
+    const auto expected = static_cast<std::uint32_t>(::crc32(0L, reinterpret_cast<const Bytef*>(data.data()),
+                                                             static_cast<uInt>(data.size())));
+    EXPECT_EQ(crc32(data.data(), data.size()), expected) << size;
+    // Continued over two pieces, as the writer does.
+    const std::size_t half = size / 2;
+    EXPECT_EQ(crc32(data.data() + half, size - half, crc32(data.data(), half)), expected) << size;
+  }
+}
+
+TEST(Mcap, OurReaderGetsBackEveryMessageWithEitherCompression) {
+  for (const Compression compression : {Compression::kNone, Compression::kZstd}) {
+    const auto path = temp_file(std::string("cdcr_mcap_roundtrip_") + std::string(to_string(compression)));
+    // Small chunks: several of them, each restating its schemas and channels.
+    const std::vector<Sent> sent = write_sample_file(path, compression, 4096, 60);
+    const File f = read_file(path);
+    EXPECT_EQ(f.library, "cdcr-recorder");
+    ASSERT_EQ(f.schemas.size(), 2u);
+    EXPECT_EQ(f.schemas.at(1).name, "cdcr::msg::TipState");
+    EXPECT_EQ(f.schemas.at(2).encoding, "omgidl");
+    ASSERT_EQ(f.channels.size(), 3u);
+    EXPECT_EQ(f.channels.at(1).metadata.at("controller"), "fnitsmc-a");
+    EXPECT_GT(f.chunks, 3u);
+    ASSERT_EQ(f.messages.size(), sent.size());
+    for (std::size_t i = 0; i < sent.size(); ++i) {
+      EXPECT_EQ(f.messages[i].channel_id, sent[i].channel);
+      EXPECT_EQ(f.messages[i].log_time_ns, sent[i].time);
+      EXPECT_EQ(f.messages[i].publish_time_ns, sent[i].time - 5);
+      EXPECT_EQ(f.messages[i].data, sent[i].data) << i;
+    }
+    EXPECT_EQ(f.statistics_channel_counts.at(0), 60u);
+    EXPECT_EQ(f.metadata.at("cdcr_recorder").at("end"), "samples=3");
+    std::filesystem::remove(path);
+  }
+}
+
+TEST(Mcap, TheFormatsReferenceReaderReadsEveryRecordAndTheIndexes) {
+  for (const Compression compression : {Compression::kNone, Compression::kZstd}) {
+    SCOPED_TRACE(std::string("compression '") + std::string(to_string(compression)) + "'");
+    const auto path = temp_file(std::string("cdcr_mcap_reference_") + std::string(to_string(compression)));
+    const std::vector<Sent> sent = write_sample_file(path, compression, 4096, 60);
+    const nlohmann::json j = reference_reader(path);
+    ASSERT_FALSE(j.is_null());
+    EXPECT_EQ(j["messages"], sent.size());
+    EXPECT_EQ(j["indexedMessages"], sent.size()) << "the chunk and message indexes lead to every message";
+    EXPECT_EQ(j["statisticsMessageCount"], sent.size());
+    EXPECT_EQ(j["counts"]["cdcr/tip_state"], 60);
+    EXPECT_EQ(j["counts"]["cdcr/cable_cmd"], 60);
+    EXPECT_EQ(j["indexedCounts"]["cdcr/cable_cmd_b"], 60);
+    EXPECT_TRUE(j["indexedInTimeOrder"].get<bool>());
+    EXPECT_GT(j["chunkIndexes"].get<int>(), 3);
+    EXPECT_EQ(j["opcodes"]["DataEnd"], 1);
+    EXPECT_EQ(j["opcodes"]["Footer"], 1);
+    EXPECT_EQ(j["opcodes"]["Statistics"], 1);
+    EXPECT_EQ(j["opcodes"]["Metadata"], 1);
+    EXPECT_EQ(j["opcodes"]["MetadataIndex"], 1);
+    // The stream reader hands out a chunk's records, not the chunk; every chunk restates its schemas.
+    EXPECT_EQ(j["opcodes"]["Schema"].get<int>(), 2 * j["chunkIndexes"].get<int>() + 2) << "2 a chunk + 2 in the summary";
+    EXPECT_EQ(j["opcodes"]["MessageIndex"].get<int>(), 3 * j["chunkIndexes"].get<int>());
+    EXPECT_EQ(j["library"], "cdcr-recorder");
+    // The bytes of a message as the other reader saw them.
+    EXPECT_EQ(j["firstData"]["cdcr/tip_state"], hex(sent[0].data));
+    ASSERT_EQ(j["schemas"].size(), 2u);
+    EXPECT_EQ(j["schemas"][0]["name"], "cdcr::msg::TipState");
+    EXPECT_EQ(j["schemas"][0]["encoding"], "omgidl");
+    std::filesystem::remove(path);
+  }
+}
+
+TEST(Mcap, AnEmptyFileIsValidForBothReaders) {
+  const auto path = temp_file("cdcr_mcap_empty");
+  {
+    Writer w(path, Writer::Options{});
+    w.close();
+  }
+  const File f = read_file(path);
+  EXPECT_TRUE(f.messages.empty());
+  EXPECT_EQ(f.chunks, 0u);
+  const nlohmann::json j = reference_reader(path);
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j["messages"], 0);
+  std::filesystem::remove(path);
+}
+
+TEST(Mcap, ADamagedFileIsRefusedNamingTheByte) {
+  const auto path = temp_file("cdcr_mcap_damaged");
+  write_sample_file(path, Compression::kNone, 4096, 20);
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  auto write_back = [&](const std::string& b) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(b.data(), static_cast<std::streamsize>(b.size()));
+  };
+  auto refused = [&](const std::string& b, const std::string& expected) {
+    write_back(b);
+    try {
+      read_file(path);
+      ADD_FAILURE() << "accepted a file that should fail with: " << expected;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+    }
+  };
+  refused(bytes.substr(0, bytes.size() - 3), "magic");                      // truncated
+  std::string flipped = bytes;
+  flipped[200] = static_cast<char>(flipped[200] ^ 0x40);                  // inside the first chunk's records
+  refused(flipped, "CRC");
+  std::string summary = bytes;
+  summary[summary.size() - 8 - 29 - 10] ^= 0x01;                           // inside the summary offsets
+  refused(summary, "summary CRC");
+  refused(std::string("not an mcap file at all, long enough to hold the footer and both magics"), "magic");
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace cdcr::recording::mcap
