@@ -135,15 +135,14 @@ class Writer {
   /// sample also goes to the writer's tap, if it has one (record_into, record_batch.hpp).
   Result write(const T& sample) noexcept {
     const Result result = core_->write(&sample);
-    if (result == Result::kOk && tap_.copy != nullptr) tap_.copy(tap_.context, tap_.topic, &sample);
+    if (result == Result::kOk && tap_.copy != nullptr) tap_.copy(tap_.context, &sample);
     return result;
   }
 
   /// Something that keeps a copy of every sample written (a RecordBatcher). Set once, before the loop.
   struct Tap {
-    void (*copy)(void* context, std::uint8_t topic, const void* sample) noexcept = nullptr;
+    void (*copy)(void* context, const void* sample) noexcept = nullptr;
     void* context = nullptr;
-    std::uint8_t topic = 0;
   };
   void set_tap(Tap tap) noexcept { tap_ = tap; }
 

@@ -20,9 +20,7 @@ void RecordBatcher::send() noexcept {
     ++batches_sent_total_;
   } else {
     ++write_failures_total_;
-    const std::uint64_t now = monotonic_ns();
-    if (now - last_failure_log_ns_ > 1'000'000'000ull) {
-      last_failure_log_ns_ = now;
+    if (failure_log_.allow(monotonic_ns())) {
       spdlog::warn("cdcr/record_batch: a batch of {} samples was not written ({} batches lost so far)",
                    batch_->entries(), write_failures_total_);
     }

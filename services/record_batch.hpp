@@ -19,6 +19,7 @@
 #include <fastcdr/exceptions/Exception.h>
 
 #include "services/endpoint.hpp"
+#include "services/rate_limit.hpp"
 #include "services/topics.hpp"
 
 namespace cdcr::dds {
@@ -67,6 +68,11 @@ std::size_t serialise_cdr(const T& sample, char* out, std::size_t room) noexcept
 /// they are not one whole sample of T. Real-time safe.
 template <class T>
 bool deserialise_cdr(const char* bytes, std::size_t size, T& out) noexcept {
+  // The encapsulation first (CDR, big or little endian, no options), so bytes forged to make
+  // fastcdr throw cost a comparison, not an exception, on the loop's thread.
+  if (size < kCdrEncapsulationBytes || bytes[0] != 0 || (bytes[1] != 0 && bytes[1] != 1) || bytes[2] != 0 ||
+      bytes[3] != 0)
+    return false;
   try {
     // FastBuffer takes a mutable pointer but deserialising only reads.
     eprosima::fastcdr::FastBuffer buffer(const_cast<char*>(bytes), size);
@@ -88,10 +94,12 @@ bool append_entry(msg::RecordBatch& batch, const T& sample) noexcept {
   if (at + kRecordEntryHeaderBytes >= msg::RECORD_BATCH_BYTES) return false;
   auto* data = reinterpret_cast<char*>(batch.data().data());
   const std::size_t room = msg::RECORD_BATCH_BYTES - at - kRecordEntryHeaderBytes;
+  // Every recorded type has one size: a full batch is found here, not by fastcdr's exception.
+  if (((record_sample_bytes<T>() + 3) & ~std::size_t{3}) > room) return false;
   const std::size_t bytes = serialise_cdr(sample, data + at + kRecordEntryHeaderBytes, room);
   if (bytes == 0) return false;
   const std::size_t padded = (bytes + 3) & ~std::size_t{3};
-  if (bytes > 0xffff || at + kRecordEntryHeaderBytes + padded > msg::RECORD_BATCH_BYTES) return false;
+  if (at + kRecordEntryHeaderBytes + padded > msg::RECORD_BATCH_BYTES) return false;
   data[at] = static_cast<char>(record_topic_of<T>());
   data[at + 1] = 0;
   data[at + 2] = static_cast<char>(bytes & 0xff);
@@ -117,13 +125,13 @@ class RecordBatcher {
   RecordBatcher(const RecordBatcher&) = delete;
   RecordBatcher& operator=(const RecordBatcher&) = delete;
 
-  /// Appends `sample`, serialised as on the wire, under its RECORD_TOPIC_* code; sends the batch first
-  /// when it is kPeriod old or the sample would not fit. Real-time safe: noexcept, no allocation.
+  /// Appends `sample`, serialised as on the wire, under its RECORD_TOPIC_* code. Sends nothing
+  /// unless the sample would not fit (then the full batch goes first): the age is poll()'s, called
+  /// after the cycle's writes, so a batch never goes out between two samples of one cycle.
+  /// Real-time safe: noexcept, no allocation.
   template <class T>
   void append(const T& sample) noexcept {
     static_assert(record_topic_of<T>() != 0, "not a recorded topic's type");
-    const std::uint64_t now_ns = monotonic_ns();
-    if (batch_->entries() > 0 && now_ns >= first_entry_ns_ + period_ns()) send();
     bool appended = append_entry(*batch_, sample);
     if (!appended && batch_->entries() > 0) {
       send();   // full: an empty batch holds any one sample (the largest is < 1 kB)
@@ -134,11 +142,12 @@ class RecordBatcher {
       return;
     }
     ++entries_total_;
-    if (batch_->entries() == 1) first_entry_ns_ = now_ns;
+    if (batch_->entries() == 1) first_entry_ns_ = monotonic_ns();
     batch_->header().cycle(sample.header().cycle());
   }
-  /// Sends the batch if its first entry is kPeriod old. Call it when the loop idles, so the last
-  /// samples of a run go out. Real-time safe.
+  /// Sends the batch if its first entry is kPeriod old. Every service calls it after each pass of
+  /// its loop (the cycle's writes done), idle passes included, so the last samples of a run go out.
+  /// Real-time safe.
   void poll(std::uint64_t now_ns) noexcept {
     // now_ns may be older than the first entry (read before the loop's writes).
     if (batch_->entries() > 0 && now_ns >= first_entry_ns_ + period_ns()) send();
@@ -171,7 +180,7 @@ class RecordBatcher {
   std::uint64_t entries_total_ = 0;
   std::uint64_t write_failures_total_ = 0;
   std::uint64_t serialise_failures_total_ = 0;
-  std::uint64_t last_failure_log_ns_ = 0;
+  RateLimit failure_log_;
 };
 
 /// Every sample `writer` writes is appended to `batcher` too. Set up once, before the loop; the
@@ -179,11 +188,10 @@ class RecordBatcher {
 template <class T>
 void record_into(Writer<T>& writer, RecordBatcher& batcher) noexcept {
   typename Writer<T>::Tap tap;
-  tap.copy = [](void* context, std::uint8_t, const void* sample) noexcept {
+  tap.copy = [](void* context, const void* sample) noexcept {
     static_cast<RecordBatcher*>(context)->append(*static_cast<const T*>(sample));
   };
   tap.context = &batcher;
-  tap.topic = record_topic_of<T>();
   writer.set_tap(tap);
 }
 

@@ -471,13 +471,15 @@
     </data_reader>
     <!-- cdcr/record_batch (services/record_batch.hpp): each service's 1 kHz samples, about 20 batches
          of up to 32 kB a second. Reliable: a lost batch would be 50 samples missing from the
-         recording, and at 20 Hz its heartbeats and acknowledgements cost nothing. 40 batches (2 s)
-         per source kept on both sides: the recorder takes them every 10 ms, the supervisor at its
-         wakes. No deadline: the supervisor judges each source's batches by their arrival. -->
+         recording, and at 20 Hz its heartbeats and acknowledgements cost nothing. The writer keeps
+         20 batches (1 s), all allocated at creation (the sends happen on the services' loop
+         threads); the readers keep 40 per source: the recorder takes them every 10 ms, the
+         supervisor at its wakes. No deadline: the supervisor judges each source's batches by their
+         arrival. -->
     <data_writer profile_name="record_batch_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>40</depth></historyQos>
-        <resourceLimitsQos><max_samples>40</max_samples><max_instances>1</max_instances><max_samples_per_instance>40</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>20</depth></historyQos>
+        <resourceLimitsQos><max_samples>20</max_samples><max_instances>1</max_instances><max_samples_per_instance>20</max_samples_per_instance><allocated_samples>20</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability>
@@ -496,7 +498,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
       </times>
-      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="record_batch_reader">
       <topic>

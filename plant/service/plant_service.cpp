@@ -312,6 +312,7 @@ int PlantService::Impl::run_wall() {
     step();
     if (diverged()) return dds::exit_code::kRuntimeError;
     const std::uint64_t now = dds::monotonic_ns();
+    batcher.poll(now);   // after the cycle's writes: a batch never goes out between two of them
     if (now > next_ns + tick_ns) {
       // Late by more than a period: count, log, and restart the timer instead of bursting to catch up.
       ++overruns;
@@ -406,6 +407,7 @@ int PlantService::Impl::run_lockstep() {
     }
     step();
     if (diverged()) return dds::exit_code::kRuntimeError;
+    batcher.poll(dds::monotonic_ns());
     log_status(dds::monotonic_ns());
     if (done()) {
       spdlog::info("simulated {:.3f} s: stopping (duration_s)", plant.time_s());

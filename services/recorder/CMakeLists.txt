@@ -6,7 +6,6 @@ add_library(cdcr_recorder recording.cpp recorder.cpp mcap.cpp)
 add_library(cdcr::recorder ALIAS cdcr_recorder)
 target_include_directories(cdcr_recorder PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cdcr_recorder PUBLIC cdcr::services PRIVATE spdlog::spdlog PkgConfig::ZSTD)
-target_compile_definitions(cdcr_recorder PRIVATE CDCR_HAVE_ZSTD=1)
 # The IDL text, for the MCAP recordings' omgidl schemas (regenerated when the IDL changes).
 file(READ ${PROJECT_SOURCE_DIR}/idl/cdcr_msgs.idl CDCR_IDL_TEXT)
 configure_file(idl_text.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/gen/services/recorder/idl_text.hpp @ONLY)
@@ -22,7 +21,10 @@ target_compile_definitions(cdcr_recorder_tests PRIVATE
 
 # The MCAP writer and reader; one test reads the writer's files with @mcap/core (tests/mcap, npm).
 find_package(ZLIB REQUIRED)   # its crc32: an independent CRC-32 to check ours against
-find_program(NODE_EXECUTABLE node REQUIRED)
+find_program(NODE_EXECUTABLE node)   # tools/setup.sh installs nodejs; without it that one test fails, saying so
+if(NOT NODE_EXECUTABLE)
+  set(NODE_EXECUTABLE "")
+endif()
 cdcr_add_tests(cdcr_mcap_tests LIBS cdcr::recorder ZLIB::ZLIB nlohmann_json::nlohmann_json SOURCES test/mcap_test.cpp)
 target_compile_definitions(cdcr_mcap_tests PRIVATE
   CDCR_NODE="${NODE_EXECUTABLE}" CDCR_MCAP_CHECK_DIR="${PROJECT_SOURCE_DIR}/tests/mcap")

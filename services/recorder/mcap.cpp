@@ -8,13 +8,13 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#ifdef CDCR_HAVE_ZSTD
 #include <zstd.h>
-#endif
 
 namespace cdcr::recording::mcap {
 namespace {
 
+/// The largest uncompressed chunk the reader accepts (the writer's are 1 MiB).
+constexpr std::uint64_t kMaxChunkBytes = 256ull << 20;
 constexpr std::array<char, 8> kMagic = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
 enum Op : std::uint8_t {
   kHeader = 0x01, kFooter = 0x02, kSchema = 0x03, kChannel = 0x04, kMessage = 0x05, kChunk = 0x06,
@@ -128,19 +128,10 @@ std::string_view to_string(Compression compression) noexcept {
   return compression == Compression::kZstd ? "zstd" : "";
 }
 
-bool zstd_available() noexcept {
-#ifdef CDCR_HAVE_ZSTD
-  return true;
-#else
-  return false;
-#endif
-}
 
 // ---- Writer ----
 
 Writer::Writer(const std::filesystem::path& path, Options options) : path_(path), options_(std::move(options)) {
-  if (options_.compression == Compression::kZstd && !zstd_available())
-    throw std::invalid_argument("MCAP: zstd compression asked for, but this build has no libzstd");
   out_.open(path, std::ios::binary | std::ios::trunc);
   if (!out_) throw std::invalid_argument(fmt::format("MCAP: cannot write '{}'", path.string()));
   std::string head(kMagic.begin(), kMagic.end());
@@ -240,12 +231,10 @@ void Writer::flush_chunk() {
   if (chunk_.empty()) return;
   std::string records;
   if (options_.compression == Compression::kZstd) {
-#ifdef CDCR_HAVE_ZSTD
     records.resize(ZSTD_compressBound(chunk_.size()));
     const std::size_t n = ZSTD_compress(records.data(), records.size(), chunk_.data(), chunk_.size(), 3);
     if (ZSTD_isError(n) != 0) throw std::runtime_error(fmt::format("MCAP: zstd: {}", ZSTD_getErrorName(n)));
     records.resize(n);
-#endif
   } else {
     records = chunk_;
   }
@@ -429,15 +418,15 @@ void read_chunk(Cursor& r, File& f, std::uint64_t& chunks, const std::string& na
   if (compression.empty()) {
     plain.assign(records, size);
   } else if (compression == "zstd") {
-#ifdef CDCR_HAVE_ZSTD
-    if (uncompressed_size > (std::uint64_t{1} << 32)) r.fail("a chunk of more than 4 GiB uncompressed");
+    // The size is the file's word: bound it, and make the frame agree, before allocating for it.
+    if (uncompressed_size > kMaxChunkBytes)
+      r.fail(fmt::format("a chunk of {} bytes uncompressed (at most {} read)", uncompressed_size, kMaxChunkBytes));
+    if (ZSTD_getFrameContentSize(records, size) != uncompressed_size)
+      r.fail(fmt::format("the zstd frame at {} does not hold the chunk's {} bytes", records_at, uncompressed_size));
     plain.resize(uncompressed_size);
     const std::size_t n = ZSTD_decompress(plain.data(), plain.size(), records, size);
     if (ZSTD_isError(n) != 0 || n != uncompressed_size)
       r.fail(fmt::format("zstd chunk at {} does not decompress to its {} bytes", records_at, uncompressed_size));
-#else
-    r.fail("a zstd chunk, and this build has no libzstd");
-#endif
   } else {
     r.fail("chunk compression '" + compression + "' is not supported");
   }
@@ -508,7 +497,12 @@ File read_file(const std::filesystem::path& path) {
   const auto summary_start = footer.uint<std::uint64_t>("summary start");
   footer.uint<std::uint64_t>("summary offset start");
   const auto summary_crc = footer.uint<std::uint32_t>("summary crc");
-  if (summary_start > footer_at) footer.fail("summary start beyond the footer");
+  // The summary, if any, lies between the Header and the footer (a value inside the magic or the
+  // Header would make the data section's length negative).
+  constexpr std::size_t kMinHeaderEnd = kMagic.size() + 1 + 8 + 4 + 4;
+  if (summary_start != 0 && (summary_start < kMinHeaderEnd || summary_start > footer_at))
+    footer.fail(fmt::format("summary start {} outside the file's {} bytes between header and footer", summary_start,
+                            footer_at));
   const std::size_t crc_from = summary_start != 0 ? summary_start : footer_at;
   if (summary_crc != 0 && crc32(bytes.data() + crc_from, footer_at + 1 + 8 + 16 - crc_from) != summary_crc)
     footer.fail("summary CRC mismatch");

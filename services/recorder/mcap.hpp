@@ -26,8 +26,6 @@ std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc = 0) n
 
 enum class Compression : std::uint8_t { kNone, kZstd };
 std::string_view to_string(Compression compression) noexcept;   ///< "" or "zstd" (the Chunk field)
-/// True when this build can write and read zstd chunks.
-bool zstd_available() noexcept;
 
 struct Schema {
   std::uint16_t id = 0;
@@ -53,8 +51,7 @@ class Writer {
     std::string profile;                ///< the Header's profile ("" : none)
     std::string library = "cdcr-recorder";
   };
-  /// Opens `path` (replaced). Throws std::invalid_argument naming it if it cannot be written, or if
-  /// zstd is asked for and not built in.
+  /// Opens `path` (replaced). Throws std::invalid_argument naming it if it cannot be written.
   Writer(const std::filesystem::path& path, Options options);
   /// Closes the file if close() was not called (errors are then only logged).
   ~Writer();

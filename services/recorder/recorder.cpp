@@ -2,6 +2,7 @@
 
 #include <array>
 #include <chrono>
+#include <exception>
 #include <fstream>
 #include <optional>
 #include <stdexcept>
@@ -11,6 +12,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "services/rate_limit.hpp"
 #include "services/record_batch.hpp"
 #include "services/recorder/idl_text.hpp"
 #include "services/recorder/mcap.hpp"
@@ -171,10 +173,20 @@ struct Recorder::Impl {
         it->second = seq;
       }
       const std::uint32_t source = batch->source_id();
-      if (!dds::for_each_entry(*batch, [&](const dds::RecordEntry& e) { record_entry(e, source); })) {
+      // for_each_entry is noexcept: a write error (disk full) is carried out of it and rethrown.
+      std::exception_ptr error;
+      const bool well_formed = dds::for_each_entry(*batch, [&](const dds::RecordEntry& e) {
+        if (error) return;
+        try {
+          record_entry(e, source);
+        } catch (...) {
+          error = std::current_exception();
+        }
+      });
+      if (error) std::rethrow_exception(error);
+      if (!well_formed) {
         ++counters.malformed_batches;
-        if (malformed_log_ns + 1'000'000'000ull < dds::monotonic_ns()) {
-          malformed_log_ns = dds::monotonic_ns();
+        if (malformed_log.allow(dds::monotonic_ns())) {
           spdlog::warn("a malformed cdcr/record_batch from source {}: its entries after the first bad one are "
                        "not recorded ({} malformed batches so far)", batch->source_id(), counters.malformed_batches);
         }
@@ -195,7 +207,7 @@ struct Recorder::Impl {
       reference{dds::topics::kReference.name}, cable_cmd{dds::topics::kCableCmd.name};
   std::unique_ptr<msg::RecordBatch> batch;   // 32 kB: taken into, not on the stack
   std::map<std::uint32_t, std::uint64_t> last_batch_seq;   // per source
-  std::uint64_t malformed_log_ns = 0;
+  dds::RateLimit malformed_log;
   dds::WaitLoop loop;
   std::ofstream out;                      // text
   std::optional<mcap::Writer> mcap;       // or MCAP

@@ -226,15 +226,16 @@ TEST(RecordBatcher, SendsABatchWhenItIsOldOrFullAndTheRestOnDestruction) {
     }
   };
 
-  // Written samples go to the batch, which stays home until it is kPeriod old, also when the loop
-  // polls with a time it read before writing (earlier than the first entry).
+  // Written samples go to the batch, which stays home until it is kPeriod old: writing sends
+  // nothing, and neither does a poll with a time before the first entry or short of its period.
   const std::uint64_t before_the_writes_ns = monotonic_ns();
   for (std::uint64_t k = 1; k <= 5; ++k) {
     msg::TipState s = tip_state(k);
     ASSERT_EQ(tip_writer.write(s), Result::kOk);
   }
   batcher->poll(before_the_writes_ns);
-  batcher->poll(monotonic_ns());
+  batcher->poll(before_the_writes_ns + 1'000'000);
+  EXPECT_EQ(batcher->batches_sent_total(), 0u);
   std::this_thread::sleep_for(20ms);
   take_all();
   EXPECT_TRUE(cycles.empty()) << "a batch younger than its period went out";
@@ -243,7 +244,7 @@ TEST(RecordBatcher, SendsABatchWhenItIsOldOrFullAndTheRestOnDestruction) {
   ASSERT_TRUE(test::wait_until([&] { take_all(); return cycles.size() == 5; }, 5s));
   EXPECT_EQ(batcher->batches_sent_total(), 1u);
 
-  // A burst larger than one batch goes out as full batches at once, without waiting for the period.
+  // A burst larger than one batch goes out as full batches at once, without waiting for a poll.
   const std::size_t per_batch = msg::RECORD_BATCH_BYTES /
                                 (kRecordEntryHeaderBytes + ((record_sample_bytes<msg::TipState>() + 3) & ~std::size_t{3}));
   for (std::uint64_t k = 6; k < 6 + 2 * per_batch + 3; ++k) ASSERT_EQ(tip_writer.write(tip_state(k)), Result::kOk);

@@ -166,9 +166,14 @@ void SupervisorNode::on_batch(const msg::RecordBatch& batch, std::uint64_t now_n
         ++refused;
         return;
       }
+      // A stall of the plant shows as a gap in its stamps (its reader's 5 ms deadline did this), a
+      // lost sample as a gap in its sequence numbers: either is a deadline miss of the health table.
       const std::uint64_t seq = ground_truth_sample_.header().seq();
-      if (ground_truth_seq_ != 0 && seq > ground_truth_seq_ + 1) ground_truth_gaps_total_ += seq - ground_truth_seq_ - 1;
+      const std::uint64_t stamp = ground_truth_sample_.header().stamp_ns();
+      if (ground_truth_seq_ != 0 && (seq > ground_truth_seq_ + 1 || stamp > ground_truth_stamp_ns_ + kPlantDeadlineNs))
+        ++ground_truth_misses_total_;
       ground_truth_seq_ = seq;
+      ground_truth_stamp_ns_ = stamp;
       truth = true;
     }
   });
@@ -178,8 +183,7 @@ void SupervisorNode::on_batch(const msg::RecordBatch& batch, std::uint64_t now_n
   }
   if (!well_formed) ++malformed_batches_total_;
   if (refused > 0) batch_entries_refused_total_.fetch_add(refused, std::memory_order_relaxed);
-  if ((refused > 0 || !well_formed) && now_ns - last_refusal_log_ns_ > 1'000'000'000ull) {
-    last_refusal_log_ns_ = now_ns;
+  if ((refused > 0 || !well_formed) && refusal_log_.allow(now_ns)) {
     spdlog::warn("cdcr/record_batch from source {}: {} entries refused (not its own, or not whole samples){}; "
                  "{} refused and {} malformed batches so far",
                  source, refused, well_formed ? "" : ", the batch malformed", batch_entries_refused_total(),
@@ -197,7 +201,7 @@ TopicLiveness SupervisorNode::plant_batch_liveness(std::uint64_t now_ns) noexcep
   // "Matched" once a plant batch came: on the rig there is no plant, and the plant's health then
   // mirrors the bridge's (SupervisorCore::update_health), as with an unmatched ground-truth reader.
   return {plant_batch_ns_ != 0, alive ? 1 : 0, plant_batch_ns_ != 0 && !alive ? 1 : 0, plant_batch_losses_total_,
-          ground_truth_gaps_total_};
+          ground_truth_misses_total_};
 }
 
 bool SupervisorNode::run() {

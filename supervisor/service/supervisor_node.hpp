@@ -13,6 +13,7 @@
 
 #include "model/nominal_model.hpp"
 #include "services/node.hpp"
+#include "services/rate_limit.hpp"
 #include "services/record_batch.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
@@ -62,8 +63,9 @@ class SupervisorNode {
   std::optional<dds::Reader<msg::MotorRaw>> motor_raw_;
   dds::Reader<msg::TipState> tip_state_;
   // Lockstep: every controller's commands and the plant's ground truth as they come. Wall clock:
-  // the same samples from the services' record batches (services/record_batch.hpp), about 60
-  // deliveries a second instead of 3 000 on the 1 kHz path; they only feed the health table.
+  // the same samples from the services' record batches (services/record_batch.hpp): every source's
+  // batches, its own included, about 120 deliveries a second instead of 3 000 samples on the 1 kHz
+  // path; they only feed the health table.
   std::optional<dds::Reader<msg::CableCmd>> cable_cmd_;
   std::optional<dds::Reader<msg::GroundTruth>> ground_truth_;
   std::optional<dds::Reader<msg::RecordBatch>> batches_;
@@ -91,11 +93,14 @@ class SupervisorNode {
   std::uint64_t plant_batch_ns_ = 0;                 // last arrival; 0: none yet
   bool plant_batches_alive_ = false;
   std::uint64_t plant_batch_losses_total_ = 0;       // alive -> silent for kBatchLease
+  /// The period of sim/ground_truth's QoS deadline (control_reader), which its batches stand in for.
+  static constexpr std::uint64_t kPlantDeadlineNs = 5'000'000;
   std::uint64_t ground_truth_seq_ = 0;
-  std::uint64_t ground_truth_gaps_total_ = 0;        // samples missing between batches' entries
+  std::uint64_t ground_truth_stamp_ns_ = 0;
+  std::uint64_t ground_truth_misses_total_ = 0;      // a sample missing, or more than the deadline apart
   std::atomic<std::uint64_t> batch_entries_refused_total_{0};   // another source's, or not whole samples
   std::uint64_t malformed_batches_total_ = 0;
-  std::uint64_t last_refusal_log_ns_ = 0;
+  dds::RateLimit refusal_log_;
   msg::Reference reference_sample_;
   msg::ActiveController active_sample_;
   msg::SystemStatus status_sample_;

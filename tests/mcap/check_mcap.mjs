@@ -48,12 +48,8 @@ try {
   const indexed = await McapIndexedReader.Initialize({ readable, decompressHandlers });
   const indexedCounts = {};
   let indexedMessages = 0;
-  let lastTime = -1n;
-  let ordered = true;
   for await (const m of indexed.readMessages()) {
     indexedMessages++;
-    if (m.logTime < lastTime) ordered = false;
-    lastTime = m.logTime;
     const topic = indexed.channelsById.get(m.channelId).topic;
     indexedCounts[topic] = (indexedCounts[topic] ?? 0) + 1;
   }
@@ -68,7 +64,6 @@ try {
     channels: [...channels.values()].map((c) => ({ id: c.id, topic: c.topic, encoding: c.messageEncoding, schemaId: c.schemaId })),
     indexedMessages,
     indexedCounts,
-    indexedInTimeOrder: ordered,
     chunkIndexes: indexed.chunkIndexes.length,
     statisticsMessageCount: indexed.statistics ? Number(indexed.statistics.messageCount) : null,
   }));

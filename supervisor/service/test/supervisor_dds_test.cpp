@@ -391,9 +391,14 @@ TEST(SupervisorDds, WallClockHealthComesFromTheControllersRecordBatches) {
   fake.b_skips = false;
   // Forged: b's commands in a batch under a's id. They are refused, so b's count does not move
   // from them (b itself sends every cycle again).
+  ASSERT_TRUE(eventually([&] { status.take_latest(last); return entry(b)->health() == msg::HEALTH_OK; }, 5000ms));
+  const std::uint64_t b_misses = entry(b)->deadline_misses_total();
   fake.forge_b_in_a = true;
   EXPECT_TRUE(eventually([&] { return supervisor.batch_entries_refused_total() >= 100; }, 5000ms))
       << "refused " << supervisor.batch_entries_refused_total();
+  std::this_thread::sleep_for(300ms);   // three more status periods
+  status.take_latest(last);
+  EXPECT_EQ(entry(b)->deadline_misses_total(), b_misses) << "the forged entries moved b's count";
   EXPECT_TRUE(supervisor.ok());
 }
 
