@@ -232,6 +232,13 @@ class SupervisorThread {
   std::atomic<bool> ok_{true};
 };
 
+/// The health entry of service `id` in a system status, or nullptr.
+const msg::ServiceHealth* find_service(const msg::SystemStatus& status, std::uint32_t id) {
+  for (std::uint32_t i = 0; i < status.service_count() && i < msg::MAX_SERVICES; ++i)
+    if (status.services()[i].service_id() == id) return &status.services()[i];
+  return nullptr;
+}
+
 SupervisorSettings quick_settings() {
   SupervisorSettings s;
   s.approach_ramp_s = 0.2;
@@ -335,9 +342,8 @@ TEST(SupervisorDds, BridgeFallbackIsRecordedAndTheDecisionRepublished) {
   // once its status lists both (else "a" is no live standby yet, rightly).
   msg::SystemStatus last;
   const auto lists = [&](std::uint32_t id) {
-    for (std::uint32_t i = 0; i < last.service_count() && i < msg::MAX_SERVICES; ++i)
-      if (last.services()[i].service_id() == id && last.services()[i].last_seen_ns() != 0) return true;
-    return false;
+    const msg::ServiceHealth* h = find_service(last, id);
+    return h != nullptr && h->last_seen_ns() != 0;
   };
   ASSERT_TRUE(eventually([&] { status.take_latest(last); return lists(a) && lists(b); }, 5000ms))
       << "the supervisor never listed both controllers";
@@ -368,11 +374,7 @@ TEST(SupervisorDds, WallClockHealthComesFromTheControllersRecordBatches) {
   const std::uint32_t a = dds::controller_id_of("a");
   const std::uint32_t b = dds::controller_id_of("b");
   msg::SystemStatus last;
-  const auto entry = [&](std::uint32_t id) -> const msg::ServiceHealth* {
-    for (std::uint32_t i = 0; i < last.service_count() && i < msg::MAX_SERVICES; ++i)
-      if (last.services()[i].service_id() == id) return &last.services()[i];
-    return nullptr;
-  };
+  const auto entry = [&](std::uint32_t id) { return find_service(last, id); };
   ASSERT_TRUE(eventually([&] { status.take_latest(last); return entry(a) != nullptr && entry(b) != nullptr; }, 5000ms));
   ASSERT_TRUE(eventually([&] { return fake.cycle > 200; }, 5000ms));
   status.take_latest(last);
