@@ -51,6 +51,7 @@
 #include <vector>
 
 #include "services/motor_bridge/bridge_config.hpp"
+#include "services/record_batch.hpp"
 #include "services/recorder/recording.hpp"
 #include "tests/support/harness.hpp"
 #include "tools/launch/process_group.hpp"
@@ -189,7 +190,7 @@ struct RunRecord {
   std::map<std::uint64_t, Torque> torque;
   std::map<std::uint64_t, BridgeCounts> bridge;
   std::vector<Decision> decisions;
-  std::map<std::uint32_t, std::uint64_t> last_cmd_cycle;   // per controller id
+  std::map<std::uint32_t, std::uint64_t> last_cmd_cycle;   // per controller id: recorded or applied
   std::vector<std::pair<std::uint64_t, std::uint32_t>> states;   // (cycle, SYSTEM_*)
 
   static RunRecord read(const fs::path& file) {
@@ -230,6 +231,12 @@ struct RunRecord {
         run.bridge[cycle_of(t, r)] = BridgeCounts{t.unsigned_integer(r, t.column("cycles_without_command_total")),
                                                   t.unsigned_integer(r, t.column("switches_total")),
                                                   t.unsigned_integer(r, t.column("fallbacks_total"))};
+      // A killed controller's last commands die with it in its unsent record batch; the bridge's record of
+      // the last one it applied says when they ended.
+      for (std::size_t r = 0; r < t.rows(); ++r) {
+        const auto id = static_cast<std::uint32_t>(t.unsigned_integer(r, t.column("applied_controller_id")));
+        if (id != 0) run.last_cmd_cycle[id] = std::max(run.last_cmd_cycle[id], t.unsigned_integer(r, t.column("applied_cycle")));
+      }
     }
     if (const auto* t = rec.find("cdcr/active_controller")) {
       for (std::size_t r = 0; r < t->rows(); ++r)
@@ -551,6 +558,9 @@ TEST_F(TwoHosts, InitialPeersControllersKilledLeaveTheRigInFailsafe) {
   ASSERT_TRUE(wait_until([&] { return file_text(ws_launcher_log).find(": sleep 120 s") != std::string::npos; },
                          kFailsafeBudget, ws, "workstation"))
       << "the supervisor did not go to fault\n" << tail(ws_launcher_log, 40);
+  // The bridge logs its mode change before the cycle's motor_state goes into its record batch, and the
+  // batch leaves up to a batch period later: give it time to reach the workstation's recorder.
+  std::this_thread::sleep_for(20 * dds::RecordBatcher::kPeriod);
   const ExitStatus ws_status = interrupt(ws);
   EXPECT_TRUE(ws_status.success()) << ws_status.describe() << "\n" << tail(logs_ / "workstation-launcher.log", 40);
   // The rig side is still running, in its failsafe, with no workstation at all now.
