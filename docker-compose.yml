@@ -9,7 +9,7 @@
 #   CDCR_UID=$(id -u) CDCR_GID=$(id -g) docker-compose up --build --abort-on-container-exit --exit-code-from run
 #   CDCR_UID=$(id -u) CDCR_GID=$(id -g) docker-compose run --rm report     # cdcr-sim --recording
 #
-# The recording lands in ./cdcr-logs/${CDCR_RUN:-compose}/recording.csv on the host.
+# The recording lands in ./cdcr-logs/${CDCR_RUN:-compose}/recording.mcap on the host.
 #
 # Fast DDS needs the containers to share the host's network (UDP loopback, discovery) and IPC
 # namespace (its shared-memory segments and locks in /dev/shm): network_mode host and ipc host on
@@ -50,7 +50,7 @@ services:
   # First, so that it records from the plant's first cycle on (it does not take part in lockstep).
   recorder:
     <<: *cdcr-service
-    command: [cdcr-recorder, --out, /var/lib/cdcr/logs/recording.csv]
+    command: [cdcr-recorder, --out, /var/lib/cdcr/logs/recording.mcap]
 
   plant:
     <<: *cdcr-service
@@ -94,4 +94,4 @@ services:
   report:
     <<: *cdcr-service
     profiles: [report]
-    command: [cdcr-sim, --recording, /var/lib/cdcr/logs/recording.csv]
+    command: [cdcr-sim, --recording, /var/lib/cdcr/logs/recording.mcap]

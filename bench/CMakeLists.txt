@@ -5,7 +5,7 @@ add_library(cdcr_bench micro_benchmarks.cpp loop.cpp ${PROJECT_SOURCE_DIR}/tests
 add_library(cdcr::bench ALIAS cdcr_bench)
 target_include_directories(cdcr_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cdcr_bench PUBLIC benchmark::benchmark PRIVATE cdcr::controller cdcr::estimator cdcr::plant
-                      cdcr::services cdcr::launch nlohmann_json::nlohmann_json fastrtps)
+                      cdcr::services cdcr::recorder cdcr::launch nlohmann_json::nlohmann_json fastrtps)
 
 add_executable(cdcr-bench main.cpp)
 target_link_libraries(cdcr-bench PRIVATE cdcr::bench cdcr::launch CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)

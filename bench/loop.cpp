@@ -19,6 +19,7 @@
 
 #include "idl/cdcr_msgs.h"
 #include "services/node.hpp"
+#include "services/recorder/recording.hpp"
 #include "tools/launch/process_group.hpp"
 
 namespace cdcr::bench {
@@ -43,7 +44,7 @@ std::uint64_t now_ns() {
 }
 
 // ---- the recording, read selectively ----------------------------------------------------------
-// A 60 s run holds ~0.5 M rows; only a few columns of five topics are needed, so the file is
+// A 60 s run holds ~0.5 M rows; only a few columns of five topics are needed, so the rows are
 // streamed and only those kept (recording::read_recording would hold every cell as a string).
 
 using Row = std::vector<std::uint64_t>;
@@ -65,14 +66,12 @@ std::uint64_t parse_u64(std::string_view cell, std::string_view what) {
 }
 
 void read_selected(const fs::path& file, std::map<std::string, Wanted, std::less<>>& topics) {
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error(fmt::format("cannot open the recording {}", file.string()));
-  std::string line;
   std::vector<std::string_view> cells;
-  while (std::getline(in, line)) {
+  // Text or MCAP: MCAP messages come as the text rows they stand for.
+  recording::for_each_text_line(file, [&](std::string_view line) {
     if (line.empty() || line[0] == '#') {
-      if (line.rfind("#columns ", 0) != 0) continue;
-      std::string_view rest = std::string_view(line).substr(9);
+      if (line.rfind("#columns ", 0) != 0) return;
+      std::string_view rest = line.substr(9);
       cells.clear();
       for (std::size_t start = 0;;) {
         const std::size_t comma = rest.find(',', start);
@@ -81,7 +80,7 @@ void read_selected(const fs::path& file, std::map<std::string, Wanted, std::less
         start = comma + 1;
       }
       const auto it = topics.find(cells.front());
-      if (it == topics.end()) continue;
+      if (it == topics.end()) return;
       Wanted& w = it->second;
       w.index.clear();
       for (const std::string& c : w.columns) {
@@ -91,11 +90,11 @@ void read_selected(const fs::path& file, std::map<std::string, Wanted, std::less
         // +1: data rows start with the topic name too.
         w.index.push_back(static_cast<std::size_t>(pos - cells.begin()));
       }
-      continue;
+      return;
     }
     const std::size_t comma = line.find(',');
-    const auto it = topics.find(std::string_view(line).substr(0, comma));
-    if (it == topics.end() || it->second.index.empty()) continue;
+    const auto it = topics.find(line.substr(0, comma));
+    if (it == topics.end() || it->second.index.empty()) return;
     Wanted& w = it->second;
     cells.clear();
     const std::string_view all(line);
@@ -109,11 +108,11 @@ void read_selected(const fs::path& file, std::map<std::string, Wanted, std::less
     const std::size_t numeric = w.text ? w.columns.size() - 1 : w.columns.size();
     bool complete = true;
     for (std::size_t i = 0; i < w.index.size(); ++i) complete = complete && w.index[i] < cells.size();
-    if (!complete) continue;   // a line cut by the stop (the recorder was signalled mid-write)
+    if (!complete) return;   // a line cut by the stop (the recorder was signalled mid-write)
     for (std::size_t i = 0; i < numeric; ++i) row.push_back(parse_u64(cells[w.index[i]], w.columns[i]));
     if (w.text) w.texts.emplace_back(cells[w.index.back()]);
     w.rows.push_back(std::move(row));
-  }
+  });
 }
 
 // ---- processes -----------------------------------------------------------------------------------
@@ -422,7 +421,7 @@ LoopResult run_loop(const LoopOptions& o) {
   measure_one_hop(run, o, r);
 
   // 2. The system, as deploy/launch/system.yaml starts it, plus the recorder.
-  r.recording = o.work_dir / "loop_recording.csv";
+  r.recording = o.work_dir / "loop_recording.mcap";
   run.start("plant", "cdcr-plant", {});
   run.start("motor_bridge", "cdcr-motor-bridge", {});
   run.start("imu_estimator", "cdcr-imu-estimator", {});

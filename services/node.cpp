@@ -76,9 +76,10 @@ std::string default_qos_file() {
 #endif
 }
 
-void add_node_options(CLI::App& app, NodeOptions& options) {
-  app.add_option("--config", options.config_file, "YAML configuration file (default: built-in defaults)")
-      ->check(CLI::ExistingFile);
+void add_node_options(CLI::App& app, NodeOptions& options, ConfigFile config) {
+  if (config == ConfigFile::kRead)
+    app.add_option("--config", options.config_file, "YAML configuration file (default: built-in defaults)")
+        ->check(CLI::ExistingFile);
   app.add_option("--domain", options.domain_id, "DDS domain id (env CDCR_DOMAIN)")
       ->capture_default_str()
       ->check(CLI::Range(0u, kMaxDomainId));
@@ -188,7 +189,7 @@ int run_service_main(CLI::App& app, int argc, char** argv, std::string_view serv
 }
 
 int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
-                 const std::function<int(const NodeOptions&)>& body) {
+                 const std::function<int(const NodeOptions&)>& body, ConfigFile config) {
   NodeOptions options;
   try {
     options = NodeOptions::from_environment();
@@ -196,7 +197,7 @@ int service_main(CLI::App& app, int argc, char** argv, std::string_view executab
     std::fprintf(stderr, "%s: %s\n", std::string(executable).c_str(), e.what());
     return exit_code::kUsage;
   }
-  add_node_options(app, options);
+  add_node_options(app, options, config);
   return run_service_main(app, argc, argv, executable, [&] { return body(options); });
 }
 

@@ -73,10 +73,13 @@ struct NodeOptions {
 /// deploy/qos/cdcr_qos.xml when it exists, else the installed share/cdcr/qos/cdcr_qos.xml.
 std::string default_qos_file();
 
-/// Adds --config, --domain, --qos, --qos-host, --qos-profile, --security, --identity, --rt-priority,
-/// --clock and --log-level to `app`, bound to `options`
+/// Whether a program reads a --config file (a tool with nothing to configure does not offer one).
+enum class ConfigFile : std::uint8_t { kRead, kNone };
+
+/// Adds --config (unless kNone), --domain, --qos, --qos-host, --qos-profile, --security, --identity,
+/// --rt-priority, --clock and --log-level to `app`, bound to `options`
 /// (whose current values, e.g. from_environment(), are the defaults shown in --help).
-void add_node_options(CLI::App& app, NodeOptions& options);
+void add_node_options(CLI::App& app, NodeOptions& options, ConfigFile config = ConfigFile::kRead);
 
 /// spdlog to stderr, pattern "[time] [service] [level] message", at `level`. Throws
 /// std::invalid_argument for an unknown level name.
@@ -103,7 +106,7 @@ int run_service_main(CLI::App& app, int argc, char** argv, std::string_view serv
 /// its message and kUsage), the node options added to `app` after the service's own, the command line
 /// parsed, then `body(options)` as run_service_main runs it. `executable` names the program in errors.
 int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
-                 const std::function<int(const NodeOptions&)>& body);
+                 const std::function<int(const NodeOptions&)>& body, ConfigFile config = ConfigFile::kRead);
 
 /// A controller's wire id from its --id NAME: FNV-1a of the name with the top bit set, so it never
 /// collides with the SERVICE_ID_* constants (all < 2^31). Names are case-sensitive.

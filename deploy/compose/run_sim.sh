@@ -8,7 +8,7 @@
 #
 #   --clock    lockstep (default: deterministic) or wall (real time, 1 kHz)
 #   --domain   DDS domain id 0..232 (default 0; another value keeps it apart from other systems)
-#   --name     the recording's folder: ./cdcr-logs/NAME/recording.csv (default compose-<UTC time>)
+#   --name     the recording's folder: ./cdcr-logs/NAME/recording.mcap (default compose-<UTC time>)
 #   --no-build use the image as it is (cdcr:latest, or CDCR_IMAGE)
 #
 # Needs docker-compose (Debian: apt-get install docker-compose; tools/setup.sh installs it) and a
@@ -64,7 +64,7 @@ export CDCR_UID="${CDCR_UID:-$(id -u)}" CDCR_GID="${CDCR_GID:-$(id -g)}"
 
 rc=0
 docker-compose up "${build[@]}" --abort-on-container-exit --exit-code-from run || rc=$?
-recording="cdcr-logs/$name/recording.csv"
+recording="cdcr-logs/$name/recording.mcap"
 if [[ -s "$recording" ]]; then
   docker-compose run --rm --no-deps report || { r=$?; ((rc != 0)) || rc=$r; }
 else

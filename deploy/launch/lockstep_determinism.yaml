@@ -12,7 +12,7 @@
 environment:
   CDCR_CLOCK: lockstep
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
 
 processes:

@@ -17,7 +17,7 @@
 environment:
   CDCR_CLOCK: lockstep        # --clock wall on the command line wins
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
 
 processes:

@@ -17,7 +17,7 @@ environment:
   CDCR_SECURITY_DIR: build/pki
   CDCR_IDENTITY: operator     # the script's client commands; each service names its own below
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
 # One process a second: Fast DDS 2.9.1 sometimes never completes the matching of a pair of secure
 # participants that authenticate at the same moment (docs/security.md: 3 starts in 4 failed with

@@ -14,7 +14,7 @@
 environment:
   CDCR_CLOCK: wall
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 
 processes:
   - name: recorder

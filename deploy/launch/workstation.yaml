@@ -17,7 +17,7 @@ environment:
   CDCR_CLOCK: wall
   CDCR_QOS_PROFILE: cdcr_net_ds
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 
 processes:
   - name: recorder

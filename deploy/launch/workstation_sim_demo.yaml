@@ -13,7 +13,7 @@ environment:
   CDCR_CLOCK: lockstep        # --clock wall on the command line wins
   CDCR_QOS_PROFILE: cdcr_net_ds
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
 
 processes:

@@ -21,10 +21,5 @@ target_compile_definitions(cdcr_recorder_tests PRIVATE
 
 # The MCAP writer and reader; one test reads the writer's files with @mcap/core (tests/mcap, npm).
 find_package(ZLIB REQUIRED)   # its crc32: an independent CRC-32 to check ours against
-find_program(NODE_EXECUTABLE node)   # tools/setup.sh installs nodejs; without it that one test fails, saying so
-if(NOT NODE_EXECUTABLE)
-  set(NODE_EXECUTABLE "")
-endif()
-cdcr_add_tests(cdcr_mcap_tests LIBS cdcr::recorder ZLIB::ZLIB nlohmann_json::nlohmann_json SOURCES test/mcap_test.cpp)
-target_compile_definitions(cdcr_mcap_tests PRIVATE
-  CDCR_NODE="${NODE_EXECUTABLE}" CDCR_MCAP_CHECK_DIR="${PROJECT_SOURCE_DIR}/tests/mcap")
+cdcr_add_tests(cdcr_mcap_tests LIBS cdcr::recorder cdcr::test_mcap_reference ZLIB::ZLIB nlohmann_json::nlohmann_json
+               SOURCES test/mcap_test.cpp)

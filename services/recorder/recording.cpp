@@ -3,6 +3,7 @@
 #include "services/record_batch.hpp"
 #include "services/recorder/mcap.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -279,79 +280,127 @@ const Table* Recording::find(std::string_view topic) const {
 
 namespace {
 
-/// Decodes one MCAP message of `topic` into its text cells (what the text format's row would hold).
+/// Renders one MCAP message of `topic` as the text recorder's line (with the topic's #columns line
+/// first, once).
 template <class T>
-void add_mcap_row(Recording& recording, const std::string& topic, const mcap::Message& m, const std::string& file,
-                  std::string& line) {
+void mcap_line(const std::string& topic, const mcap::Message& m, const std::string& file, bool& columns_said,
+               std::string& line, const std::function<void(std::string_view)>& emit) {
   T sample;
   if (!dds::deserialise_cdr(m.data.data(), m.data.size(), sample))
     throw std::runtime_error(fmt::format("{}: a message on {} (sequence {}) is not a whole {} sample", file, topic,
                                          m.sequence, topic));
-  auto it = recording.topics.find(topic);
-  if (it == recording.topics.end()) it = recording.topics.emplace(topic, Table(columns(sample))).first;
-  line.clear();
+  if (!columns_said) {
+    line = "#columns " + topic;
+    for (const auto& c : columns(sample)) line += "," + c;
+    emit(line);
+    columns_said = true;
+  }
+  line = topic;
+  line += ',';
   append_row(line, sample);
-  it->second.add_row(split(line));
+  emit(line);
 }
 
-Recording read_mcap_recording(const std::filesystem::path& file) {
+void for_each_mcap_line(const std::filesystem::path& file, const std::function<void(std::string_view)>& emit) {
   const mcap::File f = mcap::read_file(file);
-  Recording recording;
-  std::string line;
   const std::string name = file.string();
+  std::string line;
+  std::map<std::uint16_t, bool> columns_said;
+  emit("# cdcr recording v1");
   for (const mcap::Message& m : f.messages) {
     const std::string& topic = f.channels.at(m.channel_id).topic;
-    if (topic == "sim/ground_truth") add_mcap_row<msg::GroundTruth>(recording, topic, m, name, line);
-    else if (topic == "rig/motor_torque_cmd") add_mcap_row<msg::MotorTorqueCmd>(recording, topic, m, name, line);
-    else if (topic == "cdcr/tip_state") add_mcap_row<msg::TipState>(recording, topic, m, name, line);
-    else if (topic == "cdcr/motor_state") add_mcap_row<msg::MotorState>(recording, topic, m, name, line);
-    else if (topic == "cdcr/reference") add_mcap_row<msg::Reference>(recording, topic, m, name, line);
-    else if (topic == "cdcr/cable_cmd") add_mcap_row<msg::CableCmd>(recording, topic, m, name, line);
-    else if (topic == "cdcr/controller_status") add_mcap_row<msg::ControllerStatus>(recording, topic, m, name, line);
-    else if (topic == "cdcr/active_controller") add_mcap_row<msg::ActiveController>(recording, topic, m, name, line);
-    else if (topic == "cdcr/system_status") add_mcap_row<msg::SystemStatus>(recording, topic, m, name, line);
+    bool& said = columns_said[m.channel_id];
+    if (topic == "sim/ground_truth") mcap_line<msg::GroundTruth>(topic, m, name, said, line, emit);
+    else if (topic == "rig/motor_torque_cmd") mcap_line<msg::MotorTorqueCmd>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/tip_state") mcap_line<msg::TipState>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/motor_state") mcap_line<msg::MotorState>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/reference") mcap_line<msg::Reference>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/cable_cmd") mcap_line<msg::CableCmd>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/controller_status") mcap_line<msg::ControllerStatus>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/active_controller") mcap_line<msg::ActiveController>(topic, m, name, said, line, emit);
+    else if (topic == "cdcr/system_status") mcap_line<msg::SystemStatus>(topic, m, name, said, line, emit);
     // Other channels (another recorder's) are not the study's business.
   }
   if (const auto it = f.metadata.find(std::string(kMcapEndMetadata)); it != f.metadata.end())
-    if (const auto end = it->second.find("end"); end != it->second.end()) recording.end_summary = end->second;
-  return recording;
+    if (const auto end = it->second.find("end"); end != it->second.end()) emit("# end " + end->second);
+}
+
+bool is_mcap(const std::filesystem::path& file) {
+  std::ifstream probe(file, std::ios::binary);
+  char magic[5] = {};
+  return probe.read(magic, 5) && std::string_view(magic, 5) == std::string_view("\x89MCAP", 5);
 }
 
 }  // namespace
 
-Recording read_recording(const std::filesystem::path& file) {
-  {
-    std::ifstream probe(file, std::ios::binary);
-    char magic[5] = {};
-    if (probe.read(magic, 5) && std::string_view(magic, 5) == std::string_view("\x89MCAP", 5))
-      return read_mcap_recording(file);
-  }
+void for_each_text_line(const std::filesystem::path& file, const std::function<void(std::string_view)>& line) {
+  if (is_mcap(file)) return for_each_mcap_line(file, line);
   std::ifstream in(file);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open the recording", file.string()));
+  std::string text;
+  while (std::getline(in, text)) line(text);
+}
+
+void export_text(const std::filesystem::path& file, const std::filesystem::path& out) {
+  std::ofstream o(out);
+  if (!o) throw std::runtime_error(fmt::format("{}: cannot be written", out.string()));
+  for_each_text_line(file, [&](std::string_view line) { o << line << '\n'; });
+  o.flush();
+  if (!o) throw std::runtime_error(fmt::format("{}: writing failed (disk full?)", out.string()));
+}
+
+std::vector<std::filesystem::path> export_csv(const Recording& recording, const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("{}: cannot be created: {}", dir.string(), ec.message()));
+  std::vector<std::filesystem::path> written;
+  for (const auto& [topic, table] : recording.topics) {
+    std::string stem = topic;
+    std::replace(stem.begin(), stem.end(), '/', '_');
+    const std::filesystem::path path = dir / (stem + ".csv");
+    std::ofstream o(path);
+    if (!o) throw std::runtime_error(fmt::format("{}: cannot be written", path.string()));
+    const auto put = [&](const std::vector<std::string>& cells) {
+      for (std::size_t i = 0; i < cells.size(); ++i) o << (i == 0 ? "" : ",") << cells[i];
+      o << '\n';
+    };
+    put(table.column_names());
+    std::vector<std::string> row(table.column_names().size());
+    for (std::size_t r = 0; r < table.rows(); ++r) {
+      for (std::size_t c = 0; c < row.size(); ++c) row[c] = table.text(r, c);
+      put(row);
+    }
+    o.flush();
+    if (!o) throw std::runtime_error(fmt::format("{}: writing failed (disk full?)", path.string()));
+    written.push_back(path);
+  }
+  return written;
+}
+
+Recording read_recording(const std::filesystem::path& file) {
   Recording recording;
-  std::string line;
   std::size_t number = 0;
   auto fail = [&](std::string_view why) {
     throw std::runtime_error(fmt::format("{}:{}: {}", file.string(), number, why));
   };
-  while (std::getline(in, line)) {
+  for_each_text_line(file, [&](std::string_view line) {
     ++number;
-    if (line.empty()) continue;
+    if (line.empty()) return;
     if (number == 1) {
       if (line != "# cdcr recording v1") fail("not a cdcr recording (expected '# cdcr recording v1')");
-      continue;
+      return;
     }
     if (line.rfind("#columns ", 0) == 0) {
-      std::vector<std::string> cells = split(std::string_view(line).substr(9));
+      std::vector<std::string> cells = split(line.substr(9));
       const std::string topic = cells.front();
       cells.erase(cells.begin());
       if (recording.topics.count(topic) != 0) fail(fmt::format("second #columns line for {}", topic));
       recording.topics.emplace(topic, Table(std::move(cells)));
-      continue;
+      return;
     }
     if (line.rfind("# end", 0) == 0) {
-      recording.end_summary = line.size() > 6 ? line.substr(6) : std::string();
-      continue;
+      recording.end_summary = line.size() > 6 ? std::string(line.substr(6)) : std::string();
+      return;
     }
     if (line.front() == '#') fail(fmt::format("unknown header line '{}'", line.substr(0, 40)));
     std::vector<std::string> cells = split(line);
@@ -362,7 +411,7 @@ Recording read_recording(const std::filesystem::path& file) {
       fail(fmt::format("{} cells for {}, whose #columns line has {}", cells.size(), it->first,
                        it->second.column_names().size()));
     it->second.add_row(std::move(cells));
-  }
+  });
   return recording;
 }
 

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -87,5 +88,22 @@ struct Recording {
 /// unknown header line), or, for MCAP, the byte (mcap::read_file) or the message that does not decode
 /// as its topic's type. MCAP rows are the same cells the text format would hold.
 Recording read_recording(const std::filesystem::path& file);
+
+/// Calls `line` with every line of the recording in the text format, whichever format the file is
+/// in: a text file's lines as they are; an MCAP file's messages decoded and rendered as the text
+/// recorder writes them (the header line, a topic's #columns before its first row, the rows in the
+/// file's order, the end line), so an MCAP recording exports to the text file a text recorder would
+/// have written of the same samples. Streams the rows (an MCAP file's messages are held once).
+/// Throws as read_recording.
+void for_each_text_line(const std::filesystem::path& file, const std::function<void(std::string_view)>& line);
+
+/// Writes `file` (text or MCAP) to `out` in the text format (for_each_text_line). Throws
+/// std::runtime_error naming the file that cannot be read or written.
+void export_text(const std::filesystem::path& file, const std::filesystem::path& out);
+
+/// Writes one CSV file per topic into `dir` (created if missing): `<topic with / as _>.csv`, a
+/// header row of the column names, then the rows. Returns the files written; throws
+/// std::runtime_error naming the folder or file that cannot be written.
+std::vector<std::filesystem::path> export_csv(const Recording& recording, const std::filesystem::path& dir);
 
 }  // namespace cdcr::recording

@@ -247,7 +247,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cdcr-dds-latency: %s\n", e.what());
     return 2;
   }
-  dds::add_node_options(app, o.node);
+  dds::add_node_options(app, o.node, dds::ConfigFile::kNone);   // nothing to configure
   app.add_option("--topic", o.topic, "topic name (ping topic in pingpong mode)")->capture_default_str();
   app.add_option("--echo-topic", o.echo_topic, "pingpong: the topic the echo goes back on")->capture_default_str();
   app.add_option("--writer-profile", o.writer_profile, "data_writer profile")->capture_default_str();
@@ -258,8 +258,6 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   // Bad input found after parsing (an unknown profile, an empty topic) is std::invalid_argument: exit 2.
   return dds::run_service_main(app, argc, argv, "cdcr-dds-latency", [&] {
-    if (!o.node.config_file.empty())
-      throw std::invalid_argument("--config " + o.node.config_file + ": cdcr-dds-latency reads no configuration file");
     if (o.topic.empty() || o.echo_topic.empty()) throw std::invalid_argument("--topic and --echo-topic must not be empty");
     if (o.mode == "pingpong") return o.role == "pub" ? ping(o) : echo(o);
     return o.role == "pub" ? publish(o) : subscribe(o);

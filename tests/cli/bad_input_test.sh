@@ -13,11 +13,13 @@ expect_usage "supervisor --duration-s abc" "'abc' is not a number" \
   "$bin/cdcr-supervisor" run circle --domain $domain --duration-s abc
 
 printf 'anything: 1\n' > "$tmp/any.yaml"
-expect_usage "recorder --config" "reads no configuration file" \
-  "$bin/cdcr-recorder" --domain $domain --config "$tmp/any.yaml" --out "$tmp/r.csv"
+expect_usage "recorder --config" "--config" \
+  "$bin/cdcr-recorder" --domain $domain --config "$tmp/any.yaml" --out "$tmp/r.mcap"
+"$bin/cdcr-recorder" --help > "$tmp/help.txt" 2>&1
+check "recorder --help offers no --config (it reads none)" "! grep -q -- '--config' '$tmp/help.txt'"
 expect_usage "recorder --duration-s nan" "nan is not a finite number" \
-  "$bin/cdcr-recorder" --domain $domain --duration-s nan --out "$tmp/r.csv"
-check "recorder wrote nothing on bad input" "[ ! -e '$tmp/r.csv' ]"
+  "$bin/cdcr-recorder" --domain $domain --duration-s nan --out "$tmp/r.mcap"
+check "recorder wrote nothing on bad input" "[ ! -e '$tmp/r.mcap' ]"
 
 expect_usage "CDCR_CLOCK=nosuch" "CDCR_CLOCK" env CDCR_CLOCK=nosuch "$bin/cdcr-controller" --domain $domain
 
@@ -45,7 +47,7 @@ expect_usage "controller-profile CYCLES overflow" "must be an integer in 1..1000
   "$bin/cdcr-controller-profile" pid 99999999999999999999
 expect_usage "controller-profile unknown algorithm" "nosuch" "$bin/cdcr-controller-profile" nosuch 10
 
-expect_usage "dds-latency --config" "reads no configuration file" \
+expect_usage "dds-latency --config" "--config" \
   "$bin/cdcr-dds-latency" --role pub --domain $domain --config "$tmp/any.yaml"
 expect_usage "dds-latency --topic ''" "must not be empty" "$bin/cdcr-dds-latency" --role pub --domain $domain --topic ""
 expect_usage "dds-latency --writer-profile nosuch" "nosuch" \

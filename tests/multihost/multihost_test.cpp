@@ -424,7 +424,7 @@ class TwoHosts : public ::testing::Test {
     std::printf("[ figures ] two-host lockstep demo: %.1f s of wall time\n", demo_s);
     const auto link_bytes = net_->rig_link_bytes();
 
-    const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.csv");
+    const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.mcap");
     const auto range = run.track();
     ASSERT_TRUE(range.has_value()) << "no track segment in the recording";
     const auto errors = run.track_errors_cm();
@@ -568,7 +568,7 @@ TEST_F(TwoHosts, InitialPeersControllersKilledLeaveTheRigInFailsafe) {
   const ExitStatus rig_status = interrupt(rig);
   EXPECT_TRUE(rig_status.success()) << rig_status.describe() << "\n" << tail(logs_ / "rig-launcher.log");
 
-  const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.csv");
+  const RunRecord run = RunRecord::read(logs_ / "workstation" / "recording.mcap");
   const auto range = run.track();
   ASSERT_TRUE(range.has_value()) << "no track segment in the recording: the loop never ran across the link";
   // Before the kill the loop ran across the link: the bridge applied fnitsmc-a's commands on the track.

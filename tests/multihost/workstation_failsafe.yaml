@@ -5,7 +5,7 @@
 # starts both sides with --clock lockstep --qos-profile cdcr_net_peers.
 # The supervisor uses the short approach (1 s blend + 0.5 s hold) so the track starts sooner.
 
-recording: "{log_dir}/recording.csv"
+recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
 
 processes:

@@ -17,8 +17,16 @@
 //                          below this; measured peaks 3.9-5.3 cm: bound 6.5 cm (22 % over 5.32).
 //   kOfflineFactor         mean tracking error (track segment) within this factor of the offline
 //                          study's result for the same controller, trajectory and feedback.
+//   kMcapSmallerFactor     the demo's MCAP recording is at least this many times smaller than the text
+//                          format of the same samples: measured 2.36 (14.0 MB against 33.0 MB; the
+//                          payload is 21 MB of CDR, mostly doubles); bound 2, which a writer that
+//                          stopped compressing (about 1.1) fails.
 
+#include <sstream>
+
+#include "services/recorder/recording.hpp"
 #include "tests/support/harness.hpp"
+#include "tests/support/mcap_reference.hpp"
 
 namespace cdcr::multiprocess {
 namespace {
@@ -40,6 +48,7 @@ constexpr std::uint64_t kSwitchLateCycles = 2;
 // rogue samples 4.21-5.32 cm; the offline ANN-FNITSMC circle peak under estimate feedback is 5.17 cm.
 constexpr double kEventPeakBound_cm = 6.5;
 constexpr std::uint64_t kWindow = 500;
+constexpr double kMcapSmallerFactor = 2.0;
 
 using MultiProcess = SystemTest;
 
@@ -653,6 +662,59 @@ TEST_F(MultiProcess, SimDemoLaunchFileRunsToTheTable) {
   EXPECT_TRUE(r.status.success()) << r.status.describe();
   EXPECT_NE(r.output.find("script done"), std::string::npos);
   EXPECT_TRUE(leftover_processes(exes, 46).empty());
+
+  // The recording it left: MCAP, read completely by the format's reference reader with the recorder's
+  // own counts, turned by cdcr-sim into the same table as the text format of the same samples.
+  const fs::path mcap = logs / "recording.mcap";
+  const nlohmann::json seen = test_support::mcap_reference_reader(mcap);
+  ASSERT_FALSE(seen.is_null());
+  const recording::Recording rec = recording::read_recording(mcap);
+  std::map<std::string, std::uint64_t> recorder_counts;   // the recorder's end summary: "topic=n"
+  std::uint64_t recorder_samples = 0;
+  {
+    std::istringstream words(rec.end_summary);
+    for (std::string w; words >> w;) {
+      const std::size_t eq = w.find('=');
+      if (eq == std::string::npos) continue;
+      if (w.substr(0, eq) == "samples") recorder_samples = std::stoull(w.substr(eq + 1));
+      if (w.find('/') < eq) recorder_counts[w.substr(0, eq)] = std::stoull(w.substr(eq + 1));
+    }
+  }
+  ASSERT_GT(recorder_samples, 0u) << "no end summary in the recording: " << rec.end_summary;
+  EXPECT_EQ(seen["messages"].get<std::uint64_t>(), recorder_samples);
+  EXPECT_EQ(seen["indexedMessages"].get<std::uint64_t>(), recorder_samples);
+  EXPECT_EQ(seen["statisticsMessageCount"].get<std::uint64_t>(), recorder_samples);
+  for (const std::string_view topic : recording::kRecordedTopics) {
+    const std::string t(topic);
+    ASSERT_TRUE(recorder_counts.contains(t)) << t << " is not in the recorder's summary: " << rec.end_summary;
+    EXPECT_EQ(seen["counts"][t].get<std::uint64_t>(), recorder_counts[t]) << t;
+    EXPECT_EQ(seen["indexedCounts"][t].get<std::uint64_t>(), recorder_counts[t]) << t;
+    ASSERT_NE(rec.find(t), nullptr) << t;
+    EXPECT_EQ(rec.find(t)->rows(), recorder_counts[t]) << t;
+  }
+  EXPECT_EQ(seen["channels"].size(), std::size(recording::kRecordedTopics));
+  for (const auto& c : seen["channels"]) EXPECT_EQ(c["encoding"], "cdr") << c;
+  for (const auto& schema : seen["schemas"]) {
+    EXPECT_EQ(schema["encoding"], "omgidl") << schema;
+    EXPECT_GT(schema["bytes"].get<std::size_t>(), 0u) << schema;
+  }
+
+  const fs::path text = logs / "recording.txt";
+  const auto sim = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), kSimExe);
+    args.insert(args.end(), {"--log-level", "off"});
+    const CommandResult c = launch::run_command(ProcessSpec{"cdcr-sim", args, {}, {}}, 120s);
+    EXPECT_TRUE(c.status.success()) << c.status.describe() << "\n" << c.output;
+    return c.output;
+  };
+  sim({"--recording", mcap.string(), "--export-text", text.string()});
+  const std::string from_mcap = sim({"--recording", mcap.string()});
+  EXPECT_NE(from_mcap.find("switch at cycle"), std::string::npos) << from_mcap;
+  EXPECT_EQ(sim({"--recording", text.string()}), from_mcap);
+  const double factor = static_cast<double>(fs::file_size(text)) / static_cast<double>(fs::file_size(mcap));
+  std::printf("[ figures ] recording: MCAP %.1f MB, the text format of the same samples %.1f MB (%.2f x)\n",
+              static_cast<double>(fs::file_size(mcap)) / 1e6, static_cast<double>(fs::file_size(text)) / 1e6, factor);
+  EXPECT_GE(factor, kMcapSmallerFactor);
 }
 
 // (3c) Replace a controller process while plant, bridge, estimator and supervisor keep running: stop

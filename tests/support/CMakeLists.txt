@@ -39,3 +39,16 @@ function(cdcr_harness_test name label)
     add_dependencies(${name} ${CDCR_HARNESS_DEPENDENCIES})
   endif()
 endfunction()
+
+# The MCAP format's reference reader (@mcap/core under node, tests/mcap) for the tests that check our
+# recordings with it.
+find_program(NODE_EXECUTABLE node)   # tools/setup.sh installs nodejs; without it those tests fail, saying so
+if(NOT NODE_EXECUTABLE)
+  set(NODE_EXECUTABLE "")
+endif()
+add_library(cdcr_test_mcap_reference STATIC mcap_reference.cpp)
+add_library(cdcr::test_mcap_reference ALIAS cdcr_test_mcap_reference)
+target_link_libraries(cdcr_test_mcap_reference PUBLIC nlohmann_json::nlohmann_json GTest::gtest)
+target_include_directories(cdcr_test_mcap_reference PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(cdcr_test_mcap_reference PRIVATE
+  CDCR_NODE="${NODE_EXECUTABLE}" CDCR_MCAP_CHECK_DIR="${PROJECT_SOURCE_DIR}/tests/mcap")

@@ -3,7 +3,7 @@
 /// The launch file of cdcr-launch (YAML): environment, processes, and an optional script.
 ///
 /// ```yaml
-/// recording: "{log_dir}/recording.csv"   # optional: what {recording} stands for
+/// recording: "{log_dir}/recording.mcap"   # optional: what {recording} stands for
 /// stop_grace_s: 5                         # optional: SIGTERM -> SIGKILL grace when stopping
 /// start_gap_s: 0                          # optional: pause between the starts of the processes
 /// environment: {CDCR_CLOCK: lockstep}     # optional: added to every child's environment
@@ -89,7 +89,7 @@ struct LaunchFile {
   std::vector<ProcessEntry> processes;
   bool has_script = false;
   std::vector<ScriptStep> script;
-  std::string recording = "{log_dir}/recording.csv";
+  std::string recording = "{log_dir}/recording.mcap";
   double stop_grace_s = 5.0;
   double start_gap_s = 0.0;
 

@@ -49,6 +49,14 @@ int main(int argc, char** argv) {
                  "and after each switch or fallback), the switch's command jump, cycles without command and "
                  "deadline misses; --json and --out apply to it")
       ->check(CLI::ExistingFile);
+  app.add_option("--export-text", opt.export_text,
+                 "with --recording, instead of the report: write the recording (text or MCAP) in the text format "
+                 "(one sample a line, the rows a text recorder writes) to this file")
+      ->needs("--recording");
+  app.add_option("--export-csv", opt.export_csv,
+                 "with --recording, instead of the report: one CSV file per topic (header row, then the samples) "
+                 "in this folder, for spreadsheets")
+      ->needs("--recording");
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));

@@ -44,16 +44,34 @@ std::vector<RunSpec> select_runs(const AppOptions& o, const StudySettings& setti
 }
 
 namespace {
+/// Creates the folder if it is missing (as --out does), then checks it can be written.
 void require_writable_directory(const std::filesystem::path& dir, const std::string& what) {
   const std::filesystem::path d = dir.empty() ? std::filesystem::path(".") : dir;
   std::error_code ec;
+  std::filesystem::create_directories(d, ec);
   if (!std::filesystem::is_directory(d, ec))
-    throw std::invalid_argument(fmt::format("{}: directory {} does not exist", what, d.string()));
+    throw std::invalid_argument(fmt::format("{}: directory {} cannot be created", what, d.string()));
   if (::access(d.c_str(), W_OK) != 0)
     throw std::invalid_argument(fmt::format("{}: directory {} is not writable", what, d.string()));
 }
 
+int export_recording(const AppOptions& o) {
+  try {
+    if (o.export_text) require_writable_directory(o.export_text->parent_path(), "--export-text " + o.export_text->string());
+    if (o.export_text) recording::export_text(*o.recording, *o.export_text);
+    if (o.export_csv) {
+      for (const auto& file : recording::export_csv(recording::read_recording(*o.recording), *o.export_csv))
+        spdlog::info("wrote {}", file.string());
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  return 0;
+}
+
 int run_recording(const AppOptions& o, std::ostream& out) {
+  if (o.export_text || o.export_csv) return export_recording(o);
   RecordingAnalysis analysis;
   try {
     const StudyConfig config = load_study_config(o.configs);

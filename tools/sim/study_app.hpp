@@ -25,6 +25,9 @@ struct AppOptions {
   std::optional<std::filesystem::path> json, out;
   /// Analyse a cdcr-recorder file instead of running the study (the distributed run's tables).
   std::optional<std::filesystem::path> recording;
+  /// With `recording`, instead of the report: the recording in the text format (one file) and/or as
+  /// one CSV file per topic (a folder).
+  std::optional<std::filesystem::path> export_text, export_csv;
   bool no_progress = false;
   bool progress_tty = false;
 };

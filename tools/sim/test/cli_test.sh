@@ -31,7 +31,7 @@ bad_input "zero period" "0 must be > 0" --period 0
 bad_input "duration not a number" "'abc' is not a number" --duration abc
 bad_input "duration above the limit" "1000000000 s is above the limit 3600 s" --duration 1e9
 bad_input "period longer than the run" "10 s is longer than the run" --period 10 --duration 0.2
-bad_input "unwritable --json" "directory /nonexistent_cdcr_dir does not exist" --json /nonexistent_cdcr_dir/x.json
+bad_input "unwritable --json" "directory /proc/nonexistent_cdcr_dir cannot be created" --json /proc/nonexistent_cdcr_dir/x.json
 bad_input "missing waypoint file" "/nonexistent_cdcr.csv" --trajectory /nonexistent_cdcr.csv
 bad_input "unknown plant" "nonsense" --plant nonsense
 bad_input "empty plant" "--plant" --plant ""
@@ -50,10 +50,11 @@ check "the paper's means are printed beside ours" "grep -q \"nominal plant | air
 check "json names the plant" "python3 -c \"import json,sys; r=json.load(open('$tmp/n.json'))['runs']; assert len(r)==4 and all(x['plant']=='nominal' for x in r), r\""
 
 "$sim" --controller pid,fnitsmc --trajectory spiral --condition water --feedback truth --period 0.001 \
-  --duration 1 --no-progress --json "$tmp/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?
+  --duration 1 --no-progress --json "$tmp/new/s.json" --out "$tmp/fig" > "$tmp/out.txt"; rc=$?
 check "small study exits 0" "[ $rc -eq 0 ]"
 check "table printed" "grep -q 'Table II: spiral' '$tmp/out.txt'"
-check "json has the schema" "python3 - '$tmp/s.json' <<'PY'
+check "--json creates its missing folder (as --out)" "[ -f '$tmp/new/s.json' ]"
+check "json has the schema" "python3 - '$tmp/new/s.json' <<'PY'
 import json, sys
 runs = json.load(open(sys.argv[1]))['runs']
 keys = {'controller','trajectory','condition','feedback','period_s','mean_abs_error_cm','peak_error_cm',
