@@ -29,6 +29,7 @@ inline constexpr int kRuntimeError = 1;  ///< failed while running (DDS refused 
 inline constexpr int kUsage = 2;         ///< bad flag, bad or missing configuration file or value
 inline constexpr int kNoAnswer = 3;      ///< a client got no answer in time (no supervisor running)
 inline constexpr int kRejected = 4;      ///< a client's request was answered with an error result
+inline constexpr int kUnreachable = 5;   ///< what a client waits for can no longer come (fault, e-stop)
 }  // namespace exit_code
 
 /// How simulated time advances (architecture.md, "Time").

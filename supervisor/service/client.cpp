@@ -150,6 +150,13 @@ bool condition_holds(const WaitCondition& c, const msg::SystemStatus& s) noexcep
   return true;
 }
 
+bool condition_unreachable(const WaitCondition& c, const msg::SystemStatus& s) noexcept {
+  if (s.state() != msg::SYSTEM_FAULT && s.state() != msg::SYSTEM_ESTOP) return false;
+  if (condition_holds(c, s)) return false;
+  if (c.state && *c.state != s.state() && *c.state != msg::SYSTEM_IDLE) return true;
+  return c.segment.has_value() || c.trajectory_time_s.has_value();
+}
+
 WaitResult wait_for_status(const dds::Participant& participant, const WaitCondition& condition, double timeout_s) {
   const std::uint64_t deadline = dds::monotonic_ns() + to_ns(timeout_s);
   dds::Reader<msg::SystemStatus> reader(participant, dds::topics::kSystemStatus);
@@ -168,6 +175,13 @@ WaitResult wait_for_status(const dds::Participant& participant, const WaitCondit
                                   sample.cycle());
         return out;
       }
+    }
+    // On the newest sample only: an older one in fault may have been reset since.
+    if (out.status && condition_unreachable(condition, *out.status)) {
+      out.exit_code = dds::exit_code::kUnreachable;
+      out.message = fmt::format("cannot come: the system is in {} (only `reset` leaves it, to idle); last event: {}",
+                                SupervisorCore::state_name(out.status->state()), dds::field_view(out.status->last_event()));
+      return out;
     }
     if (dds::monotonic_ns() >= deadline) {
       out.exit_code = dds::exit_code::kNoAnswer;

@@ -51,11 +51,16 @@ struct WaitCondition {
   bool ready = false;
 };
 bool condition_holds(const WaitCondition& condition, const msg::SystemStatus& status) noexcept;
+/// The condition cannot come any more in `status`: the system is in FAULT or e-stop, which only a
+/// `reset` leaves (to idle), and the condition asks for another state than that one or idle, or for a
+/// segment or trajectory time (which would take a new run). `ready` and `--state idle` may still
+/// come after a reset, so they wait.
+bool condition_unreachable(const WaitCondition& condition, const msg::SystemStatus& status) noexcept;
 /// The supervisor's health table in `status` has `service_id` alive (OK or degraded), as `ready` needs.
 bool service_alive(const msg::SystemStatus& status, std::uint32_t service_id) noexcept;
 
 struct WaitResult {
-  int exit_code = 0;          ///< kOk, or kNoAnswer when it timed out
+  int exit_code = 0;          ///< kOk, kNoAnswer when it timed out, kUnreachable when it cannot come
   std::string message;
   std::optional<msg::SystemStatus> status;   ///< the last status seen
 };

@@ -792,15 +792,26 @@ void SupervisorCore::check_fallback(const msg::MotorState& sample, std::uint64_t
   last_applied_id_ = applied;
   if (!event) return;
   const std::uint32_t to = applied != 0 ? applied : standby_id_;
-  record_fallback(active_id_ != 0 ? active_id_ : previous_applied, to, now_ns);
+  // From the decision's active controller, unless a switch already named the one fallen back to:
+  // then from the one the bridge applied before (0: not known).
+  const std::uint32_t from = active_id_ != 0 && active_id_ != to ? active_id_
+                             : previous_applied != to            ? previous_applied
+                                                                 : 0u;
+  record_fallback(from, to, now_ns);
 }
 
 void SupervisorCore::record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept {
   ++fallbacks_total_;
-  set_event(fmt::format("fallback from {} to {} at cycle {}", display_name(from_id), display_name(to_id), cycle_));
-  spdlog::warn("the motor bridge fell back from {} to {} at cycle {} (fallback {})", display_name(from_id),
-               display_name(to_id), cycle_, fallbacks_total_);
+  const std::string from = from_id != 0 && from_id != to_id ? fmt::format("from {} ", display_name(from_id)) : "";
+  set_event(fmt::format("fallback {}to {} at cycle {}", from, display_name(to_id), cycle_));
+  spdlog::warn("the motor bridge fell back {}to {} at cycle {} (fallback {}): the controller it applied was late or "
+               "silent", from, display_name(to_id), cycle_, fallbacks_total_);
   if (pending_.active && pending_.target_id != to_id) fail_pending_switch("the bridge fell back to the standby");
+  else if (pending_.active)   // the switch's target, but by the bridge's fallback: say so, count no switch
+    reply_pending_switch(msg::RESULT_OK,
+                         fmt::format("{} active from cycle {} by a fallback, not by the switch: the bridge fell back "
+                                     "{}to it before the switch's effective cycle {}",
+                                     display_name(to_id), cycle_, from, pending_.effective_cycle));
   if (to_id == 0 || to_id == active_id_) return;
   // Standby: another live controller, else the one that fell silent if its status is still fresh
   // (a wall-clock hiccup, not a death: the bridge only falls back to a standby whose command of the
@@ -830,14 +841,7 @@ void SupervisorCore::check_switch(const msg::MotorState& sample) noexcept {
                               pending_.effective_cycle);
     set_event(applied ? fmt::format("switch to {} at cycle {}", name, k)
                       : fmt::format("switch to {} from cycle {}", name, pending_.effective_cycle));
-    pending_.active = false;
-    for (ClientEntry& c : clients_)
-      if (c.client_id == pending_.client_id && c.request_id == pending_.request_id) {
-        reply(c, msg::RESULT_OK, text);
-        return;
-      }
-    ClientEntry orphan{pending_.client_id, pending_.request_id, false, {}};
-    reply(orphan, msg::RESULT_OK, text);
+    reply_pending_switch(msg::RESULT_OK, text);
     return;
   }
   if (k >= pending_.effective_cycle && !pending_.deadline_set) {
@@ -853,16 +857,20 @@ void SupervisorCore::check_switch(const msg::MotorState& sample) noexcept {
 
 void SupervisorCore::fail_pending_switch(std::string_view why) noexcept {
   if (!pending_.active) return;
-  pending_.active = false;
   const std::string text = fmt::format("switch to {} failed: {}", display_name(pending_.target_id), why);
   set_event(text);
+  reply_pending_switch(msg::RESULT_FAILED, text);
+}
+
+void SupervisorCore::reply_pending_switch(std::uint32_t result, const std::string& text) noexcept {
+  pending_.active = false;
   for (ClientEntry& c : clients_)
     if (c.client_id == pending_.client_id && c.request_id == pending_.request_id) {
-      reply(c, msg::RESULT_FAILED, text);
+      reply(c, result, text);
       return;
     }
   ClientEntry orphan{pending_.client_id, pending_.request_id, false, {}};
-  reply(orphan, msg::RESULT_FAILED, text);
+  reply(orphan, result, text);
 }
 
 void SupervisorCore::check_failsafe(const msg::MotorState& sample) noexcept {
@@ -1138,8 +1146,10 @@ bool SupervisorCore::take_active_controller(msg::ActiveController& out) noexcept
 // ---- health -------------------------------------------------------------------------------------------
 
 void SupervisorCore::update_topic_service(TopicService& s, const TopicLiveness& in, std::uint64_t now_ns) noexcept {
-  if (in.deadline_missed_total > s.misses_total) s.last_miss_ns = now_ns;
-  s.misses_total = in.deadline_missed_total;
+  if (deadline_misses_watched_) {
+    if (in.deadline_missed_total > s.misses_total) s.last_miss_ns = now_ns;
+    s.misses_total = in.deadline_missed_total;
+  }
   s.losses_total = in.losses_total;
   const bool lost = (s.seen && seconds_between(s.last_seen_ns, now_ns) > settings_.lost_after_s) ||
                     (in.not_alive > 0 && in.alive == 0) || (s.seen && !in.matched);
@@ -1154,7 +1164,7 @@ void SupervisorCore::update_topic_service(TopicService& s, const TopicLiveness& 
   if (s.health == msg::HEALTH_LOST) spdlog::info("{} is back", topic_service_name(s.id));
   s.lost_since_ns = 0;
   if (!s.seen) s.health = msg::HEALTH_UNKNOWN;
-  else if (deadline_misses_degrade_ && s.last_miss_ns != 0 &&
+  else if (deadline_misses_watched_ && s.last_miss_ns != 0 &&
            seconds_between(s.last_miss_ns, now_ns) < settings_.deadline_window_s)
     s.health = msg::HEALTH_DEGRADED;
   else s.health = msg::HEALTH_OK;

@@ -142,9 +142,10 @@ class SupervisorCore {
   void update_health(const HealthInputs& inputs, std::uint64_t now_ns) noexcept;
 
   /// In lockstep simulated time runs at whatever pace the host allows, so the DDS deadlines (wall
-  /// time) are missed without anything being wrong: the node turns their DEGRADED off there (they
-  /// are still counted). Skipped cable_cmd cycles still degrade a controller.
-  void set_deadline_misses_degrade(bool degrade) noexcept { deadline_misses_degrade_ = degrade; }
+  /// time) are missed without anything being wrong: the node turns them off there, neither counted
+  /// (the health table's misses stay 0) nor degrading; the lockstep acks' timeouts watch the services
+  /// instead. Skipped cable_cmd cycles still count and degrade a controller.
+  void set_deadline_misses_watched(bool watched) noexcept { deadline_misses_watched_ = watched; }
 
   // ---- outputs ------------------------------------------------------------------------------------
   /// The active_controller decision when it changed since the last call (then true).
@@ -273,6 +274,8 @@ class SupervisorCore {
   void record_fallback(std::uint32_t from_id, std::uint32_t to_id, std::uint64_t now_ns) noexcept;
   void enter_fault(std::string_view why) noexcept;
   void fail_pending_switch(std::string_view why) noexcept;
+  /// Ends the pending switch with this reply to its client (or an orphan reply if it left).
+  void reply_pending_switch(std::uint32_t result, const std::string& text) noexcept;
   bool trajectory_active() const noexcept;
 
   // controllers
@@ -375,7 +378,7 @@ class SupervisorCore {
   TopicService bridge_;
   TopicService estimator_;
   bool plant_has_ground_truth_ = false;
-  bool deadline_misses_degrade_ = true;
+  bool deadline_misses_watched_ = true;
 
   // clients
   std::array<ClientEntry, kMaxClients> clients_{};

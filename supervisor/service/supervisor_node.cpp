@@ -44,7 +44,7 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       replies_(participant, dds::topics::kSupervisorReply),
       acker_(participant, msg::SERVICE_ID_SUPERVISOR, clock),
       status_period_ns_(static_cast<std::uint64_t>(std::llround(core_.settings().status_period_s * 1e9))) {
-  core_.set_deadline_misses_degrade(clock == dds::ClockMode::kWall);
+  core_.set_deadline_misses_watched(clock == dds::ClockMode::kWall);
   dds::record_into(reference_, batcher_);
   // One wake-up a cycle: the input the reference is computed from (lockstep: motor_state; wall:
   // motor_raw), plus the low-rate status and requests. tip_state, cable_cmd, ground_truth (and in

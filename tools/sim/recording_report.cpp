@@ -244,7 +244,8 @@ void print_recording_report(std::ostream& os, const RecordingAnalysis& a) {
                     a.cycles_without_command, a.cycles_missing);
   std::string misses;
   for (const auto& [service, n] : a.deadline_misses) misses += fmt::format("{}{} {}", misses.empty() ? "" : ", ", service, n);
-  os << fmt::format("  deadline misses (supervisor's health table): {}\n", misses.empty() ? "not recorded" : misses);
+  os << fmt::format("  QoS deadline misses (supervisor's health table; wall clock only, lockstep watches none): {}\n",
+                    misses.empty() ? "not recorded" : misses);
   os << fmt::format("  bridge: {} rogue commands rejected, {} fallbacks; controllers: {} inputs rejected\n",
                     a.commands_rejected, a.fallbacks, a.controller_inputs_rejected);
   if (!a.recorder_summary.empty()) os << "  recorder: " << a.recorder_summary << "\n";

@@ -699,6 +699,38 @@ TEST(SupervisorCore, FallbackIsRecordedAndTheDecisionFollowsTheBridge) {
   EXPECT_EQ(st.fallbacks_total(), 2u);
 }
 
+TEST(SupervisorCore, ASwitchThatBecameAFallbackSaysSoAndNamesTwoControllers) {
+  Harness h;
+  const std::uint32_t a = h.add_controller("a");
+  const std::uint32_t b = h.add_controller("b");
+  h.tip({0, 0, 0.3});
+  for (int i = 0; i < 40; ++i) h.step();
+  msg::ActiveController ac;
+  h.core.take_active_controller(ac);
+  h.ms.applied_controller_id(a);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  for (int i = 0; i < 10; ++i) h.step();
+  ASSERT_EQ(h.request(msg::COMMAND_SWITCH, "b").result(), 9999u);
+  ASSERT_TRUE(h.core.switch_pending());
+  const std::uint64_t e = h.core.pending_switch_cycle();
+  ASSERT_GT(e, h.k + 2);
+  // Before E, a falls silent and the bridge falls back to b, the switch's target.
+  h.ms.applied_controller_id(b);
+  h.ms.fallbacks_total(1);
+  h.step();
+  const auto reply = h.take_reply();
+  EXPECT_EQ(reply.result(), msg::RESULT_OK) << h.text(reply);
+  EXPECT_NE(h.text(reply).find("by a fallback, not by the switch"), std::string::npos) << h.text(reply);
+  EXPECT_NE(h.text(reply).find("from a to it"), std::string::npos) << h.text(reply);
+  EXPECT_FALSE(h.core.switch_pending());
+  EXPECT_EQ(h.core.fallbacks_total(), 1u);
+  EXPECT_EQ(h.core.switches_total(), 0u) << "a fallback is no switch";
+  EXPECT_NE(std::string(h.core.last_event()).find("fallback from a to b"), std::string::npos) << h.core.last_event();
+  for (std::uint64_t k = h.k; k < e + 10; ++k) h.step();
+  EXPECT_EQ(h.core.switches_total(), 0u) << "not counted later either";
+}
+
 TEST(SupervisorCore, WithTwoControllersTheSilentOneStaysStandbyUntilLost) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");
@@ -883,8 +915,9 @@ TEST(SupervisorCore, HealthTableAndCounters) {
   EXPECT_EQ(st.services()[3].health(), msg::HEALTH_DEGRADED);
   EXPECT_EQ(st.bridge_commands_rejected_total(), 9u);
   EXPECT_EQ(st.controller_inputs_rejected_total(), 4u);
-  // Lockstep: deadline misses are counted, but do not degrade.
-  h.core.set_deadline_misses_degrade(false);
+  // Lockstep: the wall-clock deadlines are not watched: later misses are not counted and do not degrade.
+  h.core.set_deadline_misses_watched(false);
+  in.motor_state.deadline_missed_total = 5;
   h.core.update_health(in, h.now_ns);
   h.core.fill_status(st);
   EXPECT_EQ(st.services()[1].health(), msg::HEALTH_OK);

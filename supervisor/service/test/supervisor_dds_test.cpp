@@ -320,6 +320,22 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   WaitCondition estop;
   estop.state = msg::SYSTEM_ESTOP;
   EXPECT_EQ(wait_for_status(client, estop, 5.0).exit_code, dds::exit_code::kOk);
+  // What cannot come in e-stop without a reset is said at once, not after the timeout; idle can come.
+  const auto waited_s = [&](const WaitCondition& c, double timeout_s, WaitResult& result) {
+    const auto t0 = std::chrono::steady_clock::now();
+    result = wait_for_status(client, c, timeout_s);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  WaitResult unreachable;
+  const double unreachable_s = waited_s(held, 30.0, unreachable);
+  EXPECT_EQ(unreachable.exit_code, dds::exit_code::kUnreachable) << unreachable.message;
+  EXPECT_LT(unreachable_s, 10.0) << "the wait for hold in e-stop ran towards its 30 s timeout";
+  EXPECT_NE(unreachable.message.find("estop"), std::string::npos) << unreachable.message;
+  WaitCondition idle_after_reset;
+  idle_after_reset.state = msg::SYSTEM_IDLE;
+  WaitResult idle_wait;
+  waited_s(idle_after_reset, 0.5, idle_wait);
+  EXPECT_EQ(idle_wait.exit_code, dds::exit_code::kNoAnswer) << idle_wait.message;
   EXPECT_EQ(send_request(client, msg::COMMAND_RUN, "circle", -1.0, options).exit_code, dds::exit_code::kRejected);
 
   // Every motor_state(k) got reference(k), with the origin stamp carried over.
