@@ -2,8 +2,8 @@
 # runs it twice and compares the figures): every process of the launch is a lockstep member from
 # cycle 1 and no service gives up on a cycle because of the load (lockstep_deterministic.yaml), the
 # run starts at a named cycle and the switch at a named trajectory time, so the tables of two runs
-# are bit-identical. Start it from the source tree (the config paths
-# are relative):
+# are bit-identical. It runs from any folder (its config paths are relative to this file's folder,
+# {launch_dir}):
 #
 #   build/bin/cdcr-launch deploy/launch/lockstep_determinism.yaml
 #
@@ -21,22 +21,22 @@ processes:
     args: [--out, "{recording}"]
   - name: plant
     command: cdcr-plant
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]   # lockstep only: members, timeouts
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]   # lockstep only: members, timeouts
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: fnitsmc-a
     command: cdcr-controller
-    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: ann-b
     command: cdcr-controller
-    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: supervisor
     command: cdcr-supervisor
-    args: [serve, --active, fnitsmc-a, --standby, ann-b, --config, deploy/launch/short_approach_supervisor.yaml]
+    args: [serve, --active, fnitsmc-a, --standby, ann-b, --config, "{launch_dir}/short_approach_supervisor.yaml"]
 
 script:
   - run: [cdcr-supervisor, wait, --state, idle, --timeout-s, "20"]

@@ -27,18 +27,18 @@ processes:
     delay_s: 1.0
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/config/rig_hardware.yaml, --identity, motor_bridge]
+    args: [--config, "{launch_dir}/../config/rig_hardware.yaml", --identity, motor_bridge]
     ready: "drives enabled in current mode"
     ready_timeout_s: 10
   - name: imu_driver
     command: cdcr-imu-driver
-    args: [--config, deploy/config/rig_hardware.yaml, --identity, imu_driver]
+    args: [--config, "{launch_dir}/../config/rig_hardware.yaml", --identity, imu_driver]
     restart: on-failure
     max_restarts: 5
     delay_s: 1.0
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/config/rig_hardware.yaml, --identity, imu_estimator]
+    args: [--config, "{launch_dir}/../config/rig_hardware.yaml", --identity, imu_estimator]
     restart: on-failure
     max_restarts: 5
     delay_s: 0.5

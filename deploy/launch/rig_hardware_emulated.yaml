@@ -25,12 +25,12 @@ processes:
     ready_timeout_s: 10
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/config/rig_hardware_emulated.yaml]
+    args: [--config, "{launch_dir}/../config/rig_hardware_emulated.yaml"]
     ready: "drives enabled in current mode"
     ready_timeout_s: 10
   - name: imu_driver
     command: cdcr-imu-driver
-    args: [--config, deploy/config/rig_hardware_emulated.yaml]
+    args: [--config, "{launch_dir}/../config/rig_hardware_emulated.yaml"]
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/config/rig_hardware_emulated.yaml]
+    args: [--config, "{launch_dir}/../config/rig_hardware_emulated.yaml"]

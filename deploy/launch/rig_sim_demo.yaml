@@ -24,10 +24,10 @@ processes:
     ready_timeout_s: 10
   - name: plant
     command: cdcr-plant
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, plant]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, plant]
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, motor_bridge]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, motor_bridge]
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, imu_estimator]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, imu_estimator]

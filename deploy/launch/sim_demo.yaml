@@ -8,7 +8,7 @@
 #   build/bin/cdcr-launch deploy/launch/sim_demo.yaml --dry-run      # what it would start
 #
 # Logs (one per process) and the recording land in cdcr-logs/sim_demo-<time>-<pid>/ (--log-dir).
-# Start it from the source tree: config paths are relative to where cdcr-launch is started. The
+# It runs from any folder: its config paths are relative to this file's folder ({launch_dir}). The
 # services run with their built-in defaults except for lockstep_deterministic.yaml (every controller
 # a lockstep member from cycle 1, give-up timeouts long enough for a loaded machine); add sections
 # to a copy of it to change more. Lockstep runs are deterministic (two runs print the same table):
@@ -27,19 +27,19 @@ processes:
     args: [--out, "{recording}"]
   - name: plant
     command: cdcr-plant
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]   # lockstep only: members, timeouts
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]   # lockstep only: members, timeouts
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: fnitsmc-a
     command: cdcr-controller
-    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: ann-b
     command: cdcr-controller
-    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml]
+    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml"]
   - name: supervisor
     command: cdcr-supervisor
     # Named, not "the first controller seen" (which depends on start-up timing).

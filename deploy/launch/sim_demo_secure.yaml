@@ -6,15 +6,15 @@
 #   build/bin/cdcr-launch deploy/launch/sim_demo_secure.yaml                 # lockstep: deterministic
 #   build/bin/cdcr-launch deploy/launch/sim_demo_secure.yaml --clock wall    # real time, 1 kHz
 #
-# CDCR_SECURITY_DIR names the PKI folder for every process (relative to where cdcr-launch is
-# started: the source tree); CDCR_IDENTITY is the operator's, so the script's client commands
+# CDCR_SECURITY_DIR names the PKI folder for every process (make_pki.sh's build/pki of the source
+# tree, found from this file's folder, so it runs from any folder); CDCR_IDENTITY is the operator's, so the script's client commands
 # (cdcr-supervisor wait|run|switch|status) run as the operator, and every service names its own
 # identity with --identity. Without build/pki every service stops at once with exit code 2 and the
 # missing file's name.
 
 environment:
   CDCR_CLOCK: lockstep        # --clock wall on the command line wins
-  CDCR_SECURITY_DIR: build/pki
+  CDCR_SECURITY_DIR: "{launch_dir}/../../build/pki"
   CDCR_IDENTITY: operator     # the script's client commands; each service names its own below
 
 recording: "{log_dir}/recording.mcap"
@@ -33,19 +33,19 @@ processes:
   - name: plant
     command: cdcr-plant
     # lockstep_deterministic.yaml: lockstep only (members, timeouts), as in sim_demo.yaml
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, plant]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, plant]
   - name: motor_bridge
     command: cdcr-motor-bridge
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, motor_bridge]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, motor_bridge]
   - name: imu_estimator
     command: cdcr-imu-estimator
-    args: [--config, deploy/launch/lockstep_deterministic.yaml, --identity, imu_estimator]
+    args: [--config, "{launch_dir}/lockstep_deterministic.yaml", --identity, imu_estimator]
   - name: fnitsmc-a
     command: cdcr-controller
-    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml, --identity, controller-fnitsmc-a]
+    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml", --identity, controller-fnitsmc-a]
   - name: ann-b
     command: cdcr-controller
-    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml, --identity, controller-ann-b]
+    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml", --identity, controller-ann-b]
   - name: supervisor
     command: cdcr-supervisor
     # Named, not "the first controller seen" (which depends on start-up timing).

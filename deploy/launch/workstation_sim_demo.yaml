@@ -22,11 +22,11 @@ processes:
     args: [--out, "{recording}", --identity, recorder]
   - name: fnitsmc-a
     command: cdcr-controller
-    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml,
+    args: [--id, fnitsmc-a, --algorithm, fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml",
            --identity, controller-fnitsmc-a]
   - name: ann-b
     command: cdcr-controller
-    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, deploy/launch/lockstep_deterministic.yaml,
+    args: [--id, ann-b, --algorithm, ann-fnitsmc, --config, "{launch_dir}/lockstep_deterministic.yaml",
            --identity, controller-ann-b]
   - name: supervisor
     command: cdcr-supervisor

@@ -350,8 +350,10 @@ class ComposeTest : public ::testing::Test {
 TEST_F(ComposeTest, EveryProcessOfTheDemoIsAServiceWithItsCommand) {
   const std::string recording = flag_value("recorder", "--out");
   ASSERT_FALSE(recording.empty()) << "the recorder service has no --out";
+  // The containers run in the tree's root: the launch file's folder is deploy/launch there.
   const std::map<std::string, std::string> vars = {{"recording", recording},
-                                                   {"log_dir", fs::path(recording).parent_path().string()}};
+                                                   {"log_dir", fs::path(recording).parent_path().string()},
+                                                   {"launch_dir", "deploy/launch"}};
   std::set<std::string> expected = {kRunService, kReportService};
   for (const auto& p : demo_.processes) {
     expected.insert(p.name);

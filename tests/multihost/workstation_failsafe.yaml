@@ -22,7 +22,7 @@ processes:
     required: false
   - name: supervisor
     command: cdcr-supervisor
-    args: [serve, --active, fnitsmc-a, --standby, ann-b, --config, deploy/launch/short_approach_supervisor.yaml,
+    args: [serve, --active, fnitsmc-a, --standby, ann-b, --config, "{launch_dir}/../../deploy/launch/short_approach_supervisor.yaml",
            --identity, supervisor]
 
 script:

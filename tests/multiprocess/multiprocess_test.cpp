@@ -564,7 +564,9 @@ TEST_F(MultiProcess, LockstepRunsAreDeterministic) {
   fs::remove_all(logs, ec);
   fs::create_directories(logs);
   const std::set<std::string> exes{kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe, kRecorderExe};
-  const SourceDirCwd cwd;   // the launch file's config paths are relative to the source tree
+  // Started from a folder outside the tree: the launch file's paths resolve against its own folder.
+  fs::create_directories(logs);
+  const ScopedCwd cwd(logs);
   constexpr std::array<std::uint32_t, 2> kDomains{50, 51};
   ProcessGroup group;
   std::array<nlohmann::json, 2> summary;

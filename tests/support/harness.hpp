@@ -382,19 +382,25 @@ class System {
 /// Live processes running one of `exes` with CDCR_DOMAIN=domain in their environment.
 std::vector<std::string> leftover_processes(const std::set<std::string>& exes, std::uint32_t domain);
 
-/// The source tree as working directory while alive (launch files name config files relative to it).
-class SourceDirCwd {
+/// `dir` as working directory while alive.
+class ScopedCwd {
  public:
-  SourceDirCwd() : previous_(fs::current_path()) { fs::current_path(CDCR_SOURCE_DIR); }
-  ~SourceDirCwd() {
+  explicit ScopedCwd(const fs::path& dir) : previous_(fs::current_path()) { fs::current_path(dir); }
+  ~ScopedCwd() {
     std::error_code ec;
     fs::current_path(previous_, ec);
   }
-  SourceDirCwd(const SourceDirCwd&) = delete;
-  SourceDirCwd& operator=(const SourceDirCwd&) = delete;
+  ScopedCwd(const ScopedCwd&) = delete;
+  ScopedCwd& operator=(const ScopedCwd&) = delete;
 
  private:
   fs::path previous_;
+};
+
+/// The source tree as working directory while alive (for command lines that name files relative to it).
+class SourceDirCwd : public ScopedCwd {
+ public:
+  SourceDirCwd() : ScopedCwd(CDCR_SOURCE_DIR) {}
 };
 
 /// The offline study's figures for `algorithm` on `trajectory` (water, estimate feedback, 1 kHz): the

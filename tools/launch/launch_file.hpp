@@ -29,7 +29,9 @@
 ///   - start: plant                        # start a process that is not running
 ///   - stop: plant                         # orderly stop: SIGTERM, grace, SIGKILL; not a failure
 /// ```
-/// `{recording}` and `{log_dir}` in args, run argv and environment values are substituted.
+/// `{recording}`, `{log_dir}` and `{launch_dir}` (the launch file's own folder, absolute) in args, run
+/// argv and environment values are substituted: a launch file names its configuration files as
+/// `{launch_dir}/...` so that it works from any folder.
 
 #include <cstdint>
 #include <filesystem>

@@ -60,7 +60,10 @@ Launcher::Launcher(LaunchFile file, LaunchOptions options, bool allow_unresolved
   log_dir_ = fs::absolute(log_dir_);
   const fs::path exe_dir = options_.executable_dir.empty() ? own_executable_dir() : options_.executable_dir;
 
-  std::map<std::string, std::string> vars{{"log_dir", log_dir_.string()}};
+  // {launch_dir}: the launch file's own folder, so that its relative paths do not depend on where
+  // cdcr-launch was started (as ros2 launch's ThisLaunchFileDir).
+  std::map<std::string, std::string> vars{{"log_dir", log_dir_.string()},
+                                          {"launch_dir", fs::absolute(file_.file).parent_path().lexically_normal().string()}};
   vars["recording"] = substitute(file_.recording, vars);
 
   for (const auto& [name, value] : file_.environment) env_[name] = substitute(value, vars);
