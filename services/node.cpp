@@ -1,12 +1,15 @@
 #include "services/node.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <pthread.h>
 #include <sched.h>
 #include <filesystem>
+#include <iterator>
 #include <stdexcept>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -62,6 +65,13 @@ NodeOptions NodeOptions::from_environment() {
       throw std::invalid_argument(std::string("CDCR_RT_PRIORITY = '") + priority + "' is not a priority in 0..99");
     options.rt_priority = static_cast<int>(value);
   }
+  if (const char* level = env_or_null("CDCR_LOG_LEVEL")) {
+    constexpr std::string_view kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+    if (std::find(std::begin(kLevels), std::end(kLevels), std::string_view(level)) == std::end(kLevels))
+      throw std::invalid_argument(std::string("CDCR_LOG_LEVEL = '") + level +
+                                  "' is not one of trace, debug, info, warn, error, critical, off");
+    options.log_level = level;
+  }
   return options;
 }
 
@@ -112,7 +122,7 @@ void add_node_options(CLI::App& app, NodeOptions& options, ConfigFile config) {
          "wall (real time) or lockstep (the plant waits for every service each step) (env CDCR_CLOCK)")
       ->default_str(std::string(to_string(options.clock)))
       ->check(CLI::IsMember({"wall", "lockstep"}));
-  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error, critical or off")
+  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error, critical or off (env CDCR_LOG_LEVEL)")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
 }

@@ -63,7 +63,7 @@ struct NodeOptions {
   /// uses for the wall clock on the loopback profile (cdcr_local_udp) without security; "off": none.
   /// Other profiles and lockstep never use it (a LAN's multicast is the host file's business).
   std::string data_multicast = "239.255.0.1";
-  std::string log_level = "info";              ///< trace, debug, info, warn, error, critical, off
+  std::string log_level = "info";              ///< CDCR_LOG_LEVEL, else info: trace, debug, info, warn, error, critical, off
 
   /// Defaults from the environment (see the file comment). Throws std::invalid_argument for a
   /// malformed CDCR_DOMAIN or CDCR_CLOCK.

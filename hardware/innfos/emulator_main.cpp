@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [innfos_emulator] [%^%l%$] %v");   // the services' line format
   in_addr parsed{};
   if (::inet_pton(AF_INET, config.host.c_str(), &parsed) != 1) {
     std::fprintf(stderr, "--host: '%s' is not an IPv4 address (e.g. 127.0.0.1)\n", config.host.c_str());

@@ -65,8 +65,9 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);  // prints the help or the error
     return rc == 0 ? 0 : 2;
   }
-  spdlog::set_default_logger(spdlog::stderr_color_mt("cdcr-motor-tool"));
+  spdlog::set_default_logger(spdlog::stderr_color_mt("motor_tool"));
   spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");   // the services' line format
   const std::string sub = app.get_subcommands().front()->get_name();
 
   innfos::MotorGroupConfig config;

@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
-  spdlog::set_pattern("[%H:%M:%S.%e] [mti_emulator] [%l] %v");
+  spdlog::set_pattern("[%H:%M:%S.%e] [mti_emulator] [%^%l%$] %v");   // the services' line format
   spdlog::set_level(spdlog::level::from_str(log_level));
   try {
     MtiEmulator emulator(o);

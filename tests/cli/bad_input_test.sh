@@ -22,6 +22,7 @@ expect_usage "recorder --duration-s nan" "nan is not a finite number" \
 check "recorder wrote nothing on bad input" "[ ! -e '$tmp/r.mcap' ]"
 
 expect_usage "CDCR_CLOCK=nosuch" "CDCR_CLOCK" env CDCR_CLOCK=nosuch "$bin/cdcr-controller" --domain $domain
+expect_usage "CDCR_LOG_LEVEL=loud" "CDCR_LOG_LEVEL = 'loud'" env CDCR_LOG_LEVEL=loud "$bin/cdcr-controller" --domain $domain
 
 expect_usage "mti emulator --log-level loud" "loud" "$bin/cdcr-mti-emulator" --link "$tmp/mti0" --log-level loud
 expect_usage "innfos emulator --current-full-scale 0" "0 must be > 0" \

@@ -74,6 +74,7 @@ Launcher::Launcher(LaunchFile file, LaunchOptions options, bool allow_unresolved
   if (options_.host_qos_file) env_["CDCR_QOS_HOST_FILE"] = *options_.host_qos_file;
   if (options_.security_dir) env_["CDCR_SECURITY_DIR"] = *options_.security_dir;
   if (options_.rt_priority) env_["CDCR_RT_PRIORITY"] = std::to_string(*options_.rt_priority);
+  if (options_.log_level) env_["CDCR_LOG_LEVEL"] = *options_.log_level;
 
   const auto resolve = [&](const std::string& command, const std::string& key, bool& ok) {
     const auto path = resolve_executable(command, exe_dir);

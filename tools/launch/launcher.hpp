@@ -26,6 +26,7 @@ struct LaunchOptions {
   std::optional<std::string> host_qos_file;    ///< CDCR_QOS_HOST_FILE
   std::optional<std::string> security_dir;     ///< CDCR_SECURITY_DIR (each process names its --identity)
   std::optional<int> rt_priority;              ///< CDCR_RT_PRIORITY (the launcher itself keeps its scheduler)
+  std::optional<std::string> log_level;        ///< CDCR_LOG_LEVEL (the launcher's own too)
   std::filesystem::path log_dir;               ///< empty: cdcr-logs/<file stem>-<UTC time> in the cwd
   std::filesystem::path executable_dir;        ///< searched before PATH; empty: own_executable_dir()
   std::optional<double> stop_grace_s;          ///< overrides the file's stop_grace_s

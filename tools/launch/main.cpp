@@ -14,10 +14,10 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdcr-launch: starts the processes of a launch file (deploy/launch/*.yaml), runs its script or,\n"
       "without one, runs until SIGINT/SIGTERM, then stops everything (SIGTERM, grace, SIGKILL).\n"
-      "--domain, --clock, --qos, --qos-host, --qos-profile, --security and --rt-priority, when given, reach\n"
-      "every child through CDCR_DOMAIN, CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE, CDCR_QOS_HOST_FILE,\n"
-      "CDCR_QOS_PROFILE, CDCR_SECURITY_DIR and CDCR_RT_PRIORITY (over the file's environment); each process\n"
-      "names its own --identity.\n"
+      "--domain, --clock, --qos, --qos-host, --qos-profile, --security, --rt-priority and --log-level, when\n"
+      "given, reach every child through CDCR_DOMAIN, CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE,\n"
+      "CDCR_QOS_HOST_FILE, CDCR_QOS_PROFILE, CDCR_SECURITY_DIR, CDCR_RT_PRIORITY and CDCR_LOG_LEVEL (over the\n"
+      "file's environment; a child's own --log-level in the file wins); each process names its own --identity.\n"
       "Exit: 0 done or stopped, 1 a required process or a script step failed, 2 bad launch file or flag."};
   app.set_help_flag("-h,--help", "print this help and exit");
   dds::NodeOptions node;
@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 600.0));
 
   return dds::run_service_main(app, argc, argv, "launch", [&]() -> int {
+    dds::setup_logging("launch", node.log_level);
     if (app.count("--config") > 0) {
       throw std::invalid_argument("--config: cdcr-launch takes none; give each process its --config in the launch file's args");
     }
@@ -59,6 +60,7 @@ int main(int argc, char** argv) {
     if (app.count("--qos-host") > 0) options.host_qos_file = node.host_qos_file;
     if (app.count("--security") > 0) options.security_dir = node.security_dir;
     if (app.count("--rt-priority") > 0) options.rt_priority = node.rt_priority;
+    if (app.count("--log-level") > 0) options.log_level = node.log_level;
     if (stop_grace_s >= 0.0) options.stop_grace_s = stop_grace_s;
     if (start_gap_s >= 0.0) options.start_gap_s = start_gap_s;
     options.log_dir = log_dir;

@@ -6,10 +6,10 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "services/cli_checks.hpp"
+#include "services/node.hpp"
 #include "tools/sim/study_app.hpp"
 
 int main(int argc, char** argv) {
@@ -65,9 +65,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;   // --help is 0; CLI11's own codes (105, 109, ...) would mean nothing here
   }
-  spdlog::set_default_logger(spdlog::stderr_color_mt("cdcr-sim"));  // stdout carries the tables
-  spdlog::set_level(spdlog::level::from_str(level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  cdcr::dds::setup_logging("sim", level);   // to stderr: stdout carries the tables
   opt.progress_tty = isatty(fileno(stderr)) != 0;
   return cdcr::study::run_app(opt, std::cout);
 }

@@ -268,6 +268,32 @@ TEST(Launcher, FlagsOverrideTheFilesEnvironmentAndPlaceholdersAreSubstituted) {
   EXPECT_NE(r.output.find("--identity: cdcr-launch takes none"), std::string::npos) << r.output;
 }
 
+TEST(Launcher, LogLevelQuietsTheLauncherAndReachesEveryChild) {
+  TempDir dir;
+  write_file(dir / "l.yaml", "processes:\n" + sh_process("p", "exec sleep 30") +
+                                 "script:\n  - run: [/bin/sh, -c, 'echo \"L=$CDCR_LOG_LEVEL\"']\n");
+  CommandResult r = launch(dir / "l.yaml", {"--log-dir", (dir / "logs").string(), "--log-level", "warn"});
+  EXPECT_EQ(r.status.code, 0) << r.output;
+  EXPECT_NE(r.output.find("L=warn"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("[info]"), std::string::npos) << "info lines at --log-level warn:\n" << r.output;
+  // Without the flag: info lines, in the services' format ([time] [launch] [level] message).
+  r = launch(dir / "l.yaml", {"--log-dir", (dir / "logs").string()});
+  EXPECT_EQ(r.status.code, 0) << r.output;
+  EXPECT_NE(r.output.find("] [launch] [info] "), std::string::npos) << r.output;
+}
+
+// {launch_dir} is the launch file's own folder, wherever cdcr-launch is started.
+TEST(Launcher, LaunchDirIsTheLaunchFilesFolder) {
+  TempDir dir;
+  std::filesystem::create_directories(dir / "sub");
+  write_file(dir / "sub" / "l.yaml", "processes:\n" + sh_process("p", "exec sleep 30") +
+                                         "script:\n  - run: [/bin/sh, -c, 'echo \"F=$0\"', '{launch_dir}/x.yaml']\n");
+  const CommandResult r = launch(dir / "sub" / "l.yaml", {"--log-dir", (dir / "logs").string()});
+  EXPECT_EQ(r.status.code, 0) << r.output;
+  EXPECT_NE(r.output.find("F=" + (std::filesystem::absolute(dir / "sub").lexically_normal() / "x.yaml").string()), std::string::npos)
+      << r.output;
+}
+
 TEST(Launcher, StartGapSpacesTheStartsOfTheProcesses) {
   TempDir dir;
   // Each process writes its start time (ns since the epoch) to a file of its own.
