@@ -14,6 +14,9 @@ environment:
 
 recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
+# While a script step runs (the switch step waits ~10 s of plant time for its cycle), every 10 s: the
+# plant's newest status line (cycle, plant time, real-time factor).
+progress: {process: plant, match: "real-time factor", period_s: 10}
 
 processes:
   - name: recorder

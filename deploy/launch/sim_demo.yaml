@@ -19,6 +19,9 @@ environment:
 
 recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
+# While a script step runs (the switch step waits ~10 s of plant time for its cycle), every 10 s: the
+# plant's newest status line (cycle, plant time, real-time factor).
+progress: {process: plant, match: "real-time factor", period_s: 10}
 
 processes:
   # First, so that it records from the plant's first cycle on (it does not take part in lockstep).

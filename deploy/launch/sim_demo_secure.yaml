@@ -19,6 +19,9 @@ environment:
 
 recording: "{log_dir}/recording.mcap"
 stop_grace_s: 5
+# While a script step runs (the switch step waits ~10 s of plant time for its cycle), every 10 s: the
+# plant's newest status line (cycle, plant time, real-time factor).
+progress: {process: plant, match: "real-time factor", period_s: 10}
 # One process a second: Fast DDS 2.9.1 sometimes never completes the matching of a pair of secure
 # participants that authenticate at the same moment (docs/security.md: 3 starts in 4 failed with
 # every process at once, about 1 in 6 with one a second). If the script's first steps time out,

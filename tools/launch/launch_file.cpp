@@ -213,7 +213,7 @@ LaunchFile LaunchFile::parse(const std::string& text, const Path& file) {
     ctx.fail("", std::string("YAML syntax: ") + e.what());
   }
   if (!root.IsMap()) ctx.fail("", "expected a map with processes (and environment, script)");
-  ctx.only_keys(root, "", {"environment", "processes", "script", "recording", "stop_grace_s", "start_gap_s"});
+  ctx.only_keys(root, "", {"environment", "processes", "script", "recording", "stop_grace_s", "start_gap_s", "progress"});
 
   LaunchFile lf;
   lf.file = file;
@@ -239,6 +239,19 @@ LaunchFile LaunchFile::parse(const std::string& text, const Path& file) {
     if (root["recording"]) lf.recording = ctx.scalar(root["recording"], "recording");
     if (root["stop_grace_s"]) lf.stop_grace_s = ctx.number(root["stop_grace_s"], "stop_grace_s", 0.0, 600.0);
     if (root["start_gap_s"]) lf.start_gap_s = ctx.number(root["start_gap_s"], "start_gap_s", 0.0, 60.0);
+    if (const YAML::Node p = root["progress"]) {
+      if (!p.IsMap()) ctx.fail("progress", "expected a map with process, match (and period_s)");
+      ctx.only_keys(p, "progress", {"process", "match", "period_s"});
+      Progress progress;
+      if (!p["process"]) ctx.fail("progress.process", "missing");
+      progress.process = ctx.scalar(p["process"], "progress.process");
+      if (lf.find(progress.process) == nullptr) ctx.fail("progress.process", "no process named '" + progress.process + "'");
+      if (!p["match"]) ctx.fail("progress.match", "missing");
+      progress.match = ctx.scalar(p["match"], "progress.match");
+      if (progress.match.empty()) ctx.fail("progress.match", "must not be empty");
+      if (p["period_s"]) progress.period_s = ctx.number(p["period_s"], "progress.period_s", 1.0, 3600.0);
+      lf.progress = progress;
+    }
     if (root["script"]) {
       const YAML::Node script = root["script"];
       if (!script.IsSequence()) ctx.fail("script", "expected a list of steps");

@@ -6,6 +6,10 @@
 /// recording: "{log_dir}/recording.mcap"   # optional: what {recording} stands for
 /// stop_grace_s: 5                         # optional: SIGTERM -> SIGKILL grace when stopping
 /// start_gap_s: 0                          # optional: pause between the starts of the processes
+/// progress:                               # optional: while a script step runs, every period_s
+///   process: plant                        #   print the newest line of this process's log
+///   match: "real-time factor"             #   that contains this text
+///   period_s: 10                          #   (default 10)
 /// environment: {CDCR_CLOCK: lockstep}     # optional: added to every child's environment
 /// processes:
 ///   - name: plant                         # unique; the log is <log_dir>/<name>.log
@@ -36,6 +40,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -85,6 +90,13 @@ struct ScriptStep {
   std::string describe() const;
 };
 
+/// What a long script step prints meanwhile (LaunchFile::progress).
+struct Progress {
+  std::string process;   ///< whose log (a process of the file)
+  std::string match;     ///< the newest line containing this text
+  double period_s = 10.0;
+};
+
 struct LaunchFile {
   std::filesystem::path file;
   std::vector<std::pair<std::string, std::string>> environment;
@@ -94,6 +106,7 @@ struct LaunchFile {
   std::string recording = "{log_dir}/recording.mcap";
   double stop_grace_s = 5.0;
   double start_gap_s = 0.0;
+  std::optional<Progress> progress;
 
   /// Reads and checks `file`. Throws LaunchFileError (unreadable file, YAML syntax, unknown or
   /// missing key, wrong type, duplicate name, a step naming an unknown process).

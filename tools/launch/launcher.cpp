@@ -8,6 +8,7 @@
 #include <ctime>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 namespace cdcr::launch {
@@ -152,6 +153,27 @@ void Launcher::log_tail(const Managed& m) const {
   for (const auto& line : lines) spdlog::error("  | {}", line);
 }
 
+void Launcher::print_progress(std::size_t step, std::chrono::steady_clock::duration running) const {
+  const Progress& p = *file_.progress;
+  const double running_s = std::chrono::duration<double>(running).count();
+  const fs::path log = log_dir_ / (p.process + ".log");
+  const auto lines = tail_lines(log, 50);
+  for (auto it = lines.rbegin(); it != lines.rend(); ++it) {
+    if (it->find(p.match) == std::string::npos) continue;
+    // Without the log line's own "[time] [name] [level] " prefix: the launcher's line has them.
+    std::string_view text(*it);
+    for (int field = 0; field < 3 && !text.empty() && text.front() == '['; ++field) {
+      const std::size_t close = text.find("] ");
+      if (close == std::string_view::npos) break;
+      text.remove_prefix(close + 2);
+    }
+    spdlog::info("script step {} running for {:.0f} s; {}: {}", step, running_s, p.process, text);
+    return;
+  }
+  spdlog::info("script step {} running for {:.0f} s ({} has logged no '{}' line yet)", step, running_s, p.process,
+               p.match);
+}
+
 bool Launcher::start(Managed& m, bool wait_ready, const std::atomic<bool>& stop_requested) {
   const ProcessEntry& e = *m.entry;
   std::error_code ec;
@@ -242,9 +264,16 @@ bool Launcher::run_step(const ScriptStep& step, std::size_t index, const std::at
                      step.attempts > 1 ? fmt::format(" (attempt {} of {})", attempt, step.attempts) : "");
         bool processes_ok = true;
         CommandResult r;
+        const auto started = std::chrono::steady_clock::now();
+        auto next_progress = started;
+        if (file_.progress) next_progress += to_ms(file_.progress->period_s);
         try {
           r = run_command(spec, to_ms(step.timeout_s), [&] {
             processes_ok = check_processes();
+            if (file_.progress && std::chrono::steady_clock::now() >= next_progress) {
+              next_progress += to_ms(file_.progress->period_s);
+              print_progress(index, std::chrono::steady_clock::now() - started);
+            }
             return processes_ok && !stop_requested.load();
           });
         } catch (const std::exception& ex) {

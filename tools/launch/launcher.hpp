@@ -6,6 +6,7 @@
 /// CDCR_QOS_PROFILE, see services/node.hpp).
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -78,6 +79,8 @@ class Launcher {
                 std::ostream& out);
   void stop_everything();
   void log_tail(const Managed& m) const;
+  /// The progress line of the file's `progress` (the newest matching log line) for a running step.
+  void print_progress(std::size_t step, std::chrono::steady_clock::duration running) const;
 
   LaunchFile file_;
   LaunchOptions options_;

@@ -282,6 +282,25 @@ TEST(Launcher, LogLevelQuietsTheLauncherAndReachesEveryChild) {
   EXPECT_NE(r.output.find("] [launch] [info] "), std::string::npos) << r.output;
 }
 
+// A long step prints the newest matching line of the progress process's log every period_s.
+TEST(Launcher, ALongStepPrintsTheProgressLineOfItsProcess) {
+  TempDir dir;
+  write_file(dir / "l.yaml", "progress: {process: p, match: 'real-time factor', period_s: 1}\nprocesses:\n" +
+                                 sh_process("p", "i=0; while true; do i=$((i+1)); echo \"[t] [p] [info] cycle $i, "
+                                                 "real-time factor 0.5\"; echo other line; sleep 0.1; done") +
+                                 "script:\n  - run: [/bin/sh, -c, 'sleep 2.6']\n");
+  const CommandResult r = launch(dir / "l.yaml", {"--log-dir", (dir / "logs").string()});
+  EXPECT_EQ(r.status.code, 0) << r.output;
+  EXPECT_NE(r.output.find("script step 0 running for 1 s; p: cycle "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("script step 0 running for 2 s; p: cycle "), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("p: [t]"), std::string::npos) << "the log line's prefix is not repeated\n" << r.output;
+  // A progress process the file does not have is refused, naming the key.
+  write_file(dir / "bad.yaml", "progress: {process: nobody, match: x}\nprocesses:\n" + sh_process("p", "exit 0"));
+  const CommandResult bad = launch(dir / "bad.yaml", {"--log-dir", (dir / "logs").string()});
+  EXPECT_EQ(bad.status.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("progress.process"), std::string::npos) << bad.output;
+}
+
 // {launch_dir} is the launch file's own folder, wherever cdcr-launch is started.
 TEST(Launcher, LaunchDirIsTheLaunchFilesFolder) {
   TempDir dir;
