@@ -22,6 +22,8 @@
 //                          payload is 21 MB of CDR, mostly doubles); bound 2, which a writer that
 //                          stopped compressing (about 1.1) fails.
 
+#include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "services/recorder/recording.hpp"
@@ -713,6 +715,14 @@ TEST_F(MultiProcess, SimDemoLaunchFileRunsToTheTable) {
   const std::string from_mcap = sim({"--recording", mcap.string()});
   EXPECT_NE(from_mcap.find("switch at cycle"), std::string::npos) << from_mcap;
   EXPECT_EQ(sim({"--recording", text.string()}), from_mcap);
+  // Its figures: titled with the feedback the run really used, the switch marked where it happened.
+  sim({"--recording", mcap.string(), "--out", (logs / "figures").string()});
+  std::ifstream gp_file(logs / "figures" / "recorded_run.gp");
+  const std::string gp((std::istreambuf_iterator<char>(gp_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(gp.find("recorded run, collocated feedback"), std::string::npos) << gp.substr(0, 2000);
+  EXPECT_NE(gp.find("set label 'switch fnitsmc-a -> ann-b' at 2.5"), std::string::npos) << gp.substr(0, 2000);
+  for (const char* png : {"recorded_run_path.png", "recorded_run_error.png", "recorded_run_control.png"})
+    EXPECT_GT(fs::file_size(logs / "figures" / png), 10'000u) << png;
   const double factor = static_cast<double>(fs::file_size(text)) / static_cast<double>(fs::file_size(mcap));
   std::printf("[ figures ] recording: MCAP %.1f MB, the text format of the same samples %.1f MB (%.2f x)\n",
               static_cast<double>(fs::file_size(mcap)) / 1e6, static_cast<double>(fs::file_size(text)) / 1e6, factor);

@@ -286,12 +286,30 @@ void write_recording_json(const std::filesystem::path& file, const RecordingAnal
 }
 
 void write_recording_figures(const std::filesystem::path& dir, const RecordingAnalysis& a) {
-  RunResult run;
-  run.spec.controller = a.segments.size() == 1 ? a.segments.front().controller : "distributed";
-  run.spec.trajectory = "recorded";
-  run.metrics = a.whole_track.metrics;
-  run.samples = a.samples;
-  write_series_and_figures(dir, std::span<const RunResult>(&run, 1));
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("--out {}: {}", dir.string(), ec.message()));
+  const std::string base = "recorded_run";
+  write_series_csv(dir / (base + ".csv"), a.samples);
+  // One curve per segment, coloured by its controller; a marker where the applied controller changed.
+  std::vector<FigureCurve> curves;
+  std::vector<FigureMarker> markers;
+  for (std::size_t i = 0; i < a.segments.size(); ++i) {
+    const RecordedSegment& s = a.segments[i];
+    FigureCurve c{s.controller, base + ".csv", std::string(controller_colour(s.controller))};
+    c.t_from_s = s.t_start_s - 1e-9;
+    if (i + 1 < a.segments.size()) c.t_to_s = a.segments[i + 1].t_start_s - 1e-9;
+    curves.push_back(std::move(c));
+    if (i == 0) continue;
+    const RecordedSwitch* sw = i - 1 < a.switches.size() ? &a.switches[i - 1] : nullptr;
+    const bool fallback = sw != nullptr && sw->fallback;
+    markers.push_back({s.t_start_s, fmt::format("{} {} -> {}", fallback ? "fallback" : "switch",
+                                                a.segments[i - 1].controller, s.controller)});
+  }
+  const std::string feedback = !std::isfinite(a.feedback_mean_error_cm) ? "feedback not recorded"
+                               : a.feedback_collocated ? "collocated feedback (encoders + slow correction)"
+                                                       : "tip-estimate feedback";
+  write_figures(dir, base, fmt::format("recorded run, {}", feedback), curves, markers);
 }
 
 }  // namespace cdcr::study

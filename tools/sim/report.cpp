@@ -160,13 +160,17 @@ void write_estimation_figures(const std::filesystem::path& dir, std::span<const 
     csv.close();
     const std::filesystem::path script = dir / (base + ".gp");
     std::ofstream gp(script);
+    // RBF in ANN-FNITSMC's colour (it is that controller's network), BPNN brown, in both panels.
     fmt::print(gp, "set datafile separator ','\nset terminal pngcairo size 1000,700 noenhanced\ncd '{}'\n"
-                   "set output '{}.png'\nset multiplot layout 2,1 title 'RBF vs BPNN, {}'\nset grid\n"
-                   "set key outside right top\nset ylabel 'value'\n"
-                   "plot '{}.csv' using 1:2 with lines lw 2 lc 'black' title 'truth', '' using 1:3 with lines title 'RBF', "
-                   "'' using 1:4 with lines title 'BPNN'\nset ylabel 'error'\nset xlabel 't (s)'\n"
-                   "plot '{}.csv' using 1:5 with lines title 'RBF error', '' using 1:6 with lines title 'BPNN error'\n"
-                   "unset multiplot\n", dir.string(), base, r.signal, base, base);
+                   "set output '{}.png'\nset multiplot layout 2,1 title 'RBF vs BPNN online estimation, test signal {}'\n"
+                   "set grid\nset key outside right top\nset xlabel 't (s)'\n"
+                   "set ylabel 'f(t) (the test signal, dimensionless)'\n"
+                   "plot '{}.csv' using 1:2 with lines lw 2 lc rgb 'black' title 'truth', '' using 1:3 with lines lc rgb "
+                   "'{}' title 'RBF', '' using 1:4 with lines lc rgb '#8c564b' title 'BPNN'\n"
+                   "set ylabel 'estimation error (dimensionless)'\n"
+                   "plot '{}.csv' using 1:5 with lines lc rgb '{}' title 'RBF', '' using 1:6 with lines lc rgb '#8c564b' "
+                   "title 'BPNN'\nunset multiplot\n",
+               dir.string(), base, r.signal, base, controller_colour("ann-fnitsmc"), base, controller_colour("ann-fnitsmc"));
     gp.close();
     run_gnuplot(script);
   }
@@ -222,6 +226,24 @@ void run_gnuplot(const std::filesystem::path& script) {
                                          script.string(), rc, script.string()));
 }
 
+void write_series_csv(const std::filesystem::path& file, std::span<const Sample> samples) {
+  std::ofstream csv(file);
+  if (!csv) throw std::runtime_error(fmt::format("--out: cannot write {}", file.string()));
+  csv << "t_s,xd_cm,yd_cm,zd_cm,x_cm,y_cm,z_cm,xfb_cm,yfb_cm,zfb_cm,error_cm,"
+         "T0cmd_N,T1cmd_N,T2cmd_N,T3cmd_N,T0_N,T1_N,T2_N,T3_N,Fx_N,Fy_N,Fz_N,NNx_N,NNy_N,NNz_N\n";
+  for (const Sample& s : samples) {
+    const Vec3 d = s.p_des_m * kCmPerM, p = s.p_true_m * kCmPerM, f = s.p_feedback_m * kCmPerM;
+    fmt::print(csv, "{:.4f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},", s.t_s, d.x(), d.y(),
+               d.z(), p.x(), p.y(), p.z(), f.x(), f.y(), f.z(), (d - p).norm());
+    fmt::print(csv, "{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},", s.tension_cmd_N(0), s.tension_cmd_N(1),
+               s.tension_cmd_N(2), s.tension_cmd_N(3), s.tension_true_N(0), s.tension_true_N(1), s.tension_true_N(2),
+               s.tension_true_N(3));
+    fmt::print(csv, "{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f}\n", s.task_force_N.x(), s.task_force_N.y(),
+               s.task_force_N.z(), s.nn_estimate_N.x(), s.nn_estimate_N.y(), s.nn_estimate_N.z());
+  }
+  if (!csv) throw std::runtime_error(fmt::format("--out: writing {} failed", file.string()));
+}
+
 void write_series_and_figures(const std::filesystem::path& dir, std::span<const RunResult> results) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -232,45 +254,102 @@ void write_series_and_figures(const std::filesystem::path& dir, std::span<const 
     for (const RunResult* r : runs) {
       if (r->samples.empty()) continue;
       const std::string name = fmt::format("{}_{}.csv", group, r->spec.controller);
-      std::ofstream csv(dir / name);
-      if (!csv) throw std::runtime_error(fmt::format("--out {}: cannot write {}", dir.string(), name));
-      csv << "t_s,xd_cm,yd_cm,zd_cm,x_cm,y_cm,z_cm,xfb_cm,yfb_cm,zfb_cm,error_cm,"
-             "T0cmd_N,T1cmd_N,T2cmd_N,T3cmd_N,T0_N,T1_N,T2_N,T3_N,Fx_N,Fy_N,Fz_N,NNx_N,NNy_N,NNz_N\n";
-      for (const Sample& s : r->samples) {
-        const Vec3 d = s.p_des_m * kCmPerM, p = s.p_true_m * kCmPerM, f = s.p_feedback_m * kCmPerM;
-        fmt::print(csv, "{:.4f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},", s.t_s, d.x(),
-                   d.y(), d.z(), p.x(), p.y(), p.z(), f.x(), f.y(), f.z(), (d - p).norm());
-        fmt::print(csv, "{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},", s.tension_cmd_N(0),
-                   s.tension_cmd_N(1), s.tension_cmd_N(2), s.tension_cmd_N(3), s.tension_true_N(0),
-                   s.tension_true_N(1), s.tension_true_N(2), s.tension_true_N(3));
-        fmt::print(csv, "{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f}\n", s.task_force_N.x(), s.task_force_N.y(),
-                   s.task_force_N.z(), s.nn_estimate_N.x(), s.nn_estimate_N.y(), s.nn_estimate_N.z());
-      }
+      write_series_csv(dir / name, r->samples);
       csvs.emplace_back(r->spec.controller, name);
     }
     if (csvs.empty()) continue;
-    const std::filesystem::path script = dir / (group + ".gp");
-    std::ofstream gp(script);
-    fmt::print(gp, "set datafile separator ','\nset key outside right top\nset grid\n"
-                   "set terminal pngcairo size 1000,700 noenhanced\ncd '{}'\n", dir.string());
-    auto plot_list = [&](const std::string& each, bool with_desired) {
-      std::string s;
-      if (with_desired) s += fmt::format("'{}' every 20 using 2:3:4 with lines lw 2 dt 2 lc 'black' title 'desired', ", csvs.front().second);
-      for (std::size_t i = 0; i < csvs.size(); ++i)
-        s += fmt::format("'{}' every 5 {} title '{}'{}", csvs[i].second, each, csvs[i].first, i + 1 < csvs.size() ? ", " : "");
-      return s;
-    };
-    fmt::print(gp, "set output '{}_path3d.png'\nset title '{}: tip path (cm)'\nset xlabel 'x'\nset ylabel 'y'\nset zlabel 'z'\n"
-                   "set view 60,30\nsplot {}\n", group, group, plot_list("using 5:6:7 with lines lw 1.5", true));
-    fmt::print(gp, "set output '{}_error.png'\nset title '{}: tracking error |a_d - a| (cm)'\nset xlabel 't (s)'\n"
-                   "set ylabel 'error (cm)'\nplot {}\n", group, group, plot_list("using 1:11 with lines lw 1.5", false));
-    fmt::print(gp, "set output '{}_control.png'\nset multiplot layout 2,2 title '{}: cable tension commands (N)'\n", group, group);
-    for (int c = 0; c < kNumCables; ++c)
-      fmt::print(gp, "set title 'cable {}'\nset xlabel 't (s)'\nset ylabel 'N'\nplot {}\n", c, plot_list(fmt::format("using 1:{} with lines", 12 + c), false));
-    fmt::print(gp, "unset multiplot\n");
-    gp.close();
-    run_gnuplot(script);
+    std::vector<FigureCurve> curves;
+    for (const auto& [controller, file] : csvs)
+      curves.push_back({controller, file, std::string(controller_colour(controller))});
+    const RunSpec& spec = runs.front()->spec;
+    const std::string title =
+        fmt::format("{}, {}, {} feedback, {}{}", std::filesystem::path(spec.trajectory).stem().string(),
+                    spec.condition_name(), spec.feedback_name(), spec.rate_name(),
+                    spec.plant == PlantKind::kNominal ? ", nominal plant" : "");
+    write_figures(dir, group, title, curves, {});
   }
+}
+
+std::string_view controller_colour(std::string_view c) noexcept {
+  // Matplotlib's first four: blue, orange, green, purple.
+  if (c.starts_with("ann")) return "#2ca02c";
+  if (c.starts_with("fnitsmc")) return "#ff7f0e";
+  if (c.starts_with("tsmc")) return "#1f77b4";
+  if (c.starts_with("pid")) return "#9467bd";
+  return "#7f7f7f";
+}
+
+void write_figures(const std::filesystem::path& dir, const std::string& base, const std::string& title,
+                   const std::vector<FigureCurve>& curves, const std::vector<FigureMarker>& markers) {
+  if (curves.empty()) return;
+  const std::filesystem::path script = dir / (base + ".gp");
+  std::ofstream gp(script);
+  if (!gp) throw std::runtime_error(fmt::format("--out {}: cannot write {}.gp", dir.string(), base));
+  fmt::print(gp, "set datafile separator ','\nset grid\nset terminal pngcairo size 1400,650 noenhanced\ncd '{}'\n",
+             dir.string());
+  // A column, or nothing outside the curve's time window (1/0 leaves a gap).
+  const auto col = [](const FigureCurve& c, int column) {
+    return fmt::format("($1 >= {:.6f} && $1 < {:.6f} ? ${} : 1/0)", c.t_from_s, c.t_to_s, column);
+  };
+  const auto list = [&](const std::string& how, const std::vector<int>& columns, bool keyed, bool desired,
+                        const std::vector<int>& desired_columns) {
+    std::string s;
+    if (desired) {
+      s += fmt::format("'{}' using ", curves.front().csv);
+      for (std::size_t i = 0; i < desired_columns.size(); ++i) {
+        if (i > 0) s += ':';
+        s += std::to_string(desired_columns[i]);
+      }
+      s += fmt::format(" with lines lw 2 lc rgb 'black' {}, ", keyed ? "title 'desired'" : "notitle");
+    }
+    for (std::size_t i = 0; i < curves.size(); ++i) {
+      const FigureCurve& c = curves[i];
+      s += fmt::format("'{}' using ", c.csv);
+      for (std::size_t j = 0; j < columns.size(); ++j) {
+        if (j > 0) s += ':';
+        s += col(c, columns[j]);
+      }
+      // One legend entry per label, however many pieces it is drawn in.
+      bool first = true;
+      for (std::size_t k = 0; k < i; ++k) first = first && curves[k].label != c.label;
+      s += fmt::format(" {} lc rgb '{}' {}{}", how, c.colour,
+                       keyed && first ? fmt::format("title '{}'", c.label) : std::string("notitle"),
+                       i + 1 < curves.size() ? ", " : "");
+    }
+    return s;
+  };
+  const auto mark = [&] {
+    std::string s = "unset arrow\nunset label\n";
+    for (const FigureMarker& m : markers)
+      s += fmt::format("set arrow from {0:.6f}, graph 0 to {0:.6f}, graph 1 nohead dt 2 lw 1.5 lc rgb '#444444'\n"
+                       "set label '{1}' at {0:.6f}, graph 0.97 left offset 0.5,0 font ',9'\n",
+                       m.t_s, m.text);
+    return s;
+  };
+  // The path: the x-y projection, equal axes, beside the 3-D view; the legend in the first panel only.
+  fmt::print(gp, "set output '{}_path.png'\nset multiplot layout 1,2 title '{}: tip path'\n", base, title);
+  fmt::print(gp, "set key outside right top\nset size ratio -1\nset format x '%.1f'\nset format y '%.1f'\n"
+                 "set xtics rotate by 90 right\nset xlabel 'x (cm)'\nset ylabel 'y (cm)'\n"
+                 "set title 'x-y projection (equal axes)'\nplot {}\n",
+             list("with lines lw 1.5", {5, 6}, true, true, {2, 3}));
+  fmt::print(gp, "unset key\nset size noratio\nset xtics norotate\nset format z '%.2f'\nset view 60,30\n"
+                 "set view equal xy\nset ticslevel 0\nset xlabel 'x (cm)'\nset ylabel 'y (cm)'\n"
+                 "set zlabel 'z (cm)' rotate parallel\nset title '3-D (x and y equal)'\nsplot {}\n"
+                 "unset multiplot\nset view noequal\nunset format\nset format x '%g'\nset format y '%g'\n",
+             list("with lines lw 1.5", {5, 6, 7}, false, true, {2, 3, 4}));
+  fmt::print(gp, "set terminal pngcairo size 1000,650 noenhanced\n");
+  fmt::print(gp, "set output '{}_error.png'\nset key inside top right opaque box\n{}set title '{}: tracking error |p_d - p| against the true "
+                 "tip'\nset xlabel 't (s)'\nset ylabel 'error (cm)'\nplot {}\n",
+             base, mark(), title, list("with lines lw 1.5", {1, 11}, true, false, {}));
+  fmt::print(gp, "set terminal pngcairo size 1200,800 noenhanced\nset output '{}_control.png'\n"
+                 "set multiplot layout 2,2 title '{}: cable tension commands'\n",
+             base, title);
+  for (int c = 0; c < kNumCables; ++c)
+    fmt::print(gp, "{}set key {}\nset title 'cable {}'\nset xlabel 't (s)'\nset ylabel 'tension command (N)'\nplot {}\n",
+               mark(), c == 0 ? "inside bottom left opaque box" : "off", c, list("with lines", {1, 12 + c}, c == 0, false, {}));
+  fmt::print(gp, "unset multiplot\n");
+  gp.close();
+  run_gnuplot(script);
 }
 
 }  // namespace cdcr::study

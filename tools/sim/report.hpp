@@ -37,9 +37,37 @@ double paper_mean_error_cm(std::string_view trajectory, std::string_view control
 void write_json(const std::filesystem::path& file, std::span<const RunResult> results,
                 std::span<const EstimationComparison> estimation);
 
-/// One CSV per run (samples kept) and, per group, gnuplot PNGs like the paper's Figs. 6-11 (3-D path,
+/// One CSV per run (samples kept) and, per group, gnuplot PNGs like the paper's Figs. 6-11 (path,
 /// errors, control inputs). Throws std::runtime_error if the directory cannot be written or gnuplot fails.
 void write_series_and_figures(const std::filesystem::path& dir, std::span<const RunResult> results);
+
+/// The samples as CSV (t_s, desired, true and feedback tip in cm, error, commanded and true tensions,
+/// task force, NN estimate). Throws std::runtime_error naming the file if it cannot be written.
+void write_series_csv(const std::filesystem::path& file, std::span<const Sample> samples);
+
+/// The figure colour of a controller, the same in every figure: by its algorithm (tsmc, fnitsmc,
+/// ann-fnitsmc, pid), also for an instance name that starts with one (fnitsmc-a, ann-b: "ann" is
+/// ANN-FNITSMC); grey for anything else.
+std::string_view controller_colour(std::string_view controller) noexcept;
+
+/// One line of a figure set: `label`'s samples in `csv` (write_series_and_figures' columns),
+/// optionally only those with t_s in [t_from_s, t_to_s).
+struct FigureCurve {
+  std::string label;
+  std::string csv;
+  std::string colour;
+  double t_from_s = -1e300, t_to_s = 1e300;
+};
+/// What happened at a time (a switch, a fallback): a vertical line with its text in the time plots.
+struct FigureMarker {
+  double t_s = 0;
+  std::string text;
+};
+/// <base>_path.png (the x-y projection with equal axes beside the 3-D view), <base>_error.png,
+/// <base>_control.png, titled `title`; the desired path (from the first curve's file) as a solid black
+/// line, the legend once per figure. Throws as run_gnuplot.
+void write_figures(const std::filesystem::path& dir, const std::string& base, const std::string& title,
+                   const std::vector<FigureCurve>& curves, const std::vector<FigureMarker>& markers);
 
 /// Runs gnuplot on a script file; throws std::runtime_error naming the script if it fails or is missing.
 void run_gnuplot(const std::filesystem::path& script);

@@ -70,7 +70,14 @@ assert {e['signal'] for e in est} == {'varying_frequency', 'varying_amplitude'}
 for e in est:
     assert 0 < e['rbf_band'] < e['bpnn_band'], e   # the paper's claim: the RBF band is the narrower
 PY"
-check "figures written" "[ -s '$tmp/fig/spiral_water_truth_1000Hz_path3d.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_error.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_control.png' ]"
+check "figures written" "[ -s '$tmp/fig/spiral_water_truth_1000Hz_path.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_error.png' ] && [ -s '$tmp/fig/spiral_water_truth_1000Hz_control.png' ]"
 check "estimation figures written" "[ -s '$tmp/fig/estimation_varying_frequency.png' ] && [ -s '$tmp/fig/estimation_varying_amplitude.png' ]"
+gp="$tmp/fig/spiral_water_truth_1000Hz.gp"
+check "every axis of the path figure has its unit" "grep -q \"xlabel 'x (cm)'\" '$gp' && grep -q \"ylabel 'y (cm)'\" '$gp' && grep -q \"zlabel 'z (cm)'\" '$gp'"
+check "the x-y projection has equal axes" "grep -q 'size ratio -1' '$gp'"
+check "the desired path is a solid line of every sample" "grep -q \"using 2:3 with lines lw 2 lc rgb 'black' title 'desired'\" '$gp' && ! grep -q 'dt 2 lc .black' '$gp'"
+check "one colour per controller in every figure (pid purple, fnitsmc orange)" "[ \$(grep -o \"lc rgb '#9467bd' title 'pid'\" '$gp' | wc -l) -eq 3 ] && [ \$(grep -o \"lc rgb '#ff7f0e' title 'fnitsmc'\" '$gp' | wc -l) -eq 3 ] && ! grep -q \"#ff7f0e' title 'pid'\" '$gp'"
+check "the legend once in the tension panels" "[ \$(grep -c \"set key off\" '$gp') -eq 3 ]"
+check "the estimation figure's axes say what they show" "grep -q 'f(t) (the test signal, dimensionless)' '$tmp/fig/estimation_varying_frequency.gp'"
 check "csv written" "[ \$(wc -l < '$tmp/fig/spiral_water_truth_1000Hz_pid.csv') -gt 1000 ]"
 exit $fail
