@@ -1,5 +1,7 @@
 #include "plant/service/plant_service.hpp"
 
+#include "services/controller_names.hpp"
+
 #include <time.h>
 
 #include <algorithm>
@@ -76,6 +78,10 @@ struct PlantService::Impl {
     loop.attach(torque_reader);
     if (ack_reader) loop.attach(*ack_reader);
     dds::record_into(truth_writer, batcher);
+    // The required controllers' names, for the log lines (lockstep.require's controller:NAME).
+    for (const std::string& member : cfg.require_names)
+      if (const std::string_view name = controller_of_member(member); !name.empty())
+        member_names.learn(dds::controller_id_of(name), name);
     plant.reset();
     torque_Nm.setZero();
   }
@@ -97,6 +103,7 @@ struct PlantService::Impl {
   void wait_for_start_log(std::uint64_t now_ns, bool readers_matched) noexcept;
 
   PlantServiceConfig config;
+  dds::ControllerNames member_names;
   bool lockstep;
   plant::Plant plant;
   dds::Participant participant;
@@ -265,7 +272,7 @@ void PlantService::Impl::take_acks(std::uint64_t now_ns) noexcept {
     const std::uint64_t joins = gate.joins_total();
     gate.on_ack(ack_sample.service_id(), ack_sample.step(), now_ns);
     if (gate.joins_total() != joins)
-      spdlog::info("lockstep: service {} {} at cycle {} (expected from cycle {})", ack_sample.service_id(),
+      spdlog::info("lockstep: service {} {} at cycle {} (expected from cycle {})", member_names.label(ack_sample.service_id()).view(),
                    was_member ? "restarted and rejoins" : "joins", cycle, cycle == 0 ? 1 : cycle + 2);
   }
   s_joins.store(gate.joins_total(), std::memory_order_relaxed);
@@ -393,7 +400,7 @@ int PlantService::Impl::run_lockstep() {
         const int dropped = gate.drop_silent(t);
         for (int i = 0; i < dropped; ++i)
           spdlog::warn("lockstep: service {} silent for {} s at cycle {}: dropped (it rejoins with its next ack)",
-                       gate.dropped()[i], config.ack_timeout_s, k);
+                       member_names.label(gate.dropped()[i]).view(), config.ack_timeout_s, k);
         s_drops.store(gate.drops_total(), std::memory_order_relaxed);
         if (!have_torque && !torque_timed_out) {
           torque_timed_out = true;

@@ -9,13 +9,18 @@
 
 namespace cdcr::plant_service {
 
+std::string_view controller_of_member(std::string_view member) noexcept {
+  constexpr std::string_view kPrefix = "controller:";
+  return member.size() > kPrefix.size() && member.starts_with(kPrefix) ? member.substr(kPrefix.size())
+                                                                       : std::string_view{};
+}
+
 std::uint32_t service_id_of_name(const std::string& name, const std::string& where) {
   if (name == "motor_bridge") return msg::SERVICE_ID_MOTOR_BRIDGE;
   if (name == "imu_estimator") return msg::SERVICE_ID_IMU_ESTIMATOR;
   if (name == "supervisor") return msg::SERVICE_ID_SUPERVISOR;
-  constexpr std::string_view kPrefix = "controller:";
-  if (name.size() > kPrefix.size() && name.compare(0, kPrefix.size(), kPrefix) == 0)
-    return dds::controller_id_of(std::string_view(name).substr(kPrefix.size()));
+  if (const std::string_view controller = controller_of_member(name); !controller.empty())
+    return dds::controller_id_of(controller);
   throw std::invalid_argument(fmt::format(
       "{}: '{}' is not a lockstep member (motor_bridge, imu_estimator, supervisor or controller:NAME)", where, name));
 }

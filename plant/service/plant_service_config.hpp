@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <yaml-cpp/yaml.h>
@@ -34,6 +35,8 @@ struct PlantServiceConfig {
   static PlantServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
 };
 
+/// NAME of a lockstep member "controller:NAME"; empty for any other member name.
+std::string_view controller_of_member(std::string_view member) noexcept;
 /// motor_bridge -> SERVICE_ID_MOTOR_BRIDGE, imu_estimator, supervisor; controller:NAME ->
 /// controller_id_of(NAME). Throws std::invalid_argument naming `where` for anything else.
 std::uint32_t service_id_of_name(const std::string& name, const std::string& where);

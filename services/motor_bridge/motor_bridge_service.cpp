@@ -1,6 +1,8 @@
 #include "services/rate_limit.hpp"
 #include "services/motor_bridge/motor_bridge_service.hpp"
 
+#include "services/controller_names.hpp"
+
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -195,6 +197,7 @@ struct MotorBridgeService::Impl {
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
   PerIdRateLimit rejected_log;
+  dds::ControllerNames names;   // from the decisions, for the log lines
 };
 
 void MotorBridgeService::Impl::take_decisions() noexcept {
@@ -205,8 +208,10 @@ void MotorBridgeService::Impl::take_decisions() noexcept {
     d.effective_cycle = active_sample.effective_cycle();
     d.estop = (active_sample.flags() & msg::ACTIVE_ESTOP) != 0;
     logic.set_decision(d);
-    spdlog::info("active_controller: active {} standby {} from cycle {}{}", d.active_id, d.standby_id,
-                 d.effective_cycle, d.estop ? " E-STOP" : "");
+    names.learn(d.active_id, active_sample.active_name());
+    names.learn(d.standby_id, active_sample.standby_name());
+    spdlog::info("active_controller: active {} standby {} from cycle {}{}", names.label(d.active_id).view(),
+                 names.label(d.standby_id).view(), d.effective_cycle, d.estop ? " E-STOP" : "");
   }
 }
 
@@ -223,18 +228,18 @@ void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
       if (rejected_log.allow(c.controller_id, now_ns))
         spdlog::warn("cable_cmd of controller {} for cycle {} ignored: the newest cycle is {} (a command from before "
                      "a restart, or forged; {} so far)",
-                     c.controller_id, c.cycle, last_raw_cycle, commands_ahead_total);
+                     names.label(c.controller_id).view(), c.cycle, last_raw_cycle, commands_ahead_total);
       continue;
     }
     const Offer result = logic.offer(c);
     if (result == Offer::kDropped && rejected_log.allow(c.controller_id, now_ns))
       spdlog::warn("cable_cmd of controller {} cycle {} dropped: every slot holds a command of a nearer cycle (a "
                    "flood of commands ahead; {} dropped so far)",
-                   c.controller_id, c.cycle, logic.counters().commands_dropped_full_total);
+                   names.label(c.controller_id).view(), c.cycle, logic.counters().commands_dropped_full_total);
     if (result == Offer::kRejected && rejected_log.allow(c.controller_id, now_ns)) {
       spdlog::warn("cable_cmd of controller {} cycle {} refused: tensions [{}, {}, {}, {}] N must be finite and "
                    "within [0, {}] N, every other value finite ({} refused so far)",
-                   c.controller_id, c.cycle, c.tension_N[0], c.tension_N[1], c.tension_N[2], c.tension_N[3],
+                   names.label(c.controller_id).view(), c.cycle, c.tension_N[0], c.tension_N[1], c.tension_N[2], c.tension_N[3],
                    config.logic.max_tension_N, logic.counters().commands_rejected_total);
     }
   }
@@ -265,22 +270,22 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
     if (out.mode != Mode::kEstop && out.applied_controller_id != 0 && give_up_log.allow(now_ns))
       spdlog::warn("cycle {}: gave up waiting for controller {}'s cable_cmd ({}), torque from mode {} "
                    "({} give-ups, {} hidden messages)",
-                   out.cycle, out.applied_controller_id, lockstep ? "input timeout or newer cycle" : "newer cycle",
+                   out.cycle, names.label(out.applied_controller_id).view(), lockstep ? "input timeout or newer cycle" : "newer cycle",
                    mode_name(out.mode), give_ups_total, give_up_log.suppressed_total());
   }
   if (out.clamped_mask != 0 && clamp_log.allow(now_ns))
     spdlog::warn("cycle {}: torque clamped at {} N m (mask 0x{:x}, {} clamps)", out.cycle,
                  config.logic.torque_limit_Nm, out.clamped_mask, logic.counters().torque_clamps_total);
   if (out.fell_back)
-    spdlog::warn("cycle {}: fallback to standby controller {} (fallback {})", out.cycle, out.applied_controller_id,
+    spdlog::warn("cycle {}: fallback to standby controller {} (fallback {})", out.cycle, names.label(out.applied_controller_id).view(),
                  logic.counters().fallbacks_total);
   if (out.switched)
-    spdlog::info("cycle {}: switched to controller {} (switch {})", out.cycle, out.applied_controller_id,
+    spdlog::info("cycle {}: switched to controller {} (switch {})", out.cycle, names.label(out.applied_controller_id).view(),
                  logic.counters().switches_total);
   if (out.mode != last_mode || out.applied_controller_id != last_applied_id) {
     if (mode_log.allow(now_ns) || out.mode == Mode::kEstop)
       spdlog::info("cycle {}: mode {} -> {}, applied controller {}", out.cycle, mode_name(last_mode),
-                   mode_name(out.mode), out.applied_controller_id);
+                   mode_name(out.mode), names.label(out.applied_controller_id).view());
     last_mode = out.mode;
     last_applied_id = out.applied_controller_id;
   }
@@ -446,7 +451,7 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
                "clamps {} step-clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {} "
                "plant restarts {}",
-               o.cycle, mode_name(o.mode), o.applied_controller_id, n.commands_applied_total,
+               o.cycle, mode_name(o.mode), names.label(o.applied_controller_id).view(), n.commands_applied_total,
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
                n.switches_total, n.torque_clamps_total, n.tension_step_clamps_total, n.late_handovers_total, n.stale_commands_total,
                commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total,

@@ -167,6 +167,8 @@ void visit(V& v, const msg::ActiveController& s) {
   v.value("standby_id", u(s.standby_id()));
   v.value("effective_cycle", u(s.effective_cycle()));
   v.value("flags", u(s.flags()));
+  v.text("active_name", s.active_name());
+  v.text("standby_name", s.standby_name());
 }
 template <class V>
 void visit(V& v, const msg::SystemStatus& s) {

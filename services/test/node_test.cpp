@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "services/config.hpp"
+#include "services/controller_names.hpp"
 #include "services/node.hpp"
 #include "services/participant.hpp"
 
@@ -53,6 +54,12 @@ TEST(Node, EnvironmentSetsDefaultsAndBadValuesAreRefused) {
   EXPECT_EQ(o.domain_id, 0u);
   EXPECT_EQ(o.clock, ClockMode::kWall);
   EXPECT_TRUE(std::filesystem::exists(o.qos_file)) << o.qos_file;
+  EXPECT_EQ(o.log_level, "info");
+  ::setenv("CDCR_LOG_LEVEL", "warn", 1);
+  EXPECT_EQ(NodeOptions::from_environment().log_level, "warn");
+  ::setenv("CDCR_LOG_LEVEL", "loud", 1);
+  EXPECT_THROW(NodeOptions::from_environment(), std::invalid_argument);
+  ::unsetenv("CDCR_LOG_LEVEL");
 }
 
 TEST(Node, RealTimePriorityFromTheEnvironmentIsCheckedAndApplied) {
@@ -102,6 +109,34 @@ std::filesystem::path write_yaml(const std::string& text) {
   const auto path = std::filesystem::temp_directory_path() / ("cdcr_node_test_" + std::to_string(::getpid()) + ".yaml");
   std::ofstream(path) << text;
   return path;
+}
+
+TEST(ControllerNames, OnlyTheNameOfItsIdIsTakenAndOthersAreLabelledById) {
+  ControllerNames names;
+  const std::uint32_t a = controller_id_of("fnitsmc-a");
+  const std::uint32_t b = controller_id_of("ann-b");
+  EXPECT_EQ(names.label(a).view(), fmt::format("0x{:08x}", a)) << "unknown: the id";
+  EXPECT_FALSE(names.learn(a, "ann-b")) << "another controller's name under a's id";
+  EXPECT_EQ(names.label(a).view(), fmt::format("0x{:08x}", a));
+  EXPECT_TRUE(names.learn(a, "fnitsmc-a"));
+  EXPECT_EQ(names.label(a).view(), "fnitsmc-a");
+  std::array<char, 32> field{};
+  copy_to_field(field, "ann-b");
+  EXPECT_TRUE(names.learn(b, field));
+  EXPECT_EQ(names.label(b).view(), "ann-b");
+  // Text that would forge a log line is no name, even under the id it hashes to.
+  EXPECT_FALSE(ControllerNames::is_name_of(controller_id_of("x\n[info] forged"), "x\n[info] forged"));
+  EXPECT_FALSE(ControllerNames::is_name_of(controller_id_of(""), ""));
+  EXPECT_EQ(names.label(0).view(), "none");
+  EXPECT_EQ(names.label(msg::SERVICE_ID_MOTOR_BRIDGE).view(), "motor_bridge");
+  EXPECT_EQ(names.label(msg::SERVICE_ID_PLANT).view(), "plant");
+  // Full: the oldest name makes room.
+  for (std::size_t i = 0; i < ControllerNames::kCapacity - 1; ++i) {
+    const std::string n = "c" + std::to_string(i);
+    ASSERT_TRUE(names.learn(controller_id_of(n), n));
+  }
+  EXPECT_EQ(names.label(a).view(), fmt::format("0x{:08x}", a));
+  EXPECT_EQ(names.label(b).view(), "ann-b");
 }
 
 TEST(Config, SectionValuesLimitsAndUnknownKeys) {

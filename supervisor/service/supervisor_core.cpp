@@ -1,5 +1,7 @@
 #include "supervisor/service/supervisor_core.hpp"
 
+#include "services/controller_names.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -1138,6 +1140,10 @@ bool SupervisorCore::take_active_controller(msg::ActiveController& out) noexcept
   out.header().cycle(cycle_);
   out.active_id(active_id_);
   out.standby_id(standby_id_);
+  // The names for the bridge's log lines, only where known (the bridge checks them against the ids).
+  for (const auto& [id, field] : {std::pair{active_id_, &out.active_name()}, std::pair{standby_id_, &out.standby_name()}})
+    if (const std::string name = display_name(id); dds::ControllerNames::is_name_of(id, name))
+      dds::copy_to_field(*field, name);
   out.effective_cycle(effective_cycle_);
   out.flags(state_ == msg::SYSTEM_ESTOP ? msg::ACTIVE_ESTOP : 0u);
   return true;
