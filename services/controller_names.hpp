@@ -2,8 +2,9 @@
 /// @file
 /// Controller names for log lines, learnt from samples that carry them (ActiveController's names).
 /// A controller's wire id is controller_id_of(name), so a name can be checked against its id: one
-/// that is not its id's name, or has characters outside letters, digits and "_-.:", is not taken,
-/// and a forged sample can neither put another controller's name in the logs nor inject text.
+/// that is not its id's name, or has characters outside letters, digits and "_-.:", is not taken, so
+/// a forged sample cannot inject text, and cannot name a controller by another's name short of
+/// searching a 31-bit FNV-1a collision (seconds of brute force): names are labels, not authentication.
 
 #include <array>
 #include <cstdint>

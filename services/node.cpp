@@ -65,11 +65,15 @@ NodeOptions NodeOptions::from_environment() {
       throw std::invalid_argument(std::string("CDCR_RT_PRIORITY = '") + priority + "' is not a priority in 0..99");
     options.rt_priority = static_cast<int>(value);
   }
+  if (const char* ros2 = env_or_null("CDCR_ROS2_NAMES")) {
+    const std::string_view v(ros2);
+    if (v != "0" && v != "1")
+      throw std::invalid_argument(std::string("CDCR_ROS2_NAMES = '") + ros2 + "' is not 0 or 1");
+    options.ros2_names = v == "1";
+  }
   if (const char* level = env_or_null("CDCR_LOG_LEVEL")) {
-    constexpr std::string_view kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
-    if (std::find(std::begin(kLevels), std::end(kLevels), std::string_view(level)) == std::end(kLevels))
-      throw std::invalid_argument(std::string("CDCR_LOG_LEVEL = '") + level +
-                                  "' is not one of trace, debug, info, warn, error, critical, off");
+    if (std::find(kLogLevels.begin(), kLogLevels.end(), std::string_view(level)) == kLogLevels.end())
+      throw std::invalid_argument(std::string("CDCR_LOG_LEVEL = '") + level + "' is not one of " + log_level_list());
     options.log_level = level;
   }
   return options;
@@ -117,20 +121,32 @@ void add_node_options(CLI::App& app, NodeOptions& options, ConfigFile config) {
                  "LimitRTPRIO); 0: normal scheduling (env CDCR_RT_PRIORITY)")
       ->capture_default_str()
       ->check(CLI::Range(0, 99));
+  app.add_flag("--ros2-names", options.ros2_names,
+               "topics and types as ROS 2 names them (rt/cdcr/tip_state, cdcr_msgs::msg::dds_::TipState_), for "
+               "ros2 topic and other ROS 2 tools; every process of a system must agree (env CDCR_ROS2_NAMES=1)");
   app.add_option_function<std::string>(
          "--clock", [&options](const std::string& text) { options.clock = parse_clock_mode(text); },
          "wall (real time) or lockstep (the plant waits for every service each step) (env CDCR_CLOCK)")
       ->default_str(std::string(to_string(options.clock)))
       ->check(CLI::IsMember({"wall", "lockstep"}));
-  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error, critical or off (env CDCR_LOG_LEVEL)")
+  app.add_option("--log-level", options.log_level, log_level_list() + " (env CDCR_LOG_LEVEL)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+      ->check(CLI::IsMember(std::vector<std::string>(kLogLevels.begin(), kLogLevels.end())));
+}
+
+std::string log_level_list() {
+  std::string list;
+  for (const std::string_view l : kLogLevels) {
+    if (!list.empty()) list += ", ";
+    list += l;
+  }
+  return list;
 }
 
 void setup_logging(std::string_view service_name, const std::string& level) {
   const spdlog::level::level_enum parsed = spdlog::level::from_str(level);
   if (parsed == spdlog::level::off && level != "off")
-    throw std::invalid_argument("log level '" + level + "' is not one of trace, debug, info, warn, error, critical, off");
+    throw std::invalid_argument("log level '" + level + "' is not one of " + log_level_list());
   auto logger = spdlog::stderr_color_mt(std::string(service_name));
   logger->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");
   logger->set_level(parsed);
@@ -165,6 +181,7 @@ Participant make_participant(const NodeOptions& options) {
   if (options.clock == ClockMode::kWall && options.participant_profile == qos::kParticipantLocalUdp &&
       options.security_dir.empty() && options.data_multicast != "off")
     config.data_multicast_group = options.data_multicast;
+  config.ros2_names = options.ros2_names;
   return Participant(options.domain_id, config);
 }
 

@@ -64,6 +64,8 @@ struct NodeOptions {
   /// Other profiles and lockstep never use it (a LAN's multicast is the host file's business).
   std::string data_multicast = "239.255.0.1";
   std::string log_level = "info";              ///< CDCR_LOG_LEVEL, else info: trace, debug, info, warn, error, critical, off
+  /// CDCR_ROS2_NAMES=1: topics and types as ROS 2 names them (ParticipantConfig::ros2_names).
+  bool ros2_names = false;
 
   /// Defaults from the environment (see the file comment). Throws std::invalid_argument for a
   /// malformed CDCR_DOMAIN or CDCR_CLOCK.
@@ -73,6 +75,12 @@ struct NodeOptions {
 /// The QoS file used when neither a flag nor the environment names one: the source tree's
 /// deploy/qos/cdcr_qos.xml when it exists, else the installed share/cdcr/qos/cdcr_qos.xml.
 std::string default_qos_file();
+
+/// The log levels every program takes (--log-level, CDCR_LOG_LEVEL), spdlog's names.
+inline constexpr std::array<std::string_view, 7> kLogLevels = {"trace", "debug", "info", "warn",
+                                                               "error", "critical", "off"};
+/// "trace, debug, info, warn, error, critical, off".
+std::string log_level_list();
 
 /// Whether a program reads a --config file (a tool with nothing to configure does not offer one).
 enum class ConfigFile : std::uint8_t { kRead, kNone };

@@ -132,8 +132,12 @@ void add_security_properties(const SecurityFiles& security, fdds::DomainParticip
 ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfig& config)
     : domain_id_(domain_id),
       profiles_file_(resolve_profiles_file(config.profiles_file)),
+      ros2_names_(config.ros2_names),
       reader_profile_overrides_(config.reader_profile_overrides),
       data_multicast_group_(config.data_multicast_group) {
+  if (ros2_names_ && !config.security.dir.empty())
+    throw std::invalid_argument("dds: ROS 2 topic names (CDCR_ROS2_NAMES) with DDS Security: the permissions "
+                                "(deploy/security/make_pki.sh) name the plain topics, not rt/...; use one or the other");
   if (!data_multicast_group_.empty()) {
     in_addr address{};
     const bool parsed = ::inet_pton(AF_INET, data_multicast_group_.c_str(), &address) == 1;
@@ -208,6 +212,9 @@ void ParticipantCore::destroy() noexcept {
 fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
                                     std::unique_ptr<fdds::TopicDataType> type) {
   const std::string name(topic_name);
+  // The ROS 2 form on the wire only; the table keeps the project's names.
+  const std::string wire_name = ros2_names_ ? "rt/" + name : name;
+  if (ros2_names_) type->setName(ros2_type_name(type->getName()).c_str());
   const std::string type_name = type->getName();
   std::lock_guard lock(mutex_);
   if (auto it = topics_.find(name); it != topics_.end()) {
@@ -223,15 +230,21 @@ fdds::Topic* ParticipantCore::topic(std::string_view topic_name,
       throw std::runtime_error("dds: cannot register type '" + type_name + "'");
     }
   }
-  fdds::Topic* created = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* created = participant_->create_topic(wire_name, type_name, fdds::TOPIC_QOS_DEFAULT);
   if (created == nullptr) {
-    throw std::runtime_error("dds: cannot create topic '" + name + "' of type '" + type_name + "'");
+    throw std::runtime_error("dds: cannot create topic '" + wire_name + "' of type '" + type_name + "'");
   }
   topics_.emplace(name, created);
   return created;
 }
 
 }  // namespace detail
+
+std::string ros2_type_name(std::string_view dds_type_name) {
+  constexpr std::string_view kModule = "cdcr::msg::";
+  if (!dds_type_name.starts_with(kModule) || dds_type_name.size() == kModule.size()) return std::string(dds_type_name);
+  return "cdcr_msgs::msg::dds_::" + std::string(dds_type_name.substr(kModule.size())) + "_";
+}
 
 std::uint16_t data_multicast_port(std::uint32_t domain_id, std::string_view topic_name) noexcept {
   return static_cast<std::uint16_t>(20000u + 32u * domain_id + fnv1a_32(topic_name) % 32u);

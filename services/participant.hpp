@@ -50,7 +50,16 @@ struct ParticipantConfig {
   /// of a host's readers of it. Empty: unicast only. make_participant sets it for the wall clock on
   /// the loopback profile (docs/performance.md, "Cheaper hops").
   std::string data_multicast_group{};
+  /// ROS 2 tools can see the topics (docs/services.md, "ROS 2 tools"): each topic goes on the wire as
+  /// rmw_fastrtps names a ROS 2 topic, "rt/" + name, with its type named as a ROS 2 message
+  /// (ros2_type_name). Every participant of a system must agree. Not with `security` (the
+  /// permissions name the plain topics): refused.
+  bool ros2_names = false;
 };
+
+/// rmw_fastrtps's DDS type name of the ROS 2 message a cdcr type stands for:
+/// "cdcr::msg::TipState" -> "cdcr_msgs::msg::dds_::TipState_". Other names are returned unchanged.
+std::string ros2_type_name(std::string_view dds_type_name);
 
 /// 32-bit FNV-1a of `text`: a hash that is the same on every host and build (std::hash is not), for
 /// ids and ports every process must derive alike (controller_id_of, data_multicast_port).

@@ -61,6 +61,7 @@ class ParticipantCore {
   std::uint32_t domain_id_;
   std::string profiles_file_;
   bool secure_ = false;
+  bool ros2_names_ = false;
   std::vector<std::pair<std::string, std::string>> reader_profile_overrides_;
   std::string data_multicast_group_;
   std::unique_ptr<IncompatibleQosLogger> qos_logger_;   // outlives participant_ (deleted in destroy())

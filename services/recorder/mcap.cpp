@@ -479,16 +479,48 @@ void read_records(Cursor& c, File& f, bool in_chunk, std::uint64_t& chunks, cons
 
 }  // namespace
 
-File read_file(const std::filesystem::path& path) {
+namespace {
+/// The records of a file whose writer never closed it (killed, crashed, disk full): every whole record
+/// after the Header up to the first one cut short; what a cut chunk held is lost.
+File recover(const std::string& bytes, const std::string& name) {
+  File f;
+  f.recovered = true;
+  Cursor c(bytes.data() + kMagic.size(), bytes.size() - kMagic.size(), kMagic.size(), name);
+  if (c.left() < 9 || c.uint<std::uint8_t>("header opcode") != kHeader) c.fail("the first record is not a Header");
+  const auto header_len = c.uint<std::uint64_t>("header length");
+  Cursor h(c.take(header_len, "header"), header_len, kMagic.size() + 9, name);
+  f.profile = h.string("profile");
+  f.library = h.string("library");
+  const std::size_t records_from = bytes.size() - c.left();
+  std::size_t whole_end = records_from;
+  while (c.left() >= 9) {
+    Cursor peek = c;
+    const auto op = peek.uint<std::uint8_t>("opcode");
+    const auto len = peek.uint<std::uint64_t>("record length");
+    if (len > peek.left() || op == kDataEnd || op == kFooter) break;
+    c.take(9 + len, "record");
+    whole_end = bytes.size() - c.left();
+  }
+  f.bytes_dropped = bytes.size() - whole_end;
+  Cursor records(bytes.data() + records_from, whole_end - records_from, records_from, name);
+  read_records(records, f, false, f.chunks, name);
+  return f;
+}
+}  // namespace
+
+File read_file(const std::filesystem::path& path, Truncated truncated) {
   const std::string name = path.string();
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open", name));
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   constexpr std::size_t kFooterRecord = 1 + 8 + 20;
+  if (bytes.size() < kMagic.size() || std::memcmp(bytes.data(), kMagic.data(), kMagic.size()) != 0)
+    throw std::runtime_error(fmt::format("{}: not an MCAP file (no magic at the start)", name));
   if (bytes.size() < 2 * kMagic.size() + kFooterRecord ||
-      std::memcmp(bytes.data(), kMagic.data(), kMagic.size()) != 0 ||
-      std::memcmp(bytes.data() + bytes.size() - kMagic.size(), kMagic.data(), kMagic.size()) != 0)
-    throw std::runtime_error(fmt::format("{}: not an MCAP file (magic missing at the start or the end)", name));
+      std::memcmp(bytes.data() + bytes.size() - kMagic.size(), kMagic.data(), kMagic.size()) != 0) {
+    if (truncated == Truncated::kRecover) return recover(bytes, name);
+    throw std::runtime_error(fmt::format("{}: no magic at the end (the writer did not close the file)", name));
+  }
   // Footer: the record before the trailing magic.
   const std::size_t footer_at = bytes.size() - kMagic.size() - kFooterRecord;
   Cursor footer(bytes.data() + footer_at, kFooterRecord, footer_at, name);

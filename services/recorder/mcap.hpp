@@ -124,7 +124,13 @@ struct File {
   std::uint64_t chunks = 0;
   std::map<std::uint16_t, std::uint64_t> statistics_channel_counts;   ///< from the Statistics record
   std::map<std::string, std::map<std::string, std::string>> metadata;  ///< Metadata records by name
+  bool recovered = false;           ///< read with Truncated::kRecover from a file that was never closed
+  std::uint64_t bytes_dropped = 0;  ///< recovered: the bytes after the last whole record (a cut chunk)
 };
-File read_file(const std::filesystem::path& path);
+/// What to do with a file whose end is missing (no trailing magic: the writer was killed).
+enum class Truncated : std::uint8_t { kRefuse, kRecover };
+/// kRecover reads such a file's whole records (File::recovered); a file that has its end is checked
+/// in full either way.
+File read_file(const std::filesystem::path& path, Truncated truncated = Truncated::kRefuse);
 
 }  // namespace cdcr::recording::mcap

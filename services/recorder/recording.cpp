@@ -8,8 +8,10 @@
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 namespace cdcr::recording {
 namespace {
@@ -288,7 +290,14 @@ template <class T>
 void mcap_line(const std::string& topic, const mcap::Message& m, const std::string& file, bool& columns_said,
                std::string& line, const std::function<void(std::string_view)>& emit) {
   T sample;
-  if (!dds::deserialise_cdr(m.data.data(), m.data.size(), sample))
+  bool ok = dds::deserialise_cdr(m.data.data(), m.data.size(), sample);
+  if (!ok && std::is_same_v<T, msg::ActiveController> && m.data.size() < 4096) {
+    // Recorded before the decision carried the two names (64 bytes at its end): read with them empty.
+    std::string padded = m.data;
+    padded.append(2 * 32, '\0');
+    ok = dds::deserialise_cdr(padded.data(), padded.size(), sample);
+  }
+  if (!ok)
     throw std::runtime_error(fmt::format("{}: a message on {} (sequence {}) is not a whole {} sample", file, topic,
                                          m.sequence, topic));
   if (!columns_said) {
@@ -304,14 +313,18 @@ void mcap_line(const std::string& topic, const mcap::Message& m, const std::stri
 }
 
 void for_each_mcap_line(const std::filesystem::path& file, const std::function<void(std::string_view)>& emit) {
-  const mcap::File f = mcap::read_file(file);
+  // A recorder that was killed leaves no summary: its whole chunks are still the run.
+  const mcap::File f = mcap::read_file(file, mcap::Truncated::kRecover);
+  if (f.recovered)
+    spdlog::warn("{}: the recorder did not close it (killed?): read its {} whole chunks, {} bytes after them lost",
+                 file.string(), f.chunks, f.bytes_dropped);
   const std::string name = file.string();
   std::string line;
-  std::map<std::uint16_t, bool> columns_said;
+  std::map<std::string, bool, std::less<>> columns_said;   // by topic: two channels of one topic share a table
   emit("# cdcr recording v1");
   for (const mcap::Message& m : f.messages) {
     const std::string& topic = f.channels.at(m.channel_id).topic;
-    bool& said = columns_said[m.channel_id];
+    bool& said = columns_said[topic];
     if (topic == "sim/ground_truth") mcap_line<msg::GroundTruth>(topic, m, name, said, line, emit);
     else if (topic == "rig/motor_torque_cmd") mcap_line<msg::MotorTorqueCmd>(topic, m, name, said, line, emit);
     else if (topic == "cdcr/tip_state") mcap_line<msg::TipState>(topic, m, name, said, line, emit);
@@ -343,7 +356,33 @@ void for_each_text_line(const std::filesystem::path& file, const std::function<v
   while (std::getline(in, text)) line(text);
 }
 
+namespace {
+/// Refuses to write over the file being read (the output is opened, and so emptied, first).
+void refuse_overwriting(const std::filesystem::path& in, const std::filesystem::path& out) {
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(in, out, ec))
+    throw std::invalid_argument(fmt::format("{}: the export would overwrite the recording it reads", out.string()));
+}
+
+/// A CSV cell (RFC 4180): as it is if it is a number; otherwise quoted when it holds a quote, and with
+/// a leading ' when it starts like a spreadsheet formula (= + - @), so a recorded text cannot run as one.
+std::string csv_cell(std::string_view cell) {
+  double number = 0;
+  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), number);
+  if (!cell.empty() && ec == std::errc() && end == cell.data() + cell.size()) return std::string(cell);
+  std::string text;
+  if (!cell.empty() && (cell.front() == '=' || cell.front() == '+' || cell.front() == '-' || cell.front() == '@'))
+    text += '\'';
+  text += cell;
+  if (text.find('"') == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+}  // namespace
+
 void export_text(const std::filesystem::path& file, const std::filesystem::path& out) {
+  refuse_overwriting(file, out);
   std::ofstream o(out);
   if (!o) throw std::runtime_error(fmt::format("{}: cannot be written", out.string()));
   for_each_text_line(file, [&](std::string_view line) { o << line << '\n'; });
@@ -351,30 +390,49 @@ void export_text(const std::filesystem::path& file, const std::filesystem::path&
   if (!o) throw std::runtime_error(fmt::format("{}: writing failed (disk full?)", out.string()));
 }
 
-std::vector<std::filesystem::path> export_csv(const Recording& recording, const std::filesystem::path& dir) {
+std::vector<std::filesystem::path> export_csv(const std::filesystem::path& file, const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("{}: cannot be created: {}", dir.string(), ec.message()));
+  // Streamed: one open file per topic, a row written as it is read.
+  std::map<std::string, std::ofstream, std::less<>> files;
   std::vector<std::filesystem::path> written;
-  for (const auto& [topic, table] : recording.topics) {
-    std::string stem = topic;
-    std::replace(stem.begin(), stem.end(), '/', '_');
-    const std::filesystem::path path = dir / (stem + ".csv");
-    std::ofstream o(path);
-    if (!o) throw std::runtime_error(fmt::format("{}: cannot be written", path.string()));
-    const auto put = [&](const std::vector<std::string>& cells) {
-      for (std::size_t i = 0; i < cells.size(); ++i) o << (i == 0 ? "" : ",") << cells[i];
-      o << '\n';
-    };
-    put(table.column_names());
-    std::vector<std::string> row(table.column_names().size());
-    for (std::size_t r = 0; r < table.rows(); ++r) {
-      for (std::size_t c = 0; c < row.size(); ++c) row[c] = table.text(r, c);
-      put(row);
+  const auto put = [](std::ofstream& o, std::string_view cells) {
+    bool first = true;
+    for (std::size_t start = 0;;) {
+      const std::size_t comma = cells.find(',', start);
+      o << (first ? "" : ",") << csv_cell(cells.substr(start, comma == std::string_view::npos ? std::string_view::npos
+                                                                                               : comma - start));
+      first = false;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
     }
+    o << '\n';
+  };
+  for_each_text_line(file, [&](std::string_view line) {
+    if (line.rfind("#columns ", 0) == 0) {
+      const std::string_view rest = line.substr(9);
+      const std::string topic(rest.substr(0, rest.find(',')));
+      if (files.contains(topic) || rest.find(',') == std::string_view::npos) return;
+      std::string stem = topic;
+      std::replace(stem.begin(), stem.end(), '/', '_');
+      const std::filesystem::path path = dir / (stem + ".csv");
+      refuse_overwriting(file, path);
+      std::ofstream& o = files.emplace(topic, std::ofstream(path)).first->second;
+      if (!o) throw std::runtime_error(fmt::format("{}: cannot be written", path.string()));
+      put(o, rest.substr(rest.find(',') + 1));
+      written.push_back(path);
+      return;
+    }
+    if (line.empty() || line.front() == '#') return;
+    const std::size_t comma = line.find(',');
+    const auto it = files.find(line.substr(0, comma));
+    if (it == files.end() || comma == std::string_view::npos) return;   // a row before its #columns: as read_recording, not exported
+    put(it->second, line.substr(comma + 1));
+  });
+  for (auto& [topic, o] : files) {
     o.flush();
-    if (!o) throw std::runtime_error(fmt::format("{}: writing failed (disk full?)", path.string()));
-    written.push_back(path);
+    if (!o) throw std::runtime_error(fmt::format("{}: writing the CSV of {} failed (disk full?)", dir.string(), topic));
   }
   return written;
 }

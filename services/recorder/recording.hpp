@@ -98,12 +98,14 @@ Recording read_recording(const std::filesystem::path& file);
 void for_each_text_line(const std::filesystem::path& file, const std::function<void(std::string_view)>& line);
 
 /// Writes `file` (text or MCAP) to `out` in the text format (for_each_text_line). Throws
-/// std::runtime_error naming the file that cannot be read or written.
+/// std::invalid_argument if `out` is `file` itself, std::runtime_error naming the file that cannot be
+/// read or written.
 void export_text(const std::filesystem::path& file, const std::filesystem::path& out);
 
-/// Writes one CSV file per topic into `dir` (created if missing): `<topic with / as _>.csv`, a
-/// header row of the column names, then the rows. Returns the files written; throws
-/// std::runtime_error naming the folder or file that cannot be written.
-std::vector<std::filesystem::path> export_csv(const Recording& recording, const std::filesystem::path& dir);
+/// Writes `file` (text or MCAP) as one CSV file per topic into `dir` (created if missing):
+/// `<topic with / as _>.csv`, a header row of the column names, then the rows, streamed. Numbers as
+/// they are; a text cell quoted (RFC 4180) if it holds a quote, and with a leading ' if it starts as a
+/// spreadsheet formula would (= + - @). Returns the files written; throws as export_text.
+std::vector<std::filesystem::path> export_csv(const std::filesystem::path& file, const std::filesystem::path& dir);
 
 }  // namespace cdcr::recording

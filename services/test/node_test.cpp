@@ -10,10 +10,21 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+
+#include "idl/cdcr_msgsPubSubTypes.h"
 #include "services/config.hpp"
 #include "services/controller_names.hpp"
 #include "services/node.hpp"
 #include "services/participant.hpp"
+#include "services/topics.hpp"
 
 namespace cdcr::dds {
 namespace {
@@ -137,6 +148,75 @@ TEST(ControllerNames, OnlyTheNameOfItsIdIsTakenAndOthersAreLabelledById) {
   }
   EXPECT_EQ(names.label(a).view(), fmt::format("0x{:08x}", a));
   EXPECT_EQ(names.label(b).view(), "ann-b");
+}
+
+// Under CDCR_ROS2_NAMES a topic is what a ROS 2 node's subscription looks for (rmw_fastrtps: "rt/" + the
+// topic, the message's type name); a reader of the plain name no longer matches.
+TEST(Ros2Names, ARos2NodesSubscriptionReceivesTheSamplesAndThePlainNameDoesNot) {
+  namespace fdds = eprosima::fastdds::dds;
+  EXPECT_EQ(ros2_type_name("cdcr::msg::TipState"), "cdcr_msgs::msg::dds_::TipState_");
+  EXPECT_EQ(ros2_type_name("other::Type"), "other::Type");
+  constexpr std::uint32_t kDomain = 56;
+  ParticipantConfig config{"cdcr_local_udp", CDCR_QOS_FILE, "", {}, {}};
+  config.ros2_names = true;
+  const Participant ros_side(kDomain, config);
+  Writer<msg::TipState> writer(ros_side, topics::kTipState);
+  const Participant plain_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  Reader<msg::TipState> plain_reader(plain_side, topics::kTipState);
+
+  // The subscription as rmw_fastrtps makes it: its own participant (on the host's loopback UDP, as the
+  // system's profile), the ROS 2 names, the ROS 2 default QoS (reliable, volatile, keep last 10).
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos pqos;
+  pqos.transport().use_builtin_transports = false;
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  pqos.transport().user_transports.push_back(udp);
+  fdds::DomainParticipant* node = factory->create_participant(kDomain, pqos);
+  ASSERT_NE(node, nullptr);
+  auto* type = new msg::TipStatePubSubType();
+  type->setName("cdcr_msgs::msg::dds_::TipState_");
+  fdds::TypeSupport support(type);
+  ASSERT_EQ(support.register_type(node), ReturnCode_t::RETCODE_OK);
+  fdds::Topic* topic = node->create_topic("rt/cdcr/tip_state", "cdcr_msgs::msg::dds_::TipState_", fdds::TOPIC_QOS_DEFAULT);
+  fdds::Subscriber* subscriber = node->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 10;
+  fdds::DataReader* reader = subscriber->create_datareader(topic, qos);
+  ASSERT_NE(reader, nullptr);
+
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched_readers(), 0) << "the ROS 2-style subscription never matched";
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));   // reliable: both directions matched
+  msg::TipState sent;
+  sent.header().cycle(4242);
+  sent.p_WT_m({0.01, 0.02, 0.29});
+  ASSERT_EQ(writer.write(sent), Result::kOk);
+  msg::TipState got;
+  fdds::SampleInfo info;
+  bool received = false;
+  while (!received && std::chrono::steady_clock::now() < deadline) {
+    received = reader->take_next_sample(&got, &info) == ReturnCode_t::RETCODE_OK && info.valid_data;
+    if (!received) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(received);
+  EXPECT_EQ(got.header().cycle(), 4242u);
+  EXPECT_DOUBLE_EQ(got.p_WT_m()[2], 0.29);
+  msg::TipState plain;
+  EXPECT_NE(plain_reader.take(plain), Result::kOk) << "a reader of the plain name matched the ROS 2 topic";
+  EXPECT_EQ(plain_reader.matched_writers(), 0);
+  node->delete_contained_entities();
+  factory->delete_participant(node);
+
+  // With DDS Security: refused, naming both.
+  ParticipantConfig secure = config;
+  secure.security = SecurityFiles{"/nonexistent", "x"};
+  EXPECT_THROW(Participant(kDomain, secure), std::invalid_argument);
 }
 
 TEST(Config, SectionValuesLimitsAndUnknownKeys) {

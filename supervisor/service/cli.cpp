@@ -95,7 +95,7 @@ int supervisor_main(int argc, char** argv) {
 
   CLI::App* wait_cmd = app.add_subcommand(
       "wait", "block until cdcr/system_status meets every condition given (exit 0), the timeout passes (exit 3), or "
-              "the system is in fault or e-stop and the condition cannot come without a reset (exit 5, at once)");
+              "the system is in fault or e-stop and the condition needs a run (exit 5, at once)");
   std::string wait_state, wait_segment;
   double wait_time = 0.0;
   dds::add_node_options(*wait_cmd, node);

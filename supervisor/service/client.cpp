@@ -153,8 +153,11 @@ bool condition_holds(const WaitCondition& c, const msg::SystemStatus& s) noexcep
 bool condition_unreachable(const WaitCondition& c, const msg::SystemStatus& s) noexcept {
   if (s.state() != msg::SYSTEM_FAULT && s.state() != msg::SYSTEM_ESTOP) return false;
   if (condition_holds(c, s)) return false;
-  if (c.state && *c.state != s.state() && *c.state != msg::SYSTEM_IDLE) return true;
-  return c.segment.has_value() || c.trajectory_time_s.has_value();
+  // What needs a run cannot come: only `reset` leaves fault and e-stop, to idle with no segment. Idle,
+  // fault (a drive fault in e-stop), e-stop (requested in fault), segment none and ready still may.
+  const bool needs_run = (c.state && (*c.state == msg::SYSTEM_RUNNING || *c.state == msg::SYSTEM_HOLD)) ||
+                         (c.segment && *c.segment != msg::SEGMENT_NONE) || c.trajectory_time_s.has_value();
+  return needs_run;
 }
 
 WaitResult wait_for_status(const dds::Participant& participant, const WaitCondition& condition, double timeout_s) {

@@ -52,9 +52,9 @@ struct WaitCondition {
 };
 bool condition_holds(const WaitCondition& condition, const msg::SystemStatus& status) noexcept;
 /// The condition cannot come any more in `status`: the system is in FAULT or e-stop, which only a
-/// `reset` leaves (to idle), and the condition asks for another state than that one or idle, or for a
-/// segment or trajectory time (which would take a new run). `ready` and `--state idle` may still
-/// come after a reset, so they wait.
+/// `reset` leaves (to idle, no segment), and the condition needs a run: state running or hold, a
+/// segment other than none, or a trajectory time. Idle, fault, e-stop, segment none and `ready` may
+/// still come (a reset, a drive fault, an e-stop request), so they wait.
 bool condition_unreachable(const WaitCondition& condition, const msg::SystemStatus& status) noexcept;
 /// The supervisor's health table in `status` has `service_id` alive (OK or degraded), as `ready` needs.
 bool service_alive(const msg::SystemStatus& status, std::uint32_t service_id) noexcept;

@@ -157,13 +157,19 @@ std::string_view SupervisorCore::controller_name(std::uint32_t id) const noexcep
   return c ? dds::field_view(c->name) : std::string_view{};
 }
 
-std::string SupervisorCore::display_name(std::uint32_t id) const {
-  if (id == 0) return "none";
-  if (const std::string_view name = controller_name(id); !name.empty()) return std::string(name);
+std::string_view SupervisorCore::known_name(std::uint32_t id) const noexcept {
+  if (id == 0) return {};
+  if (const std::string_view name = controller_name(id); !name.empty()) return name;
   if (!settings_.default_active.empty() && id == dds::controller_id_of(settings_.default_active))
     return settings_.default_active;
   if (!settings_.default_standby.empty() && id == dds::controller_id_of(settings_.default_standby))
     return settings_.default_standby;
+  return {};
+}
+
+std::string SupervisorCore::display_name(std::uint32_t id) const {
+  if (id == 0) return "none";
+  if (const std::string_view name = known_name(id); !name.empty()) return std::string(name);
   return fmt::format("0x{:08x}", id);
 }
 
@@ -1142,7 +1148,7 @@ bool SupervisorCore::take_active_controller(msg::ActiveController& out) noexcept
   out.standby_id(standby_id_);
   // The names for the bridge's log lines, only where known (the bridge checks them against the ids).
   for (const auto& [id, field] : {std::pair{active_id_, &out.active_name()}, std::pair{standby_id_, &out.standby_name()}})
-    if (const std::string name = display_name(id); dds::ControllerNames::is_name_of(id, name))
+    if (const std::string_view name = known_name(id); dds::ControllerNames::is_name_of(id, name))
       dds::copy_to_field(*field, name);
   out.effective_cycle(effective_cycle_);
   out.flags(state_ == msg::SYSTEM_ESTOP ? msg::ACTIVE_ESTOP : 0u);

@@ -172,6 +172,8 @@ class SupervisorCore {
   std::string_view controller_name(std::uint32_t id) const noexcept;
   /// A name for logs and messages: the reported name, or the id in hex.
   std::string display_name(std::uint32_t id) const;
+  /// The name of `id` from its status or the configured defaults; empty if none (real-time safe).
+  std::string_view known_name(std::uint32_t id) const noexcept;
   bool switch_pending() const noexcept { return pending_.active; }
   /// A run accepted with SupervisorRequest.at_cycle that has not started yet, and its start cycle.
   bool run_pending() const noexcept { return pending_run_.active; }

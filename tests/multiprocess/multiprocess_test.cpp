@@ -567,7 +567,6 @@ TEST_F(MultiProcess, LockstepRunsAreDeterministic) {
   fs::create_directories(logs);
   const std::set<std::string> exes{kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe, kRecorderExe};
   // Started from a folder outside the tree: the launch file's paths resolve against its own folder.
-  fs::create_directories(logs);
   const ScopedCwd cwd(logs);
   constexpr std::array<std::uint32_t, 2> kDomains{50, 51};
   ProcessGroup group;
@@ -654,7 +653,10 @@ TEST_F(MultiProcess, SimDemoLaunchFileRunsToTheTable) {
   std::error_code ec;
   fs::remove_all(logs, ec);
   const std::set<std::string> exes{kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe, kRecorderExe};
-  const SourceDirCwd cwd;   // the launch file's config paths are relative to the source tree
+  // Started from a folder outside the tree, as a user may: the launch file's paths resolve against its
+  // own folder ({launch_dir}).
+  fs::create_directories(logs);
+  const ScopedCwd cwd(logs);
   const CommandResult r = launch::run_command(
       ProcessSpec{"cdcr-launch",
                   {kLaunchExe, (fs::path(CDCR_SOURCE_DIR) / "deploy/launch/sim_demo.yaml").string(), "--domain", "46",
@@ -668,7 +670,8 @@ TEST_F(MultiProcess, SimDemoLaunchFileRunsToTheTable) {
   EXPECT_TRUE(leftover_processes(exes, 46).empty());
 
   // The recording it left: MCAP, read completely by the format's reference reader with the recorder's
-  // own counts, turned by cdcr-sim into the same table as the text format of the same samples.
+  // own counts; its text export reads back to the same table (the rows of each format against the
+  // samples themselves: Recorder.AnMcapRecordingHoldsTheSameRowsAndTheIdlAsItsSchemas).
   const fs::path mcap = logs / "recording.mcap";
   const nlohmann::json seen = test_support::mcap_reference_reader(mcap);
   ASSERT_FALSE(seen.is_null());

@@ -6,7 +6,7 @@
 /// recording: "{log_dir}/recording.mcap"   # optional: what {recording} stands for
 /// stop_grace_s: 5                         # optional: SIGTERM -> SIGKILL grace when stopping
 /// start_gap_s: 0                          # optional: pause between the starts of the processes
-/// progress:                               # optional: while a script step runs, every period_s
+/// progress:                               # optional: while a run or sleep step runs, every period_s
 ///   process: plant                        #   print the newest line of this process's log
 ///   match: "real-time factor"             #   that contains this text
 ///   period_s: 10                          #   (default 10)

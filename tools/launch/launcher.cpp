@@ -76,6 +76,7 @@ Launcher::Launcher(LaunchFile file, LaunchOptions options, bool allow_unresolved
   if (options_.security_dir) env_["CDCR_SECURITY_DIR"] = *options_.security_dir;
   if (options_.rt_priority) env_["CDCR_RT_PRIORITY"] = std::to_string(*options_.rt_priority);
   if (options_.log_level) env_["CDCR_LOG_LEVEL"] = *options_.log_level;
+  if (options_.ros2_names) env_["CDCR_ROS2_NAMES"] = "1";
 
   const auto resolve = [&](const std::string& command, const std::string& key, bool& ok) {
     const auto path = resolve_executable(command, exe_dir);
@@ -153,11 +154,10 @@ void Launcher::log_tail(const Managed& m) const {
   for (const auto& line : lines) spdlog::error("  | {}", line);
 }
 
-void Launcher::print_progress(std::size_t step, std::chrono::steady_clock::duration running) const {
+void Launcher::print_progress(std::size_t step, std::chrono::steady_clock::duration running) {
   const Progress& p = *file_.progress;
   const double running_s = std::chrono::duration<double>(running).count();
-  const fs::path log = log_dir_ / (p.process + ".log");
-  const auto lines = tail_lines(log, 50);
+  const auto lines = tail_lines(managed(p.process).log_file, 200);
   for (auto it = lines.rbegin(); it != lines.rend(); ++it) {
     if (it->find(p.match) == std::string::npos) continue;
     // Without the log line's own "[time] [name] [level] " prefix: the launcher's line has them.
@@ -256,6 +256,14 @@ bool Launcher::check_processes() {
 
 bool Launcher::run_step(const ScriptStep& step, std::size_t index, const std::atomic<bool>& stop_requested,
                         std::ostream& out) {
+  // The file's progress line, every period while this step runs (a run or a sleep step).
+  const auto started = Clock::now();
+  auto next_progress = started + (file_.progress ? to_ms(file_.progress->period_s) : std::chrono::milliseconds(0));
+  const auto progress_tick = [&] {
+    if (!file_.progress || Clock::now() < next_progress) return;
+    next_progress += to_ms(file_.progress->period_s);
+    print_progress(index, Clock::now() - started);
+  };
   switch (step.kind) {
     case ScriptStep::Kind::kRun: {
       const ProcessSpec spec{"script step " + std::to_string(index), step_argv_[index], env_, {}};
@@ -264,16 +272,10 @@ bool Launcher::run_step(const ScriptStep& step, std::size_t index, const std::at
                      step.attempts > 1 ? fmt::format(" (attempt {} of {})", attempt, step.attempts) : "");
         bool processes_ok = true;
         CommandResult r;
-        const auto started = std::chrono::steady_clock::now();
-        auto next_progress = started;
-        if (file_.progress) next_progress += to_ms(file_.progress->period_s);
         try {
           r = run_command(spec, to_ms(step.timeout_s), [&] {
             processes_ok = check_processes();
-            if (file_.progress && std::chrono::steady_clock::now() >= next_progress) {
-              next_progress += to_ms(file_.progress->period_s);
-              print_progress(index, std::chrono::steady_clock::now() - started);
-            }
+            progress_tick();
             return processes_ok && !stop_requested.load();
           });
         } catch (const std::exception& ex) {
@@ -317,6 +319,7 @@ bool Launcher::run_step(const ScriptStep& step, std::size_t index, const std::at
       while (Clock::now() < deadline) {
         if (stop_requested.load()) return true;
         if (!check_processes()) return false;
+        progress_tick();
         std::this_thread::sleep_for(kMonitorPeriod);
       }
       return true;

@@ -28,6 +28,7 @@ struct LaunchOptions {
   std::optional<std::string> security_dir;     ///< CDCR_SECURITY_DIR (each process names its --identity)
   std::optional<int> rt_priority;              ///< CDCR_RT_PRIORITY (the launcher itself keeps its scheduler)
   std::optional<std::string> log_level;        ///< CDCR_LOG_LEVEL (the launcher's own too)
+  bool ros2_names = false;                     ///< CDCR_ROS2_NAMES=1
   std::filesystem::path log_dir;               ///< empty: cdcr-logs/<file stem>-<UTC time> in the cwd
   std::filesystem::path executable_dir;        ///< searched before PATH; empty: own_executable_dir()
   std::optional<double> stop_grace_s;          ///< overrides the file's stop_grace_s
@@ -80,7 +81,7 @@ class Launcher {
   void stop_everything();
   void log_tail(const Managed& m) const;
   /// The progress line of the file's `progress` (the newest matching log line) for a running step.
-  void print_progress(std::size_t step, std::chrono::steady_clock::duration running) const;
+  void print_progress(std::size_t step, std::chrono::steady_clock::duration running);
 
   LaunchFile file_;
   LaunchOptions options_;

@@ -14,9 +14,10 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdcr-launch: starts the processes of a launch file (deploy/launch/*.yaml), runs its script or,\n"
       "without one, runs until SIGINT/SIGTERM, then stops everything (SIGTERM, grace, SIGKILL).\n"
-      "--domain, --clock, --qos, --qos-host, --qos-profile, --security, --rt-priority and --log-level, when\n"
-      "given, reach every child through CDCR_DOMAIN, CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE,\n"
-      "CDCR_QOS_HOST_FILE, CDCR_QOS_PROFILE, CDCR_SECURITY_DIR, CDCR_RT_PRIORITY and CDCR_LOG_LEVEL (over the\n"
+      "--domain, --clock, --qos, --qos-host, --qos-profile, --security, --rt-priority, --log-level and\n"
+      "--ros2-names, when given, reach every child through CDCR_DOMAIN, CDCR_CLOCK, FASTRTPS_DEFAULT_PROFILES_FILE,\n"
+      "CDCR_QOS_HOST_FILE, CDCR_QOS_PROFILE, CDCR_SECURITY_DIR, CDCR_RT_PRIORITY, CDCR_LOG_LEVEL and\n"
+      "CDCR_ROS2_NAMES (over the\n"
       "file's environment; a child's own --log-level in the file wins); each process names its own --identity.\n"
       "Exit: 0 done or stopped, 1 a required process or a script step failed, 2 bad launch file or flag."};
   app.set_help_flag("-h,--help", "print this help and exit");
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
     if (app.count("--security") > 0) options.security_dir = node.security_dir;
     if (app.count("--rt-priority") > 0) options.rt_priority = node.rt_priority;
     if (app.count("--log-level") > 0) options.log_level = node.log_level;
+    options.ros2_names = app.count("--ros2-names") > 0;
     if (stop_grace_s >= 0.0) options.stop_grace_s = stop_grace_s;
     if (start_gap_s >= 0.0) options.start_gap_s = start_gap_s;
     options.log_dir = log_dir;

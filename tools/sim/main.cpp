@@ -1,6 +1,7 @@
 // cdcr-sim: the offline reproduction of the paper's study (Tables I and II, Figs. 4-11).
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <unistd.h>
 
@@ -58,14 +59,20 @@ int main(int argc, char** argv) {
                  "in this folder, for spreadsheets")
       ->needs("--recording");
   std::string level = "info";
-  app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  if (const char* env = std::getenv("CDCR_LOG_LEVEL"); env != nullptr && *env != '\0') level = env;   // as the services
+  app.add_option("--log-level", level, cdcr::dds::log_level_list())
+      ->check(CLI::IsMember(std::vector<std::string>(cdcr::dds::kLogLevels.begin(), cdcr::dds::kLogLevels.end())));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;   // --help is 0; CLI11's own codes (105, 109, ...) would mean nothing here
   }
-  cdcr::dds::setup_logging("sim", level);   // to stderr: stdout carries the tables
+  try {
+    cdcr::dds::setup_logging("sim", level);   // to stderr: stdout carries the tables
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "cdcr-sim: CDCR_LOG_LEVEL: %s\n", e.what());
+    return 2;
+  }
   opt.progress_tty = isatty(fileno(stderr)) != 0;
   return cdcr::study::run_app(opt, std::cout);
 }

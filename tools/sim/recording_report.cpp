@@ -1,5 +1,7 @@
 #include "tools/sim/recording_report.hpp"
 
+#include "services/controller_names.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -61,9 +63,13 @@ RecordingAnalysis analyse_recording(const recording::Recording& rec, double conv
   const Table* tip = rec.find("cdcr/tip_state");
 
   std::map<std::uint64_t, std::string> names{{0, "failsafe"}};
+  // A recorded name is any participant's text: only one that is its id's name is used (tables, figures).
   if (const Table* status = rec.find("cdcr/controller_status"))
-    for (std::size_t r = 0; r < status->rows(); ++r)
-      names[status->unsigned_integer(r, status->column("controller_id"))] = status->text(r, status->column("name"));
+    for (std::size_t r = 0; r < status->rows(); ++r) {
+      const std::uint64_t id = status->unsigned_integer(r, status->column("controller_id"));
+      const std::string& name = status->text(r, status->column("name"));
+      if (id <= 0xffffffffu && dds::ControllerNames::is_name_of(static_cast<std::uint32_t>(id), name)) names[id] = name;
+    }
   auto name_of = [&](std::uint64_t id) {
     const auto it = names.find(id);
     return it != names.end() ? it->second : fmt::format("id {:#x}", id);

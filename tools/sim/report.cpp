@@ -161,7 +161,7 @@ void write_estimation_figures(const std::filesystem::path& dir, std::span<const 
     const std::filesystem::path script = dir / (base + ".gp");
     std::ofstream gp(script);
     // RBF in ANN-FNITSMC's colour (it is that controller's network), BPNN brown, in both panels.
-    fmt::print(gp, "set datafile separator ','\nset terminal pngcairo size 1000,700 noenhanced\ncd '{}'\n"
+    fmt::print(gp, "set datafile separator ','\nset terminal pngcairo size 1000,700 noenhanced\ncd {}\n"
                    "set output '{}.png'\nset multiplot layout 2,1 title 'RBF vs BPNN online estimation, test signal {}'\n"
                    "set grid\nset key outside right top\nset xlabel 't (s)'\n"
                    "set ylabel 'f(t) (the test signal, dimensionless)'\n"
@@ -170,7 +170,8 @@ void write_estimation_figures(const std::filesystem::path& dir, std::span<const 
                    "set ylabel 'estimation error (dimensionless)'\n"
                    "plot '{}.csv' using 1:5 with lines lc rgb '{}' title 'RBF', '' using 1:6 with lines lc rgb '#8c564b' "
                    "title 'BPNN'\nunset multiplot\n",
-               dir.string(), base, r.signal, base, controller_colour("ann-fnitsmc"), base, controller_colour("ann-fnitsmc"));
+               gp_quote(dir.string()), base, r.signal, base, controller_colour("ann-fnitsmc"), base,
+               controller_colour("ann-fnitsmc"));
     gp.close();
     run_gnuplot(script);
   }
@@ -219,7 +220,13 @@ void write_json(const std::filesystem::path& file, std::span<const RunResult> re
 }
 
 void run_gnuplot(const std::filesystem::path& script) {
-  const std::string cmd = fmt::format("gnuplot '{}' 2>'{}.log'", script.string(), script.string());
+  // POSIX shell single quotes: ' becomes '\''.
+  const auto sh = [](const std::string& text) {
+    std::string out = "'";
+    for (const char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return out + "'";
+  };
+  const std::string cmd = fmt::format("gnuplot {} 2>{}", sh(script.string()), sh(script.string() + ".log"));
   const int rc = std::system(cmd.c_str());
   if (rc != 0)
     throw std::runtime_error(fmt::format("gnuplot failed on {} (exit {}; see {}.log; tools/setup.sh installs gnuplot)",
@@ -271,12 +278,22 @@ void write_series_and_figures(const std::filesystem::path& dir, std::span<const 
 }
 
 std::string_view controller_colour(std::string_view c) noexcept {
-  // Matplotlib's first four: blue, orange, green, purple.
+  // Matplotlib's tab10 blue, orange, green and purple.
   if (c.starts_with("ann")) return "#2ca02c";
   if (c.starts_with("fnitsmc")) return "#ff7f0e";
   if (c.starts_with("tsmc")) return "#1f77b4";
   if (c.starts_with("pid")) return "#9467bd";
   return "#7f7f7f";
+}
+
+std::string gp_quote(std::string_view text) {
+  std::string out = "'";
+  for (const char c : text) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) continue;
+    if (c == '\'') out += "''";
+    else out += c;
+  }
+  return out + "'";
 }
 
 void write_figures(const std::filesystem::path& dir, const std::string& base, const std::string& title,
@@ -285,17 +302,21 @@ void write_figures(const std::filesystem::path& dir, const std::string& base, co
   const std::filesystem::path script = dir / (base + ".gp");
   std::ofstream gp(script);
   if (!gp) throw std::runtime_error(fmt::format("--out {}: cannot write {}.gp", dir.string(), base));
-  fmt::print(gp, "set datafile separator ','\nset grid\nset terminal pngcairo size 1400,650 noenhanced\ncd '{}'\n",
-             dir.string());
+  // Every text from outside (a folder, a file or controller name, a title) goes in through gp_quote.
+  fmt::print(gp, "set datafile separator ','\nset grid\nset terminal pngcairo size 1400,650 noenhanced\ncd {}\n",
+             gp_quote(dir.string()));
   // A column, or nothing outside the curve's time window (1/0 leaves a gap).
   const auto col = [](const FigureCurve& c, int column) {
-    return fmt::format("($1 >= {:.6f} && $1 < {:.6f} ? ${} : 1/0)", c.t_from_s, c.t_to_s, column);
+    const bool from = c.t_from_s > -1e299, to = c.t_to_s < 1e299;
+    if (!from && !to) return fmt::format("{}", column);
+    return fmt::format("({} && {} ? ${} : 1/0)", from ? fmt::format("$1 >= {:.9g}", c.t_from_s) : std::string("1"),
+                       to ? fmt::format("$1 < {:.9g}", c.t_to_s) : std::string("1"), column);
   };
   const auto list = [&](const std::string& how, const std::vector<int>& columns, bool keyed, bool desired,
                         const std::vector<int>& desired_columns) {
     std::string s;
     if (desired) {
-      s += fmt::format("'{}' using ", curves.front().csv);
+      s += gp_quote(curves.front().csv) + " using ";
       for (std::size_t i = 0; i < desired_columns.size(); ++i) {
         if (i > 0) s += ':';
         s += std::to_string(desired_columns[i]);
@@ -304,7 +325,7 @@ void write_figures(const std::filesystem::path& dir, const std::string& base, co
     }
     for (std::size_t i = 0; i < curves.size(); ++i) {
       const FigureCurve& c = curves[i];
-      s += fmt::format("'{}' using ", c.csv);
+      s += gp_quote(c.csv) + " using ";
       for (std::size_t j = 0; j < columns.size(); ++j) {
         if (j > 0) s += ':';
         s += col(c, columns[j]);
@@ -312,8 +333,8 @@ void write_figures(const std::filesystem::path& dir, const std::string& base, co
       // One legend entry per label, however many pieces it is drawn in.
       bool first = true;
       for (std::size_t k = 0; k < i; ++k) first = first && curves[k].label != c.label;
-      s += fmt::format(" {} lc rgb '{}' {}{}", how, c.colour,
-                       keyed && first ? fmt::format("title '{}'", c.label) : std::string("notitle"),
+      s += fmt::format(" {} lc rgb {} {}{}", how, gp_quote(c.colour),
+                       keyed && first ? "title " + gp_quote(c.label) : std::string("notitle"),
                        i + 1 < curves.size() ? ", " : "");
     }
     return s;
@@ -321,34 +342,36 @@ void write_figures(const std::filesystem::path& dir, const std::string& base, co
   const auto mark = [&] {
     std::string s = "unset arrow\nunset label\n";
     for (const FigureMarker& m : markers)
-      s += fmt::format("set arrow from {0:.6f}, graph 0 to {0:.6f}, graph 1 nohead dt 2 lw 1.5 lc rgb '#444444'\n"
-                       "set label '{1}' at {0:.6f}, graph 0.97 left offset 0.5,0 font ',9'\n",
-                       m.t_s, m.text);
+      s += fmt::format("set arrow from {0:.9g}, graph 0 to {0:.9g}, graph 1 nohead dt 2 lw 1.5 lc rgb '#444444'\n"
+                       "set label {1} at {0:.9g}, graph 0.97 left offset 0.5,0 font ',9'\n",
+                       m.t_s, gp_quote(m.text));
     return s;
   };
   // The path: the x-y projection, equal axes, beside the 3-D view; the legend in the first panel only.
-  fmt::print(gp, "set output '{}_path.png'\nset multiplot layout 1,2 title '{}: tip path'\n", base, title);
+  fmt::print(gp, "set output {}\nset multiplot layout 1,2 title {}\n", gp_quote(base + "_path.png"),
+             gp_quote(title + ": tip path"));
   fmt::print(gp, "set key outside right top\nset size ratio -1\nset format x '%.1f'\nset format y '%.1f'\n"
                  "set xtics rotate by 90 right\nset xlabel 'x (cm)'\nset ylabel 'y (cm)'\n"
                  "set title 'x-y projection (equal axes)'\nplot {}\n",
              list("with lines lw 1.5", {5, 6}, true, true, {2, 3}));
-  fmt::print(gp, "unset key\nset size noratio\nset xtics norotate\nset format z '%.2f'\nset view 60,30\n"
+  fmt::print(gp, "unset key\nset size noratio\nset xtics norotate center\nset format z '%.2f'\nset view 60,30\n"
                  "set view equal xy\nset ticslevel 0\nset xlabel 'x (cm)'\nset ylabel 'y (cm)'\n"
                  "set zlabel 'z (cm)' rotate parallel\nset title '3-D (x and y equal)'\nsplot {}\n"
                  "unset multiplot\nset view noequal\nunset format\nset format x '%g'\nset format y '%g'\n",
              list("with lines lw 1.5", {5, 6, 7}, false, true, {2, 3, 4}));
   fmt::print(gp, "set terminal pngcairo size 1000,650 noenhanced\n");
-  fmt::print(gp, "set output '{}_error.png'\nset key inside top right opaque box\n{}set title '{}: tracking error |p_d - p| against the true "
-                 "tip'\nset xlabel 't (s)'\nset ylabel 'error (cm)'\nplot {}\n",
-             base, mark(), title, list("with lines lw 1.5", {1, 11}, true, false, {}));
-  fmt::print(gp, "set terminal pngcairo size 1200,800 noenhanced\nset output '{}_control.png'\n"
-                 "set multiplot layout 2,2 title '{}: cable tension commands'\n",
-             base, title);
+  fmt::print(gp, "set output {}\nset key inside top right opaque box\n{}set title {}\nset xlabel 't (s)'\n"
+                 "set ylabel 'error (cm)'\nplot {}\n",
+             gp_quote(base + "_error.png"), mark(), gp_quote(title + ": tracking error |p_d - p| against the true tip"),
+             list("with lines lw 1.5", {1, 11}, true, false, {}));
+  fmt::print(gp, "set terminal pngcairo size 1200,800 noenhanced\nset output {}\nset multiplot layout 2,2 title {}\n",
+             gp_quote(base + "_control.png"), gp_quote(title + ": cable tension commands"));
   for (int c = 0; c < kNumCables; ++c)
     fmt::print(gp, "{}set key {}\nset title 'cable {}'\nset xlabel 't (s)'\nset ylabel 'tension command (N)'\nplot {}\n",
                mark(), c == 0 ? "inside bottom left opaque box" : "off", c, list("with lines", {1, 12 + c}, c == 0, false, {}));
   fmt::print(gp, "unset multiplot\n");
   gp.close();
+  if (!gp) throw std::runtime_error(fmt::format("--out {}: writing {}.gp failed", dir.string(), base));
   run_gnuplot(script);
 }
 

@@ -45,6 +45,10 @@ void write_series_and_figures(const std::filesystem::path& dir, std::span<const 
 /// task force, NN estimate). Throws std::runtime_error naming the file if it cannot be written.
 void write_series_csv(const std::filesystem::path& file, std::span<const Sample> samples);
 
+/// `text` as a gnuplot single-quoted string: ' doubled, control characters dropped, so no text from a
+/// recording, a flag or a file name can end the string and run a command.
+std::string gp_quote(std::string_view text);
+
 /// The figure colour of a controller, the same in every figure: by its algorithm (tsmc, fnitsmc,
 /// ann-fnitsmc, pid), also for an instance name that starts with one (fnitsmc-a, ann-b: "ann" is
 /// ANN-FNITSMC); grey for anything else.

@@ -56,16 +56,22 @@ void require_writable_directory(const std::filesystem::path& dir, const std::str
 }
 
 int export_recording(const AppOptions& o) {
-  try {
+  try {   // bad input: exit 2
     if (o.export_text) require_writable_directory(o.export_text->parent_path(), "--export-text " + o.export_text->string());
-    if (o.export_text) recording::export_text(*o.recording, *o.export_text);
-    if (o.export_csv) {
-      for (const auto& file : recording::export_csv(recording::read_recording(*o.recording), *o.export_csv))
-        spdlog::info("wrote {}", file.string());
-    }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 2;
+  }
+  try {   // the export overwriting its input: 2; a recording that does not read, a file not written: 1
+    if (o.export_text) recording::export_text(*o.recording, *o.export_text);
+    if (o.export_csv)
+      for (const auto& file : recording::export_csv(*o.recording, *o.export_csv)) spdlog::info("wrote {}", file.string());
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
   }
   return 0;
 }

@@ -14,6 +14,7 @@
 #include <zlib.h>
 
 #include "services/recorder/mcap.hpp"
+#include "services/recorder/recording.hpp"
 #include "tests/support/mcap_reference.hpp"
 
 namespace cdcr::recording::mcap {
@@ -110,6 +111,43 @@ TEST(Mcap, OurReaderGetsBackEveryMessageWithEitherCompression) {
     EXPECT_EQ(f.metadata.at("cdcr_recorder").at("end"), "samples=3");
     std::filesystem::remove(path);
   }
+}
+
+// A recorder killed before it closed its file: the whole chunks are read back, the cut one is lost.
+TEST(Mcap, AFileNeverClosedIsRefusedUnlessRecoveredAndThenGivesItsWholeChunks) {
+  const auto path = temp_file("cdcr_mcap_truncated");
+  const std::vector<Sent> sent = write_sample_file(path, Compression::kZstd, 4096, 60);
+  const File whole = read_file(path);
+  ASSERT_GT(whole.chunks, 3u);
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  // Cut inside the data section: in the middle of the file, and just after the first quarter.
+  for (const std::size_t keep : {bytes.size() / 2, bytes.size() / 4}) {
+    {
+      std::ofstream out(path, std::ios::binary | std::ios::trunc);
+      out.write(bytes.data(), static_cast<std::streamsize>(keep));
+    }
+    EXPECT_THROW(read_file(path), std::runtime_error) << keep;
+    const File f = read_file(path, Truncated::kRecover);
+    EXPECT_TRUE(f.recovered);
+    EXPECT_GT(f.chunks, 0u) << keep;
+    EXPECT_LT(f.chunks, whole.chunks) << keep;
+    EXPECT_GT(f.bytes_dropped, 0u) << keep;
+    ASSERT_GT(f.messages.size(), 0u) << keep;
+    ASSERT_LT(f.messages.size(), sent.size()) << keep;
+    for (std::size_t i = 0; i < f.messages.size(); ++i) {   // a prefix of what was written, in order
+      EXPECT_EQ(f.messages[i].channel_id, sent[i].channel) << i;
+      EXPECT_EQ(f.messages[i].data, sent[i].data) << i;
+    }
+  }
+  // A whole file is checked in full either way.
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  EXPECT_FALSE(read_file(path, Truncated::kRecover).recovered);
+  std::filesystem::remove(path);
 }
 
 TEST(Mcap, TheFormatsReferenceReaderReadsEveryRecordAndTheIndexes) {
@@ -266,3 +304,47 @@ TEST(Mcap, ADamagedFileIsRefusedNamingTheByte) {
 
 }  // namespace
 }  // namespace cdcr::recording::mcap
+
+// ---- the exports (recording.hpp) --------------------------------------------------------------------
+
+namespace cdcr::recording {
+namespace {
+
+std::string read_all(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(Export, TextIsTheSameFileAndCsvQuotesTextAndDefusesFormulas) {
+  const auto dir = std::filesystem::temp_directory_path() / ("cdcr_export_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const auto text = dir / "run.txt";
+  const std::string original =
+      "# cdcr recording v1\n"
+      "#columns cdcr/system_status,header.cycle,state,last_event\n"
+      "cdcr/system_status,7,1,=HYPERLINK(\"http://x\")\n"
+      "#columns cdcr/reference,header.cycle,p_WT_m_0\n"
+      "cdcr/reference,7,-0.25\n"
+      "cdcr/system_status,8,2,fallback from a to b\n"
+      "# end samples=3\n";
+  { std::ofstream(text) << original; }
+  // The text export of a text recording is the file itself.
+  export_text(text, dir / "again.txt");
+  EXPECT_EQ(read_all(dir / "again.txt"), original);
+  EXPECT_THROW(export_text(text, text), std::invalid_argument) << "would empty its own input";
+  EXPECT_EQ(read_all(text), original);
+
+  const auto files = export_csv(text, dir / "csv");
+  ASSERT_EQ(files.size(), 2u);
+  EXPECT_EQ(read_all(dir / "csv" / "cdcr_system_status.csv"),
+            "header.cycle,state,last_event\n"
+            "7,1,\"'=HYPERLINK(\"\"http://x\"\")\"\n"
+            "8,2,fallback from a to b\n");
+  EXPECT_EQ(read_all(dir / "csv" / "cdcr_reference.csv"), "header.cycle,p_WT_m_0\n7,-0.25\n")
+      << "a negative number is a number, not a formula";
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace cdcr::recording

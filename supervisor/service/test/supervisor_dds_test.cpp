@@ -333,9 +333,13 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   EXPECT_NE(unreachable.message.find("estop"), std::string::npos) << unreachable.message;
   WaitCondition idle_after_reset;
   idle_after_reset.state = msg::SYSTEM_IDLE;
+  idle_after_reset.segment = msg::SEGMENT_NONE;
   WaitResult idle_wait;
   waited_s(idle_after_reset, 0.5, idle_wait);
-  EXPECT_EQ(idle_wait.exit_code, dds::exit_code::kNoAnswer) << idle_wait.message;
+  EXPECT_EQ(idle_wait.exit_code, dds::exit_code::kNoAnswer) << "a reset leads there: " << idle_wait.message;
+  WaitCondition fault_in_estop;
+  fault_in_estop.state = msg::SYSTEM_FAULT;
+  EXPECT_FALSE(condition_unreachable(fault_in_estop, *unreachable.status)) << "a drive fault can come in e-stop";
   EXPECT_EQ(send_request(client, msg::COMMAND_RUN, "circle", -1.0, options).exit_code, dds::exit_code::kRejected);
 
   // Every motor_state(k) got reference(k), with the origin stamp carried over.

@@ -14,7 +14,8 @@
 namespace cdcr::study {
 namespace {
 
-constexpr std::uint32_t kA = 0x80000001u, kB = 0x80000002u;
+// Real wire ids: a recorded name is used only when it is its id's (controller_id_of).
+const std::uint32_t kA = dds::controller_id_of("fnitsmc-a"), kB = dds::controller_id_of("ann-b");
 constexpr std::uint64_t kTrackFrom = 11, kTrackTo = 310, kSwitchAt = 161, kFailsafeCycle = 250;
 
 double error_cm(std::uint64_t k) { return 0.5 + 0.25 * std::sin(0.05 * static_cast<double>(k)); }
