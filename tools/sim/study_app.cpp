@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -55,17 +56,11 @@ void require_writable_directory(const std::filesystem::path& dir, const std::str
     throw std::invalid_argument(fmt::format("{}: directory {} is not writable", what, d.string()));
 }
 
-int export_recording(const AppOptions& o) {
-  try {   // bad input: exit 2
-    if (o.export_text) require_writable_directory(o.export_text->parent_path(), "--export-text " + o.export_text->string());
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  }
-  try {   // the export overwriting its input: 2; a recording that does not read, a file not written: 1
-    if (o.export_text) recording::export_text(*o.recording, *o.export_text);
-    if (o.export_csv)
-      for (const auto& file : recording::export_csv(*o.recording, *o.export_csv)) spdlog::info("wrote {}", file.string());
+/// Runs `body`; the exit code: 0, 2 for std::invalid_argument (bad input), 1 for any other failure,
+/// each logged.
+int exit_code_of(const std::function<void()>& body) {
+  try {
+    body();
   } catch (const std::invalid_argument& e) {
     spdlog::error("{}", e.what());
     return 2;
@@ -74,6 +69,19 @@ int export_recording(const AppOptions& o) {
     return 1;
   }
   return 0;
+}
+
+int export_recording(const AppOptions& o) {
+  // An unwritable folder or an export over its own input: 2; a recording that does not read, a write
+  // that fails: 1.
+  return exit_code_of([&] {
+    if (o.export_text) {
+      require_writable_directory(o.export_text->parent_path(), "--export-text " + o.export_text->string());
+      recording::export_text(*o.recording, *o.export_text);
+    }
+    if (o.export_csv)
+      for (const auto& file : recording::export_csv(*o.recording, *o.export_csv)) spdlog::info("wrote {}", file.string());
+  });
 }
 
 int run_recording(const AppOptions& o, std::ostream& out) {
@@ -86,15 +94,11 @@ int run_recording(const AppOptions& o, std::ostream& out) {
     spdlog::error("{}", e.what());
     return 2;
   }
-  try {
+  return exit_code_of([&] {
     print_recording_report(out, analysis);
     if (o.json) write_recording_json(*o.json, analysis);
     if (o.out) write_recording_figures(*o.out, analysis);
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+  });
 }
 }  // namespace
 
@@ -122,7 +126,7 @@ int run_app(const AppOptions& o, std::ostream& out) {
     spdlog::error("{}", e.what());
     return 2;
   }
-  try {
+  return exit_code_of([&] {
     ClosedLoopStudy study(std::move(config));
     std::vector<RunResult> results;
     const bool keep = o.out.has_value();
@@ -149,14 +153,7 @@ int run_app(const AppOptions& o, std::ostream& out) {
     }
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     out << fmt::format("\n{} runs in {:.1f} s\n", results.size(), total);
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+  });
 }
 
 }  // namespace cdcr::study
