@@ -1,6 +1,8 @@
 #include "tools/sim/study_app.hpp"
 #include "tools/sim/recording_report.hpp"
 
+#include "services/node.hpp"
+
 #include <unistd.h>
 
 #include <chrono>
@@ -56,19 +58,13 @@ void require_writable_directory(const std::filesystem::path& dir, const std::str
     throw std::invalid_argument(fmt::format("{}: directory {} is not writable", what, d.string()));
 }
 
-/// Runs `body`; the exit code: 0, 2 for std::invalid_argument (bad input), 1 for any other failure,
-/// each logged.
+/// The services' exit-code policy (dds::run_guarded): 2 for std::invalid_argument (bad input), 1 for
+/// any other failure, each logged.
 int exit_code_of(const std::function<void()>& body) {
-  try {
+  return dds::run_guarded("cdcr-sim", [&] {
     body();
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return dds::exit_code::kOk;
+  });
 }
 
 int export_recording(const AppOptions& o) {
