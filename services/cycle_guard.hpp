@@ -70,6 +70,12 @@ class CycleGuard {
     ++old_total_;
     return Verdict::kOld;
   }
+  /// A new source (its writer changed): the next cycle is trusted as the first one was. Counters stay.
+  void restart() noexcept {
+    have_ = false;
+    before_restart_ = 0;
+    run_ = 0;
+  }
   /// Trusted (kTrusted or kResync).
   static bool trusted(Verdict v) noexcept { return v == Verdict::kTrusted || v == Verdict::kResync; }
 

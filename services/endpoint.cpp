@@ -3,6 +3,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <spdlog/spdlog.h>
+
 #include <fastdds/dds/common/InstanceHandle.hpp>
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
 #include <fastdds/dds/core/status/StatusMask.hpp>
@@ -139,11 +141,49 @@ ReaderCore::~ReaderCore() {
   if (reader_ != nullptr) participant_->subscriber()->delete_datareader(reader_);
 }
 
+void ReaderCore::take_one_writer(std::uint64_t handover_silence_ns) noexcept {
+  one_writer_ = true;
+  handover_silence_ns_ = handover_silence_ns;
+}
+
+bool ReaderCore::from_the_writer(const std::array<std::uint8_t, 16>& writer) noexcept {
+  const std::uint64_t now = monotonic_ns();
+  if (!have_writer_ || writer == writer_) {
+    have_writer_ = true;
+    writer_ = writer;
+    writer_heard_ns_ = now;
+    return true;
+  }
+  const std::uint64_t silent_ns = now - writer_heard_ns_;
+  if (silent_ns >= handover_silence_ns_) {
+    ++writer_changes_total_;
+    spdlog::warn("{}: a new writer after {:.3f} s of silence of the previous one: taken from now on ({} changes; "
+                 "{} samples of other writers dropped so far)",
+                 topic_name_, static_cast<double>(silent_ns) * 1e-9, writer_changes_total_, foreign_samples_total_);
+    writer_ = writer;
+    writer_heard_ns_ = now;
+    return true;
+  }
+  ++foreign_samples_total_;
+  std::uint64_t suppressed = 0;
+  if (foreign_log_.should_log(now, suppressed))
+    spdlog::warn("{}: a sample of a second writer dropped: the topic has one writer and its own was heard {:.3f} s "
+                 "ago (forged, or a restart within {:.1f} s; {} dropped so far, {} more not logged)",
+                 topic_name_, static_cast<double>(silent_ns) * 1e-9,
+                 static_cast<double>(handover_silence_ns_) * 1e-9, foreign_samples_total_, suppressed);
+  return false;
+}
+
 Result ReaderCore::take_next(void* sample, bool& valid) noexcept {
   try {
     fdds::SampleInfo info;
     const Result result = from_return_code(reader_->take_next_sample(sample, &info));
     valid = result == Result::kOk && info.valid_data;
+    if (valid && one_writer_) {
+      std::array<std::uint8_t, 16> writer{};
+      for (std::size_t i = 0; i < writer.size(); ++i) writer[i] = info.publication_handle.value[i];
+      valid = from_the_writer(writer);
+    }
     return result;
   } catch (...) {
     valid = false;

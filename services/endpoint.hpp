@@ -4,6 +4,7 @@
 /// Created with a topic name and a named QoS profile of the participant's XML file. The loop-side
 /// calls (write, take, the status polls) are noexcept and report failures as a Result.
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -12,6 +13,7 @@
 #include <utility>
 
 #include "services/participant.hpp"
+#include "services/rate_limit.hpp"
 
 namespace eprosima::fastdds::dds {
 class DataReader;
@@ -53,6 +55,16 @@ struct LivelinessCounts {
 template <class T>
 struct PubSubTypeOf;
 
+/// Who may write a topic: anyone (commands of several controllers, requests of several clients) or
+/// one writer at a time (a 1 kHz topic of the loop, written by one service).
+enum class Writers : std::uint8_t { kAny = 0, kOne };
+
+/// A reader of a Writers::kOne topic takes the samples of one writer (the first it hears) and drops
+/// another's, counted, until its writer has been silent this long: a forged sample of a second
+/// writer cannot displace the real one, a restarted service (a new writer) is taken after it.
+/// 0.5 s: hundreds of periods at 1 kHz, shorter than any restart of a service measured here.
+inline constexpr std::uint64_t kWriterHandoverSilenceNs = 500'000'000;
+
 /// A topic of the architecture's table: its name, its sample type and the QoS profiles (of
 /// deploy/qos/cdcr_qos.xml) its writers and readers use. Constants in topics.hpp.
 template <class T>
@@ -60,6 +72,7 @@ struct TopicSpec {
   std::string_view name;
   std::string_view writer_profile;
   std::string_view reader_profile;
+  Writers writers = Writers::kAny;
 };
 
 namespace detail {
@@ -96,8 +109,15 @@ class ReaderCore {
   ReaderCore& operator=(const ReaderCore&) = delete;
 
   /// Takes the oldest sample of the history into `sample`. kOk with valid = false for a sample
-  /// that carries no data (an instance disposed or left without writers).
+  /// that carries no data (an instance disposed or left without writers) or, with
+  /// take_one_writer(), one of a writer that is not the reader's.
   Result take_next(void* sample, bool& valid) noexcept;
+  /// From now on, samples of one writer only (see kWriterHandoverSilenceNs). Set before the loop.
+  void take_one_writer(std::uint64_t handover_silence_ns) noexcept;
+  /// Samples of another writer dropped (take_one_writer), and the times a new writer was taken after
+  /// its predecessor's silence (the first writer not counted).
+  std::uint64_t foreign_samples_total() const noexcept { return foreign_samples_total_; }
+  std::uint64_t writer_changes_total() const noexcept { return writer_changes_total_; }
   std::uint64_t deadline_missed_total() noexcept;
   LivelinessCounts liveliness() noexcept;
   std::int32_t matched_writers() const noexcept;
@@ -114,6 +134,16 @@ class ReaderCore {
   std::string topic_name_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   std::uint64_t liveliness_losses_total_ = 0;
+  // take_one_writer(): the writer's GUID, when it was last heard (take time), what was dropped.
+  bool from_the_writer(const std::array<std::uint8_t, 16>& writer) noexcept;
+  bool one_writer_ = false;
+  std::uint64_t handover_silence_ns_ = 0;
+  bool have_writer_ = false;
+  std::array<std::uint8_t, 16> writer_{};
+  std::uint64_t writer_heard_ns_ = 0;
+  std::uint64_t foreign_samples_total_ = 0;
+  std::uint64_t writer_changes_total_ = 0;
+  RateLimit foreign_log_;
 };
 
 }  // namespace detail
@@ -180,9 +210,13 @@ class Reader {
       : core_(std::make_unique<detail::ReaderCore>(participant, std::make_unique<PubSubType>(),
                                                    topic_name, qos_profile)),
         scratch_(std::make_unique<T>()) {}
-  /// The topic's name and reader profile.
-  Reader(const Participant& participant, const TopicSpec<T>& topic)
-      : Reader(participant, topic.name, topic.reader_profile) {}
+  /// The topic's name and reader profile; a Writers::kOne topic is read from one writer at a time.
+  Reader(const Participant& participant, const TopicSpec<T>& topic) : Reader(participant, topic, topic.reader_profile) {}
+  /// The same with another reader profile.
+  Reader(const Participant& participant, const TopicSpec<T>& topic, std::string_view reader_profile)
+      : Reader(participant, topic.name, reader_profile) {
+    if (topic.writers == Writers::kOne) core_->take_one_writer(kWriterHandoverSilenceNs);
+  }
 
   /// Oldest unread sample with data into `out` (kOk), or kNoData. Samples without data (instance
   /// state changes) are skipped. `out` is untouched unless kOk.
@@ -216,6 +250,10 @@ class Reader {
   /// The port of the participant's data multicast group this reader listens on; 0: unicast only.
   std::uint16_t multicast_port() const noexcept { return core_->multicast_port(); }
   const std::string& topic_name() const noexcept { return core_->topic_name(); }
+  /// A Writers::kOne topic: samples of a second writer dropped, and the times a new writer was taken
+  /// (a restarted source: a service that numbers its samples starts over with the next one).
+  std::uint64_t foreign_samples_total() const noexcept { return core_->foreign_samples_total(); }
+  std::uint64_t writer_changes_total() const noexcept { return core_->writer_changes_total(); }
 
   /// For WaitLoop.
   detail::ReaderCore& core() noexcept { return *core_; }

@@ -63,19 +63,19 @@ inline constexpr std::string_view kRecordBatchReader = "record_batch_reader";
 
 namespace topics {
 inline constexpr TopicSpec<msg::ImuRaw> kImuRaw{
-    "rig/imu_raw", qos::kImuWriter, qos::kImuReader};
+    "rig/imu_raw", qos::kImuWriter, qos::kImuReader, Writers::kOne};
 inline constexpr TopicSpec<msg::MotorRaw> kMotorRaw{
-    "rig/motor_raw", qos::kControlWriter, qos::kControlReader};
+    "rig/motor_raw", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::MotorTorqueCmd> kMotorTorqueCmd{
-    "rig/motor_torque_cmd", qos::kControlWriter, qos::kControlReader};
+    "rig/motor_torque_cmd", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::GroundTruth> kGroundTruth{
-    "sim/ground_truth", qos::kControlWriter, qos::kControlReader};
+    "sim/ground_truth", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::TipState> kTipState{
-    "cdcr/tip_state", qos::kControlWriter, qos::kControlReader};
+    "cdcr/tip_state", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::MotorState> kMotorState{
-    "cdcr/motor_state", qos::kControlWriter, qos::kControlReader};
+    "cdcr/motor_state", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::Reference> kReference{
-    "cdcr/reference", qos::kControlWriter, qos::kControlReader};
+    "cdcr/reference", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::CableCmd> kCableCmd{
     "cdcr/cable_cmd", qos::kControlWriter, qos::kControlReader};
 inline constexpr TopicSpec<msg::ControllerStatus> kControllerStatus{

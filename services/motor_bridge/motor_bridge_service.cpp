@@ -140,6 +140,8 @@ struct MotorBridgeService::Impl {
   void take_decisions() noexcept;
   void take_commands(std::uint64_t now_ns) noexcept;
   void on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept;
+  /// A restarted plant: the cycles start over (the counters and the decision stay).
+  void start_over(const char* why, std::uint64_t cycle) noexcept;
   void finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept;
   void log_status(std::uint64_t now_ns) noexcept;
   void hardware_tick(std::uint64_t now_ns) noexcept;
@@ -192,7 +194,8 @@ struct MotorBridgeService::Impl {
   std::uint64_t hw_last_reenable_ns = 0;
   std::uint32_t hw_last_faults = 0;
   bool hw_estop_disabled = false;
-  std::uint64_t plant_restarts_total = 0;    // motor_raw started over at cycle 1
+  std::uint64_t plant_restarts_total = 0;
+  std::uint64_t raw_writer_changes = 0;     // motor_raw->writer_changes_total() last seen    // motor_raw started over at cycle 1
   std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
@@ -291,6 +294,15 @@ void MotorBridgeService::Impl::finish_cycle(std::uint64_t now_ns, bool gave_up) 
   }
 }
 
+void MotorBridgeService::Impl::start_over(const char* why, std::uint64_t cycle) noexcept {
+  ++plant_restarts_total;
+  spdlog::warn("motor_raw: {} {}: the plant restarted, the bridge starts over ({} restarts)", why, cycle,
+               plant_restarts_total);
+  cycle_open = false;
+  last_raw_cycle = 0;
+  logic.restart();
+}
+
 void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept {
   const std::uint64_t k = raw.header().cycle();
   // The cycle rule (services/cycle_guard.hpp): a jump beyond the lead is forged or stale, unless a
@@ -300,12 +312,7 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
     // Without this the bridge ignored the new plant until its cycles passed the old count (7 s after
     // a restart at cycle 7 000). A forged cycle 1 costs the open cycle: the real next one is within
     // the guard's lead of the cycle before it.
-    ++plant_restarts_total;
-    spdlog::warn("motor_raw cycle 1 after cycle {}: the plant restarted, the bridge starts over ({} restarts)",
-                 last_raw_cycle, plant_restarts_total);
-    cycle_open = false;
-    last_raw_cycle = 0;
-    logic.restart();
+    start_over("cycle 1 after cycle", last_raw_cycle);
   }
   // The bridge's decisions only go forward: an older cycle (a replay, a late sample) is ignored.
   if (k <= last_raw_cycle) {
@@ -506,6 +513,13 @@ int MotorBridgeService::Impl::run() {
       }
     } else {
       while (motor_raw->take(raw_sample) == dds::Result::kOk) {
+        // A new writer (after the old one's silence, endpoint.hpp): a restarted plant, whatever its
+        // first cycle heard, so it is not taken for old.
+        if (motor_raw->writer_changes_total() != raw_writer_changes) {
+          raw_writer_changes = motor_raw->writer_changes_total();
+          raw_guard.restart();
+          start_over("a new writer of rig/motor_raw at cycle", raw_sample.header().cycle());
+        }
         on_motor_raw(raw_sample, now);
         // Commands of the new cycle may already be queued behind it.
         take_commands(now);

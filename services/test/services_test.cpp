@@ -387,6 +387,54 @@ TEST_F(DdsTest, ControlPathSampleRoundTripsThroughTheXmlProfile) {
   EXPECT_EQ(got.header().seq(), 4u);
 }
 
+// issue 14: a forged motor_raw of the next cycle, from a second writer, made the bridge run ahead of
+// the plant in lockstep. A one-writer topic is read from the writer first heard; another is taken
+// only after the first has been silent kWriterHandoverSilenceNs (a restarted service).
+TEST_F(DdsTest, AOneWriterTopicIgnoresASecondWriterUntilTheFirstFallsSilent) {
+  Participant plant = participant();
+  Participant rogue = participant();
+  Participant bridge = participant();
+  const std::string name = topic(std::string(topics::kMotorRaw.name));
+  const TopicSpec<msg::MotorRaw> spec{name, topics::kMotorRaw.writer_profile, topics::kMotorRaw.reader_profile,
+                                      Writers::kOne};
+  ASSERT_EQ(topics::kMotorRaw.writers, Writers::kOne);
+  Writer<msg::MotorRaw> real(plant, spec);
+  Writer<msg::MotorRaw> forged(rogue, spec);
+  Reader<msg::MotorRaw> one(bridge, spec);
+  Reader<msg::MotorRaw> any(bridge, name, spec.reader_profile);   // by name: every writer
+  ASSERT_TRUE(wait_until([&] { return one.matched_writers() == 2 && real.matched_readers() == 2 &&
+                                      forged.matched_readers() == 2; }, 5s));
+  shm_.track(::getpid());
+
+  msg::MotorRaw sample, got;
+  // Writes cycle k from `w`; true when `one` took it within 2 s (the `any` reader always gets it).
+  auto send = [&](Writer<msg::MotorRaw>& w, std::uint64_t k) {
+    sample.header().cycle(k);
+    EXPECT_EQ(w.write(sample), Result::kOk);
+    const std::uint64_t dropped = one.foreign_samples_total();
+    bool taken = false;
+    wait_until([&] {
+      taken = one.take(got) == Result::kOk && got.header().cycle() == k;
+      return taken || one.foreign_samples_total() > dropped;
+    }, 2s);
+    msg::MotorRaw seen;
+    EXPECT_TRUE(wait_until([&] { return any.take(seen) == Result::kOk && seen.header().cycle() == k; }, 2s)) << k;
+    return taken;
+  };
+  EXPECT_TRUE(send(real, 1));
+  EXPECT_FALSE(send(forged, 2));    // a second writer while the first is heard: dropped
+  EXPECT_EQ(one.foreign_samples_total(), 1u);
+  EXPECT_TRUE(send(real, 2));
+  EXPECT_EQ(one.writer_changes_total(), 0u);
+
+  std::this_thread::sleep_for(std::chrono::nanoseconds(kWriterHandoverSilenceNs) + 100ms);
+  EXPECT_TRUE(send(forged, 1));     // the first silent long enough: the new writer is taken, counted
+  EXPECT_EQ(one.writer_changes_total(), 1u);
+  EXPECT_FALSE(send(real, 3));      // and now the old one is the second writer
+  EXPECT_EQ(one.foreign_samples_total(), 2u);
+  EXPECT_EQ(any.foreign_samples_total(), 0u);
+}
+
 TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnesReliably) {
   NodeOptions options;
   options.domain_id = domain_;

@@ -648,6 +648,18 @@ bool SupervisorCore::on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64
   return true;
 }
 
+void SupervisorCore::plant_restarted(const std::string& how) noexcept {
+  spdlog::warn("the plant restarted: {}", how);
+  if (trajectory_active() || pending_run_.active) enter_fault(fmt::format("the plant restarted ({}) during a run", how));
+  have_cycle_ = false;
+  period_s_ = 0.0;
+}
+
+void SupervisorCore::on_plant_writer_changed() noexcept {
+  plant_cycle_guard_.restart();
+  if (have_cycle_) plant_restarted(fmt::format("a new writer of rig/motor_raw after cycle {}", cycle_));
+}
+
 bool SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
   // The plant time drives the trajectory: checked before the cycle rule sees the cycle, so a sample
   // refused for its time does not move the newest trusted cycle either.
@@ -681,13 +693,7 @@ bool SupervisorCore::begin_cycle(std::uint64_t k, double t_s) noexcept {
                    cycle_, cycle_t_s_, plant_cycles_refused_total_);
     return false;
   }
-  if (k == 1 && have_cycle_ && cycle_ > 1) {
-    spdlog::warn("the plant restarted: cycle 1 after cycle {}", cycle_);
-    if (trajectory_active() || pending_run_.active)
-      enter_fault(fmt::format("the plant restarted (cycle 1 after cycle {}) during a run", cycle_));
-    have_cycle_ = false;
-    period_s_ = 0.0;
-  }
+  if (k == 1 && have_cycle_ && cycle_ > 1) plant_restarted(fmt::format("cycle 1 after cycle {}", cycle_));
   if (pending_run_.active && k >= pending_run_.start_cycle) start_pending_run(k);
   if (have_cycle_ && k == cycle_ + 1 && t_s > cycle_t_s_) period_s_ = t_s - cycle_t_s_;
   cycle_ = k;

@@ -125,6 +125,9 @@ class SupervisorCore {
   /// than kMaxPlantTimeLead_s ahead of the cycles (a forged sample must not jump the trajectory). A
   /// restarted plant (cycle 1) during a run is a FAULT.
   bool on_plant_cycle(std::uint64_t cycle, double t_s, std::uint64_t origin_stamp_ns, msg::Reference& out) noexcept;
+  /// Wall clock: rig/motor_raw has a new writer (services/endpoint.hpp, Writers::kOne), so the plant
+  /// restarted whatever cycle it is heard at first: the cycles start over, and during a run a FAULT.
+  void on_plant_writer_changed() noexcept;
   /// Plant time a cycle may run ahead of its count times the measured period.
   static constexpr double kMaxPlantTimeLead_s = 0.1;
   std::uint64_t plant_cycles_refused_total() const noexcept { return plant_cycles_refused_total_; }
@@ -262,6 +265,7 @@ class SupervisorCore {
 
   // cycles
   bool begin_cycle(std::uint64_t cycle, double t_s) noexcept;
+  void plant_restarted(const std::string& how) noexcept;
   void fill_reference(std::uint64_t cycle, std::uint64_t origin_stamp_ns, double t_s, msg::Reference& out) noexcept;
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;

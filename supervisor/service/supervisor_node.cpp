@@ -34,7 +34,7 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       // Deep history (the recorder's profile): a run planned at cycle k starts from tip_state(k-1),
       // which a KEEP_LAST 1 reader loses when the estimator's tip_state(k) overwrites it while this
       // process is descheduled (measured on a loaded machine: the run then depends on timing).
-      tip_state_(participant, dds::topics::kTipState.name, dds::qos::kRecordReader),
+      tip_state_(participant, dds::topics::kTipState, dds::qos::kRecordReader),
       controller_status_(participant, dds::topics::kControllerStatus),
       requests_(participant, dds::topics::kSupervisorRequest),
       batcher_(participant, msg::SERVICE_ID_SUPERVISOR),
@@ -112,6 +112,10 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
       publish_outputs();
     }
     while (motor_raw_->take(motor_raw_sample_) == dds::Result::kOk) {
+      if (motor_raw_->writer_changes_total() != motor_raw_writer_changes_) {
+        motor_raw_writer_changes_ = motor_raw_->writer_changes_total();
+        core_.on_plant_writer_changed();
+      }
       while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
       const msg::SampleHeader& h = motor_raw_sample_.header();
       if (!core_.on_plant_cycle(h.cycle(), motor_raw_sample_.t_s(), h.stamp_ns(), reference_sample_)) continue;

@@ -82,6 +82,7 @@ class SupervisorNode {
   // Preallocated samples: the loop never allocates to receive or publish.
   msg::MotorState motor_state_sample_;
   msg::MotorRaw motor_raw_sample_;
+  std::uint64_t motor_raw_writer_changes_ = 0;   // motor_raw_->writer_changes_total() last seen
   msg::TipState tip_state_sample_;
   msg::CableCmd cable_cmd_sample_;
   msg::ControllerStatus controller_status_sample_;

@@ -39,6 +39,14 @@ class Attack : public SystemTest {
     return r;
   }
   std::string last_event() const { return std::string(dds::field_view(observer_->status.last_event())); }
+  /// Lines of `service`'s log saying it dropped a sample of a second writer of `topic`.
+  std::size_t foreign_drops_logged(const std::string& service, const std::string& topic) const {
+    const std::string log = system_->log_tail(service, 1'000'000);
+    const std::string line = topic + ": a sample of a second writer dropped";
+    std::size_t n = 0;
+    for (std::size_t at = log.find(line); at != std::string::npos; at = log.find(line, at + 1)) ++n;
+    return n;
+  }
 };
 
 TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
@@ -56,8 +64,19 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
       {"--attack", "motor-raw-time"},  {"--attack", "torque-far"},
       {"--attack", "cable-ahead", "--id", active_id}, {"--attack", "cable-nan", "--id", active_id},
   };
+  // Who drops the forged samples of a one-writer topic before they reach its cycle rule (the
+  // services' readers, services/endpoint.hpp Writers::kOne): the rule itself stays behind it.
+  const std::map<std::string, std::pair<std::string, std::string>> dropped_by = {
+      {"reference-far", {"fnitsmc-a", "cdcr/reference"}},
+      {"motor-raw-far", {"motor_bridge", "rig/motor_raw"}},
+      {"motor-raw-time", {"motor_bridge", "rig/motor_raw"}},
+      {"torque-far", {"plant", "rig/motor_torque_cmd"}},
+  };
   for (const auto& attack : attacks) {
     const std::string name = attack[1];
+    const auto dropper = dropped_by.find(name);
+    const std::size_t drops0 =
+        dropper == dropped_by.end() ? 0 : foreign_drops_logged(dropper->second.first, dropper->second.second);
     const std::uint64_t before = observer_->newest_cycle;
     const auto& ms0 = motor_state_at(before);
     const std::uint64_t fallbacks0 = ms0.fallbacks_total();
@@ -78,6 +97,11 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
                 static_cast<unsigned long long>(observer_->newest_cycle), e.mean, e.max, e.n);
     EXPECT_GT(e.n, kAfterCycles / 2) << name << ": the test saw too few tracked cycles to judge";
     EXPECT_LE(e.max, kAttackPeakBound_cm) << name;
+    if (dropper != dropped_by.end()) {
+      EXPECT_GT(foreign_drops_logged(dropper->second.first, dropper->second.second), drops0)
+          << name << ": " << dropper->second.first << " did not drop the second writer's " << dropper->second.second
+          << "\n" << system_->log_tail(dropper->second.first);
+    }
   }
   expect_torques_sane();
 

@@ -290,6 +290,33 @@ TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
   }
   EXPECT_TRUE(resumed);
   EXPECT_NEAR(torque.torque_Nm()[3], 43.0 * torque_per_newton, 1e-12);
+
+  // A restarted plant first heard at a cycle other than 1 (its first samples came within the
+  // handover silence, services/endpoint.hpp): a new writer of rig/motor_raw is a restart too. On the
+  // old code its cycles up to the old count were ignored as old.
+  const std::uint64_t old_count = r + 20;
+  for (; r <= old_count; ++r) {
+    peers.send_raw(r, 0.0);
+    ASSERT_TRUE(take_cycle(peers.state, state, r, 2s)) << "cycle " << r;
+  }
+  std::this_thread::sleep_for(std::chrono::nanoseconds(dds::kWriterHandoverSilenceNs) + 100ms);
+  {
+    const dds::Participant restarted(12, "cdcr_local", CDCR_QOS_FILE);
+    peers.motor_raw = dds::Writer<msg::MotorRaw>(restarted, dds::topics::kMotorRaw);
+  }
+  ASSERT_TRUE(wait_until([&] { return peers.motor_raw.matched_readers() > 0; }, 5s));
+  bool heard = false;
+  std::uint64_t c = 3;
+  for (; !heard && c < old_count; ++c) {
+    peers.send_raw(c, 0.0);
+    heard = take_cycle(peers.state, state, c, 200ms);
+  }
+  ASSERT_TRUE(heard) << "the bridge took the new plant's cycles 3.." << old_count - 1 << " for old";
+  peers.send_raw(c, 0.0);
+  ASSERT_TRUE(take_cycle(peers.state, state, c, 2s));
+  peers.send_cmd(kA, c, 40.0, msg::ROLE_ACTIVE);
+  ASSERT_TRUE(take_cycle(peers.torque, torque, c, 2s));
+  EXPECT_EQ(torque.source_controller_id(), kA);
   EXPECT_EQ(bridge.stop(), dds::exit_code::kOk);
 }
 

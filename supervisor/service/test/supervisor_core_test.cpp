@@ -396,6 +396,24 @@ TEST(SupervisorCore, AForgedPlantCycleOrTimeMovesNeitherTheCycleNorTheTrajectory
   EXPECT_NE(h.core.last_event().find("the plant restarted"), std::string_view::npos) << h.core.last_event();
 }
 
+TEST(SupervisorCore, ANewWriterOfMotorRawIsARestartedPlantWhateverItsFirstCycle) {
+  // A restarted plant whose first samples came within the readers' handover silence
+  // (services/endpoint.hpp) is first heard at a cycle below the old one: before, the supervisor
+  // refused those cycles as old and never saw the restart.
+  Harness h;
+  h.settle_with("a");
+  ASSERT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_OK);
+  for (int i = 0; i < 200; ++i) h.step();
+  ASSERT_EQ(h.core.state(), msg::SYSTEM_RUNNING);
+  h.core.on_plant_writer_changed();
+  EXPECT_EQ(h.core.state(), msg::SYSTEM_FAULT);
+  EXPECT_NE(h.core.last_event().find("a new writer of rig/motor_raw"), std::string_view::npos) << h.core.last_event();
+  msg::Reference out;
+  EXPECT_TRUE(h.core.on_plant_cycle(40, 39 * h.dt_s, 0, out)) << "the new plant's cycles are taken";
+  EXPECT_EQ(out.header().cycle(), 40u);
+  EXPECT_TRUE(h.core.on_plant_cycle(41, 40 * h.dt_s, 0, out));
+}
+
 TEST(SupervisorCore, ARealJumpOfThePlantClockIsTakenAfterARunOfCycles) {
   Harness h;
   for (int i = 0; i < 40; ++i) h.step();
