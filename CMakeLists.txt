@@ -54,6 +54,11 @@ add_subdirectory(controller)
 add_subdirectory(estimator)
 add_subdirectory(supervisor)
 add_subdirectory(services/recorder)
+# The motor bridge's decisions, DDS-free, before the study: it runs the bridge's failsafe offline
+# (RunSpec::commands_stop_s); the service (services/motor_bridge) is built on them.
+add_library(cdcr_bridge_logic services/motor_bridge/bridge_logic.cpp)
+add_library(cdcr::bridge_logic ALIAS cdcr_bridge_logic)
+target_include_directories(cdcr_bridge_logic PUBLIC ${PROJECT_SOURCE_DIR})
 add_subdirectory(tools/sim)
 # Drivers for the real rig (before the motor bridge, which links the motor driver).
 add_subdirectory(hardware)

@@ -10,9 +10,14 @@ motor_bridge:
                                #   the controllers' largest step is 1.4 N: this stops a forged jump)
   fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
   command_max_age_cycles: 2    # wall clock only: a command this many cycles old still counts (0 in lockstep)
-  failsafe:                    # nobody commands: hold the last tensions, then ramp to pretension
-    hold_s: 0.5                # s of plant time
-    ramp_s: 2.0                # s of plant time, linear
+  failsafe:                    # nobody commands: hold the pose, then relax it slowly (docs/services.md)
+    hold_s: 0.5                # s of plant time: the last tensions and a spring on each cable's length
+    ramp_s: 20.0               # s of plant time, linear: the tensions to the pretension
+    stiffness_N_per_m: 10000.0 # N/m on a cable's length from its motor angle (0: tensions alone; <= 1e5)
+    damping_N_s_per_m: 100.0   # N s/m on its rate from the motor speed (<= 3000)
+    max_spring_N: 10.0         # N the spring and damper add or take at most, per cable
+    relax_mps: 0.001           # m/s of cable: after the hold the spring's set point follows the pose
+                               #   no faster (<= 0.01), also once the pretension is reached
   input_timeout_s: 0.05        # s of wall time, lockstep only: give up on a cycle's cable_cmd
   backend: sim                 # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:`
   period_s: 0.001              # s, backend hardware only: the bridge numbers the cycles at this period

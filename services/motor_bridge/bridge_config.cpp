@@ -12,6 +12,12 @@ namespace cdcr::bridge {
 
 namespace {
 constexpr double kMaxCanBusLoad = 0.8;
+// The failsafe's collocated spring and damper on a cable (BridgeParams). Measured on the simulated
+// robot at 1 kHz (services/motor_bridge/test/failsafe_test.cpp's plant): without damping, 1e5 N/m
+// still held the tip within 0.17 cm, 3e5 rang (0.32 cm) and 1e6 moved it 0.8 cm; damping up to 3000
+// N s/m stayed stable with any of them.
+constexpr double kMaxFailsafeStiffness_N_per_m = 1e5;
+constexpr double kMaxFailsafeDamping_N_s_per_m = 3e3;
 // Bits of a CAN 2.0A frame with n data bytes before stuffing, and the stuffing allowance.
 constexpr double frame_bits(int data_bytes) { return 47.0 + 8.0 * data_bytes; }
 constexpr double kStuffing = 1.2;
@@ -54,9 +60,14 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
   YAML::Node wrapper(YAML::NodeType::Map);
   if (s.has("failsafe")) wrapper["motor_bridge.failsafe"] = s.node("failsafe");
   const dds::ConfigSection f(wrapper, "motor_bridge.failsafe", origin);
-  f.allow_only({"hold_s", "ramp_s"});
+  f.allow_only({"hold_s", "ramp_s", "stiffness_N_per_m", "damping_N_s_per_m", "max_spring_N", "relax_mps"});
   p.failsafe_hold_s = f.number("hold_s", p.failsafe_hold_s, 0.0, 3600.0);
   p.failsafe_ramp_s = f.number("ramp_s", p.failsafe_ramp_s, 0.0, 3600.0);
+  p.failsafe_stiffness_N_per_m = f.number("stiffness_N_per_m", p.failsafe_stiffness_N_per_m, 0.0, kMaxFailsafeStiffness_N_per_m);
+  p.failsafe_damping_N_s_per_m = f.number("damping_N_s_per_m", p.failsafe_damping_N_s_per_m, 0.0, kMaxFailsafeDamping_N_s_per_m);
+  p.failsafe_max_spring_N = f.number("max_spring_N", p.failsafe_max_spring_N, 0.0, p.max_tension_N);
+  // At most 1 cm/s of cable: tens of cm/s of tip, no longer a slow relax.
+  p.failsafe_relax_mps = f.number("relax_mps", p.failsafe_relax_mps, 1e-6, 1e-2);
 
   if (p.pretension_N > p.max_tension_N)
     throw std::invalid_argument(fmt::format("{}: motor_bridge.pretension_N = {} is above max_tension_N = {}", origin,

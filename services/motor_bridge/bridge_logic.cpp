@@ -166,6 +166,46 @@ void BridgeLogic::apply(const CableCommand& cmd) noexcept {
   failsafe_active_ = false;
 }
 
+void BridgeLogic::set_motor_feedback(const Cable4& angle_rad, const Cable4& speed_radps) noexcept {
+  have_feedback_ = true;
+  for (int c = 0; c < kCables; ++c)
+    have_feedback_ = have_feedback_ && std::isfinite(angle_rad[c]) && std::isfinite(speed_radps[c]);
+  if (have_feedback_) {
+    angle_rad_ = angle_rad;
+    speed_radps_ = speed_radps;
+  }
+}
+
+Cable4 BridgeLogic::held_tension_N(double fraction) const noexcept {
+  Cable4 t{};
+  for (int c = 0; c < kCables; ++c)
+    t[c] = failsafe_from_N_[c] + (params_.pretension_N - failsafe_from_N_[c]) * fraction;
+  if (!hold_angles_ || !have_feedback_) return t;
+  for (int c = 0; c < kCables; ++c) {
+    // Cable length = rest - spool radius x angle: paying out past the set point (a longer cable,
+    // speed < 0) is pulled back in, winding in is let go.
+    const double paid_out_m = params_.spool_radius_m * (set_point_rad_[c] - angle_rad_[c]);
+    const double paying_out_mps = -params_.spool_radius_m * speed_radps_[c];
+    // Bounded: a set point far from the pose (a cable that slipped, a drive that lost its zero)
+    // must not pull a cable to the tensions that break the robot.
+    const double spring_N = std::clamp(params_.failsafe_stiffness_N_per_m * paid_out_m +
+                                           params_.failsafe_damping_N_s_per_m * paying_out_mps,
+                                       -params_.failsafe_max_spring_N, params_.failsafe_max_spring_N);
+    t[c] = std::clamp(t[c] + spring_N, 0.0, params_.max_tension_N);
+  }
+  return t;
+}
+
+void BridgeLogic::follow_pose(double t_s) noexcept {
+  // The set point walks towards the pose at failsafe_relax_mps of cable: the robot goes where the
+  // ramping tensions take it, no faster, and the spring never stores more than it holds.
+  const double dt_s = std::isfinite(t_s) && t_s > set_point_t_s_ ? t_s - set_point_t_s_ : 0.0;
+  const double step_rad = params_.failsafe_relax_mps / params_.spool_radius_m * dt_s;
+  for (int c = 0; c < kCables; ++c)
+    set_point_rad_[c] += std::clamp(angle_rad_[c] - set_point_rad_[c], -step_rad, step_rad);
+  if (dt_s > 0.0) set_point_t_s_ = t_s;
+}
+
 void BridgeLogic::failsafe(double t_s) noexcept {
   out_.source_controller_id = 0;
   out_.origin_stamp_ns = 0;
@@ -173,24 +213,24 @@ void BridgeLogic::failsafe(double t_s) noexcept {
     failsafe_active_ = true;
     failsafe_start_t_s_ = t_s;
     failsafe_from_N_ = last_tension_N_;
+    hold_angles_ = have_feedback_;
+    set_point_rad_ = angle_rad_;
   }
   // A non-finite plant time must not make a NaN tension: treat it as "just started holding".
   const double elapsed_s = std::isfinite(t_s) ? t_s - failsafe_start_t_s_ : 0.0;
   if (elapsed_s < params_.failsafe_hold_s) {
-    out_.tension_N = failsafe_from_N_;
+    set_point_t_s_ = t_s;
+    out_.tension_N = held_tension_N(0.0);
     out_.mode = Mode::kFailsafeHold;
     return;
   }
   const double fraction =
       params_.failsafe_ramp_s > 0.0 ? std::min(1.0, (elapsed_s - params_.failsafe_hold_s) / params_.failsafe_ramp_s) : 1.0;
-  if (fraction >= 1.0) {
-    out_.tension_N.fill(params_.pretension_N);
-    out_.mode = Mode::kFailsafePretension;
-    return;
-  }
-  for (int c = 0; c < kCables; ++c)
-    out_.tension_N[c] = failsafe_from_N_[c] + (params_.pretension_N - failsafe_from_N_[c]) * fraction;
-  out_.mode = Mode::kFailsafeRamp;
+  // The tensions ramp to the pretension; the set point keeps following the pose after the ramp,
+  // until the robot is where the pretension takes it (without feedback: the pretension alone).
+  follow_pose(t_s);
+  out_.tension_N = held_tension_N(std::min(fraction, 1.0));
+  out_.mode = fraction >= 1.0 ? Mode::kFailsafePretension : Mode::kFailsafeRamp;
 }
 
 Cable4 BridgeLogic::torque_of(const Cable4& tension_N, std::uint32_t& clamped_mask) const noexcept {

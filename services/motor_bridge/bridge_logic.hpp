@@ -31,8 +31,16 @@ struct BridgeParams {
   /// the one-period budget by a cycle; holding that command is what the motors would do anyway, and
   /// it keeps such a miss from counting towards a fallback.
   int command_max_age_cycles = 2;
-  double failsafe_hold_s = 0.5;      ///< hold the last tensions this long (plant time) ...
-  double failsafe_ramp_s = 2.0;      ///< ... then ramp linearly to the pretension over this long
+  double failsafe_hold_s = 0.5;      ///< hold the pose this long (plant time) ...
+  double failsafe_ramp_s = 20.0;     ///< ... then ramp linearly to the pretension over this long
+  /// The failsafe holds the pose, not only the tensions: on top of the last tensions, a collocated
+  /// spring and damper on each cable's length, about its motor's angle at the failsafe's start
+  /// (set_motor_feedback), so a cable that pays out is pulled back; during the ramp the set point
+  /// follows the pose at failsafe_relax_mps, so the robot relaxes no faster. 0: the tensions alone.
+  double failsafe_stiffness_N_per_m = 10000.0;   ///< 1 mm paid out: +10 N
+  double failsafe_damping_N_s_per_m = 100.0;      ///< 1 cm/s paying out: +1 N
+  double failsafe_max_spring_N = 10.0;            ///< what the spring and damper add at most, per cable
+  double failsafe_relax_mps = 1e-3;               ///< after the hold a cable pays out at most this fast
 };
 
 /// Mirrors msg::BRIDGE_* (kept numerically equal; checked by a static_assert in the service).
@@ -143,6 +151,10 @@ class BridgeLogic {
   /// controller's command of the next decided cycle is missing, fall back at once.
   void note_liveliness_lost() noexcept { liveliness_lost_pending_ = true; }
 
+  /// The drives' output angles and speeds of the cycle about to be completed (motor_raw), for the
+  /// failsafe's hold of the pose. A non-finite value makes the failsafe hold the tensions alone.
+  void set_motor_feedback(const Cable4& angle_rad, const Cable4& speed_radps) noexcept;
+
   /// True when every command cycle k can use is in, so waiting longer cannot change the outcome.
   bool ready(std::uint64_t k) const noexcept;
   /// Decides cycle k (> the last decided one) at plant time t_s.
@@ -190,6 +202,16 @@ class BridgeLogic {
   bool failsafe_active_ = false;
   double failsafe_start_t_s_ = 0.0;
   Cable4 failsafe_from_N_{};
+  bool have_feedback_ = false;
+  Cable4 angle_rad_{}, speed_radps_{};
+  bool hold_angles_ = false;       ///< the failsafe has a set point (feedback at its start)
+  Cable4 set_point_rad_{};         ///< the spring's: the angles at the start, then following the pose
+  double set_point_t_s_ = 0.0;
+  /// The failsafe's tensions `fraction` (0: the hold, 1: the end) down the ramp: from the last ones to
+  /// the pretension, plus the collocated spring and damper about the set point.
+  Cable4 held_tension_N(double fraction) const noexcept;
+  /// During the ramp: moves the set point towards the pose at failsafe_relax_mps.
+  void follow_pose(double t_s) noexcept;
   Cable4 last_tension_N_{};
   CycleOutput out_{};
   BridgeCounters counters_{};

@@ -374,6 +374,13 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   if (written != dds::Result::kOk)
     spdlog::error("cycle {}: motor_state write failed: {}", k, dds::to_string(written));
 
+  // The drives of cycle k, for the failsafe's hold of the pose when cycle k is decided.
+  Cable4 angle_rad{}, speed_radps{};
+  for (int i = 0; i < kCables; ++i) {
+    angle_rad[i] = raw.angle_rad()[i];
+    speed_radps[i] = raw.speed_radps()[i];
+  }
+  logic.set_motor_feedback(angle_rad, speed_radps);
   cycle_open = true;
   open_cycle = k;
   open_t_s = raw.t_s();

@@ -9,7 +9,7 @@ add_library(cdcr_study
 )
 add_library(cdcr::study ALIAS cdcr_study)
 target_include_directories(cdcr_study PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_study PUBLIC cdcr::plant cdcr::controller cdcr::estimator cdcr::supervisor cdcr::recorder
+target_link_libraries(cdcr_study PUBLIC cdcr::plant cdcr::bridge_logic cdcr::controller cdcr::estimator cdcr::supervisor cdcr::recorder
                       spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(cdcr-sim main.cpp)

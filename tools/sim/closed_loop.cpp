@@ -1,5 +1,6 @@
 #include "tools/sim/closed_loop.hpp"
 
+#include <bit>
 #include <cmath>
 #include <functional>
 #include <optional>
@@ -52,10 +53,11 @@ struct FeedbackChain {
   std::optional<estimation::TipEkf> ekf;
   std::optional<estimation::CollocatedFeedback> collocated;  ///< empty: the loop is closed on p_abs
   Vec3 p_abs_m = Vec3::Zero(), v_abs_mps = Vec3::Zero();     ///< the absolute tip of the last period
+  MotorReading motors;                                       ///< the encoders of the last period
 
   /// `truth_p`/`truth_v`: the true tip with the study's noise (used when there is no EKF).
   void sense(SimPlant& plant, double dt_s, bool predict, const Vec3& truth_p, const Vec3& truth_v) noexcept {
-    const MotorReading motors = plant.read_motors();
+    motors = plant.read_motors();
     const std::optional<ImuSample> imu = plant.read_imu();  // check_run(): an EKF only on a plant with an IMU
     if (ekf && imu) {
       if (predict) ekf->predict(*imu, dt_s);
@@ -220,6 +222,19 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
   if (keep_samples) result.samples.reserve(steps);
   double ekf_error_sum = 0, feedback_error_sum = 0;
   control::ControlOutput out;
+  // RunSpec::commands_stop_s: the bridge's logic applies the controller's commands, then its failsafe.
+  constexpr std::uint32_t kControllerId = 0x80000001u;
+  std::optional<bridge::BridgeLogic> bridge_logic;
+  if (spec.commands_stop_s >= 0.0) {
+    bridge::BridgeParams bp = spec.bridge;
+    bp.spool_radius_m = plant.spool_radius_m();
+    bp.motor_efficiency = st.motor_efficiency;
+    bp.torque_limit_Nm = plant.torque_limit_Nm();
+    bridge_logic.emplace(bp);
+    bridge_logic->set_decision({kControllerId, 0, 1, false});
+  }
+  std::uint64_t cycle = 0;
+  Vec4 applied_N = Vec4::Zero();
 
   for (int k = 0; k < steps; ++k) {
     const double t = k * st.sensor_period_s;
@@ -249,15 +264,44 @@ RunResult ClosedLoopStudy::run(const RunSpec& spec, bool keep_samples) {
       const control::UpdateStatus status = controller->update(in, spec.period_s, out);
       if (status == control::UpdateStatus::kTensionSaturated) ++result.saturated_updates;
       if (is_bad(status)) ++result.bad_updates;
-      plant.set_torque_command(motors(out.tension_N, result.torque_clamps, result.max_torque_Nm));
-      commands.push_back(out.tension_N);
+      if (bridge_logic) {
+        ++cycle;
+        bridge::Cable4 angle{}, speed{};
+        for (int i = 0; i < kNumCables; ++i) {
+          angle[i] = feedback.motors.angle_rad(i);
+          speed[i] = feedback.motors.speed_radps(i);
+        }
+        bridge_logic->set_motor_feedback(angle, speed);
+        if (t < spec.commands_stop_s) {
+          bridge::CableCommand cmd;
+          cmd.controller_id = kControllerId;
+          cmd.cycle = cycle;
+          cmd.role = bridge::kRoleActive;
+          for (int i = 0; i < kNumCables; ++i) cmd.tension_N[i] = out.tension_N(i);
+          for (int i = 0; i < 3; ++i) cmd.task_force_N[i] = out.task_force_N(i);
+          bridge_logic->offer(cmd);
+        }
+        const bridge::CycleOutput& o = bridge_logic->complete(cycle, t);
+        Vec4 torque;
+        for (int i = 0; i < kNumCables; ++i) {
+          torque(i) = o.torque_Nm[i];
+          applied_N(i) = o.tension_N[i];
+          result.max_torque_Nm = std::max(result.max_torque_Nm, std::abs(torque(i)));
+        }
+        result.torque_clamps += static_cast<std::uint64_t>(std::popcount(o.clamped_mask));
+        plant.set_torque_command(torque);
+      } else {
+        plant.set_torque_command(motors(out.tension_N, result.torque_clamps, result.max_torque_Nm));
+        applied_N = out.tension_N;
+      }
+      commands.push_back(applied_N);
       const control::ControllerState state = controller->export_state();
       if (state.has_weights) result.max_weight_norm = std::max(result.max_weight_norm, state.weights.norm());
     }
     times.push_back(t);
     errors_cm.push_back((ref.p_m - truth.p_WT_m).norm() * kCmPerM);
     if (keep_samples)
-      result.samples.push_back({t, ref.p_m, truth.p_WT_m, p_fb, out.tension_N, plant.cable_tension_N(),
+      result.samples.push_back({t, ref.p_m, truth.p_WT_m, p_fb, applied_N, plant.cable_tension_N(),
                                 out.task_force_N, out.nn_estimate_N});
     plant.step(st.sensor_period_s);
   }

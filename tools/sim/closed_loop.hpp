@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "services/motor_bridge/bridge_logic.hpp"
 #include "tools/sim/metrics.hpp"
 #include "tools/sim/sim_plant.hpp"
 #include "tools/sim/study_config.hpp"
@@ -22,6 +23,12 @@ struct RunSpec {
   Feedback feedback = Feedback::kTruth;
   double period_s = 1e-3;
   PlantKind plant = PlantKind::kPhysical;
+  /// >= 0: the motor bridge's logic (BridgeLogic with `bridge`'s parameters; spool, efficiency and
+  /// torque limit the plant's) stands between the controller and the motors, and the controller's
+  /// commands stop reaching it at this time (s), as when the controllers die: what the failsafe does
+  /// to the robot. The label, and so the sensor noise, stays the run's.
+  double commands_stop_s = -1.0;
+  bridge::BridgeParams bridge = {};
   std::string label() const;                 ///< "ann-fnitsmc circle water truth 1000Hz" (+ " nominal")
   std::string_view condition_name() const noexcept { return water ? "water" : "air"; }
   std::string_view feedback_name() const noexcept { return feedback == Feedback::kTruth ? "truth" : "estimate"; }

@@ -294,6 +294,79 @@ TEST_F(BridgeLogicTest, FailsafeHoldsThenRampsLinearlyToPretension) {
   EXPECT_NEAR(mid.tension_N[0], (100.0 + params.pretension_N) / 2, 1e-9);
 }
 
+TEST(BridgeLogicFailsafe, HoldsThePoseACablePayingOutIsPulledBackAndTheRampFollowsThePoseSlowly) {
+  BridgeParams p;
+  p.failsafe_stiffness_N_per_m = 1000.0;
+  p.failsafe_damping_N_s_per_m = 20.0;
+  p.command_max_age_cycles = 0;   // as in lockstep: a missing command is missing at once
+  p.max_tension_step_N = 0.0;     // the first command jumps from the pretension
+  BridgeLogic logic(p);
+  logic.set_decision({kA, 0, 1, false});
+  const Cable4 angle0{1.0, 2.0, 3.0, 4.0}, still{};
+  logic.set_motor_feedback(angle0, still);
+  logic.offer(command(kA, 1, 10.0));
+  ASSERT_EQ(logic.complete(1, time_of(1)).mode, Mode::kApplying);
+  // Commands stop: the pose of the failsafe's first cycle is held.
+  const CycleOutput& first = logic.complete(2, time_of(2));
+  ASSERT_EQ(first.mode, Mode::kFailsafeHold);
+  for (int c = 0; c < kCables; ++c) EXPECT_DOUBLE_EQ(first.tension_N[c], 10.0 + c) << c;
+  // Cable 0 paid out 5 mm (angle down by 5 mm / spool radius) and still pays out at 0.1 m/s; cable 1
+  // wound in 2 mm: 10 + 1000 x 0.005 + 20 x 0.1 = 17 N, 11 - 1000 x 0.002 = 9 N.
+  Cable4 angle = angle0, speed{};
+  angle[0] -= 0.005 / p.spool_radius_m;
+  speed[0] = -0.1 / p.spool_radius_m;
+  angle[1] += 0.002 / p.spool_radius_m;
+  logic.set_motor_feedback(angle, speed);
+  const CycleOutput& held = logic.complete(3, time_of(3));
+  EXPECT_EQ(held.mode, Mode::kFailsafeHold);
+  EXPECT_NEAR(held.tension_N[0], 17.0, 1e-9);
+  EXPECT_NEAR(held.tension_N[1], 9.0, 1e-9);
+  EXPECT_NEAR(held.tension_N[2], 12.0, 1e-9);
+  // Far from the held pose (1 m wound in, a drive that lost its zero): the spring takes at most
+  // max_spring_N, and never below zero tension.
+  Cable4 far = angle0;
+  far[3] += 1.0 / p.spool_radius_m;
+  logic.set_motor_feedback(far, still);
+  EXPECT_NEAR(logic.complete(4, time_of(4)).tension_N[3], 13.0 - p.failsafe_max_spring_N, 1e-9);
+  p.failsafe_max_spring_N = 100.0;
+  BridgeLogic strong(p);
+  strong.set_decision({kA, 0, 1, false});
+  strong.set_motor_feedback(angle0, still);
+  strong.offer(command(kA, 1, 10.0));
+  strong.complete(1, time_of(1));
+  strong.complete(2, time_of(2));
+  strong.set_motor_feedback(far, still);
+  EXPECT_EQ(strong.complete(3, time_of(3)).tension_N[3], 0.0);
+  // A non-finite reading: the tensions alone, no NaN.
+  Cable4 bad = angle;
+  bad[2] = std::numeric_limits<double>::quiet_NaN();
+  logic.set_motor_feedback(bad, speed);
+  const CycleOutput& blind = logic.complete(5, time_of(5));
+  for (int c = 0; c < kCables; ++c) EXPECT_DOUBLE_EQ(blind.tension_N[c], 10.0 + c) << c;
+  // The ramp: the set point follows the pose at failsafe_relax_mps of cable. 0.498 s after the
+  // last hold cycle, cable 0's set point moved 0.498 mm of its 5 mm towards the pose; the tension is
+  // 1 ms down the 20 s ramp.
+  ASSERT_DOUBLE_EQ(p.failsafe_relax_mps, 1e-3);
+  ASSERT_DOUBLE_EQ(p.pretension_N, 2.0);
+  logic.set_motor_feedback(angle, speed);
+  const double ramp_start_s = time_of(2) + p.failsafe_hold_s;
+  const CycleOutput& ramp = logic.complete(6, ramp_start_s + 1e-3);
+  EXPECT_EQ(ramp.mode, Mode::kFailsafeRamp);
+  const double followed_m = p.failsafe_relax_mps * (ramp_start_s + 1e-3 - time_of(5));
+  const double ramped_N = 10.0 + (p.pretension_N - 10.0) * 1e-3 / p.failsafe_ramp_s;
+  EXPECT_NEAR(ramp.tension_N[0], ramped_N + 1000.0 * (0.005 - followed_m) + 20.0 * 0.1, 1e-9);
+  // Half-way down the ramp the set point has caught up with the pose: the damper alone is left on
+  // cable 0, on half-way tensions: (10 + 2) / 2 + 20 x 0.1 = 8 N.
+  const CycleOutput& mid = logic.complete(7, ramp_start_s + p.failsafe_ramp_s / 2);
+  EXPECT_EQ(mid.mode, Mode::kFailsafeRamp);
+  EXPECT_NEAR(mid.tension_N[0], 8.0, 1e-9);
+  // After the ramp: the pretension, the set point still following the pose.
+  const CycleOutput& end = logic.complete(8, ramp_start_s + p.failsafe_ramp_s + 1.0);
+  EXPECT_EQ(end.mode, Mode::kFailsafePretension);
+  EXPECT_NEAR(end.tension_N[0], p.pretension_N + 20.0 * 0.1, 1e-9);
+  EXPECT_NEAR(end.tension_N[2], p.pretension_N, 1e-9);
+}
+
 TEST_F(BridgeLogicTest, NotActiveCommandsAreNotAppliedAndDoNotTriggerFallback) {
   start_with_a(10);
   for (std::uint64_t k = 11; k <= 20; ++k) {
@@ -473,6 +546,11 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("motor_bridge.torque_limit_Nm"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("19.8"), std::string::npos)
       << message("motor_bridge: {torque_limit_Nm: 1000}");
+  // The failsafe's spring: beyond what a 1 kHz loop on the encoders damps (bridge_config.cpp).
+  const std::string stiff = message("motor_bridge: {failsafe: {stiffness_N_per_m: 1e6}}");
+  EXPECT_NE(stiff.find("motor_bridge.failsafe.stiffness_N_per_m"), std::string::npos) << stiff;
+  EXPECT_NE(stiff.find("100000"), std::string::npos) << stiff;
+  EXPECT_NE(message("motor_bridge: {failsafe: {relax_mps: 1}}").find("relax_mps"), std::string::npos);
   // deploy/config/motor_bridge.yaml mirrors the code defaults one to one.
   const BridgeConfig f = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
   EXPECT_EQ(f.logic.spool_radius_m, d.logic.spool_radius_m);
@@ -483,6 +561,10 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   EXPECT_EQ(f.logic.fallback_after_cycles, d.logic.fallback_after_cycles);
   EXPECT_EQ(f.logic.failsafe_hold_s, d.logic.failsafe_hold_s);
   EXPECT_EQ(f.logic.failsafe_ramp_s, d.logic.failsafe_ramp_s);
+  EXPECT_EQ(f.logic.failsafe_stiffness_N_per_m, d.logic.failsafe_stiffness_N_per_m);
+  EXPECT_EQ(f.logic.failsafe_damping_N_s_per_m, d.logic.failsafe_damping_N_s_per_m);
+  EXPECT_EQ(f.logic.failsafe_max_spring_N, d.logic.failsafe_max_spring_N);
+  EXPECT_EQ(f.logic.failsafe_relax_mps, d.logic.failsafe_relax_mps);
   EXPECT_EQ(f.input_timeout_s, d.input_timeout_s);
   EXPECT_EQ(f.backend, d.backend);
   // The failsafe's pretension is the controllers' allocation floor, its ceiling theirs.

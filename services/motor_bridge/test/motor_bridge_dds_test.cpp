@@ -1,5 +1,6 @@
 // MotorBridgeService over DDS with in-process peers (plant, two controllers, supervisor, a rogue),
 // domains 11 and 12 (the rig helper's range is 10-19).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -187,7 +188,12 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
     if (!b_active) {
       EXPECT_EQ(torque.bridge_mode(), msg::BRIDGE_FAILSAFE_HOLD) << k;
       EXPECT_EQ(torque.source_controller_id(), 0u);
-      EXPECT_NEAR(torque.torque_Nm()[0], tension_of(kA, k_rogue) * torque_per_newton, 1e-12) << "held";
+      // A's last tensions, and the failsafe's spring on the pose of its first cycle: cable 0 winds in
+      // by 0.01 rad a cycle here (send_raw), so the spring lets go of some tension (bounded).
+      const double wound_in_m = p.spool_radius_m * 0.01 * static_cast<double>(k - first_missing);
+      const double spring_N = std::clamp(-p.failsafe_stiffness_N_per_m * wound_in_m, -p.failsafe_max_spring_N,
+                                         p.failsafe_max_spring_N);
+      EXPECT_NEAR(torque.torque_Nm()[0], (tension_of(kA, k_rogue) + spring_N) * torque_per_newton, 1e-12) << "held";
     } else {
       EXPECT_TRUE(fell_back);
       EXPECT_EQ(torque.bridge_mode(), msg::BRIDGE_APPLYING) << k;
