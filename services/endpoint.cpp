@@ -146,6 +146,10 @@ void ReaderCore::take_one_writer(std::uint64_t handover_silence_ns) noexcept {
   handover_silence_ns_ = handover_silence_ns;
 }
 
+namespace {
+constexpr std::uint64_t kBurstGapNs = 100'000'000;
+}  // namespace
+
 bool ReaderCore::from_the_writer(const std::array<std::uint8_t, 16>& writer) noexcept {
   const std::uint64_t now = monotonic_ns();
   if (!have_writer_ || writer == writer_) {
@@ -165,8 +169,11 @@ bool ReaderCore::from_the_writer(const std::array<std::uint8_t, 16>& writer) noe
     return true;
   }
   ++foreign_samples_total_;
+  // The first of each burst (an attack, a restart) is logged, a flood once a second.
+  const bool new_burst = now - foreign_heard_ns_ > kBurstGapNs;
+  foreign_heard_ns_ = now;
   std::uint64_t suppressed = 0;
-  if (foreign_log_.should_log(now, suppressed))
+  if (new_burst || foreign_log_.should_log(now, suppressed))
     spdlog::warn("{}: a sample of a second writer dropped: the topic has one writer and its own was heard {:.3f} s "
                  "ago (forged, or a restart within {:.1f} s; {} dropped so far, {} more not logged)",
                  topic_name_, static_cast<double>(silent_ns) * 1e-9,

@@ -142,6 +142,7 @@ class ReaderCore {
   std::array<std::uint8_t, 16> writer_{};
   std::uint64_t writer_heard_ns_ = 0;
   std::uint64_t foreign_samples_total_ = 0;
+  std::uint64_t foreign_heard_ns_ = 0;
   std::uint64_t writer_changes_total_ = 0;
   RateLimit foreign_log_;
 };

@@ -8,6 +8,8 @@ motor_bridge:
   max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
   max_tension_step_N: 10.0     # N per cycle an applied command may move a cable's tension (0: off;
                                #   the controllers' largest step is 1.4 N: this stops a forged jump)
+  max_tension_spread_N: 20.0   # N the highest applied tension may be above the lowest (0: off): the
+                               #   simulated robot diverges at 40 N on one cable; the demo's largest is 12.6 N
   fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
   command_max_age_cycles: 2    # wall clock only: a command this many cycles old still counts (0 in lockstep)
   failsafe:                    # nobody commands: hold the pose, then relax it slowly (docs/services.md)

@@ -38,7 +38,7 @@ double BridgeConfig::can_bus_load() const noexcept {
 BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   const dds::ConfigSection s(root, "motor_bridge", origin);
   s.allow_only({"spool_radius_m", "motor_efficiency", "torque_limit_Nm", "pretension_N", "max_tension_N",
-                "max_tension_step_N", "fallback_after_cycles", "command_max_age_cycles", "failsafe", "input_timeout_s", "backend", "period_s", "hardware"});
+                "max_tension_step_N", "max_tension_spread_N", "fallback_after_cycles", "command_max_age_cycles", "failsafe", "input_timeout_s", "backend", "period_s", "hardware"});
   BridgeConfig c;
   BridgeParams& p = c.logic;
   p.spool_radius_m = s.number("spool_radius_m", p.spool_radius_m, 1e-4, 1.0);
@@ -48,6 +48,7 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
   p.pretension_N = s.number("pretension_N", p.pretension_N, 0.0, 1e4);
   p.max_tension_N = s.number("max_tension_N", p.max_tension_N, 1e-3, 1e5);
   p.max_tension_step_N = s.number("max_tension_step_N", p.max_tension_step_N, 0.0, 1e4);
+  p.max_tension_spread_N = s.number("max_tension_spread_N", p.max_tension_spread_N, 0.0, p.max_tension_N);
   p.fallback_after_cycles = static_cast<int>(s.integer("fallback_after_cycles", p.fallback_after_cycles, 1, 100000));
   p.command_max_age_cycles = static_cast<int>(s.integer("command_max_age_cycles", p.command_max_age_cycles, 0, 1000));
   c.input_timeout_s = s.number("input_timeout_s", c.input_timeout_s, 1e-4, 60.0);

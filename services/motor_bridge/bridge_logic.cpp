@@ -325,6 +325,15 @@ const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
     }
   }
 
+  const double spread = params_.max_tension_spread_N;
+  if (spread > 0.0 && out_.mode != Mode::kEstop) {
+    const double ceiling_N = *std::min_element(out_.tension_N.begin(), out_.tension_N.end()) + spread;
+    for (double& t : out_.tension_N)
+      if (t > ceiling_N) {
+        t = ceiling_N;
+        ++counters_.tension_spread_clamps_total;
+      }
+  }
   last_tension_N_ = out_.tension_N;
   out_.torque_Nm = torque_of(out_.tension_N, out_.clamped_mask);
   counters_.torque_clamps_total += static_cast<std::uint64_t>(std::popcount(out_.clamped_mask));

@@ -24,6 +24,11 @@ struct BridgeParams {
   /// off). The controllers' largest step in a lockstep run is 1.4 N (a switch included), so 10 N
   /// never acts on them; a forged 300 N command becomes a 10 N step (issue 14). Counted.
   double max_tension_step_N = 10.0;
+  /// The applied tensions' highest is at most this above their lowest (0: off), clamped and counted:
+  /// what the robot survives. On the simulated robot under water (failsafe_test.cpp) one cable 40 N
+  /// above the others diverges it and 15 N curls its tip below the base; the lockstep demo's largest
+  /// spread, its approach included, is 12.6 N. A forged or wound-up command cannot go beyond it.
+  double max_tension_spread_N = 20.0;
   int fallback_after_cycles = 3;     ///< consecutive missing cycles of the applied controller
   /// Wall clock only (the service sets 0 in lockstep): when the applied controller's command of cycle k
   /// is not there when k is given up, its newest command of the last this-many cycles is applied
@@ -106,6 +111,7 @@ struct BridgeCounters {
   std::uint64_t stale_commands_total = 0;   ///< commands that arrived after their cycle was decided
   std::uint64_t not_applicable_total = 0;   ///< applied controller said NOT_ACTIVE/INVALID_INPUT/UNREACHABLE
   std::uint64_t commands_dropped_full_total = 0;
+  std::uint64_t tension_spread_clamps_total = 0;   ///< tensions limited to max_tension_spread_N above the lowest
   std::uint64_t tension_step_clamps_total = 0;   ///< tensions limited to max_tension_step_N from the last   ///< every slot held a nearer cycle: the farthest one dropped
 };
 

@@ -463,11 +463,11 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   const BridgeCounters& n = logic.counters();
   const CycleOutput& o = logic.last();
   spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
-               "clamps {} step-clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {} "
+               "clamps {} step-clamps {} spread-clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {} "
                "plant restarts {}",
                o.cycle, mode_name(o.mode), names.label(o.applied_controller_id).view(), n.commands_applied_total,
                n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
-               n.switches_total, n.torque_clamps_total, n.tension_step_clamps_total, n.late_handovers_total, n.stale_commands_total,
+               n.switches_total, n.torque_clamps_total, n.tension_step_clamps_total, n.tension_spread_clamps_total, n.late_handovers_total, n.stale_commands_total,
                commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total,
                plant_restarts_total);
   if (hardware) {

@@ -146,17 +146,26 @@ class Rogue {
   fdds::Subscriber* subscriber_ = nullptr;
 };
 
+/// True once some reader matched and no new one came for 500 ms (every reader of the topic, not only
+/// the first to match: a sample written before a reader matched never reaches it), then 200 ms for
+/// the other side's match of us.
 bool wait_matched(fdds::DataWriter* w) {
   const auto deadline = Clock::now() + 10s;
   fdds::PublicationMatchedStatus st;
+  std::int32_t count = 0;
+  auto stable_since = Clock::now();
   while (Clock::now() < deadline) {
-    if (w->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count > 0) {
-      std::this_thread::sleep_for(200ms);   // the other side's match of us, too
+    if (w->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count != count) {
+      count = st.current_count;
+      stable_since = Clock::now();
+    }
+    if (count > 0 && Clock::now() - stable_since >= 500ms) {
+      std::this_thread::sleep_for(200ms);
       return true;
     }
     std::this_thread::sleep_for(10ms);
   }
-  return false;
+  return count > 0;
 }
 
 /// The newest sample of `r` within 10 s (false if none).

@@ -56,6 +56,7 @@ class BridgeLogicTest : public ::testing::Test {
     BridgeParams p;
     p.command_max_age_cycles = 0;
     p.max_tension_step_N = 0.0;   // the tests' tensions jump; the step limit has a test of its own
+    p.max_tension_spread_N = 0.0;   // ... and spread: so has the spread limit
     return p;
   }
   BridgeParams params = exact();
@@ -435,6 +436,7 @@ TEST_F(BridgeLogicTest, TorqueIsClampedAtTheLimitAndCounted) {
   BridgeParams p;
   p.max_tension_N = 1000.0;   // allows commands beyond the motor's limit
   p.max_tension_step_N = 0.0;   // straight from pretension to them
+  p.max_tension_spread_N = 0.0;
   BridgeLogic l(p);
   l.set_decision({kA, 0, 1, false});
   CableCommand c = command(kA, 1, 0.0);
@@ -471,6 +473,44 @@ TEST(BridgeLogicStep, AnAppliedTensionMovesAtMostTheStepLimitACycleAndIsCounted)
   EXPECT_EQ(l.counters().tension_step_clamps_total, 2u);
   l.offer(command(kA, 3, 20.0));
   EXPECT_DOUBLE_EQ(l.complete(3, time_of(3)).tension_N[0], 20.0) << "within the step again";
+}
+
+// Issue 14: single-cable tensions of 180-300 N, inside the 0-360 N window, made the simulated robot
+// diverge; one cable 40 N above the others does (failsafe_test.cpp measures the limit's margin).
+TEST(BridgeLogicSpread, NoAppliedTensionIsMoreThanTheSpreadAboveTheLowestAndEachClampIsCounted) {
+  BridgeParams p;
+  p.max_tension_step_N = 0.0;   // the spread alone
+  p.command_max_age_cycles = 0;
+  ASSERT_DOUBLE_EQ(p.max_tension_spread_N, 20.0);
+  BridgeLogic l(p);
+  l.set_decision({kA, 0, 1, false});
+  CableCommand forged = command(kA, 1, 0.0);
+  forged.tension_N = {300.0, 3.0, 40.0, 22.0};
+  l.offer(forged);
+  const CycleOutput& one = l.complete(1, time_of(1));
+  EXPECT_EQ(one.mode, Mode::kApplying);
+  EXPECT_DOUBLE_EQ(one.tension_N[0], 23.0);
+  EXPECT_DOUBLE_EQ(one.tension_N[1], 3.0);
+  EXPECT_DOUBLE_EQ(one.tension_N[2], 23.0);
+  EXPECT_DOUBLE_EQ(one.tension_N[3], 22.0) << "within the spread: untouched";
+  EXPECT_EQ(l.counters().tension_spread_clamps_total, 2u);
+  l.offer(command(kA, 2, 10.0));   // 10..13 N: within it
+  const CycleOutput& two = l.complete(2, time_of(2));
+  EXPECT_DOUBLE_EQ(two.tension_N[3], 13.0);
+  EXPECT_EQ(l.counters().tension_spread_clamps_total, 2u);
+  // The failsafe's hold too: its spring adds to the last tensions, the spread still holds.
+  l.set_motor_feedback({0.0, 0.0, 0.0, 0.0}, {0.0, 0.0, 0.0, 0.0});
+  l.complete(3, time_of(3));
+  l.set_motor_feedback({-10.0, 0.0, 0.0, 0.0}, {-10.0, 0.0, 0.0, 0.0});   // cable 0 pays out fast
+  const CycleOutput& held = l.complete(4, time_of(4));
+  EXPECT_EQ(held.mode, Mode::kFailsafeHold);
+  EXPECT_LE(held.tension_N[0] - std::min({held.tension_N[1], held.tension_N[2], held.tension_N[3]}), 20.0 + 1e-9);
+  p.max_tension_spread_N = 0.0;   // off
+  BridgeLogic off(p);
+  off.set_decision({kA, 0, 1, false});
+  forged.cycle = 1;
+  off.offer(forged);
+  EXPECT_DOUBLE_EQ(off.complete(1, time_of(1)).tension_N[0], 300.0);
 }
 
 TEST(BridgeLogicRandom, GarbageInNeverGivesANaNOrATorqueBeyondTheLimit) {
@@ -565,6 +605,7 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   EXPECT_EQ(f.logic.failsafe_damping_N_s_per_m, d.logic.failsafe_damping_N_s_per_m);
   EXPECT_EQ(f.logic.failsafe_max_spring_N, d.logic.failsafe_max_spring_N);
   EXPECT_EQ(f.logic.failsafe_relax_mps, d.logic.failsafe_relax_mps);
+  EXPECT_EQ(f.logic.max_tension_spread_N, d.logic.max_tension_spread_N);
   EXPECT_EQ(f.input_timeout_s, d.input_timeout_s);
   EXPECT_EQ(f.backend, d.backend);
   // The failsafe's pretension is the controllers' allocation floor, its ceiling theirs.

@@ -12,6 +12,8 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include "plant/plant.hpp"
+#include "plant/plant_params.hpp"
 #include "services/motor_bridge/bridge_config.hpp"
 #include "tools/sim/closed_loop.hpp"
 
@@ -94,6 +96,40 @@ TEST(Failsafe, CommandsStoppingMidCircleHoldTheTipWithinOneCentimetreThenRelaxIt
     EXPECT_LT(now.hold_cm, kHoldBound_cm) << controller;
     EXPECT_LT(now.hold_cm, before.hold_cm) << controller << ": the spring holds the tip closer than the tensions alone";
     EXPECT_LT(now.relax_speed_cmps, now.task_speed_cmps) << controller << ": the relax is slower than the task";
+  }
+}
+
+// What the bridge's spread limit leaves the robot (max_tension_spread_N): one cable, or two next to
+// each other, that far above the pretension for 7 s under water must not make it diverge. Printed:
+// how far it bends, and what twice the limit on one cable does (it diverged when measured).
+TEST(Failsafe, TheRobotSurvivesTheBridgesTensionSpreadOnOneOrTwoCables) {
+  const BridgeConfig deployed = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_SYSTEM_YAML), CDCR_SYSTEM_YAML);
+  const study::StudyConfig config = study::load_study_config();
+  const double pre = deployed.logic.pretension_N, spread = deployed.logic.max_tension_spread_N;
+  ASSERT_GT(spread, 0.0);
+  const double torque_per_newton = config.plant.motors.spool_radius_m / deployed.logic.motor_efficiency;
+  auto hold = [&](int cables, double above_N, double& z_min_m) {
+    plant::Plant p(config.plant, 1);
+    p.reset();
+    Vec4 tension = Vec4::Constant(pre);
+    for (int c = 0; c < cables; ++c) tension(c) = pre + above_N;
+    z_min_m = 1.0;
+    for (int k = 0; k < 8000; ++k) {
+      const double ramp = std::min(1.0, k / 1000.0);   // 1 s up, as a rate-limited command would
+      p.set_torque_command((Vec4::Constant(pre) + (tension - Vec4::Constant(pre)) * ramp) * torque_per_newton);
+      p.step(1e-3);
+      if (p.diverged()) return false;
+      z_min_m = std::min(z_min_m, p.tip_truth().p_WT_m.z());
+    }
+    return true;
+  };
+  for (int cables : {1, 2}) {
+    double z_min_m = 0;
+    EXPECT_TRUE(hold(cables, spread, z_min_m)) << cables << " cable(s) " << spread << " N above the others";
+    double z_twice_m = 0;
+    const bool twice = hold(cables, 2 * spread, z_twice_m);
+    std::printf("[ figures ] %d cable(s) %.0f N above the others: tip down to z = %.3f m; at %.0f N: %s\n", cables,
+                spread, z_min_m, 2 * spread, twice ? "survived" : "diverged");
   }
 }
 

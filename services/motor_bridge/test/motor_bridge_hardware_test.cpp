@@ -159,7 +159,7 @@ TEST(MotorBridgeHardware, DrivesTheEmulatedMotorsAndReportsTheirState) {
 
   // Tensions of the active controller -> current setpoints: T r / eff / kt, direction applied.
   peers.decide(false);
-  const std::array<double, 4> tension_N{10.0, 20.0, 30.0, 40.0};
+  const std::array<double, 4> tension_N{10.0, 15.0, 20.0, 25.0};   // within the spread limit
   auto current_fraction_of = [&](int c) {
     const double torque_Nm = tension_N[c] * config.logic.spool_radius_m / config.logic.motor_efficiency;
     return kDirection[c] * torque_Nm / hw.torque_constant_Nm_per_A / hw.current_full_scale_A;
