@@ -154,7 +154,10 @@ void BridgeLogic::apply(const CableCommand& cmd) noexcept {
   if (step > 0.0)
     for (int c = 0; c < kCables; ++c) {
       const double limited = std::clamp(cmd.tension_N[c], last_tension_N_[c] - step, last_tension_N_[c] + step);
-      if (limited != cmd.tension_N[c]) ++counters_.tension_step_clamps_total;
+      if (limited != cmd.tension_N[c]) {
+        ++counters_.tension_step_clamps_total;
+        out_.limited_mask |= 1u << c;
+      }
       out_.tension_N[c] = limited;
     }
   out_.task_force_N = cmd.task_force_N;
@@ -256,6 +259,7 @@ const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
   out_.fell_back = false;
   out_.switched = false;
   out_.clamped_mask = 0;
+  out_.limited_mask = 0;
 
   const std::uint32_t applied = out_.applied_controller_id;
   const CableCommand* a = recent_command_of(applied, k, params_.command_max_age_cycles);
@@ -328,9 +332,10 @@ const CycleOutput& BridgeLogic::complete(std::uint64_t k, double t_s) noexcept {
   const double spread = params_.max_tension_spread_N;
   if (spread > 0.0 && out_.mode != Mode::kEstop) {
     const double ceiling_N = *std::min_element(out_.tension_N.begin(), out_.tension_N.end()) + spread;
-    for (double& t : out_.tension_N)
-      if (t > ceiling_N) {
-        t = ceiling_N;
+    for (int c = 0; c < kCables; ++c)
+      if (out_.tension_N[c] > ceiling_N) {
+        out_.tension_N[c] = ceiling_N;
+        out_.limited_mask |= 1u << c;
         ++counters_.tension_spread_clamps_total;
       }
   }

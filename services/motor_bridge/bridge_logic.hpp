@@ -127,6 +127,7 @@ struct CycleOutput {
   Mode mode = Mode::kFailsafePretension;
   std::uint64_t origin_stamp_ns = 0;  ///< of the command applied this cycle (0: none applied)
   std::uint32_t clamped_mask = 0;     ///< bit c: cable c's torque was clamped this cycle
+  std::uint32_t limited_mask = 0;     ///< bit c: cable c's tension was limited (step or spread) this cycle
   bool fell_back = false;             ///< this cycle switched to the standby
   bool switched = false;              ///< this cycle carried out a supervisor-ordered switch
 };

@@ -353,6 +353,7 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
     s.cable_length_m()[i] = config.rest_length_m - config.logic.spool_radius_m * raw.angle_rad()[i];
     s.applied_tension_N()[i] = last.tension_N[i];
     if ((last.clamped_mask & (1u << i)) != 0) faults |= msg::MOTOR_TORQUE_LIMIT << (8 * i);
+    if ((last.limited_mask & (1u << i)) != 0) faults |= msg::MOTOR_TENSION_LIMIT << (8 * i);
     if (timeout) faults |= msg::MOTOR_CMD_TIMEOUT << (8 * i);
   }
   for (int i = 0; i < 3; ++i) s.applied_task_force_N()[i] = last.task_force_N[i];

@@ -131,7 +131,8 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
 bool service_alive(const msg::SystemStatus& s, std::uint32_t service_id) noexcept {
   for (std::uint32_t i = 0; i < s.service_count() && i < msg::MAX_SERVICES; ++i) {
     const msg::ServiceHealth& h = s.services()[i];
-    if (h.service_id() == service_id) return h.health() == msg::HEALTH_OK || h.health() == msg::HEALTH_DEGRADED;
+    if (h.service_id() == service_id) return h.health() == msg::HEALTH_OK || h.health() == msg::HEALTH_DEGRADED ||
+                                          h.health() == msg::HEALTH_SATURATED;
   }
   return false;
 }

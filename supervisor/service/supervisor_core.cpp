@@ -146,6 +146,7 @@ std::string_view SupervisorCore::health_name(std::uint32_t health) noexcept {
     case msg::HEALTH_OK: return "ok";
     case msg::HEALTH_DEGRADED: return "degraded";
     case msg::HEALTH_LOST: return "lost";
+    case msg::HEALTH_SATURATED: return "saturated";
     default: return "invalid";
   }
 }
@@ -729,6 +730,7 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
                  pending_.effective_cycle, k);
   }
   check_drive_faults(sample);
+  check_pinned(sample, now_ns);
   check_switch(sample);
   check_failsafe(sample);
   check_starvation(sample);
@@ -776,6 +778,44 @@ void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexce
     enter_fault(fmt::format("another writer of cdcr/active_controller: the bridge in an e-stop not ordered here for "
                             "{:.2f} s",
                             sample.t_s() - unordered_estop_since_t_s_));
+}
+
+void SupervisorCore::check_pinned(const msg::MotorState& sample, std::uint64_t now_ns) noexcept {
+  // Pinned at its limit (issue 14: with a huge gain the tension sat at the limit, the tip 18 cm off,
+  // and health said "ok"): the bridge limited the applied controller's command (torque limit, tension
+  // step or spread) in more than half of a window's cycles. A cable at its floor is normal, not this.
+  constexpr std::uint32_t kLimitBits = msg::MOTOR_TORQUE_LIMIT | msg::MOTOR_TENSION_LIMIT;
+  bool limited = false;
+  for (std::uint32_t c = 0; c < msg::NUM_CABLES; ++c)
+    limited = limited || ((sample.fault_flags() >> (8 * c)) & kLimitBits) != 0;
+  const std::uint32_t applied =
+      sample.bridge_mode() == msg::BRIDGE_APPLYING ? sample.applied_controller_id() : 0;
+  if (applied != pinned_window_id_ || pinned_window_start_ns_ == 0) {
+    set_pinned(pinned_window_id_, false);
+    pinned_window_id_ = applied;
+    pinned_window_start_ns_ = now_ns;
+    pinned_window_cycles_ = pinned_window_limited_ = 0;
+  }
+  ++pinned_window_cycles_;
+  if (limited) ++pinned_window_limited_;
+  if (seconds_between(pinned_window_start_ns_, now_ns) < settings_.deadline_window_s) return;
+  if (applied != 0) {
+    const bool pinned = 2 * pinned_window_limited_ > pinned_window_cycles_;
+    const ControllerEntry* c = find_controller(applied);
+    if (c != nullptr && pinned && !c->pinned)
+      spdlog::warn("controller {} pinned at its limit: the bridge limited {} of its last {} commands",
+                   display_name(applied), pinned_window_limited_, pinned_window_cycles_);
+    else if (c != nullptr && !pinned && c->pinned)
+      spdlog::info("controller {} no longer pinned at its limit", display_name(applied));
+    set_pinned(applied, pinned);
+  }
+  pinned_window_start_ns_ = now_ns;
+  pinned_window_cycles_ = pinned_window_limited_ = 0;
+}
+
+void SupervisorCore::set_pinned(std::uint32_t id, bool pinned) noexcept {
+  for (ControllerEntry& c : controllers_)
+    if (c.id != 0 && c.id == id) c.pinned = pinned;
 }
 
 void SupervisorCore::check_drive_faults(const msg::MotorState& sample) noexcept {
@@ -1209,6 +1249,8 @@ void SupervisorCore::update_health(const HealthInputs& inputs, std::uint64_t now
         spdlog::warn("controller {} lost: nothing for {:.2f} s", display_name(c.id), seconds_between(last, now_ns));
       }
       c.health = msg::HEALTH_LOST;
+    } else if (c.pinned) {
+      c.health = msg::HEALTH_SATURATED;
     } else if ((c.last_gap_ns != 0 && seconds_between(c.last_gap_ns, now_ns) < settings_.deadline_window_s) ||
                c.lifecycle == msg::LIFECYCLE_ERROR) {
       c.health = msg::HEALTH_DEGRADED;

@@ -205,6 +205,7 @@ class SupervisorCore {
     std::uint64_t invalid_inputs_total = 0;
     std::uint64_t losses_total = 0;
     std::uint32_t health = msg::HEALTH_UNKNOWN;
+    bool pinned = false;                   // the bridge limits most of its commands (check_pinned)
   };
   struct TopicService {
     std::uint32_t id = 0;
@@ -266,6 +267,13 @@ class SupervisorCore {
   // cycles
   bool begin_cycle(std::uint64_t cycle, double t_s) noexcept;
   void plant_restarted(const std::string& how) noexcept;
+  void check_pinned(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
+  void set_pinned(std::uint32_t id, bool pinned) noexcept;
+  // check_pinned's window: the applied controller, its cycles, those the bridge limited.
+  std::uint32_t pinned_window_id_ = 0;
+  std::uint64_t pinned_window_start_ns_ = 0;
+  std::uint64_t pinned_window_cycles_ = 0;
+  std::uint64_t pinned_window_limited_ = 0;
   void fill_reference(std::uint64_t cycle, std::uint64_t origin_stamp_ns, double t_s, msg::Reference& out) noexcept;
   void check_switch(const msg::MotorState& sample) noexcept;
   void check_fallback(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;

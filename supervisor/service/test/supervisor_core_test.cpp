@@ -950,6 +950,41 @@ TEST(SupervisorCore, HealthTableAndCounters) {
   EXPECT_EQ(st.services()[1].health(), msg::HEALTH_LOST);
 }
 
+// Issue 14: with phi1 = 1e12 the tension sat at the limit, the tip 18 cm off, and health said "ok".
+TEST(SupervisorCore, AControllerTheBridgeLimitsMostCyclesIsReportedSaturatedUntilItIsNot) {
+  Harness h;
+  h.settle_with("a");
+  const std::uint32_t a = dds::controller_id_of("a");
+  h.ms.applied_controller_id(a);
+  h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+  msg::SystemStatus st;
+  auto health_of_a = [&] {
+    h.core.fill_status(st);
+    for (std::uint32_t i = 0; i < st.service_count(); ++i)
+      if (st.services()[i].service_id() == a) return st.services()[i].health();
+    return msg::HEALTH_UNKNOWN;
+  };
+  // One second with 3 cycles in 5 limited on one cable (step or spread), then one with 1 in 5.
+  auto run_s = [&](int limited_of_5, std::uint32_t flag) {
+    for (int i = 0; i < 1000; ++i) {
+      h.ms.fault_flags(i % 5 < limited_of_5 ? flag << 8 : 0u);
+      h.step();
+    }
+    return health_of_a();
+  };
+  EXPECT_EQ(run_s(1, msg::MOTOR_TENSION_LIMIT), msg::HEALTH_OK);
+  run_s(3, msg::MOTOR_TENSION_LIMIT);
+  EXPECT_EQ(run_s(3, msg::MOTOR_TENSION_LIMIT), msg::HEALTH_SATURATED);
+  EXPECT_EQ(SupervisorCore::health_name(msg::HEALTH_SATURATED), "saturated");
+  run_s(1, msg::MOTOR_TENSION_LIMIT);
+  EXPECT_EQ(run_s(1, msg::MOTOR_TENSION_LIMIT), msg::HEALTH_OK);
+  run_s(5, msg::MOTOR_TORQUE_LIMIT);   // the torque limit counts too
+  EXPECT_EQ(run_s(5, msg::MOTOR_TORQUE_LIMIT), msg::HEALTH_SATURATED);
+  // Not applying (the failsafe holds): not the controller's doing, the window starts over.
+  h.ms.bridge_mode(msg::BRIDGE_FAILSAFE_HOLD);
+  EXPECT_EQ(run_s(5, msg::MOTOR_TORQUE_LIMIT), msg::HEALTH_OK);
+}
+
 TEST(SupervisorCore, NamedDefaultsArePublishedAtOnce) {
   SupervisorSettings s = short_settings();
   s.default_active = "fnitsmc";
