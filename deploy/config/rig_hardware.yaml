@@ -13,9 +13,11 @@ motor_bridge:
   period_s: 0.0025
   pretension_N: 2.0            # N, = controllers.allocation.pretension_N
   torque_limit_Nm: 6.0         # N m, output side (the paper's limit; the NU80-6's nominal is 6.6)
-  failsafe:
+  failsafe:                    # the defaults' hold of the pose and slow relax (docs/services.md)
     hold_s: 0.5
-    ramp_s: 2.0
+    ramp_s: 20.0
+    # The spring's stiffness and damping (the defaults) were measured stable on the simulated robot
+    # at 1 kHz, not at this file's period_s nor on the drives: try them on the rig before relying on them.
   hardware:
     transport: udp             # udp: the ECB Ethernet gateway; socketcan: a CAN adapter (can_interface)
     gateway_host: 192.168.1.30 # ECB factory address; the rig computer needs an address in 192.168.1.0/24

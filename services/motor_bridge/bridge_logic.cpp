@@ -191,9 +191,11 @@ Cable4 BridgeLogic::held_tension_N(double fraction) const noexcept {
     const double paying_out_mps = -params_.spool_radius_m * speed_radps_[c];
     // Bounded: a set point far from the pose (a cable that slipped, a drive that lost its zero)
     // must not pull a cable to the tensions that break the robot.
-    const double spring_N = std::clamp(params_.failsafe_stiffness_N_per_m * paid_out_m +
-                                           params_.failsafe_damping_N_s_per_m * paying_out_mps,
-                                       -params_.failsafe_max_spring_N, params_.failsafe_max_spring_N);
+    const double raw_N = params_.failsafe_stiffness_N_per_m * paid_out_m + params_.failsafe_damping_N_s_per_m * paying_out_mps;
+    // Finite inputs can still overflow (a forged reading of 1e304 rad): no spring rather than a NaN.
+    const double spring_N = std::isfinite(raw_N) ? std::clamp(raw_N, -params_.failsafe_max_spring_N,
+                                                              params_.failsafe_max_spring_N)
+                                                 : 0.0;
     t[c] = std::clamp(t[c] + spring_N, 0.0, params_.max_tension_N);
   }
   return t;
@@ -206,7 +208,7 @@ void BridgeLogic::follow_pose(double t_s) noexcept {
   const double step_rad = params_.failsafe_relax_mps / params_.spool_radius_m * dt_s;
   for (int c = 0; c < kCables; ++c)
     set_point_rad_[c] += std::clamp(angle_rad_[c] - set_point_rad_[c], -step_rad, step_rad);
-  if (dt_s > 0.0) set_point_t_s_ = t_s;
+  if (dt_s > 0.0 || !std::isfinite(set_point_t_s_)) set_point_t_s_ = std::isfinite(t_s) ? t_s : set_point_t_s_;
 }
 
 void BridgeLogic::failsafe(double t_s) noexcept {
@@ -222,7 +224,7 @@ void BridgeLogic::failsafe(double t_s) noexcept {
   // A non-finite plant time must not make a NaN tension: treat it as "just started holding".
   const double elapsed_s = std::isfinite(t_s) ? t_s - failsafe_start_t_s_ : 0.0;
   if (elapsed_s < params_.failsafe_hold_s) {
-    set_point_t_s_ = t_s;
+    if (std::isfinite(t_s)) set_point_t_s_ = t_s;   // a NaN would freeze the set point for good
     out_.tension_N = held_tension_N(0.0);
     out_.mode = Mode::kFailsafeHold;
     return;

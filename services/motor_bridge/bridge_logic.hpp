@@ -106,13 +106,13 @@ struct BridgeCounters {
   std::uint64_t fallbacks_total = 0;
   std::uint64_t switches_total = 0;
   std::uint64_t torque_clamps_total = 0;    ///< setpoints (one per motor) clamped at the limit
-  std::uint64_t late_handovers_total = 0;
-  std::uint64_t stale_applied_total = 0;    ///< wall clock: a previous cycle's command applied (command_max_age_cycles)   ///< cycles >= effective_cycle still on the old controller
+  std::uint64_t late_handovers_total = 0;   ///< cycles >= effective_cycle still on the old controller
+  std::uint64_t stale_applied_total = 0;    ///< wall clock: a previous cycle's command applied (command_max_age_cycles)
   std::uint64_t stale_commands_total = 0;   ///< commands that arrived after their cycle was decided
   std::uint64_t not_applicable_total = 0;   ///< applied controller said NOT_ACTIVE/INVALID_INPUT/UNREACHABLE
-  std::uint64_t commands_dropped_full_total = 0;
+  std::uint64_t commands_dropped_full_total = 0;   ///< every slot held a nearer cycle: the farthest one dropped
   std::uint64_t tension_spread_clamps_total = 0;   ///< tensions limited to max_tension_spread_N above the lowest
-  std::uint64_t tension_step_clamps_total = 0;   ///< tensions limited to max_tension_step_N from the last   ///< every slot held a nearer cycle: the farthest one dropped
+  std::uint64_t tension_step_clamps_total = 0;     ///< tensions limited to max_tension_step_N from the last
 };
 
 /// The outcome of one cycle.

@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -194,8 +195,8 @@ struct MotorBridgeService::Impl {
   std::uint64_t hw_last_reenable_ns = 0;
   std::uint32_t hw_last_faults = 0;
   bool hw_estop_disabled = false;
-  std::uint64_t plant_restarts_total = 0;
-  std::uint64_t raw_writer_changes = 0;     // motor_raw->writer_changes_total() last seen    // motor_raw started over at cycle 1
+  std::uint64_t plant_restarts_total = 0;    // motor_raw started over at cycle 1
+  std::uint64_t raw_writer_changes = 0;     // motor_raw->writer_changes_total() last seen
   std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
@@ -375,10 +376,13 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   if (written != dds::Result::kOk)
     spdlog::error("cycle {}: motor_state write failed: {}", k, dds::to_string(written));
 
-  // The drives of cycle k, for the failsafe's hold of the pose when cycle k is decided.
+  // The drives of cycle k, for the failsafe's hold of the pose when cycle k is decided. A drive in
+  // fault or with a stale encoder keeps its last reading: then no spring at all (NaN), the tensions alone.
   Cable4 angle_rad{}, speed_radps{};
+  constexpr std::uint32_t kUnreliable = msg::MOTOR_DRIVE_FAULT | msg::MOTOR_ENCODER_STALE;
   for (int i = 0; i < kCables; ++i) {
-    angle_rad[i] = raw.angle_rad()[i];
+    const bool reliable = ((raw.drive_fault_flags() >> (8 * i)) & kUnreliable) == 0;
+    angle_rad[i] = reliable ? raw.angle_rad()[i] : std::numeric_limits<double>::quiet_NaN();
     speed_radps[i] = raw.speed_radps()[i];
   }
   logic.set_motor_feedback(angle_rad, speed_radps);

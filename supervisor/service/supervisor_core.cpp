@@ -791,6 +791,9 @@ void SupervisorCore::check_pinned(const msg::MotorState& sample, std::uint64_t n
   const std::uint32_t applied =
       sample.bridge_mode() == msg::BRIDGE_APPLYING ? sample.applied_controller_id() : 0;
   if (applied != pinned_window_id_ || pinned_window_start_ns_ == 0) {
+    const ControllerEntry* before = find_controller(pinned_window_id_);
+    if (before != nullptr && before->pinned)
+      spdlog::info("controller {} no longer pinned at its limit: no longer applied", display_name(pinned_window_id_));
     set_pinned(pinned_window_id_, false);
     pinned_window_id_ = applied;
     pinned_window_start_ns_ = now_ns;

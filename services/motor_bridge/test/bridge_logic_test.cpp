@@ -368,6 +368,33 @@ TEST(BridgeLogicFailsafe, HoldsThePoseACablePayingOutIsPulledBackAndTheRampFollo
   EXPECT_NEAR(end.tension_N[2], p.pretension_N, 1e-9);
 }
 
+// Readings are untrusted input: finite ones that overflow the spring, and a NaN plant time, must
+// leave the tensions finite and the set point moving.
+TEST(BridgeLogicFailsafe, AnOverflowingReadingOrANaNTimeNeverGivesANaNTension) {
+  BridgeParams p;
+  p.command_max_age_cycles = 0;
+  BridgeLogic logic(p);
+  logic.set_decision({kA, 0, 1, false});
+  logic.set_motor_feedback({0.0, 0.0, 0.0, 0.0}, {0.0, 0.0, 0.0, 0.0});
+  logic.offer(command(kA, 1, 5.0));
+  logic.complete(1, time_of(1));
+  logic.complete(2, time_of(2));   // the failsafe's first cycle: the set point
+  logic.set_motor_feedback({-1e304, 1e304, 0.0, 0.0}, {1e308, -1e308, 0.0, 0.0});
+  const CycleOutput& huge = logic.complete(3, time_of(3));
+  for (int c = 0; c < kCables; ++c) EXPECT_TRUE(std::isfinite(huge.tension_N[c])) << c;
+  logic.set_motor_feedback({0.0, 0.0, 0.0, 0.0}, {0.0, 0.0, 0.0, 0.0});
+  const CycleOutput& nan_time = logic.complete(4, std::numeric_limits<double>::quiet_NaN());
+  for (int c = 0; c < kCables; ++c) EXPECT_TRUE(std::isfinite(nan_time.tension_N[c])) << c;
+  // After the hold the set point still follows the pose: 1 s into the ramp, a cable 0.5 mm paid out
+  // from its set point is followed within the step (relax_mps x 1 s = 1 mm): only the damper is left.
+  Cable4 out{};
+  out[0] = -0.0005 / p.spool_radius_m;
+  logic.set_motor_feedback(out, {0.0, 0.0, 0.0, 0.0});
+  const CycleOutput& ramp = logic.complete(5, time_of(2) + p.failsafe_hold_s + 1.0);
+  EXPECT_EQ(ramp.mode, Mode::kFailsafeRamp);
+  EXPECT_NEAR(ramp.tension_N[0], 5.0 + (p.pretension_N - 5.0) * 1.0 / p.failsafe_ramp_s, 1e-9);
+}
+
 TEST_F(BridgeLogicTest, NotActiveCommandsAreNotAppliedAndDoNotTriggerFallback) {
   start_with_a(10);
   for (std::uint64_t k = 11; k <= 20; ++k) {
