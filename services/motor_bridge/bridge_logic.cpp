@@ -208,7 +208,7 @@ void BridgeLogic::follow_pose(double t_s) noexcept {
   const double step_rad = params_.failsafe_relax_mps / params_.spool_radius_m * dt_s;
   for (int c = 0; c < kCables; ++c)
     set_point_rad_[c] += std::clamp(angle_rad_[c] - set_point_rad_[c], -step_rad, step_rad);
-  if (dt_s > 0.0 || !std::isfinite(set_point_t_s_)) set_point_t_s_ = std::isfinite(t_s) ? t_s : set_point_t_s_;
+  if (dt_s > 0.0) set_point_t_s_ = t_s;   // finite: only finite times are stored (failsafe())
 }
 
 void BridgeLogic::failsafe(double t_s) noexcept {
