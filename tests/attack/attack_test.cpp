@@ -39,14 +39,6 @@ class Attack : public SystemTest {
     return r;
   }
   std::string last_event() const { return std::string(dds::field_view(observer_->status.last_event())); }
-  /// Lines of `service`'s log saying it dropped a sample of a second writer of `topic`.
-  std::size_t foreign_drops_logged(const std::string& service, const std::string& topic) const {
-    const std::string log = system_->log_tail(service, 1'000'000);
-    const std::string line = topic + ": a sample of a second writer dropped";
-    std::size_t n = 0;
-    for (std::size_t at = log.find(line); at != std::string::npos; at = log.find(line, at + 1)) ++n;
-    return n;
-  }
 };
 
 TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
@@ -76,7 +68,7 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
     const std::string name = attack[1];
     const auto dropper = dropped_by.find(name);
     const std::size_t drops0 =
-        dropper == dropped_by.end() ? 0 : foreign_drops_logged(dropper->second.first, dropper->second.second);
+        dropper == dropped_by.end() ? 0 : system_->foreign_drops_logged(dropper->second.first, dropper->second.second);
     const std::uint64_t before = observer_->newest_cycle;
     const auto& ms0 = motor_state_at(before);
     const std::uint64_t fallbacks0 = ms0.fallbacks_total();
@@ -98,7 +90,7 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
     EXPECT_GT(e.n, kAfterCycles / 2) << name << ": the test saw too few tracked cycles to judge";
     EXPECT_LE(e.max, kAttackPeakBound_cm) << name;
     if (dropper != dropped_by.end()) {
-      EXPECT_GT(foreign_drops_logged(dropper->second.first, dropper->second.second), drops0)
+      EXPECT_GT(system_->foreign_drops_logged(dropper->second.first, dropper->second.second), drops0)
           << name << ": " << dropper->second.first << " did not drop the second writer's " << dropper->second.second
           << "\n" << system_->log_tail(dropper->second.first);
     }

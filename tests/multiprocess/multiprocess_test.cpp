@@ -338,8 +338,8 @@ TEST_F(MultiProcess, APlantRestartInLockstepCyclesAgainAndFaultsTheBrokenRun) {
               static_cast<unsigned long long>(kill_cycle), static_cast<unsigned long long>(newest_new), event.c_str());
 }
 
-// (4) Rogue writers: NaN / out-of-range cable commands and out-of-range references are rejected,
-// counted in the status, and the robot does not notice.
+// (4) Rogue writers: NaN / out-of-range cable commands are rejected, a second reference writer is dropped,
+// the rejections counted in the status and the drops logged, and the robot does not notice.
 TEST_F(MultiProcess, RogueWritersAreRejectedCountedAndHarmless) {
   REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
   start_system(44, "lockstep");
@@ -384,23 +384,27 @@ TEST_F(MultiProcess, RogueWritersAreRejectedCountedAndHarmless) {
     ++written;
     ASSERT_TRUE(observer_->wait_for([&] { return observer_->newest_cycle >= k + 50; }, 60s)) << system_->report();
   }
+  // The cable commands reach the bridge's checks (cdcr/cable_cmd has a writer per controller); the
+  // references are a second writer's on the one-writer cdcr/reference and are dropped by every
+  // controller's reader before its range check (that check: ControllerCycle.RogueReferencesAreRejectedAndCounted).
   ASSERT_TRUE(observer_->wait_for(
-      [&] {
-        return observer_->status.bridge_commands_rejected_total() > rejected_before &&
-               observer_->status.controller_inputs_rejected_total() > inputs_rejected_before;
-      },
-      30s))
+      [&] { return observer_->status.bridge_commands_rejected_total() > rejected_before; }, 30s))
       << "system_status: bridge_commands_rejected_total " << observer_->status.bridge_commands_rejected_total()
-      << " (before " << rejected_before << "), controller_inputs_rejected_total "
-      << observer_->status.controller_inputs_rejected_total() << " (before " << inputs_rejected_before << ")\n"
-      << system_->log_tail("motor_bridge") << system_->log_tail("fnitsmc-a");
+      << " (before " << rejected_before << ")\n"
+      << system_->log_tail("motor_bridge");
+  for (const char* controller : {"fnitsmc-a", "ann-b"}) {
+    EXPECT_GT(system_->foreign_drops_logged(controller, "cdcr/reference"), 0u)
+        << controller << " did not drop the rogue's references\n"
+        << system_->log_tail(controller);
+  }
   const auto& ms1 = observer_->motor_state.rbegin()->second;
   std::printf("[ figures ] %d rogue cable commands and references: bridge rejected %llu, ignored %llu; controllers "
-              "rejected %llu inputs\n",
+              "rejected %llu inputs; fnitsmc-a logged %zu drops of a second reference writer\n",
               written, static_cast<unsigned long long>(ms1.commands_rejected_total() - rejected_before),
               static_cast<unsigned long long>(ms1.commands_ignored_total() - ignored_before),
               static_cast<unsigned long long>(observer_->status.controller_inputs_rejected_total() -
-                                              inputs_rejected_before));
+                                              inputs_rejected_before),
+              system_->foreign_drops_logged("fnitsmc-a", "cdcr/reference"));
   // The robot did not notice: same controller applied, no fallback, sane torques, no error spike.
   EXPECT_EQ(ms1.fallbacks_total(), fallbacks_before);
   EXPECT_EQ(ms1.applied_controller_id(), kIdA);

@@ -339,6 +339,15 @@ class System {
     for (const auto& line : launch::tail_lines(log_dir_ / (name + ".log"), lines)) text += "  | " + line + "\n";
     return text;
   }
+  /// Lines of `service`'s log saying it dropped a sample of a second writer of the one-writer
+  /// `topic` (services/endpoint.cpp, ReaderCore::from_the_writer).
+  std::size_t foreign_drops_logged(const std::string& service, const std::string& topic) const {
+    const std::string log = log_tail(service, 1'000'000);
+    const std::string line = topic + ": a sample of a second writer dropped";
+    std::size_t n = 0;
+    for (std::size_t at = log.find(line); at != std::string::npos; at = log.find(line, at + 1)) ++n;
+    return n;
+  }
 
   /// Records the shared-memory files of every live child.
   void track(dds::test::ShmTracker& shm) {
