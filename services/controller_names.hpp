@@ -8,12 +8,14 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include <fmt/format.h>
 
 #include "idl/cdcr_msgs.h"
 #include "services/node.hpp"
+#include "services/topics.hpp"
 
 namespace cdcr::dds {
 
@@ -32,13 +34,17 @@ class ControllerNames {
   /// Whether `name` is the name of `id`: non-empty, at most 32 characters of letters, digits and
   /// "_-.:", and controller_id_of(name) == id.
   static bool is_name_of(std::uint32_t id, std::string_view name) noexcept {
-    if (id == 0 || name.empty() || name.size() > 32) return false;
+    return id != 0 && is_valid_name(name) && controller_id_of(name) == id;
+  }
+  /// Non-empty, at most 32 characters of letters, digits and "_-.:".
+  static bool is_valid_name(std::string_view name) noexcept {
+    if (name.empty() || name.size() > 32) return false;
     for (const char c : name) {
       const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
                       c == '-' || c == '.' || c == ':';
       if (!ok) return false;
     }
-    return controller_id_of(name) == id;
+    return true;
   }
 
   /// Takes `name` for `id` if it is its name (is_name_of); the oldest entry makes room when full.
@@ -82,6 +88,57 @@ class ControllerNames {
     std::uint32_t id = 0;
     ControllerLabel label;
   };
+  std::array<Entry, kCapacity> entries_{};
+  std::size_t next_ = 0;
+};
+
+/// The DDS partition controller `name` writes its cdcr/cable_cmd in: "controller-<name>". Under the
+/// secure profile the permissions of identity "controller-<name>" grant it this partition alone
+/// (deploy/security/make_pki.sh). Not real-time safe (allocates).
+inline std::string controller_partition(std::string_view name) {
+  return std::string(topics::kControllerPartitionPrefix) + std::string(name);
+}
+
+/// controller_id_of(name) of a partition "controller-<name>" with a valid name, else 0.
+inline std::uint32_t controller_id_of_partition(std::string_view partition) noexcept {
+  const std::string_view prefix = topics::kControllerPartitionPrefix;
+  if (partition.substr(0, prefix.size()) != prefix) return 0;
+  const std::string_view name = partition.substr(prefix.size());
+  return ControllerNames::is_valid_name(name) ? controller_id_of(name) : 0;
+}
+
+/// Which controller a cdcr/cable_cmd writer speaks for: the one its partition names
+/// (controller_partition), so a command is taken only under its writer's own controller id. With
+/// DDS Security that binds the id to the identity; without, it only keeps a writer to one id.
+/// Real-time safe: the first sample of a writer looks its partition up in the participant's
+/// discovery table (a mutex, no allocation), later ones find it in a fixed cache.
+class CommandWriters {
+ public:
+  static constexpr std::size_t kCapacity = 32;
+  /// `participant` (the commands' reader's) must outlive this.
+  explicit CommandWriters(const Participant& participant) noexcept : participant_(&participant) {}
+
+  /// The controller id `writer` may command: controller_id_of_partition of its partition; 0 for a
+  /// writer in another partition, in several, or not discovered yet (looked up again next time).
+  std::uint32_t id_of(const EndpointGuid& writer) noexcept {
+    for (const Entry& e : entries_)
+      if (e.used && e.writer == writer) return e.id;
+    std::array<char, 64> partition{};
+    const std::size_t n = participant_->writer_partition(writer, partition);
+    if (n == 0) return 0;
+    Entry& e = entries_[next_];
+    next_ = (next_ + 1) % kCapacity;
+    e = Entry{true, writer, controller_id_of_partition({partition.data(), n})};
+    return e.id;
+  }
+
+ private:
+  struct Entry {
+    bool used = false;
+    EndpointGuid writer{};
+    std::uint32_t id = 0;
+  };
+  const Participant* participant_;
   std::array<Entry, kCapacity> entries_{};
   std::size_t next_ = 0;
 };

@@ -58,17 +58,26 @@ std::string unknown_profile(std::string_view kind, std::string_view profile, std
 
 }  // namespace
 
+std::string_view writer_partition_of(std::string_view topic_name, std::string_view reader_partition,
+                                     std::string_view partition) {
+  if (!reader_partition.empty() && partition.empty())
+    throw std::invalid_argument("dds: a writer of '" + std::string(topic_name) +
+                                "' needs a partition of its own (its readers read the partitions '" +
+                                std::string(reader_partition) + "')");
+  return partition;
+}
+
 WriterCore::WriterCore(const Participant& participant, std::unique_ptr<fdds::TopicDataType> type,
-                       std::string_view topic_name, std::string_view qos_profile)
-    : participant_(participant.core()), topic_name_(topic_name) {
+                       std::string_view topic_name, std::string_view qos_profile, std::string_view partition)
+    : participant_(participant.core()), topic_name_(topic_name), publisher_(participant_->publisher(partition)) {
   fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
   fdds::DataWriterQos qos;
-  if (participant_->publisher()->get_datawriter_qos_from_profile(std::string(qos_profile), qos) !=
+  if (publisher_->get_datawriter_qos_from_profile(std::string(qos_profile), qos) !=
       ReturnCode_t::RETCODE_OK) {
     throw std::invalid_argument(
         unknown_profile("data_writer", qos_profile, topic_name, participant_->profiles_file()));
   }
-  writer_ = participant_->publisher()->create_datawriter(topic, qos);
+  writer_ = publisher_->create_datawriter(topic, qos);
   if (writer_ == nullptr) {
     throw std::runtime_error("dds: cannot create the writer of topic '" + topic_name_ + "' with profile '" +
                              std::string(qos_profile) + "' (inconsistent QoS? Fast DDS logged why)");
@@ -76,7 +85,7 @@ WriterCore::WriterCore(const Participant& participant, std::unique_ptr<fdds::Top
 }
 
 WriterCore::~WriterCore() {
-  if (writer_ != nullptr) participant_->publisher()->delete_datawriter(writer_);
+  if (writer_ != nullptr) publisher_->delete_datawriter(writer_);
 }
 
 Result WriterCore::write(const void* sample) noexcept {
@@ -107,12 +116,12 @@ std::uint64_t WriterCore::offered_deadline_missed_total() const noexcept {
 }
 
 ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::TopicDataType> type,
-                       std::string_view topic_name, std::string_view named_profile)
-    : participant_(participant.core()), topic_name_(topic_name) {
+                       std::string_view topic_name, std::string_view named_profile, std::string_view partition)
+    : participant_(participant.core()), topic_name_(topic_name), subscriber_(participant_->subscriber(partition)) {
   fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
   const std::string_view qos_profile = participant_->reader_profile(named_profile);
   fdds::DataReaderQos qos;
-  if (participant_->subscriber()->get_datareader_qos_from_profile(std::string(qos_profile), qos) !=
+  if (subscriber_->get_datareader_qos_from_profile(std::string(qos_profile), qos) !=
       ReturnCode_t::RETCODE_OK) {
     throw std::invalid_argument(
         unknown_profile("data_reader", qos_profile, topic_name, participant_->profiles_file()));
@@ -129,7 +138,7 @@ ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::Top
     qos.endpoint().multicast_locator_list.push_back(locator);
   }
   // No listener, ever: statuses are polled (the 2.9.1 deadline listener path crashes).
-  reader_ = participant_->subscriber()->create_datareader(topic, qos, nullptr, fdds::StatusMask::none());
+  reader_ = subscriber_->create_datareader(topic, qos, nullptr, fdds::StatusMask::none());
   if (reader_ == nullptr) {
     throw std::runtime_error("dds: cannot create the reader of topic '" + topic_name_ + "' with profile '" +
                              std::string(qos_profile) + "' (inconsistent QoS? Fast DDS logged why)");
@@ -138,7 +147,7 @@ ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::Top
 }
 
 ReaderCore::~ReaderCore() {
-  if (reader_ != nullptr) participant_->subscriber()->delete_datareader(reader_);
+  if (reader_ != nullptr) subscriber_->delete_datareader(reader_);
 }
 
 void ReaderCore::take_one_writer(std::uint64_t handover_silence_ns) noexcept {
@@ -150,7 +159,7 @@ namespace {
 constexpr std::uint64_t kBurstGapNs = 100'000'000;
 }  // namespace
 
-bool ReaderCore::from_the_writer(const std::array<std::uint8_t, 16>& writer) noexcept {
+bool ReaderCore::from_the_writer(const EndpointGuid& writer) noexcept {
   const std::uint64_t now = monotonic_ns();
   if (!have_writer_ || writer == writer_) {
     have_writer_ = true;
@@ -181,15 +190,16 @@ bool ReaderCore::from_the_writer(const std::array<std::uint8_t, 16>& writer) noe
   return false;
 }
 
-Result ReaderCore::take_next(void* sample, bool& valid) noexcept {
+Result ReaderCore::take_next(void* sample, bool& valid, EndpointGuid* writer_out) noexcept {
   try {
     fdds::SampleInfo info;
     const Result result = from_return_code(reader_->take_next_sample(sample, &info));
     valid = result == Result::kOk && info.valid_data;
-    if (valid && one_writer_) {
-      std::array<std::uint8_t, 16> writer{};
+    if (valid && (one_writer_ || writer_out != nullptr)) {
+      EndpointGuid writer{};
       for (std::size_t i = 0; i < writer.size(); ++i) writer[i] = info.publication_handle.value[i];
-      valid = from_the_writer(writer);
+      if (writer_out != nullptr) *writer_out = writer;
+      if (one_writer_) valid = from_the_writer(writer);
     }
     return result;
   } catch (...) {

@@ -17,6 +17,8 @@
 
 namespace eprosima::fastdds::dds {
 class DataReader;
+class Publisher;
+class Subscriber;
 class DataWriter;
 class StatusCondition;
 class TopicDataType;
@@ -73,7 +75,17 @@ struct TopicSpec {
   std::string_view writer_profile;
   std::string_view reader_profile;
   Writers writers = Writers::kAny;
+  /// Non-empty: each writer of the topic writes in a DDS partition of its own, and its readers read
+  /// this pattern of them (cdcr/cable_cmd: "controller-*", a partition a controller; under the secure
+  /// profile only that controller's identity may write in its partition).
+  std::string_view reader_partition{};
 };
+
+namespace detail {
+/// `partition`, or throws std::invalid_argument if `topic` wants one of its own for each writer.
+std::string_view writer_partition_of(std::string_view topic_name, std::string_view reader_partition,
+                                     std::string_view partition);
+}  // namespace detail
 
 namespace detail {
 
@@ -81,7 +93,7 @@ namespace detail {
 class WriterCore {
  public:
   WriterCore(const Participant& participant, std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type,
-             std::string_view topic_name, std::string_view qos_profile);
+             std::string_view topic_name, std::string_view qos_profile, std::string_view partition);
   ~WriterCore();
   WriterCore(const WriterCore&) = delete;
   WriterCore& operator=(const WriterCore&) = delete;
@@ -96,6 +108,7 @@ class WriterCore {
  private:
   std::shared_ptr<ParticipantCore> participant_;
   std::string topic_name_;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;   // of the writer's partition
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
 };
 
@@ -103,7 +116,7 @@ class WriterCore {
 class ReaderCore {
  public:
   ReaderCore(const Participant& participant, std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type,
-             std::string_view topic_name, std::string_view qos_profile);
+             std::string_view topic_name, std::string_view qos_profile, std::string_view partition);
   ~ReaderCore();
   ReaderCore(const ReaderCore&) = delete;
   ReaderCore& operator=(const ReaderCore&) = delete;
@@ -111,7 +124,7 @@ class ReaderCore {
   /// Takes the oldest sample of the history into `sample`. kOk with valid = false for a sample
   /// that carries no data (an instance disposed or left without writers) or, with
   /// take_one_writer(), one of a writer that is not the reader's.
-  Result take_next(void* sample, bool& valid) noexcept;
+  Result take_next(void* sample, bool& valid, EndpointGuid* writer = nullptr) noexcept;
   /// From now on, samples of one writer only (see kWriterHandoverSilenceNs). Set before the loop.
   void take_one_writer(std::uint64_t handover_silence_ns) noexcept;
   /// Samples of another writer dropped (take_one_writer), and the times a new writer was taken after
@@ -132,14 +145,15 @@ class ReaderCore {
  private:
   std::shared_ptr<ParticipantCore> participant_;
   std::string topic_name_;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;   // of the reader's partition
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   std::uint64_t liveliness_losses_total_ = 0;
   // take_one_writer(): the writer's GUID, when it was last heard (take time), what was dropped.
-  bool from_the_writer(const std::array<std::uint8_t, 16>& writer) noexcept;
+  bool from_the_writer(const EndpointGuid& writer) noexcept;
   bool one_writer_ = false;
   std::uint64_t handover_silence_ns_ = 0;
   bool have_writer_ = false;
-  std::array<std::uint8_t, 16> writer_{};
+  EndpointGuid writer_{};
   std::uint64_t writer_heard_ns_ = 0;
   std::uint64_t foreign_samples_total_ = 0;
   std::uint64_t foreign_heard_ns_ = 0;
@@ -155,12 +169,17 @@ class Writer {
  public:
   /// Throws std::invalid_argument for an unknown QoS profile or a topic already used with another
   /// type, std::runtime_error if DDS refuses the writer (e.g. an inconsistent profile).
-  Writer(const Participant& participant, std::string_view topic_name, std::string_view qos_profile)
+  /// `partition`: the DDS partition it writes in ("": the default one); only readers of the same
+  /// partition (or of a pattern matching it) receive its samples.
+  Writer(const Participant& participant, std::string_view topic_name, std::string_view qos_profile,
+         std::string_view partition = {})
       : core_(std::make_unique<detail::WriterCore>(participant, std::make_unique<PubSubType>(),
-                                                   topic_name, qos_profile)) {}
+                                                   topic_name, qos_profile, partition)) {}
   /// The topic's name and writer profile.
-  Writer(const Participant& participant, const TopicSpec<T>& topic)
-      : Writer(participant, topic.name, topic.writer_profile) {}
+  /// A topic with a reader_partition needs the writer's own partition (throws without one).
+  Writer(const Participant& participant, const TopicSpec<T>& topic, std::string_view partition = {})
+      : Writer(participant, topic.name, topic.writer_profile,
+               detail::writer_partition_of(topic.name, topic.reader_partition, partition)) {}
 
   /// Real-time path: never throws; a sample no reader receives is still kOk (best effort). A written
   /// sample also goes to the writer's tap, if it has one (record_into, record_batch.hpp).
@@ -207,24 +226,29 @@ template <class T, class PubSubType = typename PubSubTypeOf<T>::type>
 class Reader {
  public:
   /// Throws as Writer's constructor.
-  Reader(const Participant& participant, std::string_view topic_name, std::string_view qos_profile)
+  /// `partition`: the DDS partition, or a pattern of them ("controller-*"), it reads ("": the default one).
+  Reader(const Participant& participant, std::string_view topic_name, std::string_view qos_profile,
+         std::string_view partition = {})
       : core_(std::make_unique<detail::ReaderCore>(participant, std::make_unique<PubSubType>(),
-                                                   topic_name, qos_profile)),
+                                                   topic_name, qos_profile, partition)),
         scratch_(std::make_unique<T>()) {}
   /// The topic's name and reader profile; a Writers::kOne topic is read from one writer at a time.
   Reader(const Participant& participant, const TopicSpec<T>& topic) : Reader(participant, topic, topic.reader_profile) {}
-  /// The same with another reader profile.
+  /// The same with another reader profile (and the topic's reader_partition).
   Reader(const Participant& participant, const TopicSpec<T>& topic, std::string_view reader_profile)
-      : Reader(participant, topic.name, reader_profile) {
+      : Reader(participant, topic.name, reader_profile, topic.reader_partition) {
     if (topic.writers == Writers::kOne) core_->take_one_writer(kWriterHandoverSilenceNs);
   }
 
   /// Oldest unread sample with data into `out` (kOk), or kNoData. Samples without data (instance
   /// state changes) are skipped. `out` is untouched unless kOk.
-  Result take(T& out) noexcept {
+  Result take(T& out) noexcept { return take(out, nullptr); }
+  /// The same, with the GUID of the sample's writer into `writer` (Participant::writer_partition).
+  Result take(T& out, EndpointGuid& writer) noexcept { return take(out, &writer); }
+  Result take(T& out, EndpointGuid* writer) noexcept {
     for (;;) {
       bool valid = false;
-      const Result r = core_->take_next(scratch_.get(), valid);
+      const Result r = core_->take_next(scratch_.get(), valid, writer);
       if (r != Result::kOk) return r;
       if (valid) {
         out = *scratch_;

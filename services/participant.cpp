@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
@@ -53,10 +54,14 @@ std::string_view policy_name(fdds::QosPolicyId_t id) noexcept {
 }  // namespace
 
 /// Fast DDS calls the participant's listener for the statuses its endpoints do not handle (they
-/// have none). Only the two incompatible-QoS statuses are enabled: a discovery-time event, never
-/// on the data path.
-class IncompatibleQosLogger final : public fdds::DomainParticipantListener {
+/// have none) and for discovery. Enabled: the two incompatible-QoS statuses, and the partitions of
+/// discovered writers (for Participant::writer_partition). Discovery-time events, never on the data path.
+class ParticipantEvents final : public fdds::DomainParticipantListener {
  public:
+  /// Discovered writers with a partition kept at most: a participant announcing writers without end
+  /// cannot exhaust memory; a writer beyond this has no known partition (its samples are unbound).
+  static constexpr std::size_t kMaxPartitionedWriters = 1024;
+
   void on_requested_incompatible_qos(fdds::DataReader* reader,
                                      const fdds::RequestedIncompatibleQosStatus& status) override {
     total_.fetch_add(1, std::memory_order_relaxed);
@@ -70,10 +75,43 @@ class IncompatibleQosLogger final : public fdds::DomainParticipantListener {
                  "on this writer)",
                  writer->get_topic()->get_name(), policy_name(status.last_policy_id), status.total_count);
   }
+  void on_publisher_discovery(fdds::DomainParticipant* /*participant*/,
+                              eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    using Info = eprosima::fastrtps::rtps::WriterDiscoveryInfo;
+    EndpointGuid guid{};
+    const auto& g = info.info.guid();
+    std::copy(std::begin(g.guidPrefix.value), std::end(g.guidPrefix.value), guid.begin());
+    std::copy(std::begin(g.entityId.value), std::end(g.entityId.value), guid.begin() + 12);
+    const std::vector<std::string> names =
+        info.status == Info::REMOVED_WRITER ? std::vector<std::string>{} : info.info.m_qos.m_partition.names();
+    std::lock_guard lock(mutex_);
+    if (names.size() != 1 || names[0].empty()) {
+      partitions_.erase(guid);
+      return;
+    }
+    if (partitions_.size() >= kMaxPartitionedWriters && partitions_.find(guid) == partitions_.end()) {
+      if (overflows_++ == 0)
+        spdlog::warn("discovery: more than {} remote writers with a partition; the partitions of further ones are "
+                     "not kept (their samples count as from no partition)",
+                     kMaxPartitionedWriters);
+      return;
+    }
+    partitions_[guid] = names[0];
+  }
+  std::size_t writer_partition(const EndpointGuid& writer, std::span<char> out) const noexcept {
+    std::lock_guard lock(mutex_);
+    const auto it = partitions_.find(writer);
+    if (it == partitions_.end() || it->second.size() > out.size()) return 0;
+    std::copy(it->second.begin(), it->second.end(), out.begin());
+    return it->second.size();
+  }
   std::uint64_t total() const noexcept { return total_.load(std::memory_order_relaxed); }
 
  private:
   std::atomic<std::uint64_t> total_{0};
+  mutable std::mutex mutex_;
+  std::map<EndpointGuid, std::string> partitions_;
+  std::uint64_t overflows_ = 0;
 };
 
 namespace {
@@ -170,27 +208,55 @@ ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfi
     add_security_properties(config.security, qos);
     secure_ = true;
   }
-  qos_logger_ = std::make_unique<IncompatibleQosLogger>();
+  events_ = std::make_unique<ParticipantEvents>();
   participant_ = factory->create_participant(
-      static_cast<fdds::DomainId_t>(domain_id), qos, qos_logger_.get(),
+      static_cast<fdds::DomainId_t>(domain_id), qos, events_.get(),
       fdds::StatusMask::requested_incompatible_qos() << fdds::StatusMask::offered_incompatible_qos());
   if (participant_ == nullptr) {
     throw std::runtime_error("dds: cannot create participant '" + participant_profile + "' in domain " +
                              std::to_string(domain_id) +
                              (secure_ ? " (security on: Fast DDS logged why the certificates or permissions were refused)" : ""));
   }
-  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
-  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-  if (publisher_ == nullptr || subscriber_ == nullptr) {
+  try {
+    publisher();
+    subscriber();
+  } catch (const std::exception&) {
     destroy();
-    throw std::runtime_error("dds: cannot create the publisher/subscriber of participant '" +
-                             participant_profile + "'");
+    throw;
   }
+}
+
+fdds::Publisher* ParticipantCore::publisher(std::string_view partition) {
+  std::lock_guard lock(mutex_);
+  if (const auto it = publishers_.find(partition); it != publishers_.end()) return it->second;
+  fdds::PublisherQos qos = fdds::PUBLISHER_QOS_DEFAULT;
+  if (!partition.empty()) qos.partition().push_back(std::string(partition).c_str());
+  fdds::Publisher* publisher = participant_->create_publisher(qos);
+  if (publisher == nullptr)
+    throw std::runtime_error("dds: cannot create the publisher of partition '" + std::string(partition) + "'");
+  publishers_.emplace(std::string(partition), publisher);
+  return publisher;
+}
+
+fdds::Subscriber* ParticipantCore::subscriber(std::string_view partition) {
+  std::lock_guard lock(mutex_);
+  if (const auto it = subscribers_.find(partition); it != subscribers_.end()) return it->second;
+  fdds::SubscriberQos qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+  if (!partition.empty()) qos.partition().push_back(std::string(partition).c_str());
+  fdds::Subscriber* subscriber = participant_->create_subscriber(qos);
+  if (subscriber == nullptr)
+    throw std::runtime_error("dds: cannot create the subscriber of partition '" + std::string(partition) + "'");
+  subscribers_.emplace(std::string(partition), subscriber);
+  return subscriber;
+}
+
+std::size_t ParticipantCore::writer_partition(const EndpointGuid& writer, std::span<char> out) const noexcept {
+  return events_ ? events_->writer_partition(writer, out) : 0;
 }
 
 ParticipantCore::~ParticipantCore() { destroy(); }
 
-std::uint64_t ParticipantCore::incompatible_qos_total() const noexcept { return qos_logger_ ? qos_logger_->total() : 0; }
+std::uint64_t ParticipantCore::incompatible_qos_total() const noexcept { return events_ ? events_->total() : 0; }
 
 void ParticipantCore::destroy() noexcept {
   if (participant_ == nullptr) return;
@@ -200,10 +266,13 @@ void ParticipantCore::destroy() noexcept {
     for (auto& [name, topic] : topics_) participant_->delete_topic(topic);
     topics_.clear();
   }
-  if (publisher_ != nullptr) participant_->delete_publisher(publisher_);
-  if (subscriber_ != nullptr) participant_->delete_subscriber(subscriber_);
-  publisher_ = nullptr;
-  subscriber_ = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [partition, publisher] : publishers_) participant_->delete_publisher(publisher);
+    for (auto& [partition, subscriber] : subscribers_) participant_->delete_subscriber(subscriber);
+    publishers_.clear();
+    subscribers_.clear();
+  }
   participant_->delete_contained_entities();   // anything left behind (nothing, normally)
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   participant_ = nullptr;
@@ -265,5 +334,9 @@ const std::string& Participant::profiles_file() const noexcept { return core_->p
 
 bool Participant::secure() const noexcept { return core_->secure(); }
 std::uint64_t Participant::incompatible_qos_total() const noexcept { return core_->incompatible_qos_total(); }
+
+std::size_t Participant::writer_partition(const EndpointGuid& writer, std::span<char> out) const noexcept {
+  return core_->writer_partition(writer, out);
+}
 
 }  // namespace cdcr::dds

@@ -4,8 +4,10 @@
 /// This layer (services/) is the only place raw Fast DDS pointers live: everything above it holds
 /// RAII handles (Participant, Writer, Reader, WaitLoop) and the generated value types.
 
+#include <array>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -16,6 +18,9 @@ namespace cdcr::dds {
 namespace detail {
 class ParticipantCore;
 }
+
+/// A DDS endpoint's GUID (prefix, then entity id): SampleInfo::publication_handle of a sample's writer.
+using EndpointGuid = std::array<std::uint8_t, 16>;
 
 /// Highest domain id that fits Fast DDS's default UDP port mapping (7400 + 250 * domain + offsets).
 inline constexpr std::uint32_t kMaxDomainId = 232;
@@ -75,7 +80,8 @@ constexpr std::uint32_t fnv1a_32(std::string_view text) noexcept {
 /// their readers the other one's samples, which they discard.
 std::uint16_t data_multicast_port(std::uint32_t domain_id, std::string_view topic_name) noexcept;
 
-/// One DomainParticipant with one Publisher and one Subscriber, and the topics its endpoints use.
+/// One DomainParticipant with a Publisher and a Subscriber for each DDS partition its endpoints use
+/// (the default one for most), and the topics its endpoints use.
 ///
 /// Not real-time safe (construction and destruction allocate and talk to the network); create it at
 /// startup. Writers and readers share ownership of the underlying entities, so they stay valid even
@@ -111,6 +117,12 @@ class Participant {
   /// QoS it cannot match (they never exchange data). Each is logged as a warning naming the topic
   /// and the policy: a wrong profile is otherwise silent.
   std::uint64_t incompatible_qos_total() const noexcept;
+  /// The DDS partition remote writer `writer` announced in discovery, copied into `out`; its length,
+  /// or 0 when the writer is unknown (not discovered yet, or gone), announced no partition or more
+  /// than one, or its name does not fit. Under DDS Security the partition was checked against the
+  /// writer's signed permissions before it matched. Locks a mutex discovery holds briefly; no
+  /// allocation.
+  std::size_t writer_partition(const EndpointGuid& writer, std::span<char> out) const noexcept;
 
   /// For Writer/Reader: the shared entity owner.
   const std::shared_ptr<detail::ParticipantCore>& core() const noexcept { return core_; }

@@ -1,8 +1,10 @@
 #pragma once
 // Internal to services/: the entities behind a Participant, shared by its Writer/Reader cores.
 
+#include <array>
 #include <cstdint>
 #include <map>
+#include <span>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -24,7 +26,7 @@ struct ParticipantConfig;
 
 namespace cdcr::dds::detail {
 
-class IncompatibleQosLogger;
+class ParticipantEvents;
 
 class ParticipantCore {
  public:
@@ -38,8 +40,12 @@ class ParticipantCore {
   eprosima::fastdds::dds::Topic* topic(std::string_view topic_name,
                                        std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type);
 
-  eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
-  eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
+  /// The publisher (subscriber) of the endpoints in DDS partition `partition` ("": the default
+  /// partition), created on first use. Not real-time safe. Throws std::runtime_error if DDS refuses it.
+  eprosima::fastdds::dds::Publisher* publisher(std::string_view partition = {});
+  eprosima::fastdds::dds::Subscriber* subscriber(std::string_view partition = {});
+  /// Participant::writer_partition.
+  std::size_t writer_partition(const std::array<std::uint8_t, 16>& writer, std::span<char> out) const noexcept;
   const std::string& profiles_file() const noexcept { return profiles_file_; }
   std::uint32_t domain_id() const noexcept { return domain_id_; }
   bool secure() const noexcept { return secure_; }
@@ -64,12 +70,12 @@ class ParticipantCore {
   bool ros2_names_ = false;
   std::vector<std::pair<std::string, std::string>> reader_profile_overrides_;
   std::string data_multicast_group_;
-  std::unique_ptr<IncompatibleQosLogger> qos_logger_;   // outlives participant_ (deleted in destroy())
+  std::unique_ptr<ParticipantEvents> events_;   // outlives participant_ (deleted in destroy())
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
-  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
-  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
-  std::mutex mutex_;
+  std::mutex mutex_;   // topics_, publishers_, subscribers_
   std::map<std::string, eprosima::fastdds::dds::Topic*, std::less<>> topics_;
+  std::map<std::string, eprosima::fastdds::dds::Publisher*, std::less<>> publishers_;     // by partition
+  std::map<std::string, eprosima::fastdds::dds::Subscriber*, std::less<>> subscribers_;
 };
 
 }  // namespace cdcr::dds::detail

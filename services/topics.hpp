@@ -76,8 +76,12 @@ inline constexpr TopicSpec<msg::MotorState> kMotorState{
     "cdcr/motor_state", qos::kControlWriter, qos::kControlReader, Writers::kOne};
 inline constexpr TopicSpec<msg::Reference> kReference{
     "cdcr/reference", qos::kControlWriter, qos::kControlReader, Writers::kOne};
+/// Each controller writes its commands in the partition kControllerPartitionPrefix + its name
+/// (controller_partition, services/controller_names.hpp): the bridge takes a command only under the
+/// id of its writer's partition.
+inline constexpr std::string_view kControllerPartitionPrefix = "controller-";
 inline constexpr TopicSpec<msg::CableCmd> kCableCmd{
-    "cdcr/cable_cmd", qos::kControlWriter, qos::kControlReader};
+    "cdcr/cable_cmd", qos::kControlWriter, qos::kControlReader, Writers::kAny, "controller-*"};
 inline constexpr TopicSpec<msg::ControllerStatus> kControllerStatus{
     "cdcr/controller_status", qos::kStatusWriter, qos::kStatusReader};
 inline constexpr TopicSpec<msg::ActiveController> kActiveController{

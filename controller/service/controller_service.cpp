@@ -11,6 +11,7 @@
 
 #include "controller/controller_params.hpp"
 #include "services/config.hpp"
+#include "services/controller_names.hpp"
 #include "services/record_batch.hpp"
 
 namespace cdcr::control {
@@ -258,6 +259,15 @@ ControllerServiceConfig for_clock(ControllerServiceConfig c, dds::ClockMode cloc
   if (clock == dds::ClockMode::kLockstep) c.settings.stale_input_max_cycles = 0;
   return c;
 }
+
+/// The name is the controller's partition on cdcr/cable_cmd (and its identity's, secured): the bridge
+/// takes no command of a partition whose name is not valid.
+std::string checked_name(std::string name) {
+  if (!dds::ControllerNames::is_valid_name(name))
+    throw std::invalid_argument("controller name '" + name +
+                                "' must be 1 to 32 letters, digits or '_-.:' (it names the controller's partition)");
+  return name;
+}
 }  // namespace
 
 struct ControllerService::Impl {
@@ -299,7 +309,7 @@ struct ControllerService::Impl {
   Impl(const dds::NodeOptions& o, std::string n, std::string_view alg, const ControllerServiceConfig& c)
       : options(o),
         config(c),
-        name(std::move(n)),
+        name(checked_name(std::move(n))),
         algorithm(alg),
         cycle(alg, dds::controller_id_of(name), for_clock(c, o.clock)),
         participant(dds::make_participant(o)),
@@ -308,7 +318,7 @@ struct ControllerService::Impl {
         motor_reader(participant, dds::topics::kMotorState),
         active_reader(participant, dds::topics::kActiveController),
         batcher(participant, dds::controller_id_of(name)),
-        cmd_writer(participant, dds::topics::kCableCmd),
+        cmd_writer(participant, dds::topics::kCableCmd, dds::controller_partition(name)),
         status_writer(participant, dds::topics::kControllerStatus),
         acker(participant, dds::controller_id_of(name), o.clock) {
     // tip_state(k), reference(k) and motor_state(k) are each one service away from the plant's

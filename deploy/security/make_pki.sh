@@ -125,9 +125,9 @@ is_identity() {
 }
 
 # Topics each role publishes / subscribes. The recorder (and any observer) reads every topic and
-# writes none. Only controllers write cdcr/cable_cmd; only the supervisor writes
-# cdcr/active_controller, cdcr/reference, cdcr/system_status and cdcr/supervisor_reply; only the
-# operator writes cdcr/supervisor_request.
+# writes none. Only controllers write cdcr/cable_cmd, each in its own partition (below); only the
+# supervisor writes cdcr/active_controller, cdcr/reference, cdcr/system_status and
+# cdcr/supervisor_reply; only the operator writes cdcr/supervisor_request.
 publish_topics() {
   case "$1" in
     plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock cdcr/record_batch" ;;
@@ -138,22 +138,46 @@ publish_topics() {
     supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack cdcr/record_batch" ;;
     recorder) echo "" ;;
     operator) echo "cdcr/supervisor_request" ;;
-    controller-*) echo "cdcr/cable_cmd cdcr/controller_status sim/step_ack cdcr/record_batch" ;;
+    controller-*) echo "cdcr/controller_status sim/step_ack cdcr/record_batch" ;;
     *) die "no role for identity '$1'" ;;
   esac
 }
 subscribe_topics() {
   case "$1" in
     plant) echo "rig/motor_torque_cmd sim/step_ack" ;;
-    motor_bridge) echo "rig/motor_raw cdcr/cable_cmd cdcr/active_controller" ;;
+    motor_bridge) echo "rig/motor_raw cdcr/active_controller" ;;
     imu_estimator) echo "rig/imu_raw rig/motor_raw sim/ground_truth" ;;
     imu_driver) echo "rig/motor_raw" ;;
-    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/cable_cmd cdcr/controller_status cdcr/supervisor_request sim/ground_truth cdcr/record_batch" ;;
+    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/controller_status cdcr/supervisor_request sim/ground_truth cdcr/record_batch" ;;
     recorder) echo "rig/* cdcr/* sim/*" ;;
     operator) echo "cdcr/supervisor_reply cdcr/system_status cdcr/controller_status" ;;
     controller-*) echo "cdcr/tip_state cdcr/reference cdcr/motor_state cdcr/active_controller" ;;
     *) die "no role for identity '$1'" ;;
   esac
+}
+
+# cdcr/cable_cmd travels in one DDS partition a controller, "controller-<name>"
+# (services/controller_names.hpp), and identity controller-<name> may write in that partition
+# alone: the bridge takes a command only under the id its writer's partition names, so a
+# controller's key cannot command as another controller. Its readers read "controller-*".
+# "topic partition" of the identity's partitioned writers (readers); empty: none.
+publish_partitioned() {
+  case "$1" in
+    controller-*) echo "cdcr/cable_cmd $1" ;;
+    *) echo "" ;;
+  esac
+}
+subscribe_partitioned() {
+  case "$1" in
+    motor_bridge | supervisor | recorder) echo "cdcr/cable_cmd controller-*" ;;
+    *) echo "" ;;
+  esac
+}
+
+# One <publish> or <subscribe> criterion ($1) of topic $2 in partition $3.
+partitioned_xml() {
+  printf '        <%s>\n          <topics>\n            <topic>%s</topic>\n          </topics>\n' "$1" "$2"
+  printf '          <partitions>\n            <partition>%s</partition>\n          </partitions>\n        </%s>\n' "$3" "$1"
 }
 
 # ---- openssl helpers ------------------------------------------------------------------------------
@@ -280,6 +304,9 @@ write_permissions() {
   not_after="$(date -u +%Y-%m-%dT%H:%M:%S -d "+${days} days")"
   pub="$(publish_topics "${name}")"
   sub="$(subscribe_topics "${name}")"
+  local pub_part sub_part
+  pub_part="$(publish_partitioned "${name}")"
+  sub_part="$(subscribe_partitioned "${name}")"
   {
     cat <<EOF
 <?xml version="1.0" encoding="UTF-8"?>
@@ -304,11 +331,13 @@ EOF
       topic_list_xml "${pub}"
       printf '          </topics>\n        </publish>\n'
     fi
+    if [[ -n "${pub_part}" ]]; then partitioned_xml publish "${pub_part% *}" "${pub_part#* }"; fi
     if [[ -n "${sub}" ]]; then
       printf '        <subscribe>\n          <topics>\n'
       topic_list_xml "${sub}"
       printf '          </topics>\n        </subscribe>\n'
     fi
+    if [[ -n "${sub_part}" ]]; then partitioned_xml subscribe "${sub_part% *}" "${sub_part#* }"; fi
     cat <<EOF
       </allow_rule>
       <default>DENY</default>

@@ -113,7 +113,8 @@ struct MotorBridgeService::Impl {
         lockstep(options.clock == dds::ClockMode::kLockstep),
         hardware(cfg.backend == "hardware"),
         participant(dds::make_participant(options)),
-        cable_cmd(participant, dds::topics::kCableCmd.name, dds::qos::kCableCmdReader),
+        command_writers(participant),
+        cable_cmd(participant, dds::topics::kCableCmd, dds::qos::kCableCmdReader),
         active(participant, dds::topics::kActiveController),
         batcher(participant, msg::SERVICE_ID_MOTOR_BRIDGE),
         torque_writer(participant, dds::topics::kMotorTorqueCmd),
@@ -155,6 +156,7 @@ struct MotorBridgeService::Impl {
   std::optional<dds::Reader<msg::MotorRaw>> motor_raw;         // backend sim
   std::optional<dds::Writer<msg::MotorRaw>> motor_raw_writer;  // backend hardware
   std::unique_ptr<innfos::MotorGroup> drives;                   // backend hardware
+  dds::CommandWriters command_writers;
   dds::Reader<msg::CableCmd> cable_cmd;
   dds::Reader<msg::ActiveController> active;
   dds::RecordBatcher batcher;   // before the writers recorded into it
@@ -167,6 +169,7 @@ struct MotorBridgeService::Impl {
   // Samples reused every cycle (no allocation in the loop).
   msg::MotorRaw raw_sample;
   msg::CableCmd cmd_sample;
+  dds::EndpointGuid cmd_writer{};
   msg::ActiveController active_sample;
   msg::MotorTorqueCmd torque_sample;
   msg::MotorState state_sample;
@@ -198,9 +201,10 @@ struct MotorBridgeService::Impl {
   std::uint64_t plant_restarts_total = 0;    // motor_raw started over at cycle 1
   std::uint64_t raw_writer_changes = 0;     // motor_raw->writer_changes_total() last seen
   std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
+  std::uint64_t commands_unbound_total = 0; // cable_cmd under an id not its writer's partition's
 
   RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
-  PerIdRateLimit rejected_log;
+  PerIdRateLimit rejected_log, unbound_log;
   dds::ControllerNames names;   // from the decisions, for the log lines
 };
 
@@ -220,8 +224,19 @@ void MotorBridgeService::Impl::take_decisions() noexcept {
 }
 
 void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
-  while (cable_cmd.take(cmd_sample) == dds::Result::kOk) {
+  while (cable_cmd.take(cmd_sample, cmd_writer) == dds::Result::kOk) {
     const CableCommand c = to_command(cmd_sample);
+    // A command speaks for the controller its writer's partition names, and for no other: under
+    // the secure profile that partition is the writer's identity's alone (docs/security.md).
+    if (const std::uint32_t writer_id = command_writers.id_of(cmd_writer); writer_id != c.controller_id) {
+      ++commands_unbound_total;
+      if (unbound_log.allow(c.controller_id, now_ns))
+        spdlog::warn("cable_cmd under controller {}'s id refused: its writer's partition names {} (a controller "
+                     "speaking for another, forged, or not discovered yet; {} refused so far)",
+                     names.label(c.controller_id).view(), writer_id == 0 ? "no controller" : names.label(writer_id).view(),
+                     commands_unbound_total);
+      continue;
+    }
     // A command answers a cycle this bridge has seen, or one a little ahead (wall clock: a controller
     // gives up on a late motor_state and computes the newer cycle of its other inputs). One far ahead
     // is from before a restart (the drives count from 1 again; durable writers replay their last
@@ -364,7 +379,7 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   s.bridge_mode(static_cast<std::uint32_t>(last.mode));
   s.estop_cycles_total(n.estop_cycles_total);
   s.commands_applied_total(n.commands_applied_total);
-  s.commands_rejected_total(n.commands_rejected_total);
+  s.commands_rejected_total(n.commands_rejected_total + commands_unbound_total);
   s.commands_ignored_total(n.commands_ignored_total);
   s.cycles_without_command_total(n.cycles_without_command_total);
   s.commands_missing_total(n.commands_missing_total);
@@ -467,11 +482,11 @@ void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {
   if (!status_log.allow(now_ns)) return;
   const BridgeCounters& n = logic.counters();
   const CycleOutput& o = logic.last();
-  spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} ignored {} without {} fallbacks {} switches {} "
+  spdlog::info("cycle {} mode {} applied {}: applied {} rejected {} unbound {} ignored {} without {} fallbacks {} switches {} "
                "clamps {} step-clamps {} spread-clamps {} late-handovers {} stale {} ahead {} dropped {} give-ups {} motor_raw gaps {} out-of-order {} "
                "plant restarts {}",
                o.cycle, mode_name(o.mode), names.label(o.applied_controller_id).view(), n.commands_applied_total,
-               n.commands_rejected_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
+               n.commands_rejected_total, commands_unbound_total, n.commands_ignored_total, n.cycles_without_command_total, n.fallbacks_total,
                n.switches_total, n.torque_clamps_total, n.tension_step_clamps_total, n.tension_spread_clamps_total, n.late_handovers_total, n.stale_commands_total,
                commands_ahead_total, n.commands_dropped_full_total, give_ups_total, raw_gaps_total, raw_out_of_order_total,
                plant_restarts_total);

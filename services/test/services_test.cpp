@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <random>
 #include <stdexcept>
@@ -25,6 +26,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/controller_names.hpp"
 #include "services/stop_signals.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
@@ -433,6 +435,51 @@ TEST_F(DdsTest, AOneWriterTopicIgnoresASecondWriterUntilTheFirstFallsSilent) {
   EXPECT_FALSE(send(real, 3));      // and now the old one is the second writer
   EXPECT_EQ(one.foreign_samples_total(), 2u);
   EXPECT_EQ(any.foreign_samples_total(), 0u);
+}
+
+// cdcr/cable_cmd goes in a partition a controller: a reader of "controller-*" hears every
+// controller's writer and none in the default partition, the reader's participant knows each
+// writer's partition from discovery, and CommandWriters maps a writer to the id its partition names.
+TEST_F(DdsTest, ACommandWritersPartitionNamesTheControllerItMayCommandAs) {
+  Participant controllers = participant();
+  Participant bridge = participant();
+  const std::string name = topic(std::string(topics::kCableCmd.name));
+  const TopicSpec<msg::CableCmd> spec{name, topics::kCableCmd.writer_profile, topics::kCableCmd.reader_profile,
+                                      Writers::kAny, topics::kCableCmd.reader_partition};
+  EXPECT_THROW(Writer<msg::CableCmd>(controllers, spec), std::invalid_argument);   // no partition of its own
+  Writer<msg::CableCmd> a(controllers, spec, controller_partition("a"));
+  Writer<msg::CableCmd> odd(controllers, spec, "elsewhere-a");                  // matches no reader
+  Writer<msg::CableCmd> plain(controllers, name, spec.writer_profile);          // default partition
+  Writer<msg::CableCmd> b(controllers, spec, controller_partition("b"));
+  Reader<msg::CableCmd> reader(bridge, spec, spec.reader_profile);
+  ASSERT_TRUE(wait_until([&] { return a.matched_readers() == 1 && b.matched_readers() == 1; }, 5s));
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(reader.matched_writers(), 2);
+  EXPECT_EQ(plain.matched_readers(), 0);
+  EXPECT_EQ(odd.matched_readers(), 0);
+
+  CommandWriters writers(bridge);
+  msg::CableCmd sample, got;
+  EndpointGuid writer{};
+  std::map<std::uint32_t, std::uint32_t> seen;   // the id its writer may command as -> the sample's id
+  sample.controller_id(controller_id_of("b"));   // a claims b's id, b its own (one instance: one at a time)
+  for (Writer<msg::CableCmd>* w : {&a, &b}) {
+    const std::size_t before = seen.size();
+    ASSERT_EQ(w->write(sample), Result::kOk);
+    ASSERT_TRUE(wait_until([&] {
+      while (reader.take(got, writer) == Result::kOk) seen[writers.id_of(writer)] = got.controller_id();
+      return seen.size() > before;
+    }, 5s));
+  }
+  EXPECT_EQ(seen.at(controller_id_of("a")), controller_id_of("b"));   // refused by the bridge: not a's id
+  EXPECT_EQ(seen.at(controller_id_of("b")), controller_id_of("b"));   // taken
+  std::array<char, 64> partition{};
+  EXPECT_EQ(std::string_view(partition.data(), bridge.writer_partition(writer, partition)).substr(0, 11), "controller-");
+  EXPECT_EQ(bridge.writer_partition(EndpointGuid{}, partition), 0u);   // an unknown writer: none
+  EXPECT_EQ(controller_id_of_partition("controller-a"), controller_id_of("a"));
+  EXPECT_EQ(controller_id_of_partition("controller-"), 0u);
+  EXPECT_EQ(controller_id_of_partition("controller-a b"), 0u);
+  EXPECT_EQ(controller_id_of_partition("elsewhere-a"), 0u);
 }
 
 TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnesReliably) {

@@ -58,7 +58,7 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
   } else {
     // Deep: it is taken once a cycle (below), and a KEEP_LAST 1 instance would lose a controller's
     // command whenever two arrive between takes (counted as a skipped cycle).
-    cable_cmd_.emplace(participant, dds::topics::kCableCmd.name, dds::qos::kRecordReader);
+    cable_cmd_.emplace(participant, dds::topics::kCableCmd, dds::qos::kRecordReader);
     ground_truth_.emplace(participant, dds::topics::kGroundTruth);
     loop_.attach(motor_state_);
   }

@@ -54,7 +54,10 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
   const std::vector<std::vector<std::string>> attacks = {
       {"--attack", "reference-far"},   {"--attack", "motor-raw-far"},
       {"--attack", "motor-raw-time"},  {"--attack", "torque-far"},
-      {"--attack", "cable-ahead", "--id", active_id}, {"--attack", "cable-nan", "--id", active_id},
+      {"--attack", "cable-ahead", "--id", active_id, "--partition", "controller-fnitsmc-a"},
+      {"--attack", "cable-nan", "--id", active_id, "--partition", "controller-fnitsmc-a"},
+      // Another controller's partition (the one a stolen ann-b key may write in): refused, whatever it says.
+      {"--attack", "cable-ahead", "--id", active_id, "--partition", "controller-ann-b"},
   };
   // Who drops the forged samples of a one-writer topic before they reach its cycle rule (the
   // services' readers, services/endpoint.hpp Writers::kOne): the rule itself stays behind it.
@@ -69,6 +72,10 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
     const auto dropper = dropped_by.find(name);
     const std::size_t drops0 =
         dropper == dropped_by.end() ? 0 : system_->foreign_drops_logged(dropper->second.first, dropper->second.second);
+    // A command under an id its writer's partition does not name: refused by the bridge.
+    const bool unbound = attack.size() >= 6 && attack[5] != "controller-fnitsmc-a";
+    const std::string kUnboundLine = "refused: its writer's partition names";
+    const std::size_t unbound0 = system_->lines_logged("motor_bridge", kUnboundLine);
     const std::uint64_t before = observer_->newest_cycle;
     const auto& ms0 = motor_state_at(before);
     const std::uint64_t fallbacks0 = ms0.fallbacks_total();
@@ -89,6 +96,10 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
                 static_cast<unsigned long long>(observer_->newest_cycle), e.mean, e.max, e.n);
     EXPECT_GT(e.n, kAfterCycles / 2) << name << ": the test saw too few tracked cycles to judge";
     EXPECT_LE(e.max, kAttackPeakBound_cm) << name;
+    if (unbound) {
+      EXPECT_GT(system_->lines_logged("motor_bridge", kUnboundLine), unbound0)
+          << name << " in " << attack[5] << ": the bridge did not refuse it\n" << system_->log_tail("motor_bridge");
+    }
     if (dropper != dropped_by.end()) {
       EXPECT_GT(system_->foreign_drops_logged(dropper->second.first, dropper->second.second), drops0)
           << name << ": " << dropper->second.first << " did not drop the second writer's " << dropper->second.second

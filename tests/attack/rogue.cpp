@@ -41,7 +41,7 @@ using eprosima::fastrtps::types::ReturnCode_t;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage = R"(usage: cdcr-rogue --domain N --attack NAME [--id CONTROLLER_ID] [--count N]
+constexpr const char* kUsage = R"(usage: cdcr-rogue --domain N --attack NAME [--id CONTROLLER_ID] [--partition P] [--count N]
 
 An attacker's participant on DDS domain N (UDP on 127.0.0.1, default discovery), built from the IDL
 alone. NAME is one of:
@@ -53,7 +53,9 @@ alone. NAME is one of:
   cable-nan         cdcr/cable_cmd of the next cycle under --id with a NaN tension
   estop             cdcr/active_controller with ACTIVE_ESTOP (the last decision's ids)
   run-file          cdcr/supervisor_request "run /etc/passwd"; prints the reply
---count N repeats the samples N times, 2 ms apart (default 5). Exit: 0 written (and, for run-file,
+--partition P: the DDS partition of the cable_cmd writer (the services read "controller-*"; a
+controller writes in "controller-<its name>"). --count N repeats the samples N times, 2 ms apart
+(default 5). Exit: 0 written (and, for run-file,
 answered), 1 nothing matched or answered within 10 s, 2 bad usage.
 )";
 
@@ -61,6 +63,7 @@ struct Options {
   int domain = -1;
   std::string attack;
   std::uint32_t controller_id = 0;
+  std::string partition;
   int count = 5;
 };
 
@@ -77,6 +80,7 @@ bool parse(int argc, char** argv, Options& o) {
     if (a == "--domain") o.domain = static_cast<int>(std::strtol(v, &end, 10));
     else if (a == "--attack") o.attack = v;
     else if (a == "--id") o.controller_id = static_cast<std::uint32_t>(std::strtoul(v, &end, 0));
+    else if (a == "--partition") o.partition = v;
     else if (a == "--count") o.count = static_cast<int>(std::strtol(v, &end, 10));
     else return false;
     if (end != nullptr && *end != '\0') return false;
@@ -105,8 +109,9 @@ class Rogue {
     fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
 
+  /// `partition`: empty for the default one.
   template <class PubSubType>
-  fdds::DataWriter* writer(const char* topic_name) {
+  fdds::DataWriter* writer(const char* topic_name, const std::string& partition = {}) {
     fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
     q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
     q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
@@ -116,7 +121,13 @@ class Rogue {
     q.liveliness().lease_duration = eprosima::fastrtps::Duration_t(0, 100'000'000);
     q.liveliness().announcement_period = eprosima::fastrtps::Duration_t(0, 50'000'000);
     q.data_sharing().off();
-    return publisher_->create_datawriter(topic<PubSubType>(topic_name), q);
+    fdds::Publisher* publisher = publisher_;
+    if (!partition.empty()) {
+      fdds::PublisherQos pq = fdds::PUBLISHER_QOS_DEFAULT;
+      pq.partition().push_back(partition.c_str());
+      publisher = participant_->create_publisher(pq);
+    }
+    return publisher->create_datawriter(topic<PubSubType>(topic_name), q);
   }
   /// Best effort (matches any writer); `latched`: reliable and transient local, to get the last
   /// value of a latched topic.
@@ -264,7 +275,8 @@ int run(const Options& o) {
     c.role(msg::ROLE_ACTIVE);
     c.update_status(msg::UPDATE_OK);
     c.tension_N(ahead ? std::array<double, 4>{300.0, 2.0, 2.0, 2.0} : std::array<double, 4>{nan, 2.0, 2.0, 2.0});
-    return write_n(rogue.writer<msg::CableCmdPubSubType>("cdcr/cable_cmd"), c, o.count,
+    if (o.partition.empty()) return std::printf("rogue: --partition is needed (the readers read controller-*)\n"), 2;
+    return write_n(rogue.writer<msg::CableCmdPubSubType>("cdcr/cable_cmd", o.partition), c, o.count,
                    ahead ? "cdcr/cable_cmd 50 cycles ahead, 300 N" : "cdcr/cable_cmd of the next cycle, NaN",
                    [&](msg::CableCmd& s) {
                      const std::uint64_t now = cycles.now();

@@ -27,6 +27,7 @@
 #include <sstream>
 
 #include "services/recorder/recording.hpp"
+#include "services/controller_names.hpp"
 #include "tests/support/harness.hpp"
 #include "tests/support/mcap_reference.hpp"
 
@@ -354,7 +355,10 @@ TEST_F(MultiProcess, RogueWritersAreRejectedCountedAndHarmless) {
   const std::uint64_t fallbacks_before = ms0.fallbacks_total();
   const std::uint64_t inputs_rejected_before = observer_->status.controller_inputs_rejected_total();
 
-  dds::Writer<msg::CableCmd> rogue_cmd(observer_->participant(), dds::topics::kCableCmd);
+  // In the active controller's partition (without DDS Security anyone may write there): a stranger's
+  // id is refused as not the partition's, the active id's bad tensions by the bridge's checks.
+  dds::Writer<msg::CableCmd> rogue_cmd(observer_->participant(), dds::topics::kCableCmd,
+                                       dds::controller_partition("fnitsmc-a"));
   dds::Writer<msg::Reference> rogue_ref(observer_->participant(), dds::topics::kReference);
   ASSERT_TRUE(observer_->wait_for([&] { return rogue_cmd.matched_readers() > 0 && rogue_ref.matched_readers() > 0; }, 10s));
 

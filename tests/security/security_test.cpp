@@ -24,6 +24,7 @@
 #include <string>
 
 #include "supervisor/service/client.hpp"
+#include "services/controller_names.hpp"
 #include "tests/support/harness.hpp"
 
 namespace cdcr::security_test {
@@ -303,7 +304,10 @@ TEST_F(Security, ParticipantWithoutValidCertificateCannotJoinOrMoveTheRobot) {
         }
       };
       torque = attempt([&] { return std::make_unique<dds::Writer<msg::MotorTorqueCmd>>(participant, dds::topics::kMotorTorqueCmd); });
-      cable = attempt([&] { return std::make_unique<dds::Writer<msg::CableCmd>>(participant, dds::topics::kCableCmd); });
+      cable = attempt([&] {
+        return std::make_unique<dds::Writer<msg::CableCmd>>(participant, dds::topics::kCableCmd,
+                                                            dds::controller_partition("fnitsmc-a"));
+      });
       active = attempt([&] { return std::make_unique<dds::Writer<msg::ActiveController>>(participant, dds::topics::kActiveController); });
       request = attempt([&] { return std::make_unique<dds::Writer<msg::SupervisorRequest>>(participant, dds::topics::kSupervisorRequest); });
       motor_state = attempt([&] { return std::make_unique<dds::Reader<msg::MotorState>>(participant, dds::topics::kMotorState); });
@@ -438,7 +442,7 @@ TEST_F(Security, ControllerIdentityCannotWriteTheSupervisorsTopics) {
 
   // A stolen (valid) controller key: it joins, and may write cable commands ...
   dds::Participant controller(kDomain, secure_config(pki().system, "controller-ann-b"));
-  dds::Writer<msg::CableCmd> cable(controller, dds::topics::kCableCmd);
+  dds::Writer<msg::CableCmd> cable(controller, dds::topics::kCableCmd, dds::controller_partition("ann-b"));
   const auto matched = time_until([&] { return cable.matched_readers() > 0; }, 30s);
   ASSERT_TRUE(matched.has_value()) << "the controller identity's cable_cmd writer never matched the bridge";
   // ... but no writer of the supervisor's topics, the operator's or the rig's can be created.
@@ -466,6 +470,71 @@ TEST_F(Security, ControllerIdentityCannotWriteTheSupervisorsTopics) {
               static_cast<long long>(matched->count()), observer_->active.size());
 }
 
+// (2b) A valid controller key cannot command as another controller. Before: controller-ann-b's
+// identity wrote cable_cmd under the active controller's id and the bridge applied it (5 N m, the tip
+// 23.9 cm off, the plant diverged). Now its permissions grant it the partition controller-ann-b alone
+// (a writer in the active controller's is refused), and the bridge takes a command only under the id
+// its writer's partition names: the forged commands are refused and the robot tracks on.
+TEST_F(Security, AControllerKeyCannotCommandAsAnotherController) {
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  constexpr std::uint32_t kDomain = 74;
+  constexpr std::uint64_t kCycles = 500;
+  start_secure_loop(kDomain);
+  if (HasFatalFailure()) return;
+  wait_idle();
+  if (HasFatalFailure()) return;
+  run_until("circle", 0.2, {"--duration-s", "60"});
+  if (HasFatalFailure()) return;
+
+  dds::Participant stolen(kDomain, secure_config(pki().system, "controller-ann-b"));
+  EXPECT_TRUE(refused([&] {
+    dds::Writer<msg::CableCmd> w(stolen, dds::topics::kCableCmd, dds::controller_partition("fnitsmc-a"));
+  })) << "ann-b's key created a writer in fnitsmc-a's partition";
+  dds::Writer<msg::CableCmd> own(stolen, dds::topics::kCableCmd, dds::controller_partition("ann-b"));
+  ASSERT_TRUE(time_until([&] { return own.matched_readers() > 0; }, 30s).has_value())
+      << "ann-b's cable_cmd writer never matched the bridge\n" << system_->report();
+
+  observer_->poll();
+  const std::uint64_t first = observer_->newest_cycle;
+  const msg::MotorState before = motor_state_at(first);
+  const std::size_t logged0 = system_->lines_logged("motor_bridge", "refused: its writer's partition names");
+  // Ahead of the loop each cycle, under the active controller's id: 40 N on one cable.
+  msg::CableCmd forged;
+  forged.controller_id(kIdA);
+  forged.update_status(msg::UPDATE_OK);
+  forged.role(msg::ROLE_ACTIVE);
+  forged.tension_N({40.0, 2.0, 2.0, 2.0});
+  std::uint64_t written = 0;
+  const bool ran = observer_->wait_for(
+      [&] {
+        forged.header().cycle(observer_->newest_cycle + 1);
+        own.write_stamped(forged);
+        ++written;
+        return observer_->newest_cycle >= first + kCycles;
+      },
+      60s);
+  ASSERT_TRUE(ran) << "the loop did not advance " << kCycles << " cycles in 60 s\n" << system_->report();
+  observer_->poll();
+  const msg::MotorState& after = observer_->motor_state.rbegin()->second;
+  const Stats e = stats(observer_->track_errors_cm(), first, observer_->newest_cycle);
+  const std::size_t logged = system_->lines_logged("motor_bridge", "refused: its writer's partition names") - logged0;
+  std::printf("[ figures ] %llu forged commands under fnitsmc-a's id from ann-b's key: the bridge refused %llu more "
+              "commands, logged %zu; tracking error over cycles %llu..%llu: mean %.4f peak %.4f cm\n",
+              static_cast<unsigned long long>(written),
+              static_cast<unsigned long long>(after.commands_rejected_total() - before.commands_rejected_total()),
+              logged, static_cast<unsigned long long>(first), static_cast<unsigned long long>(observer_->newest_cycle),
+              e.mean, e.max);
+  EXPECT_GT(after.commands_rejected_total(), before.commands_rejected_total());
+  EXPECT_GT(logged, 0u) << system_->log_tail("motor_bridge");
+  EXPECT_EQ(after.applied_controller_id(), kIdA);
+  EXPECT_EQ(after.fallbacks_total(), before.fallbacks_total());
+  EXPECT_EQ(after.bridge_mode(), msg::BRIDGE_APPLYING);
+  EXPECT_TRUE(observer_->in_state(msg::SYSTEM_RUNNING)) << observer_->status.state();
+  expect_torques_sane();
+  EXPECT_GT(e.n, kCycles / 2) << "too few tracked cycles to judge";
+  EXPECT_LE(e.max, 1.0) << "the forged commands moved the tip";
+}
+
 // (3) Revoked and expired certificates.
 TEST_F(Security, RevokedAndExpiredCertificatesAreRefused) {
   REQUIRE_SERVICES(kBridgeExe);
@@ -483,10 +552,10 @@ TEST_F(Security, RevokedAndExpiredCertificatesAreRefused) {
   // Without the CRL on its side the revoked certificate creates a participant, but the bridge (with
   // the CRL) refuses it, while a valid controller matches.
   dds::Participant revoked(kDomain, secure_config(pki().no_crl, "controller-revoked"));
-  dds::Writer<msg::CableCmd> revoked_cable(revoked, dds::topics::kCableCmd);
+  dds::Writer<msg::CableCmd> revoked_cable(revoked, dds::topics::kCableCmd, dds::controller_partition("revoked"));
   dds::Reader<msg::MotorState> revoked_state(revoked, dds::topics::kMotorState);
   dds::Participant valid(kDomain, secure_config(pki().system, "controller-fnitsmc-a"));
-  dds::Writer<msg::CableCmd> valid_cable(valid, dds::topics::kCableCmd);
+  dds::Writer<msg::CableCmd> valid_cable(valid, dds::topics::kCableCmd, dds::controller_partition("fnitsmc-a"));
   const auto valid_match = time_until([&] { return valid_cable.matched_readers() > 0; }, 30s);
   ASSERT_TRUE(valid_match.has_value()) << "a valid controller never matched the bridge\n" << system_->report();
   // Give the revoked one several times as long as the valid one needed (at least 3 s).

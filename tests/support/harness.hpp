@@ -114,7 +114,7 @@ class Observer {
         truth_(participant_, dds::topics::kGroundTruth.name, dds::qos::kRecordReader),
         reference_(participant_, dds::topics::kReference.name, dds::qos::kRecordReader),
         tip_(participant_, dds::topics::kTipState.name, dds::qos::kRecordReader),
-        cable_cmd_(participant_, dds::topics::kCableCmd.name, dds::qos::kRecordReader),
+        cable_cmd_(participant_, dds::topics::kCableCmd, dds::qos::kRecordReader),
         status_(participant_, dds::topics::kSystemStatus),
         active_(participant_, dds::topics::kActiveController) {}
 
@@ -342,10 +342,13 @@ class System {
   /// Lines of `service`'s log saying it dropped a sample of a second writer of the one-writer
   /// `topic` (services/endpoint.cpp, ReaderCore::from_the_writer).
   std::size_t foreign_drops_logged(const std::string& service, const std::string& topic) const {
+    return lines_logged(service, topic + ": a sample of a second writer dropped");
+  }
+  /// Times `text` occurs in `service`'s log.
+  std::size_t lines_logged(const std::string& service, const std::string& text) const {
     const std::string log = log_tail(service, 1'000'000);
-    const std::string line = topic + ": a sample of a second writer dropped";
     std::size_t n = 0;
-    for (std::size_t at = log.find(line); at != std::string::npos; at = log.find(line, at + 1)) ++n;
+    for (std::size_t at = log.find(text); at != std::string::npos; at = log.find(text, at + 1)) ++n;
     return n;
   }
 

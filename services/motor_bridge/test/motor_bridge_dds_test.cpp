@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include "services/controller_names.hpp"
 #include "services/motor_bridge/motor_bridge_service.hpp"
 #include "services/motor_bridge/test/running_bridge.hpp"
 #include "services/test/dds_test_support.hpp"
@@ -29,19 +30,27 @@ bool take_cycle(dds::Reader<T>& reader, T& out, std::uint64_t cycle, std::chrono
 
 using test::RunningBridge;
 
+// Each controller writes in its own partition, under its own id (the bridge takes no other).
+const std::uint32_t kA = dds::controller_id_of("a");
+const std::uint32_t kB = dds::controller_id_of("b");
+const std::uint32_t kRogue = dds::controller_id_of("rogue");
+
 /// The bridge's peers in one participant.
 struct Peers {
   explicit Peers(std::uint32_t domain)
       : participant(domain, "cdcr_local", CDCR_QOS_FILE),
         motor_raw(participant, dds::topics::kMotorRaw),
-        cable_cmd(participant, dds::topics::kCableCmd),
+        cable_a(participant, dds::topics::kCableCmd, dds::controller_partition("a")),
+        cable_b(participant, dds::topics::kCableCmd, dds::controller_partition("b")),
+        cable_rogue(participant, dds::topics::kCableCmd, dds::controller_partition("rogue")),
         active(participant, dds::topics::kActiveController),
         torque(participant, dds::topics::kMotorTorqueCmd),
         state(participant, dds::topics::kMotorState),
         acks(participant, dds::topics::kStepAck) {}
 
   bool matched() const {
-    return motor_raw.matched_readers() > 0 && cable_cmd.matched_readers() > 0 && active.matched_readers() > 0 &&
+    return motor_raw.matched_readers() > 0 && cable_a.matched_readers() > 0 && cable_b.matched_readers() > 0 &&
+           cable_rogue.matched_readers() > 0 && active.matched_readers() > 0 &&
            torque.matched_writers() > 0 && state.matched_writers() > 0;
   }
   void send_raw(std::uint64_t k, double angle0) {
@@ -63,7 +72,7 @@ struct Peers {
     c.update_status(msg::UPDATE_OK);
     for (int i = 0; i < kCables; ++i) c.tension_N()[i] = tension0 + i;
     c.task_force_N()[0] = tension0 / 2;
-    ASSERT_EQ(cable_cmd.write_stamped(c), dds::Result::kOk);
+    ASSERT_EQ(cable_cmd_of(id).write_stamped(c), dds::Result::kOk);
   }
 
   /// Matched on our side is not matched on the bridge's (its writers may not know our readers yet):
@@ -81,17 +90,17 @@ struct Peers {
 
   dds::Participant participant;
   dds::Writer<msg::MotorRaw> motor_raw;
-  dds::Writer<msg::CableCmd> cable_cmd;
+  /// The writer of controller `id`'s partition (the rogue's for any other id).
+  dds::Writer<msg::CableCmd>& cable_cmd_of(std::uint32_t id) { return id == kA ? cable_a : id == kB ? cable_b : cable_rogue; }
+
+  dds::Writer<msg::CableCmd> cable_a, cable_b, cable_rogue;
   dds::Writer<msg::ActiveController> active;
   dds::Reader<msg::MotorTorqueCmd> torque;
   dds::Reader<msg::MotorState> state;
   dds::Reader<msg::StepAck> acks;
 };
 
-constexpr std::uint32_t kA = 0x80000101u;
 constexpr int kMaxProbeCycles = 200;
-constexpr std::uint32_t kB = 0x80000202u;
-constexpr std::uint32_t kRogue = 0x80000303u;
 
 TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueCommands) {
   // The tensions below jump by tens of newtons: the step limit (tested in bridge_logic_test) is off.
@@ -163,7 +172,7 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
     rogue.header().cycle(k_rogue);
     rogue.role(msg::ROLE_ACTIVE);
     rogue.tension_N()[1] = std::numeric_limits<double>::quiet_NaN();
-    ASSERT_EQ(peers.cable_cmd.write_stamped(rogue), dds::Result::kOk);
+    ASSERT_EQ(peers.cable_rogue.write_stamped(rogue), dds::Result::kOk);
     peers.send_cmd(kA, k_rogue, tension_of(kA, k_rogue), msg::ROLE_ACTIVE);
     peers.send_cmd(kB, k_rogue, tension_of(kB, k_rogue), msg::ROLE_SHADOW);
     ASSERT_TRUE(take_cycle(peers.torque, torque, k_rogue, 2s));
@@ -171,14 +180,38 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
     EXPECT_NEAR(torque.torque_Nm()[1], (tension_of(kA, k_rogue) + 1) * torque_per_newton, 1e-12);
   }
 
+  // A valid command under A's id from another controller's partition (the rogue's writer): refused as
+  // not its writer's id, counted, though it comes first (in lockstep the bridge would complete the
+  // cycle on it); A's own command of the cycle applies.
+  const std::uint64_t k_forged = k_rogue + 1;
+  {
+    peers.send_raw(k_forged, 0.07);
+    ASSERT_TRUE(take_cycle(peers.state, state, k_forged, 2s));
+    const std::uint64_t rejected_before = state.commands_rejected_total();
+    msg::CableCmd forged;
+    forged.controller_id(kA);
+    forged.header().cycle(k_forged);
+    forged.role(msg::ROLE_ACTIVE);
+    forged.update_status(msg::UPDATE_OK);
+    forged.tension_N({50.0, 50.0, 50.0, 50.0});
+    ASSERT_EQ(peers.cable_rogue.write_stamped(forged), dds::Result::kOk);
+    std::this_thread::sleep_for(20ms);   // time to complete the cycle on it, well inside input_timeout_s (50 ms)
+    peers.send_cmd(kA, k_forged, tension_of(kA, k_forged), msg::ROLE_ACTIVE);
+    peers.send_cmd(kB, k_forged, tension_of(kB, k_forged), msg::ROLE_SHADOW);
+    ASSERT_TRUE(take_cycle(peers.torque, torque, k_forged, 2s));
+    EXPECT_EQ(torque.source_controller_id(), kA);
+    EXPECT_NEAR(torque.torque_Nm()[0], tension_of(kA, k_forged) * torque_per_newton, 1e-12);
+    EXPECT_EQ(rejected_before, 1u);   // the NaN one; the forged one shows in the next motor_state
+  }
+
   // From then on A is silent: hold A's last tensions, fall back to B after fallback_after_cycles.
-  const std::uint64_t first_missing = k_rogue + 1;
+  const std::uint64_t first_missing = k_forged + 1;
   std::uint64_t k = first_missing;
   for (; k < first_missing + static_cast<std::uint64_t>(p.fallback_after_cycles) + 2; ++k) {
     peers.send_raw(k, 0.01 * k);
     ASSERT_TRUE(take_cycle(peers.state, state, k, 2s)) << k;
     if (k == first_missing) {
-      EXPECT_EQ(state.commands_rejected_total(), 1u);
+      EXPECT_EQ(state.commands_rejected_total(), 2u);   // the NaN one and the forged one
     }
     const bool fell_back = k >= first_missing + static_cast<std::uint64_t>(p.fallback_after_cycles);
     // B takes over (ROLE_ACTIVE) once motor_state names it.
@@ -193,7 +226,7 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
       const double wound_in_m = p.spool_radius_m * 0.01 * static_cast<double>(k - first_missing);
       const double spring_N = std::clamp(-p.failsafe_stiffness_N_per_m * wound_in_m, -p.failsafe_max_spring_N,
                                          p.failsafe_max_spring_N);
-      EXPECT_NEAR(torque.torque_Nm()[0], (tension_of(kA, k_rogue) + spring_N) * torque_per_newton, 1e-12) << "held";
+      EXPECT_NEAR(torque.torque_Nm()[0], (tension_of(kA, k_forged) + spring_N) * torque_per_newton, 1e-12) << "held";
     } else {
       EXPECT_TRUE(fell_back);
       EXPECT_EQ(torque.bridge_mode(), msg::BRIDGE_APPLYING) << k;
@@ -207,7 +240,7 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
   EXPECT_EQ(state.fallbacks_total(), 1u);
   EXPECT_EQ(state.bridge_mode(), msg::BRIDGE_APPLYING);
   EXPECT_EQ(state.cycles_without_command_total(), static_cast<std::uint64_t>(p.fallback_after_cycles));
-  EXPECT_EQ(state.commands_rejected_total(), 1u);
+  EXPECT_EQ(state.commands_rejected_total(), 2u);
   EXPECT_EQ(state.torque_clamps_total(), 0u);
   EXPECT_EQ(bridge.stop(), dds::exit_code::kOk);
 }

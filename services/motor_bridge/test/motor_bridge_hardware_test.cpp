@@ -12,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "hardware/innfos/emulator.hpp"
+#include "services/controller_names.hpp"
 #include "services/motor_bridge/motor_bridge_service.hpp"
 #include "services/motor_bridge/test/running_bridge.hpp"
 #include "services/test/dds_test_support.hpp"
@@ -25,7 +26,7 @@ using namespace std::chrono_literals;
 constexpr std::uint32_t kDomain = 13;
 constexpr std::array<int, 4> kAddresses{11, 12, 13, 14};
 constexpr std::array<int, 4> kDirection{1, -1, 1, -1};
-constexpr std::uint32_t kA = 0x80000101u;
+const std::uint32_t kA = dds::controller_id_of("a");
 
 /// The repository's motor_bridge.yaml with backend hardware pointed at the emulator.
 YAML::Node hardware_root(int port, double pretension_N) {
@@ -59,7 +60,7 @@ struct Peers {
   Peers()
       : participant(kDomain, "cdcr_local", CDCR_QOS_FILE),
         motor_raw(participant, dds::topics::kMotorRaw),
-        cable_cmd(participant, dds::topics::kCableCmd),
+        cable_cmd(participant, dds::topics::kCableCmd, dds::controller_partition("a")),
         active(participant, dds::topics::kActiveController),
         torque(participant, dds::topics::kMotorTorqueCmd),
         state(participant, dds::topics::kMotorState) {}

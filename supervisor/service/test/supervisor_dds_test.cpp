@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "services/controller_names.hpp"
 #include "services/node.hpp"
 #include "services/record_batch.hpp"
 #include "services/topics.hpp"
@@ -56,8 +57,8 @@ class FakeSystem {
         motor_raw_(p_, dds::topics::kMotorRaw),
         tip_state_(p_, dds::topics::kTipState),
         status_(p_, dds::topics::kControllerStatus),
-        cmd_a_(p_, dds::topics::kCableCmd),
-        cmd_b_(p_, dds::topics::kCableCmd),
+        cmd_a_(p_, dds::topics::kCableCmd, dds::controller_partition("a")),
+        cmd_b_(p_, dds::topics::kCableCmd, dds::controller_partition("b")),
         batches_a_(p_, dds::controller_id_of("a")),
         batches_b_(p_, dds::controller_id_of("b")),
         forged_(p_, dds::topics::kRecordBatch),
