@@ -15,6 +15,8 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "services/wait_loop.hpp"
+
 namespace cdcr::dds {
 
 std::string_view to_string(ClockMode mode) noexcept {
@@ -32,6 +34,11 @@ const char* env_or_null(const char* name) {
   const char* value = std::getenv(name);
   return value != nullptr && *value != '\0' ? value : nullptr;
 }
+}  // namespace
+
+namespace {
+/// An hour: beyond it a watchdog catches nothing a person would not have.
+constexpr double kMaxWatchdogS = 3600.0;
 }  // namespace
 
 NodeOptions NodeOptions::from_environment() {
@@ -64,6 +71,14 @@ NodeOptions NodeOptions::from_environment() {
     if (*end != '\0' || value < 0 || value > 99)
       throw std::invalid_argument(std::string("CDCR_RT_PRIORITY = '") + priority + "' is not a priority in 0..99");
     options.rt_priority = static_cast<int>(value);
+  }
+  if (const char* watchdog = env_or_null("CDCR_WATCHDOG_S")) {
+    char* end = nullptr;
+    const double value = std::strtod(watchdog, &end);
+    if (*end != '\0' || !(value >= 0.0 && value <= kMaxWatchdogS))
+      throw std::invalid_argument(std::string("CDCR_WATCHDOG_S = '") + watchdog + "' is not a number of seconds in 0.." +
+                                  std::to_string(static_cast<int>(kMaxWatchdogS)));
+    options.watchdog_s = value;
   }
   if (const char* ros2 = env_or_null("CDCR_ROS2_NAMES")) {
     const std::string_view v(ros2);
@@ -121,6 +136,11 @@ void add_node_options(CLI::App& app, NodeOptions& options, ConfigFile config) {
                  "LimitRTPRIO); 0: normal scheduling (env CDCR_RT_PRIORITY)")
       ->capture_default_str()
       ->check(CLI::Range(0, 99));
+  app.add_option("--watchdog-s", options.watchdog_s,
+                 "end the service with exit code 6 when its loop has not come back to wait for its inputs for this "
+                 "long (hung), for its launcher to restart; 0: off (env CDCR_WATCHDOG_S)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, kMaxWatchdogS));
   app.add_flag("--ros2-names", options.ros2_names,
                "topics and types as ROS 2 names them (rt/cdcr/tip_state, cdcr_msgs::msg::dds_::TipState_), for "
                "ros2 topic and other ROS 2 tools; every process of a system must agree (env CDCR_ROS2_NAMES=1)");
@@ -225,7 +245,11 @@ int service_main(CLI::App& app, int argc, char** argv, std::string_view executab
     return exit_code::kUsage;
   }
   add_node_options(app, options, config);
-  return run_service_main(app, argc, argv, executable, [&] { return body(options); });
+  return run_service_main(app, argc, argv, executable, [&] {
+    WaitLoop::set_process_watchdog(std::chrono::nanoseconds(static_cast<std::int64_t>(options.watchdog_s * 1e9)),
+                                   exit_code::kHung);
+    return body(options);
+  });
 }
 
 std::uint32_t controller_id_of(std::string_view name) noexcept {

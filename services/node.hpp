@@ -30,6 +30,7 @@ inline constexpr int kUsage = 2;         ///< bad flag, bad or missing configura
 inline constexpr int kNoAnswer = 3;      ///< a client got no answer in time (no supervisor running)
 inline constexpr int kRejected = 4;      ///< a client's request was answered with an error result
 inline constexpr int kUnreachable = 5;   ///< what a client waits for can no longer come (fault, e-stop)
+inline constexpr int kHung = 6;          ///< the service's loop stopped turning (its watchdog ended it)
 }  // namespace exit_code
 
 /// How simulated time advances (architecture.md, "Time").
@@ -66,6 +67,11 @@ struct NodeOptions {
   std::string log_level = "info";              ///< CDCR_LOG_LEVEL, else info: trace, debug, info, warn, error, critical, off
   /// CDCR_ROS2_NAMES=1: topics and types as ROS 2 names them (ParticipantConfig::ros2_names).
   bool ros2_names = false;
+  /// CDCR_WATCHDOG_S: a service whose loop does not come back to wait for its inputs within this
+  /// many seconds is hung and ends itself with exit_code::kHung, for its launcher to restart
+  /// (WaitLoop::set_process_watchdog); 0: no watchdog. 5 s: far above any wake's work (the slowest,
+  /// a recorder's chunk, takes milliseconds), short beside a person noticing.
+  double watchdog_s = 5.0;
 
   /// Defaults from the environment (see the file comment). Throws std::invalid_argument for a
   /// malformed CDCR_DOMAIN or CDCR_CLOCK.

@@ -44,7 +44,8 @@ class WaitLoop {
   void attach(Reader<T, P>& reader) { attach(reader.core()); }
   void attach(detail::ReaderCore& reader);
 
-  /// Blocks for at most `timeout`. Real-time path: noexcept, no allocation after the first call.
+  /// Blocks for at most `timeout`. Real-time path: noexcept, no allocation after the first call
+  /// (which starts the process watchdog's thread, if one is set).
   Wake wait(std::chrono::nanoseconds timeout) noexcept;
 
   /// Calls `on_wake(Wake)` after every wait() until a stop is requested, the WaitSet fails, or
@@ -59,13 +60,31 @@ class WaitLoop {
     for (;;) {
       const Wake wake = wait(next_timeout());
       if (wake == Wake::kStop || wake == Wake::kError) return wake;
-      if (!on_wake(wake)) return wake;
+      if (!on_wake(wake)) {
+        disarm();
+        return wake;
+      }
     }
   }
 
   /// Thread-safe; wakes a blocked wait(). NOT async-signal-safe: from a signal handler use
   /// StopOnSignals (stop_signals.hpp).
   void request_stop() noexcept;
+
+  /// A watchdog for every WaitLoop of this process created after the call: once a loop has waited,
+  /// a thread checks that it comes back to wait() within `limit` each time it leaves it (the time
+  /// inside wait() does not count). If it does not (the loop is hung, e.g. in a deadlock inside Fast
+  /// DDS, and may ignore SIGTERM as well), the watchdog logs it and ends the process with
+  /// `exit_code` at once (std::_Exit), so that its launcher's restart policy replaces it. A stop
+  /// request or ~WaitLoop disarms it. 0: no watchdog (the default). Not real-time safe; call once at
+  /// start-up (service_main does, from NodeOptions::watchdog_s).
+  static void set_process_watchdog(std::chrono::nanoseconds limit, int exit_code) noexcept;
+  /// What the watchdog calls, on its own thread, before it ends a hung process: `hook(context)`
+  /// (e.g. the hardware bridge's drives disabled, innfos::MotorGroup::emergency_disable). It must
+  /// not wait for the hung thread. nullptr: none. Set it only while `context` lives.
+  static void set_hang_hook(void (*hook)(void* context) noexcept, void* context) noexcept;
+  /// The loop is done (what follows is shutdown, not a hang): no watchdog from now on. Thread-safe.
+  void disarm() noexcept;
   bool stop_requested() const noexcept { return stop_.load(std::memory_order_acquire); }
 
  private:

@@ -140,10 +140,16 @@
       </times>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
+    <!-- control_reader keeps 4 samples, not 1: in lockstep a cycle's one sample waits for its take,
+         and a second writer's sample arriving meanwhile (forged: the readers of the one-writer
+         topics drop it, services/endpoint.hpp) would otherwise overwrite it in the history, and the
+         cycle was lost to the reader (the attack suite saw one such cycle missing from the
+         recording). Lockstep never has more than one real sample a topic pending, so nothing else
+         changes. -->
     <data_reader profile_name="control_reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>64</max_samples><max_instances>64</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>64</max_samples><max_instances>16</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

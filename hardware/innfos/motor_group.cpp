@@ -255,6 +255,15 @@ void MotorGroup::enable_each() {
   }
 }
 
+void MotorGroup::emergency_disable() const noexcept {
+  for (const Drive& d : drives_) {
+    Message zero;
+    (void)make_current(d.address, 0.0, zero);
+    (void)transport_->send(zero);
+    (void)transport_->send(make_enable(d.address, false));
+  }
+}
+
 void MotorGroup::disable_all() noexcept {
   const bool was_enabled = enabled_;
   enabled_ = false;  // first: command_torque stops sending at once

@@ -128,6 +128,9 @@ struct MotorBridgeService::Impl {
       motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
       drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
       drives->enable_current_mode();
+      // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
+      dds::WaitLoop::set_hang_hook([](void* group) noexcept { static_cast<innfos::MotorGroup*>(group)->emergency_disable(); },
+                                   drives.get());
       spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
                    drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
     } else {
@@ -137,6 +140,12 @@ struct MotorBridgeService::Impl {
     loop.attach(cable_cmd);
     loop.attach(active);
   }
+
+  ~Impl() {
+    if (drives) dds::WaitLoop::set_hang_hook(nullptr, nullptr);   // before the drives go
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 
   int run();
   void take_decisions() noexcept;
@@ -467,6 +476,9 @@ void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint
     hw_last_reenable_ns = now_ns;
     try {
       drives->enable_current_mode();
+      // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
+      dds::WaitLoop::set_hang_hook([](void* group) noexcept { static_cast<innfos::MotorGroup*>(group)->emergency_disable(); },
+                                   drives.get());
       spdlog::info("cycle {}: e-stop left: drives enabled in current mode again", out.cycle);
     } catch (const std::exception& e) {
       ++hw_reenable_failures_total;

@@ -27,6 +27,7 @@
 #include <gtest/gtest.h>
 
 #include "services/controller_names.hpp"
+#include "services/node.hpp"
 #include "services/stop_signals.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
@@ -728,6 +729,34 @@ TEST_F(DdsTest, SigtermMakesAChildLoopExitZero) {
   EXPECT_EQ(WEXITSTATUS(*status), 0);
   EXPECT_NE(child.output().find("stopped 15"), std::string::npos) << child.output();
   EXPECT_LT(exit_ms, 2000.0);
+}
+
+// A hung service (its loop stuck in a wake-up, as a controller was inside a Fast DDS 2.9.1 write)
+// ends itself with exit code 6 for its launcher to restart; waiting idle longer than the watchdog's
+// limit is no hang, and a stop request disarms it (SIGTERM still exits 0).
+TEST_F(DdsTest, TheWatchdogEndsAHungLoopWithCodeSixAndNotAnIdleOrStoppedOne) {
+  {
+    Child child({CDCR_DDS_TEST_HELPER, "hang", std::to_string(domain_), topic("cdcr/motor_state")});
+    ASSERT_TRUE(child.wait_for_output("ready", 5s)) << child.output();
+    shm_.track(child.pid());
+    // Idle for 1.5 s in 1 s waits, five times the 300 ms limit: not ended for it.
+    ASSERT_TRUE(child.wait_for_output("hanging", 10s)) << "ended while idle: " << child.output();
+    const auto status = child.wait_exit(10s);
+    ASSERT_TRUE(status.has_value()) << "a hung loop still running 10 s later";
+    ASSERT_TRUE(WIFEXITED(*status)) << "killed by signal " << (WIFSIGNALED(*status) ? WTERMSIG(*status) : 0);
+    EXPECT_EQ(WEXITSTATUS(*status), exit_code::kHung);
+  }
+  {
+    Child child({CDCR_DDS_TEST_HELPER, "hang", std::to_string(domain_), topic("cdcr/motor_state")});
+    ASSERT_TRUE(child.wait_for_output("ready", 5s)) << child.output();
+    shm_.track(child.pid());
+    ASSERT_EQ(::kill(child.pid(), SIGTERM), 0);
+    const auto status = child.wait_exit(5s);
+    ASSERT_TRUE(status.has_value());
+    ASSERT_TRUE(WIFEXITED(*status));
+    EXPECT_EQ(WEXITSTATUS(*status), 0);
+    EXPECT_NE(child.output().find("stopped 15"), std::string::npos) << child.output();
+  }
 }
 
 }  // namespace

@@ -28,3 +28,4 @@ set_target_properties(cdcr-rogue PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BIN
 cdcr_harness_test(cdcr_attack_tests attack attack_test.cpp)
 target_compile_definitions(cdcr_attack_tests PRIVATE CDCR_ROGUE_EXE="$<TARGET_FILE:cdcr-rogue>")
 add_dependencies(cdcr_attack_tests cdcr-rogue)
+target_link_libraries(cdcr_attack_tests PRIVATE cdcr::recorder)   # reads back its recording

@@ -9,6 +9,7 @@
 // peak on the circle is 0.24 cm (docs/study.md, the lockstep demo); 1 cm is four times that, far below
 // what any of the attacks did before the fixes (a wedge, a hold of 55 cycles, 300 N on one cable).
 
+#include "services/recorder/recording.hpp"
 #include "tests/support/harness.hpp"
 
 namespace cdcr::attack {
@@ -42,13 +43,17 @@ class Attack : public SystemTest {
 };
 
 TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
-  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe, kRecorderExe);
   start_system(51, "lockstep");
   system_->start_default();
+  // The recording must lose nothing to the attacks (issue 14): a recorder from the start.
+  const fs::path recording = system_->log_dir() / "attack.mcap";
+  system_->start("recorder", kRecorderExe, {"--out", recording.string()});
   wait_idle();
   // Long enough for every attack below to hit the tracked circle.
   run_until("circle", 0.2, {"--duration-s", "120"});
   if (HasFatalFailure()) return;
+  const std::uint64_t attacks_start = observer_->newest_cycle;
 
   const std::string active_id = std::to_string(kIdA);
   const std::vector<std::vector<std::string>> attacks = {
@@ -108,6 +113,8 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
   }
   expect_torques_sane();
 
+  const std::uint64_t attacks_end = observer_->newest_cycle;
+
   // A request that names a file: refused, nothing of the file echoed, the run goes on.
   const CommandResult file = rogue({"--attack", "run-file"});
   EXPECT_TRUE(file.status.success()) << file.output;
@@ -126,6 +133,33 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
   EXPECT_NE(last_event().find("another writer of cdcr/active_controller"), std::string::npos)
       << last_event();
   expect_torques_sane();
+
+  // Nothing lost from the recording: every cycle of the bridge's motor_state and torque from the
+  // run's start to the last attack's end, each once, and no sequence or batch gap at the end.
+  ASSERT_TRUE(system_->group().signal(system_->id("recorder"), SIGTERM));
+  const launch::ExitStatus stopped = system_->group().wait(system_->id("recorder"), 30s);
+  ASSERT_TRUE(stopped.success()) << stopped.describe() << "\n" << system_->log_tail("recorder");
+  const recording::Recording rec = recording::read_recording(recording);
+  EXPECT_NE(rec.end_summary.find("sequence_gaps=0 "), std::string::npos) << rec.end_summary;
+  EXPECT_NE(rec.end_summary.find("batch_gaps=0 "), std::string::npos) << rec.end_summary;
+  for (const char* topic : {"cdcr/motor_state", "rig/motor_torque_cmd"}) {
+    const recording::Table* t = rec.find(topic);
+    ASSERT_NE(t, nullptr) << topic << " not in the recording";
+    const std::size_t col = t->column("header.cycle");
+    std::map<std::uint64_t, int> cycles;
+    for (std::size_t r = 0; r < t->rows(); ++r) ++cycles[t->unsigned_integer(r, col)];
+    std::size_t missing = 0, twice = 0;
+    for (std::uint64_t k = attacks_start; k <= attacks_end; ++k) {
+      const auto it = cycles.find(k);
+      if (it == cycles.end()) ++missing;
+      else if (it->second > 1) ++twice;
+    }
+    std::printf("[ figures ] recording of %s, cycles %llu..%llu: %zu missing, %zu twice (%zu rows)\n", topic,
+                static_cast<unsigned long long>(attacks_start), static_cast<unsigned long long>(attacks_end),
+                missing, twice, t->rows());
+    EXPECT_EQ(missing, 0u) << topic;
+    EXPECT_EQ(twice, 0u) << topic;
+  }
 }
 
 }  // namespace

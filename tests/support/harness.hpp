@@ -334,6 +334,8 @@ class System {
     }
     return os.str();
   }
+  /// Where the processes' logs go (this test's folder of build/multiprocess-logs).
+  const fs::path& log_dir() const noexcept { return log_dir_; }
   std::string log_tail(const std::string& name, std::size_t lines = 30) const {
     std::string text;
     for (const auto& line : launch::tail_lines(log_dir_ / (name + ".log"), lines)) text += "  | " + line + "\n";

@@ -237,6 +237,27 @@ TEST_F(MotorGroupTest, DisableAllAndDestructorDisableEveryDrive) {
   EXPECT_GE(emulator_->drive(kAddresses[0]).current_setpoints, before);
 }
 
+// The watchdog's last words for a hung bridge: sent from another thread, no reply awaited, and every
+// drive ends at current 0 and disabled.
+TEST_F(MotorGroupTest, EmergencyDisableFromAnotherThreadLeavesNoDrivePowered) {
+  auto g = make_group();
+  g->enable_current_mode();
+  g->command_torque({0.6, 0.6, 0.6, 0.6});
+  ASSERT_GE(poll_until(*g, [&] { return emulator_->drive(kAddresses[3]).current_fraction != 0.0; }, 2.0), 0.0);
+  std::thread([&] { g->emergency_disable(); }).join();
+  const auto all_off = [&] {
+    for (const int a : kAddresses)
+      if (emulator_->drive(a).enabled || emulator_->drive(a).current_fraction != 0.0) return false;
+    return true;
+  };
+  const auto start = Clock::now();
+  while (!all_off() && Clock::now() - start < std::chrono::seconds(2)) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  for (const int a : kAddresses) {
+    EXPECT_FALSE(emulator_->drive(a).enabled) << a;
+    EXPECT_EQ(emulator_->drive(a).current_fraction, 0.0) << a;
+  }
+}
+
 TEST_F(MotorGroupTest, SilentGatewayFailsTheHandshake) {
   emulator_->set_dropped(true);
   config_.handshake_timeout_s = 0.2;
