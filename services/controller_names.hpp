@@ -107,19 +107,43 @@ inline std::uint32_t controller_id_of_partition(std::string_view partition) noex
   return ControllerNames::is_valid_name(name) ? controller_id_of(name) : 0;
 }
 
-/// Which controller a cdcr/cable_cmd writer speaks for: the one its partition names
-/// (controller_partition), so a command is taken only under its writer's own controller id. With
-/// DDS Security that binds the id to the identity; without, it only keeps a writer to one id.
+/// The DDS partition service `service_id` (a SERVICE_ID_*) writes its cdcr/record_batch in: the name
+/// of its identity under the secure profile ("plant", "motor_bridge", "imu_estimator", "supervisor");
+/// empty for any other id (a controller's is controller_partition of its name).
+inline std::string_view service_partition(std::uint32_t service_id) noexcept {
+  switch (service_id) {
+    case msg::SERVICE_ID_PLANT: return "plant";
+    case msg::SERVICE_ID_MOTOR_BRIDGE: return "motor_bridge";
+    case msg::SERVICE_ID_IMU_ESTIMATOR: return "imu_estimator";
+    case msg::SERVICE_ID_SUPERVISOR: return "supervisor";
+    default: return {};
+  }
+}
+
+/// The source id a partition names: a controller's id for "controller-<name>" (controller_id_of_partition),
+/// a SERVICE_ID_* for a service's partition (service_partition); 0 for any other.
+inline std::uint32_t source_id_of_partition(std::string_view partition) noexcept {
+  if (const std::uint32_t id = controller_id_of_partition(partition); id != 0) return id;
+  for (const std::uint32_t id : {msg::SERVICE_ID_PLANT, msg::SERVICE_ID_MOTOR_BRIDGE, msg::SERVICE_ID_IMU_ESTIMATOR,
+                                 msg::SERVICE_ID_SUPERVISOR})
+    if (partition == service_partition(id)) return id;
+  return 0;
+}
+
+/// Whom a writer of a topic written in partitions of their own (cdcr/cable_cmd, cdcr/record_batch)
+/// speaks for: the source its partition names (source_id_of_partition), so a sample is taken only
+/// under its writer's own id. With DDS Security that binds the id to the identity (each identity
+/// may write only in its own partition); without, it only keeps a writer to one id.
 /// Real-time safe: the first sample of a writer looks its partition up in the participant's
 /// discovery table (a mutex, no allocation), later ones find it in a fixed cache.
-class CommandWriters {
+class WriterIds {
  public:
   static constexpr std::size_t kCapacity = 32;
   /// `participant` (the commands' reader's) must outlive this.
-  explicit CommandWriters(const Participant& participant) noexcept : participant_(&participant) {}
+  explicit WriterIds(const Participant& participant) noexcept : participant_(&participant) {}
 
-  /// The controller id `writer` may command: controller_id_of_partition of its partition; 0 for a
-  /// writer in another partition, in several, or not discovered yet (looked up again next time).
+  /// The id `writer` speaks for: source_id_of_partition of its partition; 0 for a writer in another
+  /// partition, in several, or not discovered yet (looked up again next time).
   std::uint32_t id_of(const EndpointGuid& writer) noexcept {
     for (const Entry& e : entries_)
       if (e.used && e.writer == writer) return e.id;
@@ -128,7 +152,7 @@ class CommandWriters {
     if (n == 0) return 0;
     Entry& e = entries_[next_];
     next_ = (next_ + 1) % kCapacity;
-    e = Entry{true, writer, controller_id_of_partition({partition.data(), n})};
+    e = Entry{true, writer, source_id_of_partition({partition.data(), n})};
     return e.id;
   }
 

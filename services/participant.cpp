@@ -61,6 +61,8 @@ class ParticipantEvents final : public fdds::DomainParticipantListener {
   /// Discovered writers with a partition kept at most: a participant announcing writers without end
   /// cannot exhaust memory; a writer beyond this has no known partition (its samples are unbound).
   static constexpr std::size_t kMaxPartitionedWriters = 1024;
+  /// And from one remote participant (a service has a handful): one cannot fill the table alone.
+  static constexpr std::size_t kMaxWritersAParticipant = 16;
 
   void on_requested_incompatible_qos(fdds::DataReader* reader,
                                      const fdds::RequestedIncompatibleQosStatus& status) override {
@@ -82,26 +84,45 @@ class ParticipantEvents final : public fdds::DomainParticipantListener {
     const auto& g = info.info.guid();
     std::copy(std::begin(g.guidPrefix.value), std::end(g.guidPrefix.value), guid.begin());
     std::copy(std::begin(g.entityId.value), std::end(g.entityId.value), guid.begin() + 12);
-    const std::vector<std::string> names =
-        info.status == Info::REMOVED_WRITER ? std::vector<std::string>{} : info.info.m_qos.m_partition.names();
+    std::array<std::uint8_t, 12> prefix{};
+    std::copy(guid.begin(), guid.begin() + 12, prefix.begin());
     std::lock_guard lock(mutex_);
-    if (names.size() != 1 || names[0].empty()) {
-      partitions_.erase(guid);
+    const auto it = partitions_.find(guid);
+    if (info.status == Info::REMOVED_WRITER) {
+      if (it != partitions_.end()) {
+        partitions_.erase(it);
+        if (--writers_of_[prefix] == 0) writers_of_.erase(prefix);
+      }
       return;
     }
-    if (partitions_.size() >= kMaxPartitionedWriters && partitions_.find(guid) == partitions_.end()) {
+    if (it != partitions_.end()) {
+      // Only the partition a writer matched with counts: DDS Security checked that one against its
+      // permissions, and does not check a partition changed afterwards (Publisher::set_qos).
+      if (info.status == Info::CHANGED_QOS_WRITER && info.info.m_qos.m_partition.names() != std::vector{it->second})
+        spdlog::warn("discovery: a writer of '{}' changed its partition from '{}': still taken as '{}'",
+                     info.info.topicName().to_string(), it->second, it->second);
+      return;
+    }
+    const std::vector<std::string> names = info.info.m_qos.m_partition.names();
+    if (names.empty()) return;   // the default partition: names no source (not kept, nothing to keep)
+    if (partitions_.size() >= kMaxPartitionedWriters || writers_of_[prefix] >= kMaxWritersAParticipant) {
       if (overflows_++ == 0)
-        spdlog::warn("discovery: more than {} remote writers with a partition; the partitions of further ones are "
-                     "not kept (their samples count as from no partition)",
-                     kMaxPartitionedWriters);
+        spdlog::warn("discovery: more than {} writers with a partition ({} from one participant); the partitions "
+                     "of further ones are not kept (their samples are refused)",
+                     kMaxPartitionedWriters, kMaxWritersAParticipant);
       return;
     }
-    partitions_[guid] = names[0];
+    // Exactly one partition, announced at discovery, names a source. Several, or one that appears
+    // only with a later change (a writer moved out of the default partition): kept as "", which
+    // names nothing, for as long as the writer lives.
+    const bool names_a_source = info.status == Info::DISCOVERED_WRITER && names.size() == 1;
+    partitions_.emplace(guid, names_a_source ? names[0] : std::string());
+    ++writers_of_[prefix];
   }
   std::size_t writer_partition(const EndpointGuid& writer, std::span<char> out) const noexcept {
     std::lock_guard lock(mutex_);
     const auto it = partitions_.find(writer);
-    if (it == partitions_.end() || it->second.size() > out.size()) return 0;
+    if (it == partitions_.end() || it->second.empty() || it->second.size() > out.size()) return 0;
     std::copy(it->second.begin(), it->second.end(), out.begin());
     return it->second.size();
   }
@@ -111,6 +132,7 @@ class ParticipantEvents final : public fdds::DomainParticipantListener {
   std::atomic<std::uint64_t> total_{0};
   mutable std::mutex mutex_;
   std::map<EndpointGuid, std::string> partitions_;
+  std::map<std::array<std::uint8_t, 12>, std::size_t> writers_of_;   // partitions_ entries by participant
   std::uint64_t overflows_ = 0;
 };
 

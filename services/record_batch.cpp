@@ -1,13 +1,31 @@
 #include "services/record_batch.hpp"
 
+#include <stdexcept>
+#include <string>
+
 #include <spdlog/spdlog.h>
+
+#include "services/controller_names.hpp"
 
 namespace cdcr::dds {
 
-RecordBatcher::RecordBatcher(const Participant& participant, std::uint32_t source_id)
-    : writer_(participant, topics::kRecordBatch), batch_(std::make_unique<msg::RecordBatch>()) {
+namespace {
+std::string_view checked_partition(std::uint32_t source_id, std::string_view partition) {
+  if (source_id_of_partition(partition) != source_id)
+    throw std::invalid_argument("cdcr/record_batch: partition '" + std::string(partition) +
+                                "' does not name source " + std::to_string(source_id));
+  return partition;
+}
+}  // namespace
+
+RecordBatcher::RecordBatcher(const Participant& participant, std::uint32_t source_id, std::string_view partition)
+    : writer_(participant, topics::kRecordBatch, checked_partition(source_id, partition)),
+      batch_(std::make_unique<msg::RecordBatch>()) {
   batch_->source_id(source_id);
 }
+
+RecordBatcher::RecordBatcher(const Participant& participant, std::uint32_t service_id)
+    : RecordBatcher(participant, service_id, service_partition(service_id)) {}
 
 RecordBatcher::~RecordBatcher() {
   flush();

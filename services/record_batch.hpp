@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <string_view>
 
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
@@ -118,8 +119,13 @@ class RecordBatcher {
   static constexpr std::chrono::milliseconds kPeriod{50};
 
   /// Creates the writer (not real-time safe; throws as Writer). `source_id`: the service's id
-  /// (SERVICE_ID_* or a controller id), the batch's key.
-  RecordBatcher(const Participant& participant, std::uint32_t source_id);
+  /// (SERVICE_ID_* or a controller id), the batch's key; the writer writes in `partition`, the one
+  /// that names the source (source_id_of_partition, services/controller_names.hpp): readers take a
+  /// batch only under its writer's partition's id. Throws std::invalid_argument if it names another.
+  RecordBatcher(const Participant& participant, std::uint32_t source_id, std::string_view partition);
+  /// A service's batcher (SERVICE_ID_*), in its service_partition. Throws std::invalid_argument for
+  /// another id.
+  RecordBatcher(const Participant& participant, std::uint32_t service_id);
   /// Sends what is left.
   ~RecordBatcher();
   RecordBatcher(const RecordBatcher&) = delete;

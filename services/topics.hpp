@@ -96,8 +96,10 @@ inline constexpr TopicSpec<msg::SimClock> kSimClock{
     "sim/clock", qos::kLockstepWriter, qos::kLockstepReader};
 inline constexpr TopicSpec<msg::StepAck> kStepAck{
     "sim/step_ack", qos::kLockstepWriter, qos::kLockstepReader};
+/// Each source writes its batches in the partition of its identity (service_partition,
+/// controller_partition; services/controller_names.hpp): a batch is taken only under its writer's id.
 inline constexpr TopicSpec<msg::RecordBatch> kRecordBatch{
-    "cdcr/record_batch", qos::kRecordBatchWriter, qos::kRecordBatchReader};
+    "cdcr/record_batch", qos::kRecordBatchWriter, qos::kRecordBatchReader, Writers::kAny, "*"};
 }  // namespace topics
 
 }  // namespace cdcr::dds

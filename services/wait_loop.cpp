@@ -126,7 +126,12 @@ void WaitLoop::attach(detail::ReaderCore& reader) {
 }
 
 Wake WaitLoop::wait(std::chrono::nanoseconds timeout) noexcept {
-  if (stop_requested()) return Wake::kStop;
+  // Disarmed by the loop's own thread once it sees the stop: a loop hung when a SIGTERM comes never
+  // gets here, and its watchdog still ends it (the hardware bridge's drives disabled first).
+  if (stop_requested()) {
+    disarm();
+    return Wake::kStop;
+  }
   try {
     if (impl_->watchdog_ns > 0 && !impl_->watchdog.joinable()) impl_->start_watchdog();
     const auto ns = timeout.count() < 0 ? 0 : timeout.count();
@@ -135,7 +140,10 @@ Wake WaitLoop::wait(std::chrono::nanoseconds timeout) noexcept {
     impl_->busy_since_ns.store(0, std::memory_order_release);
     const ReturnCode_t rc = impl_->wait_set.wait(impl_->active, dds_timeout);
     impl_->busy_since_ns.store(monotonic_ns(), std::memory_order_release);
-    if (stop_requested()) return Wake::kStop;
+    if (stop_requested()) {
+      disarm();
+      return Wake::kStop;
+    }
     if (rc == ReturnCode_t::RETCODE_TIMEOUT) return Wake::kTimeout;
     if (rc != ReturnCode_t::RETCODE_OK) {
       disarm();
@@ -143,11 +151,14 @@ Wake WaitLoop::wait(std::chrono::nanoseconds timeout) noexcept {
     }
     return Wake::kData;
   } catch (...) {
+    disarm();
     return Wake::kError;
   }
 }
 
 void WaitLoop::set_hang_hook(void (*hook)(void* context) noexcept, void* context) noexcept {
+  // Two atomics, not one: a watchdog reading between the stores may pair a hook with a null
+  // context (hooks check for it), never with another hook's context.
   g_hang_hook.store(nullptr);
   g_hang_context.store(context);
   g_hang_hook.store(hook);
@@ -156,7 +167,6 @@ void WaitLoop::set_hang_hook(void (*hook)(void* context) noexcept, void* context
 void WaitLoop::disarm() noexcept { impl_->disarmed.store(true, std::memory_order_release); }
 
 void WaitLoop::request_stop() noexcept {
-  disarm();   // the shutdown after it is not a hang
   stop_.store(true, std::memory_order_release);
   impl_->stop_guard.set_trigger_value(true);
 }

@@ -75,13 +75,16 @@ class WaitLoop {
   /// a thread checks that it comes back to wait() within `limit` each time it leaves it (the time
   /// inside wait() does not count). If it does not (the loop is hung, e.g. in a deadlock inside Fast
   /// DDS, and may ignore SIGTERM as well), the watchdog logs it and ends the process with
-  /// `exit_code` at once (std::_Exit), so that its launcher's restart policy replaces it. A stop
-  /// request or ~WaitLoop disarms it. 0: no watchdog (the default). Not real-time safe; call once at
-  /// start-up (service_main does, from NodeOptions::watchdog_s).
+  /// `exit_code` at once (std::_Exit), so that its launcher's restart policy replaces it. The loop
+  /// seeing a stop request (wait() returning kStop), a WaitSet error, the end of run() or ~WaitLoop
+  /// disarm it: a stop request alone does not (a hung loop that gets SIGTERM is still ended). 0: no
+  /// watchdog (the default). Not real-time safe; call once at start-up (service_main does, from
+  /// NodeOptions::watchdog_s).
   static void set_process_watchdog(std::chrono::nanoseconds limit, int exit_code) noexcept;
   /// What the watchdog calls, on its own thread, before it ends a hung process: `hook(context)`
   /// (e.g. the hardware bridge's drives disabled, innfos::MotorGroup::emergency_disable). It must
-  /// not wait for the hung thread. nullptr: none. Set it only while `context` lives.
+  /// not wait for the hung thread, and must accept a null context (set and cleared concurrently
+  /// with the watchdog). nullptr: none. Set it only while `context` lives.
   static void set_hang_hook(void (*hook)(void* context) noexcept, void* context) noexcept;
   /// The loop is done (what follows is shutdown, not a hang): no watchdog from now on. Thread-safe.
   void disarm() noexcept;

@@ -317,7 +317,7 @@ struct ControllerService::Impl {
         reference_reader(participant, dds::topics::kReference),
         motor_reader(participant, dds::topics::kMotorState),
         active_reader(participant, dds::topics::kActiveController),
-        batcher(participant, dds::controller_id_of(name)),
+        batcher(participant, dds::controller_id_of(name), dds::controller_partition(name)),
         cmd_writer(participant, dds::topics::kCableCmd, dds::controller_partition(name)),
         status_writer(participant, dds::topics::kControllerStatus),
         acker(participant, dds::controller_id_of(name), o.clock) {

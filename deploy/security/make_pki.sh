@@ -130,15 +130,15 @@ is_identity() {
 # cdcr/supervisor_reply; only the operator writes cdcr/supervisor_request.
 publish_topics() {
   case "$1" in
-    plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock cdcr/record_batch" ;;
+    plant) echo "rig/imu_raw rig/motor_raw sim/ground_truth sim/clock" ;;
     # rig/motor_raw: on the rig the bridge's hardware backend numbers the cycles (docs/hardware.md).
-    motor_bridge) echo "rig/motor_raw rig/motor_torque_cmd cdcr/motor_state sim/step_ack cdcr/record_batch" ;;
-    imu_estimator) echo "cdcr/tip_state sim/step_ack cdcr/record_batch" ;;
+    motor_bridge) echo "rig/motor_raw rig/motor_torque_cmd cdcr/motor_state sim/step_ack" ;;
+    imu_estimator) echo "cdcr/tip_state sim/step_ack" ;;
     imu_driver) echo "rig/imu_raw" ;;
-    supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack cdcr/record_batch" ;;
+    supervisor) echo "cdcr/reference cdcr/active_controller cdcr/system_status cdcr/supervisor_reply sim/step_ack" ;;
     recorder) echo "" ;;
     operator) echo "cdcr/supervisor_request" ;;
-    controller-*) echo "cdcr/controller_status sim/step_ack cdcr/record_batch" ;;
+    controller-*) echo "cdcr/controller_status sim/step_ack" ;;
     *) die "no role for identity '$1'" ;;
   esac
 }
@@ -148,7 +148,7 @@ subscribe_topics() {
     motor_bridge) echo "rig/motor_raw cdcr/active_controller" ;;
     imu_estimator) echo "rig/imu_raw rig/motor_raw sim/ground_truth" ;;
     imu_driver) echo "rig/motor_raw" ;;
-    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/controller_status cdcr/supervisor_request sim/ground_truth cdcr/record_batch" ;;
+    supervisor) echo "rig/motor_raw cdcr/motor_state cdcr/tip_state cdcr/controller_status cdcr/supervisor_request sim/ground_truth" ;;
     recorder) echo "rig/* cdcr/* sim/*" ;;
     operator) echo "cdcr/supervisor_reply cdcr/system_status cdcr/controller_status" ;;
     controller-*) echo "cdcr/tip_state cdcr/reference cdcr/motor_state cdcr/active_controller" ;;
@@ -156,20 +156,23 @@ subscribe_topics() {
   esac
 }
 
-# cdcr/cable_cmd travels in one DDS partition a controller, "controller-<name>"
-# (services/controller_names.hpp), and identity controller-<name> may write in that partition
-# alone: the bridge takes a command only under the id its writer's partition names, so a
-# controller's key cannot command as another controller. Its readers read "controller-*".
-# "topic partition" of the identity's partitioned writers (readers); empty: none.
+# cdcr/cable_cmd and cdcr/record_batch travel in one DDS partition a source, the name of its
+# identity ("controller-<name>", "plant", "motor_bridge", ...; services/controller_names.hpp), and
+# each identity may write them in its own partition alone: the bridge, the recorder and the
+# supervisor take a sample only under the id its writer's partition names, so a key cannot speak
+# for another source. Their readers read "controller-*" and "*".
+# One "topic partition" line per partitioned writer (reader) of the identity; empty: none.
 publish_partitioned() {
   case "$1" in
-    controller-*) echo "cdcr/cable_cmd $1" ;;
+    controller-*) printf 'cdcr/cable_cmd %s\ncdcr/record_batch %s\n' "$1" "$1" ;;
+    plant | motor_bridge | imu_estimator | supervisor) printf 'cdcr/record_batch %s\n' "$1" ;;
     *) echo "" ;;
   esac
 }
 subscribe_partitioned() {
   case "$1" in
-    motor_bridge | supervisor | recorder) echo "cdcr/cable_cmd controller-*" ;;
+    motor_bridge) echo "cdcr/cable_cmd controller-*" ;;
+    supervisor | recorder) printf 'cdcr/cable_cmd controller-*\ncdcr/record_batch *\n' ;;
     *) echo "" ;;
   esac
 }
@@ -178,6 +181,14 @@ subscribe_partitioned() {
 partitioned_xml() {
   printf '        <%s>\n          <topics>\n            <topic>%s</topic>\n          </topics>\n' "$1" "$2"
   printf '          <partitions>\n            <partition>%s</partition>\n          </partitions>\n        </%s>\n' "$3" "$1"
+}
+# Every "topic partition" line of $2 as a criterion $1.
+partitioned_xml_lines() {
+  local kind="$1" line
+  while IFS= read -r line; do
+    [[ -n "${line}" ]] && partitioned_xml "${kind}" "${line%% *}" "${line#* }"
+  done <<< "$2"
+  return 0
 }
 
 # ---- openssl helpers ------------------------------------------------------------------------------
@@ -331,13 +342,13 @@ EOF
       topic_list_xml "${pub}"
       printf '          </topics>\n        </publish>\n'
     fi
-    if [[ -n "${pub_part}" ]]; then partitioned_xml publish "${pub_part% *}" "${pub_part#* }"; fi
+    partitioned_xml_lines publish "${pub_part}"
     if [[ -n "${sub}" ]]; then
       printf '        <subscribe>\n          <topics>\n'
       topic_list_xml "${sub}"
       printf '          </topics>\n        </subscribe>\n'
     fi
-    if [[ -n "${sub_part}" ]]; then partitioned_xml subscribe "${sub_part% *}" "${sub_part#* }"; fi
+    partitioned_xml_lines subscribe "${sub_part}"
     cat <<EOF
       </allow_rule>
       <default>DENY</default>

@@ -82,10 +82,12 @@ class MotorGroup {
   /// Current 0 and disable every drive, waiting up to response_timeout_s for the acknowledgements (missing
   /// ones counted and logged). Idempotent.
   void disable_all() noexcept;
-  /// Current 0 and disable to every drive, sent only: nothing read, no state or counter touched. For
-  /// a watchdog's thread while the loop that owns this group is hung (dds::WaitLoop::set_hang_hook),
-  /// so the drives do not keep the last current with nobody commanding them. Safe beside the hung
-  /// thread as far as the transport's send is (SocketCAN: one write(2) a frame).
+  /// Current 0 and disable to every drive, sent only: nothing read, none of this group's state or
+  /// counters touched. For a watchdog's thread while the loop that owns this group is hung
+  /// (dds::WaitLoop::set_hang_hook), so the drives do not keep the last current with nobody
+  /// commanding them; the process ends right after. Beside the hung thread it is as safe as the
+  /// transport's send (SocketCAN, UDP: one write(2) a frame; the transport's own send counters may
+  /// race with a send of the hung thread). A frame the bus refuses is not sent again.
   void emergency_disable() const noexcept;
   bool enabled() const noexcept { return enabled_; }
 

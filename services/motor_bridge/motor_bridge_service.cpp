@@ -129,8 +129,11 @@ struct MotorBridgeService::Impl {
       drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
       drives->enable_current_mode();
       // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-      dds::WaitLoop::set_hang_hook([](void* group) noexcept { static_cast<innfos::MotorGroup*>(group)->emergency_disable(); },
-                                   drives.get());
+      dds::WaitLoop::set_hang_hook(
+          [](void* group) noexcept {
+            if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
+          },
+          drives.get());
       spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
                    drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
     } else {
@@ -165,7 +168,7 @@ struct MotorBridgeService::Impl {
   std::optional<dds::Reader<msg::MotorRaw>> motor_raw;         // backend sim
   std::optional<dds::Writer<msg::MotorRaw>> motor_raw_writer;  // backend hardware
   std::unique_ptr<innfos::MotorGroup> drives;                   // backend hardware
-  dds::CommandWriters command_writers;
+  dds::WriterIds command_writers;
   dds::Reader<msg::CableCmd> cable_cmd;
   dds::Reader<msg::ActiveController> active;
   dds::RecordBatcher batcher;   // before the writers recorded into it
@@ -237,7 +240,7 @@ void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
     const CableCommand c = to_command(cmd_sample);
     // A command speaks for the controller its writer's partition names, and for no other: under
     // the secure profile that partition is the writer's identity's alone (docs/security.md).
-    if (const std::uint32_t writer_id = command_writers.id_of(cmd_writer); writer_id != c.controller_id) {
+    if (const std::uint32_t writer_id = command_writers.id_of(cmd_writer); writer_id == 0 || writer_id != c.controller_id) {
       ++commands_unbound_total;
       if (unbound_log.allow(c.controller_id, now_ns))
         spdlog::warn("cable_cmd under controller {}'s id refused: its writer's partition names {} (a controller "
@@ -477,8 +480,11 @@ void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint
     try {
       drives->enable_current_mode();
       // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-      dds::WaitLoop::set_hang_hook([](void* group) noexcept { static_cast<innfos::MotorGroup*>(group)->emergency_disable(); },
-                                   drives.get());
+      dds::WaitLoop::set_hang_hook(
+          [](void* group) noexcept {
+            if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
+          },
+          drives.get());
       spdlog::info("cycle {}: e-stop left: drives enabled in current mode again", out.cycle);
     } catch (const std::exception& e) {
       ++hw_reenable_failures_total;

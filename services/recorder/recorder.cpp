@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "services/controller_names.hpp"
 #include "services/rate_limit.hpp"
 #include "services/record_batch.hpp"
 #include "services/recorder/idl_text.hpp"
@@ -68,7 +69,8 @@ std::uint64_t instance_key(const T& s) {
 
 struct Recorder::Impl {
   explicit Impl(const dds::Participant& p)
-      : batches(p, dds::topics::kRecordBatch),
+      : writer_ids(p),
+        batches(p, dds::topics::kRecordBatch),
         channels(Channel<msg::ControllerStatus>(p, dds::topics::kControllerStatus, dds::qos::kRecordReader),
                  // Latched topics with their own (transient local) profile: a recorder started late
                  // still learns the current decision and state.
@@ -164,8 +166,17 @@ struct Recorder::Impl {
   }
 
   void drain_batches() {
-    while (batches.take(*batch) == dds::Result::kOk) {
+    while (batches.take(*batch, batch_writer) == dds::Result::kOk) {
       ++counters.batches;
+      // Under its writer's own id only (the writer's partition names it; secured, its identity's).
+      if (const std::uint32_t writer_id = writer_ids.id_of(batch_writer); writer_id == 0 || writer_id != batch->source_id()) {
+        ++counters.unbound_batches;
+        if (malformed_log.allow(dds::monotonic_ns()))
+          spdlog::warn("a cdcr/record_batch under source {} not recorded: its writer's partition names source {} "
+                       "({} such batches so far)",
+                       batch->source_id(), writer_id, counters.unbound_batches);
+        continue;
+      }
       const std::uint64_t seq = batch->header().seq();
       auto [it, inserted] = last_batch_seq.try_emplace(batch->source_id(), seq);
       if (!inserted) {
@@ -199,7 +210,9 @@ struct Recorder::Impl {
     std::apply([this](auto&... channel) { (drain(channel), ...); }, channels);
   }
 
+  dds::WriterIds writer_ids;
   dds::Reader<msg::RecordBatch> batches;
+  dds::EndpointGuid batch_writer{};
   std::tuple<Channel<msg::ControllerStatus>, Channel<msg::ActiveController>, Channel<msg::SystemStatus>> channels;
   // The 1 kHz topics, from the batches (in kRecordedTopics' order).
   TopicLog ground_truth{dds::topics::kGroundTruth.name}, torque_cmd{dds::topics::kMotorTorqueCmd.name},
@@ -261,9 +274,9 @@ void Recorder::run(double duration_s) {
   for (const auto& [topic, n] : impl_->counters.samples_per_topic) per_topic += fmt::format(" {}={}", topic, n);
   const RecorderCounters& c = impl_->counters;
   const std::string end = fmt::format("samples={} sequence_gaps={} batches={} batch_gaps={} malformed_batches={} "
-                                      "malformed_entries={} foreign_entries={}{}",
+                                      "malformed_entries={} foreign_entries={} unbound_batches={}{}",
                                       c.samples, c.sequence_gaps, c.batches, c.batch_gaps, c.malformed_batches,
-                                      c.malformed_entries, c.foreign_entries, per_topic);
+                                      c.malformed_entries, c.foreign_entries, c.unbound_batches, per_topic);
   if (impl_->mcap) {
     // As the text format's "# end" line: recording.cpp reads it back as Recording::end_summary.
     impl_->mcap->add_metadata(std::string(kMcapEndMetadata), {{"end", end}});
@@ -275,9 +288,10 @@ void Recorder::run(double duration_s) {
   }
   if (c.sequence_gaps > 0) spdlog::warn("{} samples were lost on the way (sequence gaps)", c.sequence_gaps);
   if (c.batch_gaps > 0) spdlog::warn("{} record batches were lost on the way", c.batch_gaps);
-  if (c.malformed_batches + c.malformed_entries + c.foreign_entries > 0)
+  if (c.malformed_batches + c.malformed_entries + c.foreign_entries + c.unbound_batches > 0)
     spdlog::warn("not recorded: {} malformed record batches, {} malformed entries, {} entries of a topic their "
-                 "source does not write", c.malformed_batches, c.malformed_entries, c.foreign_entries);
+                 "source does not write, {} batches under another writer's source id", c.malformed_batches,
+                 c.malformed_entries, c.foreign_entries, c.unbound_batches);
   spdlog::info("recording closed: {} samples", impl_->counters.samples);
 }
 

@@ -26,6 +26,7 @@ struct RecorderCounters {
   std::uint64_t malformed_batches = 0;  ///< batches whose entries did not parse (recorded up to the bad one)
   std::uint64_t malformed_entries = 0;  ///< entries of an unknown topic or not a whole sample of theirs
   std::uint64_t foreign_entries = 0;    ///< whole samples their batch's source does not write (forged)
+  std::uint64_t unbound_batches = 0;    ///< batches under a source id their writer's partition does not name
   std::map<std::string, std::uint64_t> samples_per_topic;
 };
 

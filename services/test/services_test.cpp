@@ -24,6 +24,14 @@
 #include <thread>
 #include <vector>
 
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
 #include <gtest/gtest.h>
 
 #include "services/controller_names.hpp"
@@ -440,7 +448,7 @@ TEST_F(DdsTest, AOneWriterTopicIgnoresASecondWriterUntilTheFirstFallsSilent) {
 
 // cdcr/cable_cmd goes in a partition a controller: a reader of "controller-*" hears every
 // controller's writer and none in the default partition, the reader's participant knows each
-// writer's partition from discovery, and CommandWriters maps a writer to the id its partition names.
+// writer's partition from discovery, and WriterIds maps a writer to the id its partition names.
 TEST_F(DdsTest, ACommandWritersPartitionNamesTheControllerItMayCommandAs) {
   Participant controllers = participant();
   Participant bridge = participant();
@@ -459,7 +467,7 @@ TEST_F(DdsTest, ACommandWritersPartitionNamesTheControllerItMayCommandAs) {
   EXPECT_EQ(plain.matched_readers(), 0);
   EXPECT_EQ(odd.matched_readers(), 0);
 
-  CommandWriters writers(bridge);
+  WriterIds writers(bridge);
   msg::CableCmd sample, got;
   EndpointGuid writer{};
   std::map<std::uint32_t, std::uint32_t> seen;   // the id its writer may command as -> the sample's id
@@ -481,6 +489,66 @@ TEST_F(DdsTest, ACommandWritersPartitionNamesTheControllerItMayCommandAs) {
   EXPECT_EQ(controller_id_of_partition("controller-"), 0u);
   EXPECT_EQ(controller_id_of_partition("controller-a b"), 0u);
   EXPECT_EQ(controller_id_of_partition("elsewhere-a"), 0u);
+}
+
+// A live writer that changes its partition (Publisher::set_qos: Fast DDS checks no permissions then)
+// keeps the one it was discovered with; one that gains a partition only by a change names no one.
+TEST_F(DdsTest, AWriterThatChangesItsPartitionKeepsTheOneItWasDiscoveredWith) {
+  namespace fdds = eprosima::fastdds::dds;
+  using eprosima::fastrtps::types::ReturnCode_t;
+  Participant bridge = participant();
+  const std::string name = topic(std::string(topics::kCableCmd.name));
+  const TopicSpec<msg::CableCmd> spec{name, topics::kCableCmd.writer_profile, topics::kCableCmd.reader_profile,
+                                      Writers::kAny, topics::kCableCmd.reader_partition};
+  Reader<msg::CableCmd> reader(bridge, spec, spec.reader_profile);
+  // A rogue with raw Fast DDS: two writers, one in b's partition, one in the default one.
+  fdds::DomainParticipant* rogue = fdds::DomainParticipantFactory::get_instance()->create_participant(
+      static_cast<fdds::DomainId_t>(domain_), fdds::PARTICIPANT_QOS_DEFAULT);
+  ASSERT_NE(rogue, nullptr);
+  fdds::TypeSupport type(new msg::CableCmdPubSubType());
+  type.register_type(rogue);
+  fdds::Topic* rogue_topic = rogue->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::PublisherQos in_b = fdds::PUBLISHER_QOS_DEFAULT;
+  in_b.partition().push_back("controller-b");
+  fdds::Publisher* moved = rogue->create_publisher(in_b);
+  fdds::Publisher* gained = rogue->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  fdds::DataWriterQos wq = fdds::DATAWRITER_QOS_DEFAULT;
+  wq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  wq.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+  wq.deadline().period = eprosima::fastrtps::Duration_t(0, 1'000'000);   // what control_reader accepts
+  wq.liveliness().lease_duration = eprosima::fastrtps::Duration_t(0, 100'000'000);
+  wq.liveliness().announcement_period = eprosima::fastrtps::Duration_t(0, 50'000'000);
+  fdds::DataWriter* moved_writer = moved->create_datawriter(rogue_topic, wq);
+  fdds::DataWriter* gained_writer = gained->create_datawriter(rogue_topic, wq);
+  ASSERT_NE(moved_writer, nullptr);
+  ASSERT_NE(gained_writer, nullptr);
+  ASSERT_TRUE(wait_until([&] { return reader.matched_writers() == 1; }, 5s));   // the one in b's partition
+  // Both into a's partition, then a command under a's id from each.
+  fdds::PublisherQos in_a = fdds::PUBLISHER_QOS_DEFAULT;
+  in_a.partition().push_back("controller-a");
+  ASSERT_TRUE(moved->set_qos(in_a) == ReturnCode_t::RETCODE_OK);
+  ASSERT_TRUE(gained->set_qos(in_a) == ReturnCode_t::RETCODE_OK);
+  ASSERT_TRUE(wait_until([&] { return reader.matched_writers() == 2; }, 5s));
+  std::this_thread::sleep_for(200ms);
+  msg::CableCmd sample, got;
+  sample.controller_id(controller_id_of("a"));
+  WriterIds writers(bridge);
+  EndpointGuid writer{};
+  std::vector<std::uint32_t> ids;
+  for (fdds::DataWriter* w : {moved_writer, gained_writer}) {
+    ASSERT_TRUE(w->write(&sample));   // DataWriter::write(void*) returns bool in 2.9
+    ASSERT_TRUE(wait_until([&] {
+      bool took = false;
+      while (reader.take(got, writer) == Result::kOk) {
+        ids.push_back(writers.id_of(writer));
+        took = true;
+      }
+      return took;
+    }, 5s));
+  }
+  EXPECT_EQ(ids, (std::vector<std::uint32_t>{controller_id_of("b"), 0u}));   // neither speaks for a
+  rogue->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(rogue);
 }
 
 TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnesReliably) {
@@ -732,8 +800,9 @@ TEST_F(DdsTest, SigtermMakesAChildLoopExitZero) {
 }
 
 // A hung service (its loop stuck in a wake-up, as a controller was inside a Fast DDS 2.9.1 write)
-// ends itself with exit code 6 for its launcher to restart; waiting idle longer than the watchdog's
-// limit is no hang, and a stop request disarms it (SIGTERM still exits 0).
+// ends itself with exit code 6 for its launcher to restart, a SIGTERM that the hung loop never sees
+// notwithstanding; waiting idle longer than the watchdog's limit is no hang, and a stop the loop
+// sees disarms it (SIGTERM to an idle one still exits 0).
 TEST_F(DdsTest, TheWatchdogEndsAHungLoopWithCodeSixAndNotAnIdleOrStoppedOne) {
   {
     Child child({CDCR_DDS_TEST_HELPER, "hang", std::to_string(domain_), topic("cdcr/motor_state")});
@@ -741,6 +810,8 @@ TEST_F(DdsTest, TheWatchdogEndsAHungLoopWithCodeSixAndNotAnIdleOrStoppedOne) {
     shm_.track(child.pid());
     // Idle for 1.5 s in 1 s waits, five times the 300 ms limit: not ended for it.
     ASSERT_TRUE(child.wait_for_output("hanging", 10s)) << "ended while idle: " << child.output();
+    // A SIGTERM to the hung process (a launcher stopping it) does not disarm the watchdog.
+    ASSERT_EQ(::kill(child.pid(), SIGTERM), 0);
     const auto status = child.wait_exit(10s);
     ASSERT_TRUE(status.has_value()) << "a hung loop still running 10 s later";
     ASSERT_TRUE(WIFEXITED(*status)) << "killed by signal " << (WIFSIGNALED(*status) ? WTERMSIG(*status) : 0);

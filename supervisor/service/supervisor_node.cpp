@@ -35,6 +35,7 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
       // which a KEEP_LAST 1 reader loses when the estimator's tip_state(k) overwrites it while this
       // process is descheduled (measured on a loaded machine: the run then depends on timing).
       tip_state_(participant, dds::topics::kTipState, dds::qos::kRecordReader),
+      batch_writers_(participant),
       controller_status_(participant, dds::topics::kControllerStatus),
       requests_(participant, dds::topics::kSupervisorRequest),
       batcher_(participant, msg::SERVICE_ID_SUPERVISOR),
@@ -93,12 +94,30 @@ void SupervisorNode::poll(std::uint64_t now_ns) noexcept {
   while (controller_status_.take(controller_status_sample_) == dds::Result::kOk)
     core_.on_controller_status(controller_status_sample_, now_ns);
   if (cable_cmd_)
-    while (cable_cmd_->take(cable_cmd_sample_) == dds::Result::kOk) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
+    while (cable_cmd_->take(cable_cmd_sample_, batch_writer_) == dds::Result::kOk) {
+      // As the bridge: a command counts for the controller its writer's partition names only.
+      const std::uint32_t writer_id = batch_writers_.id_of(batch_writer_);
+      if (writer_id != 0 && writer_id == cable_cmd_sample_.controller_id()) core_.on_cable_cmd(cable_cmd_sample_, now_ns);
+      else unbound_batches_total_.fetch_add(1, std::memory_order_relaxed);
+    }
   while (tip_state_.take(tip_state_sample_) == dds::Result::kOk) core_.on_tip_state(tip_state_sample_, now_ns);
   if (ground_truth_ && ground_truth_->take_latest(ground_truth_sample_) == dds::Result::kOk)
     core_.on_ground_truth(now_ns);
-  if (batches_)
-    while (batches_->take(*batch_sample_) == dds::Result::kOk) on_batch(*batch_sample_, now_ns);
+  if (batches_) {
+    while (batches_->take(*batch_sample_, batch_writer_) == dds::Result::kOk) {
+      // A participant that claims the plant's id cannot keep the plant "alive" in the health table.
+      if (const std::uint32_t writer_id = batch_writers_.id_of(batch_writer_);
+          writer_id == 0 || writer_id != batch_sample_->source_id()) {
+        const std::uint64_t n = unbound_batches_total_.fetch_add(1, std::memory_order_relaxed) + 1;
+        if (refusal_log_.allow(now_ns))
+          spdlog::warn("cdcr/record_batch under source {} refused: its writer's partition names source {} ({} such "
+                       "batches so far)",
+                       batch_sample_->source_id(), writer_id, n);
+        continue;
+      }
+      on_batch(*batch_sample_, now_ns);
+    }
+  }
   while (requests_.take(request_sample_) == dds::Result::kOk) {
     core_.handle_request(request_sample_, now_ns);
     publish_outputs();

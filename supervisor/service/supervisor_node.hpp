@@ -12,6 +12,7 @@
 #include <string>
 
 #include "model/nominal_model.hpp"
+#include "services/controller_names.hpp"
 #include "services/node.hpp"
 #include "services/rate_limit.hpp"
 #include "services/record_batch.hpp"
@@ -40,6 +41,9 @@ class SupervisorNode {
   const SupervisorCore& core() const noexcept { return core_; }
   /// Wall clock: record-batch entries refused (another source's samples, or not whole samples).
   /// Thread-safe.
+  /// Record batches (wall clock) and cable commands (lockstep) under an id their writer's partition
+  /// does not name: not counted for anyone.
+  std::uint64_t unbound_batches_total() const noexcept { return unbound_batches_total_.load(std::memory_order_relaxed); }
   std::uint64_t batch_entries_refused_total() const noexcept {
     return batch_entries_refused_total_.load(std::memory_order_relaxed);
   }
@@ -68,7 +72,9 @@ class SupervisorNode {
   // path; they only feed the health table.
   std::optional<dds::Reader<msg::CableCmd>> cable_cmd_;
   std::optional<dds::Reader<msg::GroundTruth>> ground_truth_;
+  dds::WriterIds batch_writers_;   // a batch (a command) counts only under its writer's partition's id
   std::optional<dds::Reader<msg::RecordBatch>> batches_;
+  dds::EndpointGuid batch_writer_{};
   dds::Reader<msg::ControllerStatus> controller_status_;
   dds::Reader<msg::SupervisorRequest> requests_;
   dds::RecordBatcher batcher_;   // before the writer recorded into it
@@ -101,6 +107,7 @@ class SupervisorNode {
   std::uint64_t ground_truth_misses_total_ = 0;      // a sample missing, or more than the deadline apart
   std::atomic<std::uint64_t> batch_entries_refused_total_{0};   // another source's, or not whole samples
   std::uint64_t malformed_batches_total_ = 0;
+  std::atomic<std::uint64_t> unbound_batches_total_{0};   // batches / commands under an id not their writer's
   dds::RateLimit refusal_log_;
   msg::Reference reference_sample_;
   msg::ActiveController active_sample_;

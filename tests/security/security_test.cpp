@@ -226,14 +226,29 @@ TEST_F(Security, MakePkiLayoutAndOptions) {
                       "/permissions_ca.pem -out /dev/null")
                 .first,
             0);
-  // Only controller identities may write cdcr/cable_cmd (the permissions documents as written).
-  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "imu_driver", "supervisor", "recorder", "operator"}) {
+  // Only controller identities may write cdcr/cable_cmd (the permissions documents as written): every
+  // <publish> criterion of the document, the partitioned ones included.
+  const auto published_of = [&](const std::string& id) {
     const std::string xml = file_text(p.system / id / "permissions.xml");
-    const auto publish = xml.find("<publish>");
-    const std::string published = publish == std::string::npos ? "" : xml.substr(publish, xml.find("</publish>") - publish);
+    const auto first = xml.find("<publish>");
+    const auto last = xml.rfind("</publish>");
+    return first == std::string::npos ? std::string() : xml.substr(first, last - first);
+  };
+  for (const char* id : {"plant", "motor_bridge", "imu_estimator", "imu_driver", "supervisor", "recorder", "operator"}) {
+    const std::string published = published_of(id);
     EXPECT_EQ(published.find("cdcr/cable_cmd"), std::string::npos) << id;
     EXPECT_EQ(published.find("cdcr/active_controller") != std::string::npos, std::string(id) == "supervisor") << id;
     EXPECT_EQ(published.find("cdcr/supervisor_request") != std::string::npos, std::string(id) == "operator") << id;
+  }
+  // A controller writes its commands and its record batches in its own partition only.
+  {
+    const std::string published = published_of("controller-fnitsmc-a");
+    const auto cable = published.find("<topic>cdcr/cable_cmd</topic>");
+    ASSERT_NE(cable, std::string::npos) << published;
+    const std::string criterion = published.substr(cable, published.find("</publish>", cable) - cable);
+    EXPECT_NE(criterion.find("<partition>controller-fnitsmc-a</partition>"), std::string::npos) << criterion;
+    EXPECT_EQ(criterion.find("<partition>controller-ann-b</partition>"), std::string::npos) << criterion;
+    EXPECT_EQ(published_of("controller-ann-b").find("<partition>controller-fnitsmc-a</partition>"), std::string::npos);
   }
 
   const std::string script = kScript.string();
@@ -491,8 +506,10 @@ TEST_F(Security, AControllerKeyCannotCommandAsAnotherController) {
     dds::Writer<msg::CableCmd> w(stolen, dds::topics::kCableCmd, dds::controller_partition("fnitsmc-a"));
   })) << "ann-b's key created a writer in fnitsmc-a's partition";
   dds::Writer<msg::CableCmd> own(stolen, dds::topics::kCableCmd, dds::controller_partition("ann-b"));
-  ASSERT_TRUE(time_until([&] { return own.matched_readers() > 0; }, 30s).has_value())
-      << "ann-b's cable_cmd writer never matched the bridge\n" << system_->report();
+  // Its readers: the bridge's, the supervisor's and the test observer's (each secure pair matches on its
+  // own time: the bridge's may come last).
+  ASSERT_TRUE(time_until([&] { return own.matched_readers() >= 3; }, 30s).has_value())
+      << "ann-b's cable_cmd writer matched " << own.matched_readers() << " of the 3 readers\n" << system_->report();
 
   observer_->poll();
   const std::uint64_t first = observer_->newest_cycle;

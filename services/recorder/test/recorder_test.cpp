@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/controller_names.hpp"
 #include "services/record_batch.hpp"
 #include "services/recorder/idl_text.hpp"
 #include "services/recorder/mcap.hpp"
@@ -164,8 +165,9 @@ TEST(Recorder, CountsLostMalformedAndForeignBatchEntriesAndRecordsNoneOfThem) {
   const dds::Participant recorder_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
   const dds::Participant writer_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
   Recorder recorder(recorder_side, file);
-  // A writer of batches that is not a RecordBatcher: it sets every field itself.
-  dds::Writer<msg::RecordBatch> writer(writer_side, dds::topics::kRecordBatch);
+  // A writer of batches that is not a RecordBatcher: it sets every field itself (in the bridge's partition).
+  dds::Writer<msg::RecordBatch> writer(writer_side, dds::topics::kRecordBatch,
+                                       dds::service_partition(msg::SERVICE_ID_MOTOR_BRIDGE));
   std::thread thread([&] { recorder.run(0); });
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
@@ -201,21 +203,35 @@ TEST(Recorder, CountsLostMalformedAndForeignBatchEntriesAndRecordsNoneOfThem) {
   send(5);
   // From a controller's source (its own writer: one source per writer): a motor state is the
   // bridge's to write, not recorded.
-  dds::Writer<msg::RecordBatch> controller_writer(writer_side, dds::topics::kRecordBatch);
+  dds::Writer<msg::RecordBatch> controller_writer(writer_side, dds::topics::kRecordBatch,
+                                                  dds::controller_partition("c"));
   while (controller_writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   *batch = msg::RecordBatch{};
-  batch->source_id(0x80000011u);
+  batch->source_id(dds::controller_id_of("c"));
   ASSERT_TRUE(dds::append_entry(*batch, motor_state(7)));
   batch->header().seq(1);
   ASSERT_EQ(controller_writer.write(*batch), dds::Result::kOk);
+  // From c's partition under the bridge's id (a writer of its own: one source a writer): whole
+  // samples of the bridge's topic, but its writer's partition names c: not recorded, and no gap in
+  // the bridge's sequence.
+  dds::Writer<msg::RecordBatch> impostor(writer_side, dds::topics::kRecordBatch, dds::controller_partition("c"));
+  while (impostor.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  *batch = msg::RecordBatch{};
+  batch->source_id(msg::SERVICE_ID_MOTOR_BRIDGE);
+  ASSERT_TRUE(dds::append_entry(*batch, motor_state(8)));
+  batch->header().seq(9);
+  ASSERT_EQ(impostor.write(*batch), dds::Result::kOk);
 
-  while (recorder.counters().batches < 4 && std::chrono::steady_clock::now() < deadline)
+  while (recorder.counters().batches < 5 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   recorder.loop().request_stop();
   thread.join();
-  EXPECT_EQ(recorder.counters().batches, 4u);
+  EXPECT_EQ(recorder.counters().batches, 5u);
+  EXPECT_EQ(recorder.counters().unbound_batches, 1u);
   EXPECT_EQ(recorder.counters().batch_gaps, 2u);
   EXPECT_EQ(recorder.counters().foreign_entries, 1u);
   EXPECT_EQ(recorder.counters().malformed_batches, 1u);
@@ -227,7 +243,7 @@ TEST(Recorder, CountsLostMalformedAndForeignBatchEntriesAndRecordsNoneOfThem) {
   for (std::size_t row = 0; row < t->rows(); ++row) cycles.push_back(t->unsigned_integer(row, t->column("header.cycle")));
   EXPECT_EQ(cycles, (std::vector<std::uint64_t>{1, 2, 3, 6}));
   EXPECT_EQ(r.find("cdcr/tip_state"), nullptr);
-  EXPECT_NE(r.end_summary.find("batch_gaps=2 malformed_batches=1 malformed_entries=1 foreign_entries=1"),
+  EXPECT_NE(r.end_summary.find("batch_gaps=2 malformed_batches=1 malformed_entries=1 foreign_entries=1 unbound_batches=1"),
             std::string::npos)
       << r.end_summary;
   std::filesystem::remove(file);

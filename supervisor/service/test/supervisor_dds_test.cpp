@@ -59,9 +59,10 @@ class FakeSystem {
         status_(p_, dds::topics::kControllerStatus),
         cmd_a_(p_, dds::topics::kCableCmd, dds::controller_partition("a")),
         cmd_b_(p_, dds::topics::kCableCmd, dds::controller_partition("b")),
-        batches_a_(p_, dds::controller_id_of("a")),
-        batches_b_(p_, dds::controller_id_of("b")),
-        forged_(p_, dds::topics::kRecordBatch),
+        batches_a_(p_, dds::controller_id_of("a"), dds::controller_partition("a")),
+        batches_b_(p_, dds::controller_id_of("b"), dds::controller_partition("b")),
+        forged_(p_, dds::topics::kRecordBatch, dds::controller_partition("a")),   // a's own partition
+        forged_plant_(p_, dds::topics::kRecordBatch, dds::controller_partition("a")),
         reference_(p_, dds::topics::kReference),
         active_(p_, dds::topics::kActiveController) {
     // As the controllers do: each command goes on cdcr/cable_cmd and into the controller's record
@@ -93,6 +94,8 @@ class FakeSystem {
   std::atomic<bool> b_skips{false};
   /// Set: a batch under a's id carrying commands of b for every cycle (a's batch is no place for them).
   std::atomic<bool> forge_b_in_a{false};
+  /// Set: from a's writer, batches under the plant's id (to keep a dead plant "alive").
+  std::atomic<bool> forge_plant_in_a{false};
   /// Readers the controllers' status writer ever matched (the supervisor's, and any client's).
   std::int32_t controller_status_readers_total() const { return status_.matched_readers_total(); }
   /// Readers of a's cdcr/cable_cmd writer (the wall-clock supervisor has none).
@@ -126,6 +129,14 @@ class FakeSystem {
         dds::append_entry(*batch, c);
       }
       forged_.write_stamped(*batch);
+    }
+    if (forge_plant_in_a && k % 50 == 0) {
+      auto batch = std::make_unique<msg::RecordBatch>();
+      batch->source_id(msg::SERVICE_ID_PLANT);
+      msg::GroundTruth g;
+      g.header().cycle(k);
+      dds::append_entry(*batch, g);
+      forged_plant_.write_stamped(*batch);
     }
   }
 
@@ -206,6 +217,7 @@ class FakeSystem {
   dds::Writer<msg::CableCmd> cmd_a_, cmd_b_;
   dds::RecordBatcher batches_a_, batches_b_;
   dds::Writer<msg::RecordBatch> forged_;
+  dds::Writer<msg::RecordBatch> forged_plant_;   // one source a writer (record_batch_writer: 1 instance)
   dds::Reader<msg::Reference> reference_;
   dds::Reader<msg::ActiveController> active_;
   dds::WaitLoop loop_;
@@ -225,6 +237,7 @@ class SupervisorThread {
   }
   bool ok() const { return ok_; }
   std::uint64_t batch_entries_refused_total() const { return node_.batch_entries_refused_total(); }
+  std::uint64_t unbound_batches_total() const { return node_.unbound_batches_total(); }
 
  private:
   dds::Participant p_;
@@ -422,6 +435,12 @@ TEST(SupervisorDds, WallClockHealthComesFromTheControllersRecordBatches) {
   std::this_thread::sleep_for(300ms);   // three more status periods
   status.take_latest(last);
   EXPECT_EQ(entry(b)->deadline_misses_total(), b_misses) << "the forged entries moved b's count";
+  fake.forge_b_in_a = false;
+  // Forged: batches under the plant's id from a's writer (its partition names a): refused whole.
+  EXPECT_EQ(supervisor.unbound_batches_total(), 0u);
+  fake.forge_plant_in_a = true;
+  EXPECT_TRUE(eventually([&] { return supervisor.unbound_batches_total() >= 3; }, 5000ms))
+      << "refused " << supervisor.unbound_batches_total();
   EXPECT_TRUE(supervisor.ok());
 }
 
