@@ -41,7 +41,10 @@ int run_writer(Participant& participant, const std::string& topic) {
   return 3;
 }
 
-int run_loop(Participant& participant, const std::string& topic) {
+/// `hang`: with a 300 ms process watchdog, waits 1 s at a time (idle longer than the limit: waiting
+/// does not count), then hangs in its first wake-up after 1.5 s.
+int run_loop(Participant& participant, const std::string& topic, bool hang) {
+  if (hang) cdcr::dds::WaitLoop::set_process_watchdog(300ms, 6);
   cdcr::dds::Reader<cdcr::msg::MotorState> reader(participant, topic, qos::kControlReader);
   cdcr::dds::WaitLoop loop;
   loop.attach(reader);
@@ -50,28 +53,9 @@ int run_loop(Participant& participant, const std::string& topic) {
   std::fflush(stdout);
   cdcr::msg::MotorState sample;
   const auto start = std::chrono::steady_clock::now();
-  const cdcr::dds::Wake end = loop.run(100ms, [&](cdcr::dds::Wake) {
+  const cdcr::dds::Wake end = loop.run(hang ? 1000ms : 100ms, [&](cdcr::dds::Wake) {
     reader.take_latest(sample);
-    return std::chrono::steady_clock::now() - start < kGiveUpAfter;
-  });
-  if (end != cdcr::dds::Wake::kStop) return 3;
-  std::printf("stopped %d\n", stopper.last_signal());
-  std::fflush(stdout);
-  return 0;
-}
-
-/// A loop idle for longer than its watchdog (waiting does not count), then hung in a wake-up.
-int run_hang(Participant& participant, const std::string& topic) {
-  cdcr::dds::WaitLoop::set_process_watchdog(300ms, 6);
-  cdcr::dds::Reader<cdcr::msg::MotorState> reader(participant, topic, qos::kControlReader);
-  cdcr::dds::WaitLoop loop;
-  loop.attach(reader);
-  cdcr::dds::StopOnSignals stopper(loop);
-  std::puts("ready");
-  std::fflush(stdout);
-  const auto start = std::chrono::steady_clock::now();
-  const cdcr::dds::Wake end = loop.run(1s, [&](cdcr::dds::Wake) {
-    if (std::chrono::steady_clock::now() - start > 1500ms) {
+    if (hang && std::chrono::steady_clock::now() - start > 1500ms) {
       std::puts("hanging");
       std::fflush(stdout);
       std::this_thread::sleep_for(kGiveUpAfter);   // the watchdog ends the process long before
@@ -98,8 +82,7 @@ int main(int argc, char** argv) {
                             std::string(mode == "hang" ? qos::kParticipantLocalUdp : qos::kParticipantLocal),
                             CDCR_QOS_FILE);
     if (mode == "writer") return run_writer(participant, argv[3]);
-    if (mode == "loop") return run_loop(participant, argv[3]);
-    if (mode == "hang") return run_hang(participant, argv[3]);
+    if (mode == "loop" || mode == "hang") return run_loop(participant, argv[3], mode == "hang");
     std::fprintf(stderr, "unknown mode '%s'\n", mode.c_str());
     return 2;
   } catch (const std::exception& e) {

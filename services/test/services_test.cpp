@@ -575,14 +575,19 @@ TEST_F(DdsTest, WallClockParticipantsReadTheControlPathBestEffortAndLockstepOnes
   EXPECT_EQ(lockstep_reader.multicast_port(), 0);
   // The writer stays reliable in both modes, so either kind of reader matches and receives it.
   ASSERT_TRUE(wait_until([&] { return writer.matched_readers() == 3; }, 3s));
+  // Matched on the writer's side is not yet on the best-effort reader's (a sample written in between
+  // is lost to it, as best effort may): written again until both have it.
   msg::MotorState sample;
   sample.t_s(4.0);
-  ASSERT_EQ(writer.write_stamped(sample), Result::kOk);
   msg::MotorState got;
-  ASSERT_TRUE(wait_until([&] { return wall_reader.take(got) == Result::kOk; }, 2s));
-  EXPECT_EQ(got.t_s(), 4.0);
-  ASSERT_TRUE(wait_until([&] { return lockstep_reader.take(got) == Result::kOk; }, 2s));
-  EXPECT_EQ(got.t_s(), 4.0);
+  bool wall_got = false, lockstep_got = false;
+  ASSERT_TRUE(wait_until([&] {
+    EXPECT_EQ(writer.write_stamped(sample), Result::kOk);
+    std::this_thread::sleep_for(20ms);
+    while (wall_reader.take(got) == Result::kOk) wall_got = wall_got || got.t_s() == 4.0;
+    while (lockstep_reader.take(got) == Result::kOk) lockstep_got = lockstep_got || got.t_s() == 4.0;
+    return wall_got && lockstep_got;
+  }, 5s)) << "best-effort reader got it: " << wall_got << ", reliable reader: " << lockstep_got;
 }
 
 TEST_F(DdsTest, DataMulticastGroupIsValidatedAndPortsAreStablePerDomainAndTopic) {

@@ -414,8 +414,9 @@ TEST(ImuEstimatorService, ANewerCycleGivesUpOnTheIncompleteOne) {
     ASSERT_LT(k, 100u);
     rig.publish_imu(k);
     rig.publish_motor(k);
-    // An incomplete cycle k stays pending until cycle k+1 arrives: do not wait long for it.
-    const bool have = rig.receive(k, got, count, 200ms);
+    // An incomplete cycle k stays pending until cycle k+1 arrives: do not wait long for it (but long
+    // enough for a complete one on a loaded machine: a late answer would be taken for a lost one).
+    const bool have = rig.receive(k, got, count, 1s);
     rig.plant().step(1e-3);
     if (have && (got.status_flags() & (msg::TIP_ENCODER_STALE | msg::TIP_IMU_STALE)) == 0) break;
   }
