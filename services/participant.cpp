@@ -105,7 +105,9 @@ class ParticipantEvents final : public fdds::DomainParticipantListener {
     }
     const std::vector<std::string> names = info.info.m_qos.m_partition.names();
     if (names.empty()) return;   // the default partition: names no source (not kept, nothing to keep)
-    if (partitions_.size() >= kMaxPartitionedWriters || writers_of_[prefix] >= kMaxWritersAParticipant) {
+    const auto count = writers_of_.find(prefix);
+    if (partitions_.size() >= kMaxPartitionedWriters ||
+        (count != writers_of_.end() && count->second >= kMaxWritersAParticipant)) {
       if (overflows_++ == 0)
         spdlog::warn("discovery: more than {} writers with a partition ({} from one participant); the partitions "
                      "of further ones are not kept (their samples are refused)",
