@@ -42,9 +42,22 @@ class CycleJoin {
       first_ns_ = now_ns;
     }
     mask_ |= 1u << index;
+    heard(index);
   }
   bool pending() const noexcept { return mask_ != 0; }
-  bool complete() const noexcept { return mask_ == kAllInputs; }
+  /// Every input of the pending cycle is in, a silent one (set_silent_after) aside.
+  bool complete() const noexcept { return mask_ != 0 && (mask_ | silent_) == kAllInputs; }
+  /// Lockstep: an input missing from `cycles` emitted cycles in a row is silent (its writer died; a
+  /// lockstep member waits input_timeout_s for it every cycle otherwise, and the loop crawls at a few
+  /// cycles a second): complete() stops waiting for it until it is heard again. 0: never silent.
+  void set_silent_after(std::uint32_t cycles) noexcept { silent_after_ = cycles; }
+  /// A sample of input `index` arrived, one too late to store included: it is no longer silent.
+  void heard(int index) noexcept {
+    silent_ &= ~(1u << index);
+    missed_[index] = 0;
+  }
+  /// The inputs complete() does not wait for (a bit mask).
+  std::uint32_t silent() const noexcept { return silent_; }
   bool has(int index) const noexcept { return (mask_ & (1u << index)) != 0; }
   std::uint32_t mask() const noexcept { return mask_; }
   /// True when a cycle is pending and every input it still lacks is in `inputs` (a bit mask). A
@@ -75,6 +88,8 @@ class CycleJoin {
     if (mask_ != 0) {
       last_emitted_ = cycle_;
       emitted_any_ = true;
+      for (int i = 0; i < N && silent_after_ > 0; ++i)
+        if (!has(i) && ++missed_[i] >= silent_after_) silent_ |= 1u << i;
     }
     mask_ = 0;
   }
@@ -85,6 +100,9 @@ class CycleJoin {
   std::uint64_t first_ns_ = 0;
   std::uint64_t last_emitted_ = 0;
   bool emitted_any_ = false;
+  std::uint32_t silent_after_ = 0;
+  std::uint32_t silent_ = 0;
+  std::uint32_t missed_[N] = {};   // emitted cycles in a row without the input
 };
 
 }  // namespace cdcr::dds

@@ -274,6 +274,7 @@ struct ControllerService::Impl {
   static constexpr int kTip = 0, kReference = 1, kMotor = 2;
   static constexpr std::array<std::string_view, 3> kInputNames{"cdcr/tip_state", "cdcr/reference", "cdcr/motor_state"};
   using Join = dds::CycleJoin<3>;
+  static constexpr std::uint32_t kSilentAfterCycles = 3;   // lockstep: CycleJoin::set_silent_after
 
   dds::NodeOptions options;
   ControllerServiceConfig config;
@@ -303,6 +304,7 @@ struct ControllerService::Impl {
   std::uint64_t last_update_ns = 0;
   std::uint64_t late_samples_total = 0;
   std::uint64_t inputs_ahead_total = 0;
+  std::uint32_t silent_logged = 0;   // join.silent() as last logged
   std::array<dds::CycleGuard, 3> guards{};
   dds::RateLimit late_log, input_log, reject_log, dt_log, guard_log;
 
@@ -327,6 +329,8 @@ struct ControllerService::Impl {
     loop.attach(reference_reader);
     loop.attach(motor_reader);
     loop.attach(active_reader);
+    // A dead supervisor or estimator would cost input_timeout_s a cycle for as long as it is dead.
+    if (o.clock == dds::ClockMode::kLockstep) join.set_silent_after(kSilentAfterCycles);
     dds::record_into(cmd_writer, batcher);
     status.controller_id(cycle.wire_id());
     status.algorithm(cycle.algorithm());
@@ -346,6 +350,7 @@ struct ControllerService::Impl {
     cycle.step(k, has_tip ? &tip_slot : nullptr, has_ref ? &reference_slot : nullptr,
                has_motor ? &motor_slot : nullptr, have_active ? &active : nullptr, cmd);
     join.clear();
+    log_silent_inputs(k);
     const dds::Result r = cmd_writer.write_stamped(cmd);
     last_update_ns = cmd.header().stamp_ns();
     acker.ack(k);
@@ -374,6 +379,20 @@ struct ControllerService::Impl {
     }
   }
 
+  /// Once when an input falls silent (CycleJoin::set_silent_after) and once when it is heard again.
+  void log_silent_inputs(std::uint64_t k) noexcept {
+    const std::uint32_t before = silent_logged, now = join.silent();
+    silent_logged = now;
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t bit = 1u << i;
+      if ((now & bit) != 0 && (before & bit) == 0)
+        spdlog::warn("cycle {}: {} silent for {} cycles: not waited for until it is heard again", k, kInputNames[i],
+                     kSilentAfterCycles);
+      else if ((now & bit) == 0 && (before & bit) != 0)
+        spdlog::info("cycle {}: {} heard again", k, kInputNames[i]);
+    }
+  }
+
   template <class T>
   void store(int index, std::uint64_t k, T& slot, const T& in) noexcept {
     // Each input's cycle through its own guard: a forged cycle of one source cannot stall the others.
@@ -382,6 +401,7 @@ struct ControllerService::Impl {
       return;
     switch (join.offer(k)) {
       case Join::Offer::kLate: {
+        join.heard(index);
         ++late_samples_total;
         std::uint64_t suppressed = 0;
         if (late_log.should_log(dds::monotonic_ns(), suppressed))

@@ -83,6 +83,47 @@ TEST(CycleJoin, CycleOneAgainIsARestartedPlant) {
 // Issue 14's wedge, reproduced at the join: one sample of cycle 1e15 (a forged reference) made the
 // join take every real cycle after it for late. Through the guard it is dropped, and the real cycles
 // go on.
+TEST(CycleJoin, AnInputMissingFromCyclesInARowIsNotWaitedForUntilHeardAgain) {
+  Join off;   // without set_silent_after: always waited for
+  Join join;
+  join.set_silent_after(3);
+  for (Join* j : {&off, &join}) {
+    for (std::uint64_t k = 1; k <= 3; ++k) {   // the reference (input 1) missing three cycles in a row
+      j->store(0, k, 0);
+      j->store(2, k, 0);
+      EXPECT_FALSE(j->complete()) << "cycle " << k;
+      j->clear();   // given up (timed out)
+    }
+  }
+  EXPECT_EQ(off.silent(), 0u);
+  EXPECT_EQ(join.silent(), 1u << 1);
+  join.store(0, 4, 0);
+  EXPECT_FALSE(join.complete());
+  join.store(2, 4, 0);
+  EXPECT_TRUE(join.complete()) << "cycle 4 does not wait for the silent reference";
+  join.clear();
+  join.heard(1);   // its sample of cycle 4 came, too late to store: waited for again
+  EXPECT_EQ(join.silent(), 0u);
+  join.store(0, 5, 0);
+  join.store(2, 5, 0);
+  EXPECT_FALSE(join.complete());
+  join.store(1, 5, 0);
+  EXPECT_TRUE(join.complete());
+  join.clear();
+  // Two misses in a row, then the input: the count starts over.
+  for (std::uint64_t k = 6; k <= 7; ++k) {
+    join.store(0, k, 0);
+    join.store(2, k, 0);
+    join.clear();
+  }
+  for (int i : {0, 1, 2}) join.store(i, 8, 0);
+  join.clear();
+  join.store(0, 9, 0);
+  join.store(2, 9, 0);
+  join.clear();
+  EXPECT_EQ(join.silent(), 0u);
+}
+
 TEST(CycleGuard, AForgedFarAheadCycleIsDroppedAndTheRealCyclesGoOn) {
   constexpr std::uint64_t kForged = 1'000'000'000'000'000ull;
   {

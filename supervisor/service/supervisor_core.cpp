@@ -715,6 +715,7 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
   if (first) {
     bridge_fallbacks_seen_ = sample.fallbacks_total();
     last_applied_id_ = sample.applied_controller_id();
+    adopt_bridge_decision(sample);
   } else {
     check_fallback(sample, now_ns);
   }
@@ -735,6 +736,35 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
   check_failsafe(sample);
   check_starvation(sample);
   check_unordered_estop(sample);
+}
+
+void SupervisorCore::adopt_bridge_decision(const msg::MotorState& sample) noexcept {
+  // The bridge keeps the last decision it received. Applying a controller, or in an e-stop, before
+  // this supervisor said anything, it obeys a supervisor before this one (killed and restarted, say,
+  // after a switch or a fallback). That decision is kept: the configured defaults would switch the
+  // robot unplanned, and an e-stop must outlive the process that ordered it.
+  const std::uint32_t applied = sample.applied_controller_id();
+  if (sample.bridge_mode() == msg::BRIDGE_ESTOP) {
+    state_ = msg::SYSTEM_ESTOP;
+    decision_dirty_ = true;
+    set_event(fmt::format("e-stop kept: the motor bridge was in one when this supervisor started (cycle {}); reset "
+                          "leaves it", sample.header().cycle()));
+    spdlog::warn("the motor bridge is in an e-stop ordered before this supervisor started: kept until reset");
+    return;
+  }
+  if (applied == 0 || applied == active_id_) return;
+  if (auto_assign_) return;   // without names, update_health prefers it to the first controller seen
+  // The named pair bounds what a forged first motor_state can choose: one of the two configured.
+  if (applied != standby_id_) {
+    spdlog::warn("the motor bridge applies controller {}, which is neither of this supervisor's: not kept",
+                 display_name(applied));
+    return;
+  }
+  spdlog::warn("the motor bridge applies {} already (a supervisor before this one decided it): kept active",
+               display_name(applied));
+  set_decision(applied, active_id_, 0);
+  set_event(fmt::format("{} kept active: the motor bridge applied it when this supervisor started",
+                        display_name(applied)));
 }
 
 void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexcept {
@@ -1189,7 +1219,8 @@ void SupervisorCore::set_decision(std::uint32_t active, std::uint32_t standby, s
 }
 
 bool SupervisorCore::take_active_controller(msg::ActiveController& out) noexcept {
-  if (!decision_dirty_) return false;
+  // Not before the bridge's first state: it may already obey a decision to keep (adopt_bridge_decision).
+  if (!decision_dirty_ || !have_bridge_state_) return false;
   decision_dirty_ = false;
   out = msg::ActiveController{};
   out.header().cycle(cycle_);
@@ -1264,9 +1295,12 @@ void SupervisorCore::update_health(const HealthInputs& inputs, std::uint64_t now
 
   if (!pending_.active && state_ != msg::SYSTEM_ESTOP) {
     if (auto_assign_ && active_id_ == 0) {
-      if (const std::uint32_t id = pick_standby(standby_id_, 0, now_ns); id != 0) {
+      // The controller the bridge applies, if it is alive (a restarted supervisor), else the first seen.
+      const std::uint32_t applied = controller_alive(last_applied_id_, now_ns) ? last_applied_id_ : 0;
+      if (const std::uint32_t id = applied != 0 ? applied : pick_standby(standby_id_, 0, now_ns); id != 0) {
         set_decision(id, standby_id_, 0);
-        set_event(fmt::format("{} active (first controller seen)", display_name(id)));
+        set_event(fmt::format("{} active ({})", display_name(id),
+                              applied != 0 ? "the motor bridge applies it" : "first controller seen"));
       }
     }
     if (active_id_ != 0) {

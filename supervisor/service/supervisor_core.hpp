@@ -281,6 +281,7 @@ class SupervisorCore {
   void check_starvation(const msg::MotorState& sample) noexcept;
   /// The bridge in e-stop although this supervisor's decision says otherwise: another participant
   /// wrote cdcr/active_controller. Re-publishes the decision once, FAULT if it lasts.
+  void adopt_bridge_decision(const msg::MotorState& sample) noexcept;
   void check_unordered_estop(const msg::MotorState& sample) noexcept;
   /// The following-error limit (SupervisorSettings::fault_tracking_error_m), on each valid tip.
   void check_tracking_error(const Vec3& p_WT_m) noexcept;

@@ -332,11 +332,92 @@ TEST_F(MultiProcess, APlantRestartInLockstepCyclesAgainAndFaultsTheBrokenRun) {
       << "the new plant did not cycle (newest new cycle " << newest_new << ") or no FAULT\n"
       << system_->log_tail("plant_2") << system_->log_tail("motor_bridge") << system_->log_tail("supervisor");
   EXPECT_EQ(first_new, 1u) << "the new plant's cycles, from the bridge's motor_state";
-  EXPECT_EQ(first_new, 1u) << "the new plant's cycles, from the bridge's motor_state";
   const std::string event(dds::field_view(observer_->status.last_event()));
   EXPECT_NE(event.find("the plant restarted"), std::string::npos) << event;
   std::printf("[ figures ] plant killed at cycle >= %llu; the new plant's cycles reached %llu; supervisor: %s\n",
               static_cast<unsigned long long>(kill_cycle), static_cast<unsigned long long>(newest_new), event.c_str());
+}
+
+// (3d) Issue 14: kill -9 of the supervisor mid-run, and a new one. Meanwhile the controllers have no
+// reference: the loop cycles on and the robot is held still. The new supervisor starts idle and
+// keeps the controller the bridge applies (ann-b, after a switch), although its command line names
+// fnitsmc-a: it must not switch the robot back on start-up. Then a new run tracks.
+TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAndRunsAgain) {
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  start_system(52, "lockstep");
+  system_->start_default();
+  wait_idle();
+  run_circle_until(0.5);
+  ASSERT_TRUE(system_->client({"switch", "ann-b", "--timeout-s", "60"}, kRunBudget, observer_.get()).status.success())
+      << system_->report();
+  ASSERT_TRUE(observer_->wait_for(
+      [&] { return !observer_->torque.empty() && observer_->torque.rbegin()->second.source_controller_id() == kIdB; },
+      30s))
+      << "the bridge never applied ann-b\n"
+      << system_->report();
+  killed_ = true;
+  ASSERT_TRUE(system_->group().signal(system_->id("supervisor"), SIGKILL));
+  ASSERT_FALSE(system_->group().wait(system_->id("supervisor"), 10s).running());
+  observer_->poll();
+  const std::uint64_t kill_cycle = observer_->newest_cycle;
+  const std::uint64_t switches_before = motor_state_at(kill_cycle).switches_total();
+
+  // Without a supervisor: 3 s of plant time go on. The controllers give up on the reference, and the
+  // bridge's failsafe holds the pose for 0.5 s (the true tip within 1 cm of where it was), then relaxes
+  // it slowly (at most 0.54 cm/s measured by Failsafe.*: within 2 cm over the 3 s).
+  constexpr std::uint64_t kOutageCycles = 3000, kHoldCycles = 500;
+  ASSERT_TRUE(observer_->wait_for([&] { return observer_->newest_cycle >= kill_cycle + kOutageCycles; }, 120s))
+      << "the loop stopped cycling without the supervisor (newest cycle " << observer_->newest_cycle << ")\n"
+      << system_->report();
+  const auto tip_at_kill = observer_->truth.lower_bound(kill_cycle);
+  ASSERT_NE(tip_at_kill, observer_->truth.end());
+  double moved_cm = 0, moved_in_hold_cm = 0;
+  std::size_t estops = 0;
+  for (auto it = tip_at_kill; it != observer_->truth.end(); ++it) {
+    moved_cm = std::max(moved_cm, 100.0 * norm3(it->second, tip_at_kill->second));
+    if (it->first <= kill_cycle + kHoldCycles) moved_in_hold_cm = moved_cm;
+  }
+  for (auto it = observer_->torque.lower_bound(kill_cycle); it != observer_->torque.end(); ++it)
+    estops += it->second.bridge_mode() == msg::BRIDGE_ESTOP ? 1 : 0;
+  const msg::MotorTorqueCmd& held = observer_->torque.rbegin()->second;
+  std::printf("[ figures ] supervisor killed at cycle >= %llu; the tip moved at most %.3f cm in %llu cycles, %.3f cm "
+              "in %llu; bridge mode %u\n",
+              static_cast<unsigned long long>(kill_cycle), moved_in_hold_cm, static_cast<unsigned long long>(kHoldCycles),
+              moved_cm, static_cast<unsigned long long>(kOutageCycles), held.bridge_mode());
+  EXPECT_LT(moved_in_hold_cm, 1.0);
+  EXPECT_LT(moved_cm, 2.0);
+  EXPECT_EQ(estops, 0u);
+
+  // The new supervisor, with the same command line: idle, ann-b active as the bridge applies it.
+  const std::uint64_t restart_cycle = observer_->newest_cycle;
+  const std::size_t decisions_before = observer_->active.size();
+  system_->start("supervisor_2", kSupervisorExe, {"serve", "--active", "fnitsmc-a", "--standby", "ann-b"});
+  system_->track(shm_);
+  wait_idle();
+  ASSERT_TRUE(observer_->wait_for(
+      [&] { return observer_->in_state(msg::SYSTEM_IDLE) && observer_->status.active_controller_id() == kIdB; }, 30s))
+      << "the new supervisor names " << observer_->status.active_controller_id() << " active, not ann-b\n"
+      << system_->log_tail("supervisor_2");
+  for (std::size_t n = decisions_before; n < observer_->active.size(); ++n)
+    EXPECT_EQ(observer_->active[n].active_id(), kIdB) << "a decision for another controller after the restart";
+
+  // A new run from where the robot is: tracked by ann-b, with no switch since the kill.
+  run_circle_until(0.5);
+  std::optional<std::uint64_t> track_start;
+  for (auto it = observer_->reference.lower_bound(restart_cycle); it != observer_->reference.end() && !track_start; ++it)
+    if (it->second.segment == msg::SEGMENT_TRACK) track_start = it->first;
+  ASSERT_TRUE(track_start.has_value()) << "the test saw no track segment of the new run";
+  for (auto it = observer_->torque.lower_bound(restart_cycle); it != observer_->torque.end(); ++it) {
+    if (it->second.bridge_mode() == msg::BRIDGE_APPLYING) {
+      EXPECT_EQ(it->second.source_controller_id(), kIdB) << "cycle " << it->first;
+    }
+  }
+  EXPECT_EQ(observer_->motor_state.rbegin()->second.switches_total(), switches_before);
+  const Stats after = stats(observer_->track_errors_cm(), restart_cycle);
+  std::printf("[ figures ] the new supervisor's run: tracked from cycle %llu, error mean %.4f peak %.4f cm\n",
+              static_cast<unsigned long long>(*track_start), after.mean, after.max);
+  EXPECT_LE(after.max, kEventPeakBound_cm);
+  expect_torques_sane();
 }
 
 // (4) Rogue writers: NaN / out-of-range cable commands are rejected, a second reference writer is dropped,

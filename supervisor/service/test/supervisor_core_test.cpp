@@ -453,6 +453,74 @@ TEST(SupervisorCore, ATipFarFromTheReferenceForASecondFaultsAShortExcursionDoesN
   EXPECT_NE(h.core.last_event().find("from the reference"), std::string_view::npos) << h.core.last_event();
 }
 
+// Issue 14, a supervisor restarted mid-run: the bridge still obeys its predecessor's decision.
+TEST(SupervisorCore, ARestartedSupervisorKeepsTheDecisionTheBridgeObeys) {
+  SupervisorSettings named = short_settings();
+  named.default_active = "a";
+  named.default_standby = "b";
+  const std::uint32_t a = dds::controller_id_of("a"), b = dds::controller_id_of("b");
+  msg::ActiveController ac;
+  {  // Nothing is said before the bridge's first state; then a fresh bridge gets the defaults.
+    Harness h(named);
+    EXPECT_FALSE(h.core.take_active_controller(ac)) << "a decision before the bridge's first state";
+    h.step();
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.active_id(), a);
+    EXPECT_EQ(ac.standby_id(), b);
+  }
+  {  // The bridge applies b (a switch before the restart): b stays active, a is its standby.
+    Harness h(named);
+    h.add_controller("a");
+    h.add_controller("b");
+    h.ms.applied_controller_id(b);
+    h.ms.bridge_mode(msg::BRIDGE_FAILSAFE_HOLD);   // b holds: no reference since its supervisor died
+    for (int i = 0; i < 40; ++i) h.step();
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.active_id(), b);
+    EXPECT_EQ(ac.standby_id(), a);
+    EXPECT_EQ(ac.flags(), 0u);
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_IDLE);
+    EXPECT_FALSE(h.core.take_active_controller(ac)) << "said once";
+    EXPECT_NE(h.core.last_event().find("kept active"), std::string_view::npos) << h.core.last_event();
+  }
+  {  // A controller neither of the pair (a forged first motor_state could name any): the defaults.
+    Harness h(named);
+    h.ms.applied_controller_id(dds::controller_id_of("rogue"));
+    h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+    h.step();
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.active_id(), a);
+  }
+  {  // Without names: the controller the bridge applies, not the first one seen.
+    Harness h;
+    h.add_controller("a");
+    h.add_controller("b");
+    h.ms.applied_controller_id(b);
+    h.ms.bridge_mode(msg::BRIDGE_APPLYING);
+    h.tip({0, 0, 0.3});
+    for (int i = 0; i < 40; ++i) h.step();
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.active_id(), b);
+    EXPECT_EQ(ac.standby_id(), a);
+  }
+  {  // An e-stop outlives the supervisor that ordered it: kept, and only reset leaves it.
+    Harness h(named);
+    h.ms.applied_controller_id(a);
+    h.ms.bridge_mode(msg::BRIDGE_ESTOP);
+    h.tip({0, 0, 0.3});
+    for (int i = 0; i < 40; ++i) h.step();
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP);
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.flags() & msg::ACTIVE_ESTOP, msg::ACTIVE_ESTOP);
+    EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_REJECTED);
+    for (int i = 0; i < 2000; ++i) h.step();
+    EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP) << "no FAULT for an e-stop it keeps: " << h.core.last_event();
+    ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
+    ASSERT_TRUE(h.core.take_active_controller(ac));
+    EXPECT_EQ(ac.flags(), 0u);
+  }
+}
+
 TEST(SupervisorCore, EstopUntilResetThenIdle) {
   Harness h;
   const std::uint32_t a = h.add_controller("a");
@@ -985,12 +1053,13 @@ TEST(SupervisorCore, AControllerTheBridgeLimitsMostCyclesIsReportedSaturatedUnti
   EXPECT_EQ(run_s(5, msg::MOTOR_TORQUE_LIMIT), msg::HEALTH_OK);
 }
 
-TEST(SupervisorCore, NamedDefaultsArePublishedAtOnce) {
+TEST(SupervisorCore, NamedDefaultsArePublishedWithTheBridgesFirstState) {
   SupervisorSettings s = short_settings();
   s.default_active = "fnitsmc";
   s.default_standby = "ann";
   Harness h(s);
   msg::ActiveController ac;
+  h.step();   // no controller seen yet: the names do not wait for them
   ASSERT_TRUE(h.core.take_active_controller(ac));
   EXPECT_EQ(ac.active_id(), dds::controller_id_of("fnitsmc"));
   EXPECT_EQ(ac.standby_id(), dds::controller_id_of("ann"));
