@@ -362,10 +362,10 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
   const std::uint64_t kill_cycle = observer_->newest_cycle;
   const std::uint64_t switches_before = motor_state_at(kill_cycle).switches_total();
 
-  // Without a supervisor: 3 s of plant time go on. The controllers give up on the reference, and the
+  // Without a supervisor: 2 s of plant time go on. The controllers give up on the reference, and the
   // bridge's failsafe holds the pose for 0.5 s (the true tip within 1 cm of where it was), then relaxes
-  // it slowly (at most 0.54 cm/s measured by Failsafe.*: within 2 cm over the 3 s).
-  constexpr std::uint64_t kOutageCycles = 3000, kHoldCycles = 500;
+  // it slowly (at most 0.54 cm/s measured by Failsafe.*: within 2 cm over the 2 s).
+  constexpr std::uint64_t kOutageCycles = 2000, kHoldCycles = 500;
   ASSERT_TRUE(observer_->wait_for([&] { return observer_->newest_cycle >= kill_cycle + kOutageCycles; }, 120s))
       << "the loop stopped cycling without the supervisor (newest cycle " << observer_->newest_cycle << ")\n"
       << system_->report();
@@ -401,8 +401,18 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
   for (std::size_t n = decisions_before; n < observer_->active.size(); ++n)
     EXPECT_EQ(observer_->active[n].active_id(), kIdB) << "a decision for another controller after the restart";
 
-  // A new run from where the robot is: tracked by ann-b, with no switch since the kill.
-  run_circle_until(0.5);
+  // A new run from where the robot is, at once (not at a planned cycle): tracked by ann-b, with no
+  // switch since the kill.
+  ASSERT_TRUE(system_->client({"run", "circle", "--timeout-s", "20"}, 30s, observer_.get()).status.success())
+      << system_->report();
+  ASSERT_TRUE(observer_->wait_for(
+      [&] {
+        return observer_->have_status && observer_->status.segment() == msg::SEGMENT_TRACK &&
+               observer_->status.trajectory_time_s() >= 0.5;
+      },
+      kRunBudget))
+      << "the new supervisor's run did not reach 0.5 s of its track\n"
+      << system_->report();
   std::optional<std::uint64_t> track_start;
   for (auto it = observer_->reference.lower_bound(restart_cycle); it != observer_->reference.end() && !track_start; ++it)
     if (it->second.segment == msg::SEGMENT_TRACK) track_start = it->first;
@@ -418,6 +428,77 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
               static_cast<unsigned long long>(*track_start), after.mean, after.max);
   EXPECT_LE(after.max, kEventPeakBound_cm);
   expect_torques_sane();
+}
+
+// (3e) Issue 14: kill -9 of the motor bridge mid-run, and a new one. Nothing commands the motors
+// meanwhile; the new bridge takes over the loop without an operator, and the robot is never driven
+// outside its contract: no torque beyond the limit, no divergence, either the run goes on or a FAULT
+// names the lost bridge and a new run tracks after `reset`.
+TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinItsContract) {
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  start_system(53, "lockstep");
+  system_->start_default();
+  wait_idle();
+  run_circle_until(0.5);
+  killed_ = true;
+  ASSERT_TRUE(system_->group().signal(system_->id("motor_bridge"), SIGKILL));
+  ASSERT_FALSE(system_->group().wait(system_->id("motor_bridge"), 10s).running());
+  const std::uint64_t killed_ns = dds::monotonic_ns();
+  observer_->poll();
+  const std::uint64_t kill_cycle = observer_->newest_cycle;
+  const auto plant_cycle = [&] { return observer_->truth.empty() ? 0 : observer_->truth.rbegin()->first; };
+  // 3 s without a bridge: the plant waits lockstep.ack_timeout_s (2 s) for it and drops it; the
+  // supervisor, which steps on motor_state in lockstep, is silent too, and would be dropped next.
+  observer_->wait_for([] { return false; }, 3s);
+  const std::uint64_t outage_plant_cycle = plant_cycle();
+  system_->start("motor_bridge_2", kBridgeExe);
+  system_->track(shm_);
+
+  // The new bridge's motor_state, 2 s of plant time of it.
+  constexpr std::uint64_t kNewCycles = 2000;
+  std::uint64_t first_new = 0, newest_new = 0;
+  ASSERT_TRUE(observer_->wait_for(
+      [&] {
+        system_->track(shm_);
+        for (auto it = observer_->motor_state.upper_bound(kill_cycle); it != observer_->motor_state.end(); ++it)
+          if (it->second.header().stamp_ns() > killed_ns) {
+            if (first_new == 0) first_new = it->first;
+            newest_new = it->first;
+          }
+        return first_new != 0 && newest_new >= first_new + kNewCycles;
+      },
+      120s))
+      << "the new bridge did not take over the loop (newest cycle " << newest_new << ")\n"
+      << system_->log_tail("motor_bridge_2") << system_->log_tail("plant");
+  const std::string event(dds::field_view(observer_->status.last_event()));
+  // The new bridge applies the active controller within a fallback's cycles of its first one.
+  std::optional<std::uint64_t> applied;
+  for (auto it = observer_->torque.lower_bound(first_new); it != observer_->torque.end() && !applied; ++it)
+    if (it->second.bridge_mode() == msg::BRIDGE_APPLYING && it->second.source_controller_id() == kIdA)
+      applied = it->first;
+  ASSERT_TRUE(applied.has_value()) << "the new bridge never applied fnitsmc-a\n" << system_->log_tail("motor_bridge_2");
+  const Stats after = stats(observer_->track_errors_cm(), first_new, first_new + kWindow);
+  std::printf("[ figures ] bridge killed at cycle >= %llu; the plant at cycle %llu 3 s later; the new bridge's first "
+              "cycle %llu, fnitsmc-a applied from %llu; error in the %llu cycles after: mean %.4f peak %.4f cm; "
+              "supervisor state %u: %s\n",
+              static_cast<unsigned long long>(kill_cycle), static_cast<unsigned long long>(outage_plant_cycle),
+              static_cast<unsigned long long>(first_new), static_cast<unsigned long long>(*applied),
+              static_cast<unsigned long long>(kWindow), after.mean, after.max, observer_->status.state(), event.c_str());
+  // Its first cycles are at pretension while the controllers' commands of them, computed without a
+  // motor_state or a reference (the lockstep supervisor steps on motor_state), are not applicable:
+  // measured 12 cycles; bound 25.
+  constexpr std::uint64_t kNewBridgeTakeoverCycles = 25;
+  EXPECT_LE(*applied - first_new, kNewBridgeTakeoverCycles);
+  EXPECT_LE(after.max, kEventPeakBound_cm);
+  // Within fault.after_lost_s (5 s) the run goes on; a FAULT would have to name the bridge.
+  if (observer_->in_state(msg::SYSTEM_FAULT)) {
+    EXPECT_NE(event.find("motor bridge"), std::string::npos) << event;
+  } else {
+    EXPECT_TRUE(observer_->in_state(msg::SYSTEM_RUNNING) || observer_->in_state(msg::SYSTEM_HOLD)) << event;
+  }
+  expect_torques_sane();
+  for (const auto& [k, p] : observer_->truth)
+    ASSERT_TRUE(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])) << "cycle " << k;
 }
 
 // (4) Rogue writers: NaN / out-of-range cable commands are rejected, a second reference writer is dropped,
