@@ -26,6 +26,7 @@
 #include <iterator>
 #include <sstream>
 
+#include "services/record_batch.hpp"
 #include "services/recorder/recording.hpp"
 #include "services/controller_names.hpp"
 #include "tests/support/harness.hpp"
@@ -341,10 +342,13 @@ TEST_F(MultiProcess, APlantRestartInLockstepCyclesAgainAndFaultsTheBrokenRun) {
 // (3d) Issue 14: kill -9 of the supervisor mid-run, and a new one. Meanwhile the controllers have no
 // reference: the loop cycles on and the robot is held still. The new supervisor starts idle and
 // keeps the controller the bridge applies (ann-b, after a switch), although its command line names
-// fnitsmc-a: it must not switch the robot back on start-up. Then a new run tracks.
+// fnitsmc-a: it must not switch the robot back on start-up. Then a new run tracks. A recorder runs
+// throughout: it loses nothing but the killed supervisor's last unsent batch of references.
 TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAndRunsAgain) {
-  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
+  REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe, kRecorderExe);
   start_system(52, "lockstep");
+  const fs::path recording = system_->log_dir() / "recording.mcap";
+  system_->start("recorder", kRecorderExe, {"--out", recording.string()});
   system_->start_default();
   wait_idle();
   run_circle_until(0.5);
@@ -428,6 +432,63 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
               static_cast<unsigned long long>(*track_start), after.mean, after.max);
   EXPECT_LE(after.max, kEventPeakBound_cm);
   expect_torques_sane();
+
+  // The recording, from the first run's start to the second's 0.5 s: every cycle of the services that
+  // lived once; of the references, all but one batch (the last the killed supervisor had not sent)
+  // before the kill, none while no supervisor ran, and every one of the new supervisor's.
+  const std::uint64_t end = observer_->newest_cycle;
+  observer_->wait_for([&] { return observer_->newest_cycle > end + 200; }, 30s);   // their batches sent
+  ASSERT_TRUE(system_->group().signal(system_->id("recorder"), SIGTERM));
+  ASSERT_TRUE(system_->group().wait(system_->id("recorder"), 30s).success()) << system_->log_tail("recorder");
+  const recording::Recording rec = recording::read_recording(recording);
+  EXPECT_NE(rec.end_summary.find("batch_gaps=0 "), std::string::npos) << rec.end_summary;
+  const auto cycles_of = [&](const char* topic) {
+    std::map<std::uint64_t, int> cycles;
+    const recording::Table* t = rec.find(topic);
+    if (t == nullptr) return cycles;
+    const std::size_t col = t->column("header.cycle");
+    for (std::size_t r = 0; r < t->rows(); ++r) ++cycles[t->unsigned_integer(r, col)];
+    return cycles;
+  };
+  for (const char* topic : {"cdcr/motor_state", "rig/motor_torque_cmd", "sim/ground_truth", "cdcr/tip_state"}) {
+    const auto cycles = cycles_of(topic);
+    std::size_t missing = 0, twice = 0;
+    for (std::uint64_t k = start_cycle_; k <= end; ++k) {
+      const auto it = cycles.find(k);
+      missing += it == cycles.end() ? 1 : 0;
+      twice += it != cycles.end() && it->second > 1 ? 1 : 0;
+    }
+    std::printf("[ figures ] recording of %s, cycles %llu..%llu: %zu missing, %zu twice\n", topic,
+                static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(end), missing, twice);
+    EXPECT_EQ(missing, 0u) << topic;
+    EXPECT_EQ(twice, 0u) << topic;
+  }
+  const auto references = cycles_of("cdcr/reference");
+  const std::size_t batch_capacity =
+      msg::RECORD_BATCH_BYTES / (dds::kRecordEntryHeaderBytes + ((dds::record_sample_bytes<msg::Reference>() + 3) & ~3u));
+  std::uint64_t last_before_kill = 0;
+  for (std::uint64_t k = start_cycle_; k <= kill_cycle && references.contains(k); ++k) last_before_kill = k;
+  std::size_t recorded_after_gap = 0;
+  for (std::uint64_t k = last_before_kill + 1; k <= restart_cycle; ++k) recorded_after_gap += references.contains(k);
+  // The new supervisor's from its run's first cycle (before, it was joining the lockstep: the loop did
+  // not wait for it, and a cycle it was too slow for has no reference).
+  std::optional<std::uint64_t> new_run_start;
+  for (auto it = observer_->reference.upper_bound(restart_cycle); it != observer_->reference.end() && !new_run_start; ++it)
+    if (it->second.trajectory_id != 0) new_run_start = it->first;
+  ASSERT_TRUE(new_run_start.has_value()) << "the test saw no reference of the new run";
+  std::size_t new_missing = 0, joining_missing = 0;
+  for (std::uint64_t k = *new_run_start; k <= end; ++k) new_missing += references.contains(k) ? 0 : 1;
+  const auto first_new = references.upper_bound(restart_cycle);
+  for (std::uint64_t k = first_new == references.end() ? *new_run_start : first_new->first; k < *new_run_start; ++k)
+    joining_missing += references.contains(k) ? 0 : 1;
+  std::printf("[ figures ] recording of cdcr/reference: complete to cycle %llu (the kill seen at %llu; one batch holds "
+              "%zu), %zu recorded in the outage; the new run's from %llu, %zu missing (%zu while joining)\n",
+              static_cast<unsigned long long>(last_before_kill), static_cast<unsigned long long>(kill_cycle),
+              batch_capacity, recorded_after_gap, static_cast<unsigned long long>(*new_run_start), new_missing,
+              joining_missing);
+  EXPECT_GE(last_before_kill + batch_capacity, kill_cycle) << "more than one batch of references lost";
+  EXPECT_EQ(recorded_after_gap, 0u);
+  EXPECT_EQ(new_missing, 0u);
 }
 
 // (3e) Issue 14: kill -9 of the motor bridge mid-run, and a new one. Nothing commands the motors
