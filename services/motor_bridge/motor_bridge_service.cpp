@@ -196,6 +196,12 @@ struct MotorBridgeService::Impl {
   std::uint64_t liveliness_losses_seen = 0;
 
   std::uint64_t give_ups_total = 0;       // cycles written without waiting for the applied command
+  // Lockstep: after kSilentAfterTimeouts cycles in a row timed out without the command, the controllers
+  // are silent (dead): a cycle is written without waiting input_timeout_s until a command is heard
+  // again. Otherwise the loop would run at 1 / input_timeout_s cycles a second through the failsafe.
+  static constexpr std::uint32_t kSilentAfterTimeouts = 3;
+  std::uint32_t timeouts_in_a_row = 0;
+  bool commands_silent = false;
   std::uint64_t raw_out_of_order_total = 0;
   std::uint64_t raw_gaps_total = 0;       // motor_raw cycles never seen (KEEP_LAST 1 overwrote them)
   Mode last_mode = Mode::kFailsafePretension;
@@ -263,6 +269,14 @@ void MotorBridgeService::Impl::take_commands(std::uint64_t now_ns) noexcept {
       continue;
     }
     const Offer result = logic.offer(c);
+    if (result == Offer::kStored || result == Offer::kStale) {   // a controller that commands the loop
+      timeouts_in_a_row = 0;
+      if (commands_silent) {
+        commands_silent = false;
+        spdlog::info("cable_cmd heard again (controller {}, cycle {}): cycles wait for the command again",
+                     names.label(c.controller_id).view(), c.cycle);
+      }
+    }
     if (result == Offer::kDropped && rejected_log.allow(c.controller_id, now_ns))
       spdlog::warn("cable_cmd of controller {} cycle {} dropped: every slot holds a command of a nearer cycle (a "
                    "flood of commands ahead; {} dropped so far)",
@@ -570,8 +584,19 @@ int MotorBridgeService::Impl::run() {
         take_commands(now);
       }
     }
-    if (cycle_open && logic.ready(open_cycle)) finish_cycle(now, false);
-    if (cycle_open && lockstep && now - opened_ns >= input_timeout_ns) finish_cycle(now, true);
+    if (cycle_open && logic.ready(open_cycle)) {
+      finish_cycle(now, false);
+      timeouts_in_a_row = 0;
+    }
+    if (cycle_open && lockstep && (commands_silent || now - opened_ns >= input_timeout_ns)) {
+      finish_cycle(now, true);
+      if (!commands_silent && ++timeouts_in_a_row >= kSilentAfterTimeouts) {
+        commands_silent = true;
+        spdlog::warn("no cable_cmd in time for {} cycles in a row: the controllers are silent; cycles no longer "
+                     "wait {} s for one until a command is heard again",
+                     kSilentAfterTimeouts, config.input_timeout_s);
+      }
+    }
     batcher.poll(now);
     log_status(now);
   }

@@ -1052,6 +1052,9 @@ TEST_F(MultiProcess, WithNoLiveControllerTheBridgeFailsafeHoldsThenRamps) {
   EXPECT_LE(*ramp_cycle - *hold_cycle, 600u);
   EXPECT_TRUE(observer_->wait_for([&] { return observer_->in_state(msg::SYSTEM_FAULT); }, 60s))
       << "the supervisor did not go to fault\n" << system_->log_tail("supervisor");
+  // Without a controller the bridge stopped waiting input_timeout_s a cycle for their commands (the
+  // hold's 500 cycles took 25 s of wall time before).
+  EXPECT_EQ(system_->lines_logged("motor_bridge", "the controllers are silent"), 1u) << system_->log_tail("motor_bridge");
   expect_torques_sane();
 }
 
