@@ -80,9 +80,7 @@ TEST(CycleJoin, CycleOneAgainIsARestartedPlant) {
   EXPECT_EQ(j.offer(2), Join::Offer::kStore);
 }
 
-// Issue 14's wedge, reproduced at the join: one sample of cycle 1e15 (a forged reference) made the
-// join take every real cycle after it for late. Through the guard it is dropped, and the real cycles
-// go on.
+// Issue 14: a dead supervisor made every lockstep cycle wait input_timeout_s for its reference.
 TEST(CycleJoin, AnInputMissingFromCyclesInARowIsNotWaitedForUntilHeardAgain) {
   Join off;   // without set_silent_after: always waited for
   Join join;
@@ -124,6 +122,9 @@ TEST(CycleJoin, AnInputMissingFromCyclesInARowIsNotWaitedForUntilHeardAgain) {
   EXPECT_EQ(join.silent(), 0u);
 }
 
+// Issue 14's wedge, reproduced at the join: one sample of cycle 1e15 (a forged reference) made the
+// join take every real cycle after it for late. Through the guard it is dropped, and the real cycles
+// go on.
 TEST(CycleGuard, AForgedFarAheadCycleIsDroppedAndTheRealCyclesGoOn) {
   constexpr std::uint64_t kForged = 1'000'000'000'000'000ull;
   {

@@ -110,7 +110,8 @@ SupervisorCore::SupervisorCore(SupervisorSettings settings, const model::Nominal
   bridge_.id = msg::SERVICE_ID_MOTOR_BRIDGE;
   estimator_.id = msg::SERVICE_ID_IMU_ESTIMATOR;
   auto_assign_ = settings_.default_active.empty();
-  // Named defaults are published at once: a launch file's choice must not depend on start order.
+  // Named defaults go out with the bridge's first state (take_active_controller), whatever the start
+  // order: a launch file's choice must not depend on it.
   if (!settings_.default_active.empty()) active_id_ = dds::controller_id_of(settings_.default_active);
   if (!settings_.default_standby.empty()) standby_id_ = dds::controller_id_of(settings_.default_standby);
   decision_dirty_ = active_id_ != 0 || standby_id_ != 0;
@@ -311,6 +312,10 @@ void SupervisorCore::request_run(ClientEntry& client, std::string_view argument,
     reply(client, msg::RESULT_REJECTED, fmt::format("run refused in state {}: reset first", state_name(state_)));
     return;
   }
+  if (!have_bridge_state_) {   // its first state may keep a decision or an e-stop (adopt_bridge_decision)
+    reply(client, msg::RESULT_REJECTED, "run refused: no cdcr/motor_state from the motor bridge yet");
+    return;
+  }
   // A run needs the loop: with a service LOST (killed, a restarted plant not stepping yet) it would be
   // accepted and tracked by nothing (issue 14).
   for (const TopicService* s : {&plant_, &bridge_, &estimator_})
@@ -459,6 +464,10 @@ void SupervisorCore::request_switch(ClientEntry& client, std::string_view name, 
     reply(client, msg::RESULT_REJECTED, "switch refused during an e-stop: reset first");
     return;
   }
+  if (!have_bridge_state_) {
+    reply(client, msg::RESULT_REJECTED, "switch refused: no cdcr/motor_state from the motor bridge yet");
+    return;
+  }
   if (pending_.active && pending_.target_id == dds::controller_id_of(name)) {
     // The same switch again (a client that lost its first one, e.g. a retried script step): this
     // client gets the confirmation instead; the plan is unchanged.
@@ -593,17 +602,21 @@ void SupervisorCore::request_estop(ClientEntry& client) {
     reply(client, msg::RESULT_OK, "already in e-stop");
     return;
   }
-  state_ = msg::SYSTEM_ESTOP;
+  enter_estop();
   ++estops_total_;
+  set_event(fmt::format("e-stop at cycle {}", cycle_));
+  spdlog::warn("E-STOP at cycle {}", cycle_);
+  reply(client, msg::RESULT_OK, fmt::format("e-stop at cycle {}: zero torque until reset", cycle_));
+}
+
+void SupervisorCore::enter_estop() noexcept {
+  state_ = msg::SYSTEM_ESTOP;
   reference_id_ = 0;
   segment_ = msg::SEGMENT_NONE;
   if (have_reference_p_) hold_p_m_ = last_reference_p_m_;
   fail_pending_switch("e-stop");
   cancel_pending_run("e-stop");
   decision_dirty_ = true;   // the flag changes
-  set_event(fmt::format("e-stop at cycle {}", cycle_));
-  spdlog::warn("E-STOP at cycle {}", cycle_);
-  reply(client, msg::RESULT_OK, fmt::format("e-stop at cycle {}: zero torque until reset", cycle_));
 }
 
 void SupervisorCore::request_reset(ClientEntry& client) {
@@ -715,6 +728,7 @@ void SupervisorCore::on_bridge_state(const msg::MotorState& sample, std::uint64_
   if (first) {
     bridge_fallbacks_seen_ = sample.fallbacks_total();
     last_applied_id_ = sample.applied_controller_id();
+    bridge_first_seen_ns_ = now_ns;
     adopt_bridge_decision(sample);
   } else {
     check_fallback(sample, now_ns);
@@ -744,27 +758,26 @@ void SupervisorCore::adopt_bridge_decision(const msg::MotorState& sample) noexce
   // after a switch or a fallback). That decision is kept: the configured defaults would switch the
   // robot unplanned, and an e-stop must outlive the process that ordered it.
   const std::uint32_t applied = sample.applied_controller_id();
+  // Without names, update_health prefers the applied controller to the first seen. With them, the
+  // pair bounds what a forged first motor_state can choose: one of the two configured.
+  if (applied != 0 && applied != active_id_ && !auto_assign_) {
+    if (applied == standby_id_) {
+      spdlog::warn("the motor bridge applies {} already (a supervisor before this one decided it): kept active",
+                   display_name(applied));
+      set_decision(applied, active_id_, 0);
+      set_event(fmt::format("{} kept active: the motor bridge applied it when this supervisor started",
+                            display_name(applied)));
+    } else {
+      spdlog::warn("the motor bridge applies controller {}, which is neither of this supervisor's: not kept",
+                   display_name(applied));
+    }
+  }
   if (sample.bridge_mode() == msg::BRIDGE_ESTOP) {
-    state_ = msg::SYSTEM_ESTOP;
-    decision_dirty_ = true;
+    enter_estop();
     set_event(fmt::format("e-stop kept: the motor bridge was in one when this supervisor started (cycle {}); reset "
                           "leaves it", sample.header().cycle()));
     spdlog::warn("the motor bridge is in an e-stop ordered before this supervisor started: kept until reset");
-    return;
   }
-  if (applied == 0 || applied == active_id_) return;
-  if (auto_assign_) return;   // without names, update_health prefers it to the first controller seen
-  // The named pair bounds what a forged first motor_state can choose: one of the two configured.
-  if (applied != standby_id_) {
-    spdlog::warn("the motor bridge applies controller {}, which is neither of this supervisor's: not kept",
-                 display_name(applied));
-    return;
-  }
-  spdlog::warn("the motor bridge applies {} already (a supervisor before this one decided it): kept active",
-               display_name(applied));
-  set_decision(applied, active_id_, 0);
-  set_event(fmt::format("{} kept active: the motor bridge applied it when this supervisor started",
-                        display_name(applied)));
 }
 
 void SupervisorCore::check_unordered_estop(const msg::MotorState& sample) noexcept {
@@ -1294,10 +1307,15 @@ void SupervisorCore::update_health(const HealthInputs& inputs, std::uint64_t now
   }
 
   if (!pending_.active && state_ != msg::SYSTEM_ESTOP) {
-    if (auto_assign_ && active_id_ == 0) {
-      // The controller the bridge applies, if it is alive (a restarted supervisor), else the first seen.
-      const std::uint32_t applied = controller_alive(last_applied_id_, now_ns) ? last_applied_id_ : 0;
-      if (const std::uint32_t id = applied != 0 ? applied : pick_standby(standby_id_, 0, now_ns); id != 0) {
+    if (auto_assign_ && active_id_ == 0 && have_bridge_state_) {
+      // The controller the bridge applies (a restarted supervisor), once its status is in; it is waited
+      // for controller_alive_s after the bridge's first state. Else the first controller seen.
+      const bool applied_alive = last_applied_id_ != 0 && controller_alive(last_applied_id_, now_ns);
+      const bool wait_for_applied = last_applied_id_ != 0 && !applied_alive &&
+                                    seconds_between(bridge_first_seen_ns_, now_ns) < settings_.controller_alive_s;
+      const std::uint32_t applied = applied_alive ? last_applied_id_ : 0;
+      if (const std::uint32_t id = wait_for_applied ? 0 : applied != 0 ? applied : pick_standby(standby_id_, 0, now_ns);
+          id != 0) {
         set_decision(id, standby_id_, 0);
         set_event(fmt::format("{} active ({})", display_name(id),
                               applied != 0 ? "the motor bridge applies it" : "first controller seen"));

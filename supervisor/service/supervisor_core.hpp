@@ -267,6 +267,10 @@ class SupervisorCore {
   // cycles
   bool begin_cycle(std::uint64_t cycle, double t_s) noexcept;
   void plant_restarted(const std::string& how) noexcept;
+  /// The bridge's first state: keep the decision (or the e-stop) a supervisor before this one left it.
+  void adopt_bridge_decision(const msg::MotorState& sample) noexcept;
+  /// E-stop state: no trajectory, pending run and switch cancelled, the decision said again.
+  void enter_estop() noexcept;
   void check_pinned(const msg::MotorState& sample, std::uint64_t now_ns) noexcept;
   void set_pinned(std::uint32_t id, bool pinned) noexcept;
   // check_pinned's window: the applied controller, its cycles, those the bridge limited.
@@ -281,7 +285,6 @@ class SupervisorCore {
   void check_starvation(const msg::MotorState& sample) noexcept;
   /// The bridge in e-stop although this supervisor's decision says otherwise: another participant
   /// wrote cdcr/active_controller. Re-publishes the decision once, FAULT if it lasts.
-  void adopt_bridge_decision(const msg::MotorState& sample) noexcept;
   void check_unordered_estop(const msg::MotorState& sample) noexcept;
   /// The following-error limit (SupervisorSettings::fault_tracking_error_m), on each valid tip.
   void check_tracking_error(const Vec3& p_WT_m) noexcept;
@@ -332,6 +335,7 @@ class SupervisorCore {
   double period_s_ = 0.0;                  // plant period from consecutive motor_state cycles
   bool have_cycle_ = false;
   bool have_bridge_state_ = false;
+  std::uint64_t bridge_first_seen_ns_ = 0;
   std::uint64_t last_motor_ns_ = 0;
   std::uint32_t last_applied_id_ = 0;
   std::uint64_t bridge_fallbacks_seen_ = 0;

@@ -68,7 +68,7 @@ SupervisorNode::SupervisorNode(const dds::Participant& participant, SupervisorSe
   spdlog::info("supervisor on domain {} ({} clock): status every {} s, switch lead {} cycles, approach {} + {} s",
                participant.domain_id(), dds::to_string(clock), core_.settings().status_period_s,
                core_.settings().switch_lead_cycles, core_.settings().approach_ramp_s, core_.settings().approach_hold_s);
-  publish_outputs();   // a named default decision goes out at once (latched)
+  publish_outputs();   // the first decision waits for the bridge's first state (SupervisorCore)
 }
 
 SupervisorNode::~SupervisorNode() = default;

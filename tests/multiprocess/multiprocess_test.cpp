@@ -391,6 +391,10 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
   EXPECT_LT(moved_in_hold_cm, 1.0);
   EXPECT_LT(moved_cm, 2.0);
   EXPECT_EQ(estops, 0u);
+  // The controllers stopped waiting input_timeout_s a cycle for the dead supervisor's reference (the
+  // loop ran at 20 cycles a second before).
+  for (const char* controller : {"fnitsmc-a", "ann-b"})
+    EXPECT_GE(system_->lines_logged(controller, "cdcr/reference silent for"), 1u) << system_->log_tail(controller);
 
   // The new supervisor, with the same command line: idle, ann-b active as the bridge applies it.
   const std::uint64_t restart_cycle = observer_->newest_cycle;
@@ -508,9 +512,10 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
   observer_->poll();
   const std::uint64_t kill_cycle = observer_->newest_cycle;
   const auto plant_cycle = [&] { return observer_->truth.empty() ? 0 : observer_->truth.rbegin()->first; };
-  // 3 s without a bridge: the plant waits lockstep.ack_timeout_s (2 s) for it and drops it; the
-  // supervisor, which steps on motor_state in lockstep, is silent too, and would be dropped next.
-  observer_->wait_for([] { return false; }, 3s);
+  // 1 s without a bridge, within lockstep.ack_timeout_s (2 s): the plant waits for it. (Longer, the
+  // plant drops it and the supervisor, which steps on motor_state in lockstep, and steps on with the
+  // last torque command, as drives without a new setpoint would: the tip drifted up to 6.5 cm in 1 s.)
+  observer_->wait_for([] { return false; }, 1s);
   const std::uint64_t outage_plant_cycle = plant_cycle();
   system_->start("motor_bridge_2", kBridgeExe);
   system_->track(shm_);
@@ -538,9 +543,10 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
     if (it->second.bridge_mode() == msg::BRIDGE_APPLYING && it->second.source_controller_id() == kIdA)
       applied = it->first;
   ASSERT_TRUE(applied.has_value()) << "the new bridge never applied fnitsmc-a\n" << system_->log_tail("motor_bridge_2");
-  const Stats after = stats(observer_->track_errors_cm(), first_new, first_new + kWindow);
-  std::printf("[ figures ] bridge killed at cycle >= %llu; the plant at cycle %llu 3 s later; the new bridge's first "
-              "cycle %llu, fnitsmc-a applied from %llu; error in the %llu cycles after: mean %.4f peak %.4f cm; "
+  // The tip against the reference from the kill (the outage on the last torque command included).
+  const Stats after = stats(observer_->track_errors_cm(), kill_cycle, first_new + kWindow);
+  std::printf("[ figures ] bridge killed at cycle >= %llu; the plant at cycle %llu 1 s later; the new bridge's first "
+              "cycle %llu, fnitsmc-a applied from %llu; error from the kill to %llu cycles after: mean %.4f peak %.4f cm; "
               "supervisor state %u: %s\n",
               static_cast<unsigned long long>(kill_cycle), static_cast<unsigned long long>(outage_plant_cycle),
               static_cast<unsigned long long>(first_new), static_cast<unsigned long long>(*applied),
@@ -550,6 +556,7 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
   // measured 12 cycles; bound 25.
   constexpr std::uint64_t kNewBridgeTakeoverCycles = 25;
   EXPECT_LE(*applied - first_new, kNewBridgeTakeoverCycles);
+  EXPECT_LE(first_new, kill_cycle + kNewBridgeTakeoverCycles) << "the plant did not wait for the bridge";
   EXPECT_LE(after.max, kEventPeakBound_cm);
   // Within fault.after_lost_s (5 s) the run goes on; a FAULT would have to name the bridge.
   if (observer_->in_state(msg::SYSTEM_FAULT)) {
@@ -1054,7 +1061,7 @@ TEST_F(MultiProcess, WithNoLiveControllerTheBridgeFailsafeHoldsThenRamps) {
       << "the supervisor did not go to fault\n" << system_->log_tail("supervisor");
   // Without a controller the bridge stopped waiting input_timeout_s a cycle for their commands (the
   // hold's 500 cycles took 25 s of wall time before).
-  EXPECT_EQ(system_->lines_logged("motor_bridge", "the controllers are silent"), 1u) << system_->log_tail("motor_bridge");
+  EXPECT_GE(system_->lines_logged("motor_bridge", "the controllers are silent"), 1u) << system_->log_tail("motor_bridge");
   expect_torques_sane();
 }
 

@@ -522,7 +522,8 @@ class SystemTest : public ::testing::Test {
       cycle_at_request = observer_->newest_cycle;
       const CommandResult r = system_->client(args, 30s, observer_.get());
       if (r.status.success()) break;
-      const bool no_tip_yet = r.output.find("no valid cdcr/tip_state") != std::string::npos;
+      const bool no_tip_yet = r.output.find("no valid cdcr/tip_state") != std::string::npos ||
+                              r.output.find("no cdcr/motor_state from the motor bridge yet") != std::string::npos;
       ASSERT_TRUE(no_tip_yet && attempt < 10) << "run refused\n" << system_->report();
       observer_->wait_for([] { return false; }, 500ms);   // keeps polling while it waits
     }

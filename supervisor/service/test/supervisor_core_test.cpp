@@ -491,10 +491,13 @@ TEST(SupervisorCore, ARestartedSupervisorKeepsTheDecisionTheBridgeObeys) {
     ASSERT_TRUE(h.core.take_active_controller(ac));
     EXPECT_EQ(ac.active_id(), a);
   }
-  {  // Without names: the controller the bridge applies, not the first one seen.
+  {  // Without names: the controller the bridge applies, not the first one seen, and nothing before the
+     // bridge's first state (the first controller's status may come first).
     Harness h;
     h.add_controller("a");
     h.add_controller("b");
+    h.core.update_health(h.all_alive(), h.now_ns);
+    EXPECT_EQ(h.core.active_id(), 0u) << "assigned before the bridge's first state";
     h.ms.applied_controller_id(b);
     h.ms.bridge_mode(msg::BRIDGE_APPLYING);
     h.tip({0, 0, 0.3});
@@ -503,21 +506,40 @@ TEST(SupervisorCore, ARestartedSupervisorKeepsTheDecisionTheBridgeObeys) {
     EXPECT_EQ(ac.active_id(), b);
     EXPECT_EQ(ac.standby_id(), a);
   }
-  {  // An e-stop outlives the supervisor that ordered it: kept, and only reset leaves it.
+  {  // Without names, the applied controller's status not in yet: waited for, then the first seen.
+    SupervisorSettings s = short_settings();
+    Harness h(s);
+    h.add_controller("a");
+    h.ms.applied_controller_id(b);
+    h.ms.bridge_mode(msg::BRIDGE_FAILSAFE_HOLD);
+    for (int i = 0; i < 500; ++i) h.step();   // 0.5 s < controller_alive_s
+    EXPECT_EQ(h.core.active_id(), 0u) << "did not wait for the controller the bridge applies";
+    for (int i = 0; i < 600; ++i) h.step();
+    EXPECT_EQ(h.core.active_id(), dds::controller_id_of("a"));
+  }
+  {  // An e-stop outlives the supervisor that ordered it: kept, with the pair rule, and only reset
+     // leaves it. A run planned before the bridge was heard is refused, so none starts in it.
     Harness h(named);
-    h.ms.applied_controller_id(a);
-    h.ms.bridge_mode(msg::BRIDGE_ESTOP);
+    h.add_controller("a");
+    h.add_controller("b");
     h.tip({0, 0, 0.3});
+    EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle", -1.0, 30).result(), msg::RESULT_REJECTED)
+        << "a run before the bridge's first state";
+    EXPECT_EQ(h.request(msg::COMMAND_SWITCH, "b").result(), msg::RESULT_REJECTED);
+    h.ms.applied_controller_id(b);
+    h.ms.bridge_mode(msg::BRIDGE_ESTOP);
     for (int i = 0; i < 40; ++i) h.step();
     EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP);
     ASSERT_TRUE(h.core.take_active_controller(ac));
     EXPECT_EQ(ac.flags() & msg::ACTIVE_ESTOP, msg::ACTIVE_ESTOP);
+    EXPECT_EQ(ac.active_id(), b);
     EXPECT_EQ(h.request(msg::COMMAND_RUN, "circle").result(), msg::RESULT_REJECTED);
-    for (int i = 0; i < 2000; ++i) h.step();
+    for (int i = 0; i < 2000; ++i) EXPECT_EQ(h.step().trajectory_id(), 0u);
     EXPECT_EQ(h.core.state(), msg::SYSTEM_ESTOP) << "no FAULT for an e-stop it keeps: " << h.core.last_event();
     ASSERT_EQ(h.request(msg::COMMAND_RESET).result(), msg::RESULT_OK);
     ASSERT_TRUE(h.core.take_active_controller(ac));
     EXPECT_EQ(ac.flags(), 0u);
+    EXPECT_EQ(ac.active_id(), b) << "reset must not switch the robot";
   }
 }
 
