@@ -12,6 +12,7 @@ feedback | control period 0.001 s") and replaced up to the next blank line or co
 quote is an error too. The narrative's figures are not touched: they cite commands.
 """
 import argparse
+import concurrent.futures
 import difflib
 import json
 import os
@@ -67,10 +68,11 @@ PAPER_SETTING_COMMANDS = (
 )
 
 
-def update_command_blocks(sim, root, lines, commands):
-    """Replaces the fenced block after each `build/bin/cdcr-sim ARGS` line; returns the commands not found."""
+def update_command_blocks(outputs, lines, commands):
+    """Replaces the fenced block after each `build/bin/cdcr-sim ARGS` line with that command's output
+    (`outputs`, in the order of `commands`); returns the commands not found."""
     missing = []
-    for args in commands:
+    for args, out in zip(commands, outputs):
         marker = "`build/bin/cdcr-sim " + " ".join(args) + "`"
         at = next((i for i, l in enumerate(lines) if l.startswith(marker)), None)
         if at is None:
@@ -78,7 +80,6 @@ def update_command_blocks(sim, root, lines, commands):
             continue
         start = next(i for i in range(at + 1, len(lines)) if lines[i].startswith("```"))
         end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("```"))
-        out = subprocess.run([sim] + args, check=True, capture_output=True, text=True, cwd=root).stdout
         blocks = [b.strip("\n") for b in out.split("\n\n")]
         kept = [b for b in blocks if b and not b.startswith("RBF vs BPNN") and " runs in " not in b]
         lines[start + 1:end] = [l.rstrip() for l in "\n\n".join(kept).split("\n")]
@@ -106,8 +107,22 @@ def main():
     lines = text.split("\n")
     missing = []
     settings = []
-    for scenario, setting in (("headline", "water 1 kHz"), ("paper", "air 0.05 s"), ("rig", None)):
-        out, runs = run_sim(args.sim, scenario)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(args.doc)))
+    sweep_sh = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sweep.sh")
+    scenarios = (("headline", "water 1 kHz"), ("paper", "air 0.05 s"), ("rig", None))
+    # The runs are independent and each single-threaded: all of them at once, one per core, the
+    # longest (the sweep) first; the page is then rewritten in its own order.
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        sweep_job = pool.submit(lambda: subprocess.run(["bash", sweep_sh, args.sim], check=True, capture_output=True,
+                                                       text=True).stdout)
+        scenario_jobs = [pool.submit(run_sim, args.sim, scenario) for scenario, _ in scenarios]
+        command_jobs = [pool.submit(lambda a=a: subprocess.run([args.sim] + a, check=True, capture_output=True,
+                                                               text=True, cwd=root).stdout)
+                        for a in PAPER_SETTING_COMMANDS]
+        scenario_results = [job.result() for job in scenario_jobs]
+        command_outputs = [job.result() for job in command_jobs]
+        sweep = sweep_job.result().strip("\n")
+    for (scenario, setting), (out, runs) in zip(scenarios, scenario_results):
         if setting:
             settings.append((setting, runs))
         for block in (b.strip("\n") for b in out.split("\n\n")):
@@ -115,8 +130,6 @@ def main():
                 new = [l.rstrip() for l in block.split("\n")]
                 if not replace_block(lines, new):
                     missing.append(f"{scenario}: {new[0]}")
-    sweep = subprocess.run(["bash", os.path.join(os.path.dirname(os.path.abspath(__file__)), "sweep.sh"), args.sim],
-                           check=True, capture_output=True, text=True).stdout.strip("\n")
     if not replace_block(lines, [l.rstrip() for l in sweep.split("\n")]):
         missing.append("the output of tools/sim/sweep.sh")
     if not replace_block(lines, comparison_rows(settings)):
@@ -124,8 +137,7 @@ def main():
     paper_doc = os.path.join(os.path.dirname(os.path.abspath(args.doc)), "paper_setting.md")
     paper_text = open(paper_doc).read()
     paper_lines = paper_text.split("\n")
-    root = os.path.dirname(os.path.dirname(os.path.abspath(args.doc)))
-    missing += [f"{paper_doc}: {m}" for m in update_command_blocks(args.sim, root, paper_lines, PAPER_SETTING_COMMANDS)]
+    missing += [f"{paper_doc}: {m}" for m in update_command_blocks(command_outputs, paper_lines, PAPER_SETTING_COMMANDS)]
     for m in missing:
         print(f"{args.doc} does not quote: {m}")
     same = check_or_write(args.doc, text, lines, args.check)
