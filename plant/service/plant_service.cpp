@@ -74,11 +74,7 @@ struct PlantService::Impl {
         torque_reader(participant, dds::topics::kMotorTorqueCmd),
         gate(cfg.require_ids, cfg.min_controllers, static_cast<std::uint64_t>(cfg.ack_timeout_s * 1e9)),
         command_age(cfg.pipeline_delay_cycles) {
-    if (lockstep) {
-      ack_reader = std::make_unique<dds::Reader<msg::StepAck>>(participant, dds::topics::kStepAck);
-      // Polled for the controllers' names when a member joins or is dropped (not waited on).
-      status_reader = std::make_unique<dds::Reader<msg::ControllerStatus>>(participant, dds::topics::kControllerStatus);
-    }
+    if (lockstep) ack_reader = std::make_unique<dds::Reader<msg::StepAck>>(participant, dds::topics::kStepAck);
     loop.attach(torque_reader);
     if (ack_reader) loop.attach(*ack_reader);
     dds::record_into(truth_writer, batcher);
@@ -118,14 +114,6 @@ struct PlantService::Impl {
   dds::Writer<msg::SimClock> clock_writer;
   dds::Reader<msg::MotorTorqueCmd> torque_reader;
   std::unique_ptr<dds::Reader<msg::StepAck>> ack_reader;
-  std::unique_ptr<dds::Reader<msg::ControllerStatus>> status_reader;
-  msg::ControllerStatus status_sample;
-  /// The controllers' names from their status, for the member log lines (a name is taken only for
-  /// its own id: ControllerNames::learn).
-  void learn_names() noexcept {
-    while (status_reader && status_reader->take(status_sample) == dds::Result::kOk)
-      member_names.learn(status_sample.controller_id(), dds::field_view(status_sample.name()));
-  }
   dds::WaitLoop loop;   // after the readers it waits on
   LockstepGate gate;
 
@@ -283,7 +271,6 @@ void PlantService::Impl::take_acks(std::uint64_t now_ns) noexcept {
     const bool was_member = gate.is_member(ack_sample.service_id());
     const std::uint64_t joins = gate.joins_total();
     gate.on_ack(ack_sample.service_id(), ack_sample.step(), now_ns);
-    if (gate.joins_total() != joins) learn_names();
     if (gate.joins_total() != joins)
       spdlog::info("lockstep: service {} {} at cycle {} (expected from cycle {})", member_names.label(ack_sample.service_id()).view(),
                    was_member ? "restarted and rejoins" : "joins", cycle, cycle == 0 ? 1 : cycle + 2);
@@ -411,7 +398,6 @@ int PlantService::Impl::run_lockstep() {
       if (!need_torque && gate.acks_complete()) break;
       if (gate.cycle_timed_out(t)) {
         const int dropped = gate.drop_silent(t);
-        if (dropped > 0) learn_names();
         for (int i = 0; i < dropped; ++i)
           spdlog::warn("lockstep: service {} silent for {} s at cycle {}: dropped (it rejoins with its next ack)",
                        member_names.label(gate.dropped()[i]).view(), config.ack_timeout_s, k);

@@ -1062,10 +1062,6 @@ TEST_F(MultiProcess, WithNoLiveControllerTheBridgeFailsafeHoldsThenRamps) {
   // Without a controller the bridge stopped waiting input_timeout_s a cycle for their commands (the
   // hold's 500 cycles took 25 s of wall time before).
   EXPECT_GE(system_->lines_logged("motor_bridge", "the controllers are silent"), 1u) << system_->log_tail("motor_bridge");
-  // The plant names the controllers it dropped from the lockstep (it logged hash ids before).
-  for (const char* controller : {"fnitsmc-a", "ann-b"})
-    EXPECT_EQ(system_->lines_logged("plant", std::string("lockstep: service ") + controller + " silent for"), 1u)
-        << system_->log_tail("plant");
   expect_torques_sane();
 }
 
