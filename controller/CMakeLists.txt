@@ -1,9 +1,8 @@
-# Tracking controllers (TSMC, FNITSMC, ANN-FNITSMC, PID), the tension allocation and the section 4.1
-# estimation study. Owned by the controller's author; lists only files that exist.
+# Tracking controllers (TSMC, FNITSMC, ANN-FNITSMC, PID) and the tension allocation (the section 4.1
+# estimation study is the offline study's: tools/sim). Owned by the controller's author; lists only files that exist.
 add_library(cdcr_controller
   controller.cpp
   controller_params.cpp
-  estimation_study.cpp
   fnitsmc.cpp
   nominal_dynamics.cpp
   pid.cpp
@@ -22,8 +21,8 @@ cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
     test/closed_loop_test.cpp
     test/config_test.cpp
     test/controller_test.cpp
-    test/estimation_test.cpp
     test/nominal_dynamics_test.cpp
+    test/rbf_network_test.cpp
     test/reading_test.cpp
     test/sliding_math_test.cpp)
 # Interposes malloc to count allocations (tests/support/malloc_counter.hpp): kept out of the other tests' binary.

@@ -137,8 +137,8 @@ void print_paper_comparison(std::ostream& os, std::span<const RunResult> results
 }
 
 std::vector<EstimationComparison> run_estimation_comparison() {
-  return {{"varying_frequency", control::run_estimation_study(control::StudySignal::kVaryingFrequency)},
-          {"varying_amplitude", control::run_estimation_study(control::StudySignal::kVaryingAmplitude)}};
+  return {{"varying_frequency", run_estimation_study(StudySignal::kVaryingFrequency)},
+          {"varying_amplitude", run_estimation_study(StudySignal::kVaryingAmplitude)}};
 }
 
 void print_estimation(std::ostream& os, std::span<const EstimationComparison> runs) {

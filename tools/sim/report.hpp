@@ -6,7 +6,7 @@
 #include <ostream>
 #include <span>
 
-#include "controller/estimation_study.hpp"
+#include "tools/sim/estimation_study.hpp"
 #include "tools/sim/closed_loop.hpp"
 
 namespace cdcr::study {
@@ -14,7 +14,7 @@ namespace cdcr::study {
 /// The paper's section 4.1 (Figs. 4-5): RBF vs BPNN estimation, one entry per test signal.
 struct EstimationComparison {
   const char* signal;  ///< "varying_frequency", "varying_amplitude"
-  control::EstimationStudyResult result;
+  EstimationStudyResult result;
 };
 std::vector<EstimationComparison> run_estimation_comparison();
 void print_estimation(std::ostream& os, std::span<const EstimationComparison> runs);

@@ -8,7 +8,7 @@
 
 #include <Eigen/Core>
 
-namespace cdcr::control {
+namespace cdcr::study {
 
 /// Fixed-size two-layer perceptron y = W2 sigma(W1 x + b1) + b2, trained online by one gradient step on
 /// 1/2 ||y_target - y||^2 per sample. Real-time safe after construction.
@@ -81,4 +81,4 @@ class Bpnn {
   Output b2_;
 };
 
-}  // namespace cdcr::control
+}  // namespace cdcr::study

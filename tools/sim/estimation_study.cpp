@@ -1,4 +1,4 @@
-#include "controller/estimation_study.hpp"
+#include "tools/sim/estimation_study.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,10 +6,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "controller/bpnn.hpp"
+#include "tools/sim/bpnn.hpp"
 #include "controller/rbf_network.hpp"
 
-namespace cdcr::control {
+namespace cdcr::study {
 namespace {
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
@@ -42,7 +42,7 @@ EstimationStudyResult run_estimation_study(StudySignal signal, const EstimationS
   if (!(p.rbf_width > 0.0) || !(p.rbf_eta > 0.0) || !(p.bpnn_learning_rate > 0.0))
     throw std::invalid_argument("estimation study: rbf_width, rbf_eta and bpnn_learning_rate must be > 0");
 
-  using Rbf = RbfNetwork<2, kNodes, 1>;
+  using Rbf = control::RbfNetwork<2, kNodes, 1>;
   Rbf::Centres centres;
   for (int j = 0; j < kNodes; ++j) centres.col(j).setConstant(-1.5 + 0.5 * j);
   // The bound only guards against divergence here; it is far above the weights this study needs.
@@ -84,4 +84,4 @@ EstimationStudyResult run_estimation_study(StudySignal signal, const EstimationS
   return r;
 }
 
-}  // namespace cdcr::control
+}  // namespace cdcr::study

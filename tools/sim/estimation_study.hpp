@@ -1,8 +1,8 @@
 #pragma once
 /// @file
 /// The paper's section 4.1 (Figs. 4-5): online estimation of a time-varying signal by the RBF network
-/// with its error-driven adaptive law, against a back-propagation network of similar size. Used by the
-/// controller tests and by the offline study tool, which plots the returned series.
+/// with its error-driven adaptive law (the controller's, controller/rbf_network.hpp), against a
+/// back-propagation network of similar size. The offline study tool prints and plots the result.
 ///
 /// Set-up (the paper prints neither its signals nor its inputs; ours): both networks see the same
 /// input x_k = [y_{k-1}; y_dot_{k-1} / w_ref] (the last measured sample and its backward-difference
@@ -12,7 +12,7 @@
 
 #include <vector>
 
-namespace cdcr::control {
+namespace cdcr::study {
 
 enum class StudySignal {
   /// y = sin(phi(t)), phi = 2 pi (0.1 t + 0.01 t^2): instantaneous frequency 0.1 + 0.02 t Hz (0.1 to 0.9 Hz over 40 s).
@@ -52,4 +52,4 @@ double study_signal(StudySignal signal, double t_s) noexcept;
 /// duration, dt or rate, or a warm-up not shorter than the duration.
 EstimationStudyResult run_estimation_study(StudySignal signal, const EstimationStudyParams& params = {});
 
-}  // namespace cdcr::control
+}  // namespace cdcr::study

@@ -1,43 +1,16 @@
 // Section 4.1 (Figs. 4-5): RBF network with its error-driven adaptive law vs a BPNN of similar size,
-// same inputs, two time-varying signals. Also unit checks of both networks.
+// same inputs, two time-varying signals. Also a unit check of the BPNN.
 
 #include <cmath>
 #include <cstdio>
 
 #include <gtest/gtest.h>
 
-#include "controller/bpnn.hpp"
-#include "controller/estimation_study.hpp"
-#include "controller/rbf_network.hpp"
+#include "tools/sim/bpnn.hpp"
+#include "tools/sim/estimation_study.hpp"
 
-namespace cdcr::control {
+namespace cdcr::study {
 namespace {
-
-TEST(RbfNetwork, ActivationsAreGaussiansOfTheDistanceToEachCentre) {
-  RbfNetwork<2, 3, 1>::Centres c;
-  c << 0.0, 1.0, -2.0,  //
-      0.0, 1.0, 0.5;
-  RbfNetwork<2, 3, 1> net(c, 0.7, 1.0, 10.0);
-  const Eigen::Vector2d x(0.3, -0.4);
-  const auto h = net.activations(x);
-  for (int j = 0; j < 3; ++j) {
-    const double d2 = (x - c.col(j)).squaredNorm();
-    EXPECT_NEAR(h(j), std::exp(-d2 / (2 * 0.49)), 1e-15);
-  }
-}
-
-TEST(RbfNetwork, AdaptiveLawFollowsEulerStepAndProjectionBoundsTheNorm) {
-  RbfNetwork<2, 3, 2>::Centres c = RbfNetwork<2, 3, 2>::Centres::Zero();
-  RbfNetwork<2, 3, 2> net(c, 1.0, 2.0, 1.0);
-  const RbfNetwork<2, 3, 2>::Hidden h(0.5, 0.25, 1.0);
-  const Eigen::Vector2d drive(0.1, -0.2);
-  net.adapt(h, drive, 0.01);
-  const Eigen::Matrix<double, 3, 2> expected = 2.0 * 0.01 * h * drive.transpose();
-  EXPECT_LT((net.weights() - expected).norm(), 1e-15);
-  for (int k = 0; k < 10000; ++k) net.adapt(h, drive, 0.01);
-  EXPECT_NEAR(net.weights().norm(), 1.0, 1e-12);  // projected onto the bound, direction kept
-  EXPECT_LT((net.weights().normalized() - expected.normalized()).norm(), 1e-12);
-}
 
 TEST(Bpnn, TrainingStepIsMinusRateTimesTheNumericGradient) {
   using Net = Bpnn<2, 4, 2>;
@@ -116,4 +89,4 @@ TEST(EstimationStudy, RejectsBadSettings) {
 }
 
 }  // namespace
-}  // namespace cdcr::control
+}  // namespace cdcr::study
