@@ -145,20 +145,12 @@ TEST_F(Attack, ARogueParticipantFromTheIdlCannotWedgeTheLoopOrMoveTheRobot) {
   for (const char* topic : {"cdcr/motor_state", "rig/motor_torque_cmd"}) {
     const recording::Table* t = rec.find(topic);
     ASSERT_NE(t, nullptr) << topic << " not in the recording";
-    const std::size_t col = t->column("header.cycle");
-    std::map<std::uint64_t, int> cycles;
-    for (std::size_t r = 0; r < t->rows(); ++r) ++cycles[t->unsigned_integer(r, col)];
-    std::size_t missing = 0, twice = 0;
-    for (std::uint64_t k = attacks_start; k <= attacks_end; ++k) {
-      const auto it = cycles.find(k);
-      if (it == cycles.end()) ++missing;
-      else if (it->second > 1) ++twice;
-    }
+    const CycleCoverage c = coverage(cycle_counts(t), attacks_start, attacks_end);
     std::printf("[ figures ] recording of %s, cycles %llu..%llu: %zu missing, %zu twice (%zu rows)\n", topic,
                 static_cast<unsigned long long>(attacks_start), static_cast<unsigned long long>(attacks_end),
-                missing, twice, t->rows());
-    EXPECT_EQ(missing, 0u) << topic;
-    EXPECT_EQ(twice, 0u) << topic;
+                c.missing, c.twice, t->rows());
+    EXPECT_EQ(c.missing, 0u) << topic;
+    EXPECT_EQ(c.twice, 0u) << topic;
   }
 }
 

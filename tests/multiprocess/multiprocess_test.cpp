@@ -446,28 +446,14 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
   ASSERT_TRUE(system_->group().wait(system_->id("recorder"), 30s).success()) << system_->log_tail("recorder");
   const recording::Recording rec = recording::read_recording(recording);
   EXPECT_NE(rec.end_summary.find("batch_gaps=0 "), std::string::npos) << rec.end_summary;
-  const auto cycles_of = [&](const char* topic) {
-    std::map<std::uint64_t, int> cycles;
-    const recording::Table* t = rec.find(topic);
-    if (t == nullptr) return cycles;
-    const std::size_t col = t->column("header.cycle");
-    for (std::size_t r = 0; r < t->rows(); ++r) ++cycles[t->unsigned_integer(r, col)];
-    return cycles;
-  };
   for (const char* topic : {"cdcr/motor_state", "rig/motor_torque_cmd", "sim/ground_truth", "cdcr/tip_state"}) {
-    const auto cycles = cycles_of(topic);
-    std::size_t missing = 0, twice = 0;
-    for (std::uint64_t k = start_cycle_; k <= end; ++k) {
-      const auto it = cycles.find(k);
-      missing += it == cycles.end() ? 1 : 0;
-      twice += it != cycles.end() && it->second > 1 ? 1 : 0;
-    }
+    const CycleCoverage c = coverage(cycle_counts(rec.find(topic)), start_cycle_, end);
     std::printf("[ figures ] recording of %s, cycles %llu..%llu: %zu missing, %zu twice\n", topic,
-                static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(end), missing, twice);
-    EXPECT_EQ(missing, 0u) << topic;
-    EXPECT_EQ(twice, 0u) << topic;
+                static_cast<unsigned long long>(start_cycle_), static_cast<unsigned long long>(end), c.missing, c.twice);
+    EXPECT_EQ(c.missing, 0u) << topic;
+    EXPECT_EQ(c.twice, 0u) << topic;
   }
-  const auto references = cycles_of("cdcr/reference");
+  const auto references = cycle_counts(rec.find("cdcr/reference"));
   const std::size_t batch_capacity =
       msg::RECORD_BATCH_BYTES / (dds::kRecordEntryHeaderBytes + ((dds::record_sample_bytes<msg::Reference>() + 3) & ~3u));
   std::uint64_t last_before_kill = 0;
@@ -480,11 +466,12 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
   for (auto it = observer_->reference.upper_bound(restart_cycle); it != observer_->reference.end() && !new_run_start; ++it)
     if (it->second.trajectory_id != 0) new_run_start = it->first;
   ASSERT_TRUE(new_run_start.has_value()) << "the test saw no reference of the new run";
-  std::size_t new_missing = 0, joining_missing = 0;
-  for (std::uint64_t k = *new_run_start; k <= end; ++k) new_missing += references.contains(k) ? 0 : 1;
+  const std::size_t new_missing = coverage(references, *new_run_start, end).missing;
   const auto first_new = references.upper_bound(restart_cycle);
-  for (std::uint64_t k = first_new == references.end() ? *new_run_start : first_new->first; k < *new_run_start; ++k)
-    joining_missing += references.contains(k) ? 0 : 1;
+  const std::size_t joining_missing =
+      first_new == references.end() || first_new->first >= *new_run_start
+          ? 0
+          : coverage(references, first_new->first, *new_run_start - 1).missing;
   std::printf("[ figures ] recording of cdcr/reference: complete to cycle %llu (the kill seen at %llu; one batch holds "
               "%zu), %zu recorded in the outage; the new run's from %llu, %zu missing (%zu while joining)\n",
               static_cast<unsigned long long>(last_before_kill), static_cast<unsigned long long>(kill_cycle),
@@ -497,8 +484,8 @@ TEST_F(MultiProcess, ASupervisorRestartHoldsTheRobotKeepsTheAppliedControllerAnd
 
 // (3e) Issue 14: kill -9 of the motor bridge mid-run, and a new one. Nothing commands the motors
 // meanwhile; the new bridge takes over the loop without an operator, and the robot is never driven
-// outside its contract: no torque beyond the limit, no divergence, either the run goes on or a FAULT
-// names the lost bridge and a new run tracks after `reset`.
+// outside its contract: no torque beyond the limit, the tip near the reference, and the run goes on
+// (or a FAULT names the lost bridge).
 TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinItsContract) {
   REQUIRE_SERVICES(kPlantExe, kBridgeExe, kEstimatorExe, kControllerExe, kSupervisorExe);
   start_system(53, "lockstep");
@@ -537,7 +524,7 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
       << "the new bridge did not take over the loop (newest cycle " << newest_new << ")\n"
       << system_->log_tail("motor_bridge_2") << system_->log_tail("plant");
   const std::string event(dds::field_view(observer_->status.last_event()));
-  // The new bridge applies the active controller within a fallback's cycles of its first one.
+  // The first cycle the new bridge applies the active controller.
   std::optional<std::uint64_t> applied;
   for (auto it = observer_->torque.lower_bound(first_new); it != observer_->torque.end() && !applied; ++it)
     if (it->second.bridge_mode() == msg::BRIDGE_APPLYING && it->second.source_controller_id() == kIdA)
@@ -553,7 +540,7 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
               static_cast<unsigned long long>(kWindow), after.mean, after.max, observer_->status.state(), event.c_str());
   // Its first cycles are at pretension while the controllers' commands of them, computed without a
   // motor_state or a reference (the lockstep supervisor steps on motor_state), are not applicable:
-  // measured 12 cycles; bound 25.
+  // measured 0-14 cycles; bound 25.
   constexpr std::uint64_t kNewBridgeTakeoverCycles = 25;
   EXPECT_LE(*applied - first_new, kNewBridgeTakeoverCycles);
   EXPECT_LE(first_new, kill_cycle + kNewBridgeTakeoverCycles) << "the plant did not wait for the bridge";

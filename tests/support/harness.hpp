@@ -218,6 +218,30 @@ struct Stats {
 Stats stats(const std::map<std::uint64_t, double>& values, std::uint64_t from = 0,
             std::uint64_t to = std::numeric_limits<std::uint64_t>::max());
 
+/// How many rows of each header.cycle a recorded table holds (recording::Table; none for nullptr).
+template <class Table>
+std::map<std::uint64_t, int> cycle_counts(const Table* table) {
+  std::map<std::uint64_t, int> counts;
+  if (table == nullptr) return counts;
+  const std::size_t col = table->column("header.cycle");
+  for (std::size_t r = 0; r < table->rows(); ++r) ++counts[table->unsigned_integer(r, col)];
+  return counts;
+}
+/// The cycles of [from, to] missing from `counts`, and those recorded more than once.
+struct CycleCoverage {
+  std::size_t missing = 0;
+  std::size_t twice = 0;
+};
+inline CycleCoverage coverage(const std::map<std::uint64_t, int>& counts, std::uint64_t from, std::uint64_t to) {
+  CycleCoverage c;
+  for (std::uint64_t k = from; k <= to; ++k) {
+    const auto it = counts.find(k);
+    c.missing += it == counts.end() ? 1 : 0;
+    c.twice += it != counts.end() && it->second > 1 ? 1 : 0;
+  }
+  return c;
+}
+
 // ---- the system under test -------------------------------------------------------------------------
 
 /// The service processes of one test, on one domain, with per-process logs kept under the build
