@@ -47,16 +47,17 @@ function(cdcr_add_tests name)
 endfunction()
 
 add_subdirectory(idl)
+add_subdirectory(config)
 add_subdirectory(services)
 add_subdirectory(model)
 add_subdirectory(plant)
 add_subdirectory(controller)
 add_subdirectory(estimator)
 add_subdirectory(supervisor)
-add_subdirectory(services/recorder)
+add_subdirectory(recorder)
 # The motor bridge's decisions, DDS-free, before the study: it runs the bridge's failsafe offline
-# (RunSpec::commands_stop_s); the service (services/motor_bridge) is built on them.
-add_library(cdcr_bridge_logic services/motor_bridge/bridge_logic.cpp)
+# (RunSpec::commands_stop_s); the service (motor_bridge) is built on them.
+add_library(cdcr_bridge_logic motor_bridge/bridge_logic.cpp)
 add_library(cdcr::bridge_logic ALIAS cdcr_bridge_logic)
 target_include_directories(cdcr_bridge_logic PUBLIC ${PROJECT_SOURCE_DIR})
 add_subdirectory(tools/sim)
@@ -66,9 +67,10 @@ add_subdirectory(hardware)
 # The service executables (docs/services.md): one folder each, a library plus a thin main.cpp.
 option(CDCR_SERVICES "build the service executables" ON)
 if(CDCR_SERVICES)
-foreach(service_dir plant/service services/motor_bridge estimator/service controller/service
+foreach(service_dir plant/service motor_bridge estimator/service controller/service
                     supervisor/service tools/launch tests/support tests/multiprocess tests/multihost
-                    tests/security tests/attack tests/deploy tests/hardware tests/cli)
+                    tests/security tests/attack tests/deploy tests/hardware tests/cli
+                    tests/config)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()

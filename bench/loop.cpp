@@ -19,7 +19,7 @@
 
 #include "idl/cdcr_msgs.h"
 #include "services/node.hpp"
-#include "services/recorder/recording.hpp"
+#include "recorder/recording.hpp"
 #include "tools/launch/process_group.hpp"
 
 namespace cdcr::bench {
@@ -439,7 +439,7 @@ LoopResult run_loop(const LoopOptions& o) {
   for (const auto give_up = std::chrono::steady_clock::now() + 60s;;) {
     const CommandResult started = run.command("cdcr-supervisor run", "cdcr-supervisor", run_args, 30s);
     if (started.status.success()) break;
-    if (started.status.code != dds::exit_code::kRejected || std::chrono::steady_clock::now() > give_up)
+    if (started.status.code != cdcr::exit_code::kRejected || std::chrono::steady_clock::now() > give_up)
       throw std::runtime_error(fmt::format("cdcr-supervisor run circle -> {}:\n{}{}", started.status.describe(),
                                            started.output, run.report()));
     run.hold_for(500ms);

@@ -12,7 +12,7 @@ add_library(cdcr_controller
 )
 add_library(cdcr::controller ALIAS cdcr_controller)
 target_include_directories(cdcr_controller PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen yaml-cpp)
+target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen yaml-cpp PRIVATE cdcr::config)
 
 cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
   SOURCES

@@ -1,12 +1,13 @@
 #include "controller/controller_params.hpp"
 
 #include <cmath>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
+
+#include "config/config.hpp"
 
 namespace cdcr::control {
 namespace {
@@ -44,86 +45,26 @@ void require_at_most(std::string_view section, std::string_view key, double valu
 constexpr double kMaxGain = 1000.0;
 constexpr std::string_view kGainWhy = "more than 50 x the paper's gains; the loop could not follow it";
 
-/// Reads the keys of one YAML map and rejects every key nobody asked for.
-class Section {
- public:
-  Section(const YAML::Node& node, std::string_view name) : node_(node), name_(name) {
-    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap())
-      throw std::invalid_argument(name_ + ": expected a map of parameters");
-  }
-
-  template <typename T>
-  void get(const char* key, T& value) {
-    known_.insert(key);
-    if (!present()) return;
-    const YAML::Node child = node_[key];
-    if (!child) return;
-    try {
-      value = child.as<T>();
-    } catch (const YAML::Exception& e) {
-      throw std::invalid_argument(name_ + "." + key + ": cannot read '" + (child.IsScalar() ? child.Scalar() : "?") +
-                                  "' as a " + (std::is_integral_v<T> ? "integer" : "number"));
-    }
-  }
-
-  template <std::size_t N>
-  void get(const char* key, std::array<double, N>& values) {
-    known_.insert(key);
-    if (!present()) return;
-    const YAML::Node child = node_[key];
-    if (!child) return;
-    if (!child.IsSequence() || child.size() != N)
-      throw std::invalid_argument(name_ + "." + key + ": expected a list of " + std::to_string(N) + " numbers");
-    try {
-      for (std::size_t i = 0; i < N; ++i) values[i] = child[i].as<double>();
-    } catch (const YAML::Exception&) {
-      throw std::invalid_argument(name_ + "." + key + ": expected a list of " + std::to_string(N) + " numbers");
-    }
-  }
-
-  /// Throws for the first key that no get() asked for.
-  void finish() const {
-    if (!present()) return;
-    for (const auto& kv : node_) {
-      const auto key = kv.first.as<std::string>();
-      if (!known_.contains(key)) {
-        std::string list;
-        for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-        throw std::invalid_argument(name_ + "." + key + ": unknown key (known: " + list + ")");
-      }
-    }
-  }
-
-  const std::string& name() const { return name_; }
-
- private:
-  bool present() const { return node_.IsDefined() && node_.IsMap(); }
-
-  const YAML::Node node_;  // const: operator[] must never insert a key
-  std::string name_;
-  std::set<std::string> known_;
-};
-
-void read_fnitsmc(Section& s, FnitsmcParams& p) {
-  s.get("phi1", p.phi1);
-  s.get("phi2", p.phi2);
-  s.get("gamma2", p.gamma2);
-  s.get("rho1", p.rho1);
-  s.get("rho2", p.rho2);
-  s.get("eps1_cm", p.eps1_cm);
-  s.get("eps2_cmps", p.eps2_cmps);
-  s.get("k_m", p.k_m);
-  s.get("k_n", p.k_n);
-  s.get("sigmoid_delta_cmps", p.sigmoid_delta_cmps);
+void read_fnitsmc(const config::ConfigSection& s, FnitsmcParams& p) {
+  s.read("phi1", p.phi1);
+  s.read("phi2", p.phi2);
+  s.read("gamma2", p.gamma2);
+  s.read("rho1", p.rho1);
+  s.read("rho2", p.rho2);
+  s.read("eps1_cm", p.eps1_cm);
+  s.read("eps2_cmps", p.eps2_cmps);
+  s.read("k_m", p.k_m);
+  s.read("k_n", p.k_n);
+  s.read("sigmoid_delta_cmps", p.sigmoid_delta_cmps);
 }
 
 }  // namespace
 
 AllocationParams AllocationParams::from_yaml(const YAML::Node& node) {
   AllocationParams p;
-  Section s(node, "controllers.allocation");
-  s.get("pretension_N", p.pretension_N);
-  s.get("max_tension_N", p.max_tension_N);
+  const auto s = config::ConfigSection::of(node, "controllers.allocation");
+  s.read("pretension_N", p.pretension_N);
+  s.read("max_tension_N", p.max_tension_N);
   s.finish();
   p.validate();
   return p;
@@ -139,16 +80,16 @@ void AllocationParams::validate() const {
 
 TsmcParams TsmcParams::from_yaml(const YAML::Node& node) {
   TsmcParams p;
-  Section s(node, "controllers.tsmc");
-  s.get("beta1", p.beta1);
-  s.get("beta2", p.beta2);
-  s.get("p", p.p);
-  s.get("q", p.q);
-  s.get("m", p.m);
-  s.get("n", p.n);
-  s.get("k_m", p.k_m);
-  s.get("k_n", p.k_n);
-  s.get("handover_decay_s", p.handover_decay_s);
+  const auto s = config::ConfigSection::of(node, "controllers.tsmc");
+  s.read("beta1", p.beta1);
+  s.read("beta2", p.beta2);
+  s.read("p", p.p);
+  s.read("q", p.q);
+  s.read("m", p.m);
+  s.read("n", p.n);
+  s.read("k_m", p.k_m);
+  s.read("k_n", p.k_n);
+  s.read("handover_decay_s", p.handover_decay_s);
   s.finish();
   p.validate();
   return p;
@@ -176,7 +117,7 @@ void TsmcParams::validate() const {
 
 FnitsmcParams FnitsmcParams::from_yaml(const YAML::Node& node, std::string_view section) {
   FnitsmcParams p;
-  Section s(node, section);
+  const auto s = config::ConfigSection::of(node, std::string(section));
   read_fnitsmc(s, p);
   s.finish();
   p.validate(section);
@@ -218,18 +159,18 @@ void RbfParams::validate(std::string_view sec) const {
 
 AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
   AnnFnitsmcParams p;
-  Section s(node, "controllers.ann-fnitsmc");
+  const auto s = config::ConfigSection::of(node, "controllers.ann-fnitsmc");
   read_fnitsmc(s, p.smc);
-  s.get("eta_f", p.rbf.eta_f);
-  s.get("w_max", p.rbf.w_max);
-  s.get("rbf_width", p.rbf.width);
-  s.get("rbf_centres", p.rbf.centres);
+  s.read("eta_f", p.rbf.eta_f);
+  s.read("w_max", p.rbf.w_max);
+  s.read("rbf_width", p.rbf.width);
+  s.read("rbf_centres", p.rbf.centres);
   std::string input = p.rbf.input == RbfParams::Input::kState ? "state" : "error";
-  s.get("rbf_input", input);
+  s.read("rbf_input", input);
   if (input == "error") p.rbf.input = RbfParams::Input::kError;
   else if (input == "state") p.rbf.input = RbfParams::Input::kState;
   else throw std::invalid_argument("controllers.ann-fnitsmc.rbf_input = '" + input + "' must be error or state");
-  s.get("rbf_input_scale", p.rbf.input_scale);
+  s.read("rbf_input_scale", p.rbf.input_scale);
   s.finish();
   p.validate();
   return p;
@@ -242,11 +183,11 @@ void AnnFnitsmcParams::validate() const {
 
 PidParams PidParams::from_yaml(const YAML::Node& node) {
   PidParams p;
-  Section s(node, "controllers.pid");
-  s.get("kp_per_s2", p.kp_per_s2);
-  s.get("kd_per_s", p.kd_per_s);
-  s.get("ki_per_s3", p.ki_per_s3);
-  s.get("integral_limit_cm_s", p.integral_limit_cm_s);
+  const auto s = config::ConfigSection::of(node, "controllers.pid");
+  s.read("kp_per_s2", p.kp_per_s2);
+  s.read("kd_per_s", p.kd_per_s);
+  s.read("ki_per_s3", p.ki_per_s3);
+  s.read("integral_limit_cm_s", p.integral_limit_cm_s);
   s.finish();
   p.validate();
   return p;

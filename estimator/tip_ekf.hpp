@@ -29,7 +29,7 @@ struct EkfParams {
   /// Per-cable measurement noise. Must cover the nominal model's error against the real robot
   /// (millimetres, up to a centimetre at large bends), not only the encoders.
   double cable_length_noise_m = 0.002;
-  double spool_radius_m = 0.015;                 ///< cable length = rest length - spool radius * angle
+  double spool_radius_m = kSpoolRadius_m;                 ///< cable length = rest length - spool radius * angle
   double gate_chi2 = 30.0;                       ///< reject a correction whose NIS exceeds this (4 dof)
   /// After this many consecutive gated corrections the next one is applied anyway (and counted in
   /// forced_count()): without corrections the estimate drifts away and the NIS only grows, so a gate

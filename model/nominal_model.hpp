@@ -38,7 +38,7 @@ struct NominalParams {
   /// far more than the 0.11 kg of disks. Leaving it out makes I_hat wrong by two orders of magnitude.
   double motor_inertia_kg_m2 = 1.0e-3;     ///< per motor, output side (rotor x gear ratio^2 + spool)
   double motor_viscous_friction_Nms_per_rad = 0.02;
-  double spool_radius_m = 0.015;
+  double spool_radius_m = kSpoolRadius_m;
 
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;

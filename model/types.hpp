@@ -7,7 +7,11 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
+
+#include "model/rig_constants.hpp"
 
 namespace cdcr {
 
@@ -22,6 +26,22 @@ using Mat34 = Eigen::Matrix<double, 3, kNumCables>;
 using Quat = Eigen::Quaterniond;
 
 inline constexpr double kCmPerM = 100.0;
+
+/// The IDL's fixed arrays (double[3], double[4]) to and from fixed-size Eigen vectors, where a
+/// sample crosses the wire. Real-time safe.
+inline Vec3 vec3(const std::array<double, 3>& a) noexcept { return Vec3(a[0], a[1], a[2]); }
+inline Vec4 vec4(const std::array<double, 4>& a) noexcept { return Vec4(a[0], a[1], a[2], a[3]); }
+template <int N, std::size_t M>
+  requires(N >= 0 && static_cast<std::size_t>(N) <= M)
+void put(std::array<double, M>& a, const Eigen::Matrix<double, N, 1>& v) noexcept {
+  for (int i = 0; i < N; ++i) a[static_cast<std::size_t>(i)] = v(i);
+}
+template <int N>
+std::array<double, static_cast<std::size_t>(N)> to_array(const Eigen::Matrix<double, N, 1>& v) noexcept {
+  std::array<double, static_cast<std::size_t>(N)> a{};
+  put(a, v);
+  return a;
+}
 
 /// One sample of a tip IMU like the Xsens MTi-630 (what its MTData2 packets carry).
 struct ImuSample {

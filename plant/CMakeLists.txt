@@ -1,12 +1,13 @@
 # Owned by the component's author; lists only files that exist.
 add_library(cdcr_plant
   plant.cpp
+  plant_dynamics.cpp
   plant_params.cpp
   modes.cpp
 )
 add_library(cdcr::plant ALIAS cdcr_plant)
 target_include_directories(cdcr_plant PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_plant PUBLIC Eigen3::Eigen yaml-cpp)
+target_link_libraries(cdcr_plant PUBLIC Eigen3::Eigen yaml-cpp PRIVATE cdcr::config)
 
 # The modes of the linearised plant (docs/plant.md). Installed here: the top-level install list
 # names the other executables.

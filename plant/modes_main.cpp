@@ -11,7 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "plant/modes.hpp"
-#include "services/cli_checks.hpp"
+#include "config/cli_checks.hpp"
 
 int main(int argc, char** argv) {
   std::string config;

@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
+
 #include <cmath>
 #include <initializer_list>
 #include <sstream>
@@ -34,69 +36,6 @@ void require_range(const std::string& key, double v, double lo, double hi) {
   if (v < lo) throw std::invalid_argument(key + " = " + fmt_value(v) + " is below the minimum " + fmt_value(lo));
   if (v > hi) throw std::invalid_argument(key + " = " + fmt_value(v) + " is above the maximum " + fmt_value(hi));
 }
-
-/// Reads one YAML map: known keys into fields, anything else is an error naming the key.
-class Section {
- public:
-  Section(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
-    if (present(node_) && !node_.IsMap())
-      throw std::invalid_argument(path_ + " must be a map");
-  }
-  /// A missing key (undefined node) and an empty value (null) both keep the default.
-  static bool present(const YAML::Node& n) { return n.IsDefined() && !n.IsNull(); }
-
-  void check_keys(std::initializer_list<const char*> known) const {
-    if (!present(node_)) return;
-    for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
-      bool found = false;
-      for (const char* k : known) found = found || key == k;
-      if (!found) throw std::invalid_argument("unknown key " + path_ + "." + key);
-    }
-  }
-  YAML::Node child(const char* key) const {
-    if (!present(node_)) return YAML::Node(YAML::NodeType::Undefined);
-    return node_[key];
-  }
-  std::string path(const char* key) const { return path_ + "." + key; }
-
-  template <typename T>
-  void get(const char* key, T& out) const {
-    const YAML::Node n = child(key);
-    if (!present(n)) return;
-    try {
-      out = n.as<T>();
-    } catch (const YAML::Exception&) {
-      throw std::invalid_argument(path(key) + " has the wrong type (value '" + YAML::Dump(n) + "')");
-    }
-  }
-  void get(const char* key, Vec3& out) const {
-    const YAML::Node n = child(key);
-    if (!present(n)) return;
-    if (!n.IsSequence() || n.size() != 3)
-      throw std::invalid_argument(path(key) + " must be a list of 3 numbers");
-    for (int i = 0; i < 3; ++i) {
-      try {
-        out[i] = n[i].as<double>();
-      } catch (const YAML::Exception&) {
-        throw std::invalid_argument(path(key) + "[" + std::to_string(i) + "] is not a number");
-      }
-    }
-  }
-  void get(const char* key, EncoderLocation& out) const {
-    std::string s;
-    const YAML::Node n = child(key);
-    if (!present(n)) return;
-    get(key, s);
-    if (s == "output") out = EncoderLocation::kOutput;
-    else if (s == "motor") out = EncoderLocation::kMotor;
-    else throw std::invalid_argument(path(key) + " = '" + s + "' is not one of: output, motor");
-  }
-
- private:
-  YAML::Node node_;
-  std::string path_;
-};
 
 }  // namespace
 
@@ -201,113 +140,96 @@ void PlantParams::validate() const {
 
 PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
   PlantParams p;
-  const Section top(plant_section, "plant");
-  top.check_keys({"substep_s", "gravity_mps2", "rod", "disks", "springs", "cables", "motors", "water", "imu"});
-  top.get("substep_s", p.substep_s);
-  top.get("gravity_mps2", p.gravity_mps2);
+  const auto top = config::ConfigSection::of(plant_section, "plant");
+  top.read("substep_s", p.substep_s);
+  top.read("gravity_mps2", p.gravity_mps2);
 
-  const Section rod(top.child("rod"), "plant.rod");
-  rod.check_keys({"length_m", "diameter_m", "youngs_modulus_Pa", "shear_modulus_Pa", "density_kg_per_m3",
-                  "shear_coefficient", "damping_ratio"});
-  rod.get("length_m", p.rod.length_m);
-  rod.get("diameter_m", p.rod.diameter_m);
-  rod.get("youngs_modulus_Pa", p.rod.youngs_modulus_Pa);
-  rod.get("shear_modulus_Pa", p.rod.shear_modulus_Pa);
-  rod.get("density_kg_per_m3", p.rod.density_kg_per_m3);
-  rod.get("shear_coefficient", p.rod.shear_coefficient);
-  rod.get("damping_ratio", p.rod.damping_ratio);
+  const auto rod = top.section("rod");
+  rod.read("length_m", p.rod.length_m);
+  rod.read("diameter_m", p.rod.diameter_m);
+  rod.read("youngs_modulus_Pa", p.rod.youngs_modulus_Pa);
+  rod.read("shear_modulus_Pa", p.rod.shear_modulus_Pa);
+  rod.read("density_kg_per_m3", p.rod.density_kg_per_m3);
+  rod.read("shear_coefficient", p.rod.shear_coefficient);
+  rod.read("damping_ratio", p.rod.damping_ratio);
 
-  const Section disks(top.child("disks"), "plant.disks");
-  disks.check_keys({"count", "diameter_m", "thickness_m", "density_kg_per_m3"});
-  disks.get("count", p.disks.count);
-  disks.get("diameter_m", p.disks.diameter_m);
-  disks.get("thickness_m", p.disks.thickness_m);
-  disks.get("density_kg_per_m3", p.disks.density_kg_per_m3);
+  const auto disks = top.section("disks");
+  disks.read("count", p.disks.count);
+  disks.read("diameter_m", p.disks.diameter_m);
+  disks.read("thickness_m", p.disks.thickness_m);
+  disks.read("density_kg_per_m3", p.disks.density_kg_per_m3);
 
-  const Section springs(top.child("springs"), "plant.springs");
-  springs.check_keys({"enabled", "per_gap", "radius_m", "first_angle_rad", "stiffness_N_per_m", "damping_Ns_per_m",
-                      "solid_length_fraction", "contact_stiffness_N_per_m", "clamped", "wire_diameter_m",
-                      "mean_coil_diameter_m", "active_coils", "wire_youngs_modulus_Pa", "wire_shear_modulus_Pa"});
-  springs.get("enabled", p.springs.enabled);
-  springs.get("per_gap", p.springs.per_gap);
-  springs.get("radius_m", p.springs.radius_m);
-  springs.get("first_angle_rad", p.springs.first_angle_rad);
-  springs.get("stiffness_N_per_m", p.springs.stiffness_N_per_m);
-  springs.get("damping_Ns_per_m", p.springs.damping_Ns_per_m);
-  springs.get("solid_length_fraction", p.springs.solid_length_fraction);
-  springs.get("contact_stiffness_N_per_m", p.springs.contact_stiffness_N_per_m);
-  springs.get("clamped", p.springs.clamped);
-  springs.get("wire_diameter_m", p.springs.wire_diameter_m);
-  springs.get("mean_coil_diameter_m", p.springs.mean_coil_diameter_m);
-  springs.get("active_coils", p.springs.active_coils);
-  springs.get("wire_youngs_modulus_Pa", p.springs.wire_youngs_modulus_Pa);
-  springs.get("wire_shear_modulus_Pa", p.springs.wire_shear_modulus_Pa);
+  const auto springs = top.section("springs");
+  springs.read("enabled", p.springs.enabled);
+  springs.read("per_gap", p.springs.per_gap);
+  springs.read("radius_m", p.springs.radius_m);
+  springs.read("first_angle_rad", p.springs.first_angle_rad);
+  springs.read("stiffness_N_per_m", p.springs.stiffness_N_per_m);
+  springs.read("damping_Ns_per_m", p.springs.damping_Ns_per_m);
+  springs.read("solid_length_fraction", p.springs.solid_length_fraction);
+  springs.read("contact_stiffness_N_per_m", p.springs.contact_stiffness_N_per_m);
+  springs.read("clamped", p.springs.clamped);
+  springs.read("wire_diameter_m", p.springs.wire_diameter_m);
+  springs.read("mean_coil_diameter_m", p.springs.mean_coil_diameter_m);
+  springs.read("active_coils", p.springs.active_coils);
+  springs.read("wire_youngs_modulus_Pa", p.springs.wire_youngs_modulus_Pa);
+  springs.read("wire_shear_modulus_Pa", p.springs.wire_shear_modulus_Pa);
 
-  const Section cables(top.child("cables"), "plant.cables");
-  cables.check_keys({"hole_radius_m", "axial_stiffness_N", "damping_Ns_per_m", "rest_length_offset_m",
-                     "friction_enabled", "friction_coefficient", "friction_smoothing_speed_mps"});
-  cables.get("hole_radius_m", p.cables.hole_radius_m);
-  cables.get("axial_stiffness_N", p.cables.axial_stiffness_N);
-  cables.get("damping_Ns_per_m", p.cables.damping_Ns_per_m);
-  cables.get("rest_length_offset_m", p.cables.rest_length_offset_m);
-  cables.get("friction_enabled", p.cables.friction_enabled);
-  cables.get("friction_coefficient", p.cables.friction_coefficient);
-  cables.get("friction_smoothing_speed_mps", p.cables.friction_smoothing_speed_mps);
+  const auto cables = top.section("cables");
+  cables.read("hole_radius_m", p.cables.hole_radius_m);
+  cables.read("axial_stiffness_N", p.cables.axial_stiffness_N);
+  cables.read("damping_Ns_per_m", p.cables.damping_Ns_per_m);
+  cables.read("rest_length_offset_m", p.cables.rest_length_offset_m);
+  cables.read("friction_enabled", p.cables.friction_enabled);
+  cables.read("friction_coefficient", p.cables.friction_coefficient);
+  cables.read("friction_smoothing_speed_mps", p.cables.friction_smoothing_speed_mps);
 
-  const Section motors(top.child("motors"), "plant.motors");
-  motors.check_keys({"torque_limit_Nm", "no_load_speed_radps", "gear_ratio", "spool_radius_m", "output_inertia_kg_m2",
-                     "torque_time_constant_s", "coulomb_friction_Nm", "friction_smoothing_radps",
-                     "viscous_friction_Nms_per_rad", "encoder_bits", "encoder_location", "torque_noise_Nm",
-                     "speed_noise_radps"});
-  motors.get("torque_limit_Nm", p.motors.torque_limit_Nm);
-  motors.get("no_load_speed_radps", p.motors.no_load_speed_radps);
-  motors.get("gear_ratio", p.motors.gear_ratio);
-  motors.get("spool_radius_m", p.motors.spool_radius_m);
-  motors.get("output_inertia_kg_m2", p.motors.output_inertia_kg_m2);
-  motors.get("torque_time_constant_s", p.motors.torque_time_constant_s);
-  motors.get("coulomb_friction_Nm", p.motors.coulomb_friction_Nm);
-  motors.get("friction_smoothing_radps", p.motors.friction_smoothing_radps);
-  motors.get("viscous_friction_Nms_per_rad", p.motors.viscous_friction_Nms_per_rad);
-  motors.get("encoder_bits", p.motors.encoder_bits);
-  motors.get("encoder_location", p.motors.encoder_location);
-  motors.get("torque_noise_Nm", p.motors.torque_noise_Nm);
-  motors.get("speed_noise_radps", p.motors.speed_noise_radps);
+  const auto motors = top.section("motors");
+  motors.read("torque_limit_Nm", p.motors.torque_limit_Nm);
+  motors.read("no_load_speed_radps", p.motors.no_load_speed_radps);
+  motors.read("gear_ratio", p.motors.gear_ratio);
+  motors.read("spool_radius_m", p.motors.spool_radius_m);
+  motors.read("output_inertia_kg_m2", p.motors.output_inertia_kg_m2);
+  motors.read("torque_time_constant_s", p.motors.torque_time_constant_s);
+  motors.read("coulomb_friction_Nm", p.motors.coulomb_friction_Nm);
+  motors.read("friction_smoothing_radps", p.motors.friction_smoothing_radps);
+  motors.read("viscous_friction_Nms_per_rad", p.motors.viscous_friction_Nms_per_rad);
+  motors.read("encoder_bits", p.motors.encoder_bits);
+  motors.read_choice("encoder_location", p.motors.encoder_location,
+                     {{"output", EncoderLocation::kOutput}, {"motor", EncoderLocation::kMotor}});
+  motors.read("torque_noise_Nm", p.motors.torque_noise_Nm);
+  motors.read("speed_noise_radps", p.motors.speed_noise_radps);
 
-  const Section water(top.child("water"), "plant.water");
-  water.check_keys({"enabled", "density_kg_per_m3", "disk_axial_drag_coefficient", "disk_lateral_drag_coefficient",
-                    "rod_drag_coefficient", "lateral_added_mass_coefficient", "axial_added_mass_coefficient",
-                    "rocking_added_inertia_coefficient", "rocking_drag_coefficient", "linear_drag_enabled",
-                    "kinematic_viscosity_m2_per_s", "linear_drag_reference_frequency_radps", "current"});
-  water.get("enabled", p.water.enabled);
-  water.get("density_kg_per_m3", p.water.density_kg_per_m3);
-  water.get("disk_axial_drag_coefficient", p.water.disk_axial_drag_coefficient);
-  water.get("disk_lateral_drag_coefficient", p.water.disk_lateral_drag_coefficient);
-  water.get("rod_drag_coefficient", p.water.rod_drag_coefficient);
-  water.get("lateral_added_mass_coefficient", p.water.lateral_added_mass_coefficient);
-  water.get("axial_added_mass_coefficient", p.water.axial_added_mass_coefficient);
-  water.get("rocking_added_inertia_coefficient", p.water.rocking_added_inertia_coefficient);
-  water.get("rocking_drag_coefficient", p.water.rocking_drag_coefficient);
-  water.get("linear_drag_enabled", p.water.linear_drag_enabled);
-  water.get("kinematic_viscosity_m2_per_s", p.water.kinematic_viscosity_m2_per_s);
-  water.get("linear_drag_reference_frequency_radps", p.water.linear_drag_reference_frequency_radps);
+  const auto water = top.section("water");
+  water.read("enabled", p.water.enabled);
+  water.read("density_kg_per_m3", p.water.density_kg_per_m3);
+  water.read("disk_axial_drag_coefficient", p.water.disk_axial_drag_coefficient);
+  water.read("disk_lateral_drag_coefficient", p.water.disk_lateral_drag_coefficient);
+  water.read("rod_drag_coefficient", p.water.rod_drag_coefficient);
+  water.read("lateral_added_mass_coefficient", p.water.lateral_added_mass_coefficient);
+  water.read("axial_added_mass_coefficient", p.water.axial_added_mass_coefficient);
+  water.read("rocking_added_inertia_coefficient", p.water.rocking_added_inertia_coefficient);
+  water.read("rocking_drag_coefficient", p.water.rocking_drag_coefficient);
+  water.read("linear_drag_enabled", p.water.linear_drag_enabled);
+  water.read("kinematic_viscosity_m2_per_s", p.water.kinematic_viscosity_m2_per_s);
+  water.read("linear_drag_reference_frequency_radps", p.water.linear_drag_reference_frequency_radps);
 
-  const Section current(water.child("current"), "plant.water.current");
-  current.check_keys({"mean_mps", "amplitude_mps", "period_s", "noise_sigma_mps", "noise_time_constant_s"});
-  current.get("mean_mps", p.water.current.mean_mps);
-  current.get("amplitude_mps", p.water.current.amplitude_mps);
-  current.get("period_s", p.water.current.period_s);
-  current.get("noise_sigma_mps", p.water.current.noise_sigma_mps);
-  current.get("noise_time_constant_s", p.water.current.noise_time_constant_s);
+  const auto current = water.section("current");
+  current.read("mean_mps", p.water.current.mean_mps);
+  current.read("amplitude_mps", p.water.current.amplitude_mps);
+  current.read("period_s", p.water.current.period_s);
+  current.read("noise_sigma_mps", p.water.current.noise_sigma_mps);
+  current.read("noise_time_constant_s", p.water.current.noise_time_constant_s);
 
-  const Section imu(top.child("imu"), "plant.imu");
-  imu.check_keys({"accel_noise_density_mps2_per_rtHz", "accel_bias_sigma_mps2", "gyro_noise_density_radps_per_rtHz",
-                  "gyro_bias_sigma_radps", "orientation_noise_rad"});
-  imu.get("accel_noise_density_mps2_per_rtHz", p.imu.accel_noise_density_mps2_per_rtHz);
-  imu.get("accel_bias_sigma_mps2", p.imu.accel_bias_sigma_mps2);
-  imu.get("gyro_noise_density_radps_per_rtHz", p.imu.gyro_noise_density_radps_per_rtHz);
-  imu.get("gyro_bias_sigma_radps", p.imu.gyro_bias_sigma_radps);
-  imu.get("orientation_noise_rad", p.imu.orientation_noise_rad);
+  const auto imu = top.section("imu");
+  imu.read("accel_noise_density_mps2_per_rtHz", p.imu.accel_noise_density_mps2_per_rtHz);
+  imu.read("accel_bias_sigma_mps2", p.imu.accel_bias_sigma_mps2);
+  imu.read("gyro_noise_density_radps_per_rtHz", p.imu.gyro_noise_density_radps_per_rtHz);
+  imu.read("gyro_bias_sigma_radps", p.imu.gyro_bias_sigma_radps);
+  imu.read("orientation_noise_rad", p.imu.orientation_noise_rad);
 
+  for (const config::ConfigSection* section : {&top, &rod, &disks, &springs, &cables, &motors, &water, &current, &imu})
+    section->finish();
   p.validate();
   return p;
 }

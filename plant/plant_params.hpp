@@ -103,7 +103,7 @@ enum class EncoderLocation { kOutput, kMotor };
 struct MotorParams {
   double torque_limit_Nm = 6.0;           ///< output side; commands beyond it are clamped
   double gear_ratio = 6.0;                ///< encoder resolution (EncoderLocation::kMotor)
-  double spool_radius_m = 0.015;
+  double spool_radius_m = kSpoolRadius_m;
   /// Rotor inertia reflected through the gear (N^2 J_rotor) + spool. Not in the public datasheet: we assume
   /// 2.8e-5 kg m^2 for the rotor (x 36). It moves with the cables, so the nominal model includes it.
   double output_inertia_kg_m2 = 1.0e-3;

@@ -8,12 +8,11 @@ add_library(cdcr_services
   wait_loop.cpp
   stop_signals.cpp
   node.cpp
-  config.cpp
   record_batch.cpp
 )
 add_library(cdcr::services ALIAS cdcr_services)
 target_include_directories(cdcr_services PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_services PUBLIC cdcr::idl spdlog::spdlog yaml-cpp PRIVATE fastrtps Threads::Threads CLI11::CLI11)
+target_link_libraries(cdcr_services PUBLIC cdcr::idl cdcr::config spdlog::spdlog yaml-cpp PRIVATE fastrtps Threads::Threads CLI11::CLI11)
 # Where a service finds the QoS file when neither --qos nor FASTRTPS_DEFAULT_PROFILES_FILE names one.
 target_compile_definitions(cdcr_services PRIVATE
   CDCR_SOURCE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"
@@ -31,7 +30,7 @@ set_target_properties(cdcr_dds_test_helper PROPERTIES RUNTIME_OUTPUT_DIRECTORY $
 # SERIAL: a test SIGKILLs a writer; Fast DDS 2.9.1 shared memory then aborted (mutex of a dead owner)
 # once in an earlier full `ctest -j2` run, never in six runs on its own.
 cdcr_add_tests(cdcr_services_tests SERIAL LIBS cdcr::services LABELS dds
-               SOURCES test/services_test.cpp test/shm_tracker.cpp test/node_test.cpp test/cycle_join_test.cpp)
+               SOURCES test/services_test.cpp test/one_writer_test.cpp test/shm_tracker.cpp test/node_test.cpp test/cycle_join_test.cpp)
 add_dependencies(cdcr_services_tests cdcr_dds_test_helper)
 target_compile_definitions(cdcr_services_tests PRIVATE
   CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

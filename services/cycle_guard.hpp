@@ -19,7 +19,7 @@
 #include <spdlog/spdlog.h>
 
 #include "services/cycle_join.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 
 namespace cdcr::dds {
 

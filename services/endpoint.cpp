@@ -120,6 +120,7 @@ ReaderCore::ReaderCore(const Participant& participant, std::unique_ptr<fdds::Top
     : participant_(participant.core()), topic_name_(topic_name), subscriber_(participant_->subscriber(partition)) {
   fdds::Topic* topic = participant_->topic(topic_name, std::move(type));
   const std::string_view qos_profile = participant_->reader_profile(named_profile);
+  newest_profile_ = participant_->newest_only(qos_profile);
   fdds::DataReaderQos qos;
   if (subscriber_->get_datareader_qos_from_profile(std::string(qos_profile), qos) !=
       ReturnCode_t::RETCODE_OK) {

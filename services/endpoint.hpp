@@ -12,8 +12,9 @@
 #include <string_view>
 #include <utility>
 
+#include "config/clock.hpp"
+#include "config/rate_limit.hpp"
 #include "services/participant.hpp"
-#include "services/rate_limit.hpp"
 
 namespace eprosima::fastdds::dds {
 class DataReader;
@@ -34,15 +35,6 @@ enum class Result : std::uint8_t {
   kError,     ///< DDS refused the call (entity deleted, resources exhausted, ...)
 };
 std::string_view to_string(Result result) noexcept;
-
-/// CLOCK_MONOTONIC in nanoseconds: the clock of SampleHeader.stamp_ns (comparable across the
-/// processes of one host).
-inline std::uint64_t monotonic_ns() noexcept {
-  static_assert(std::chrono::steady_clock::is_steady);
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::steady_clock::now().time_since_epoch())
-                                        .count());
-}
 
 /// What a reader knows about the liveliness of the writers it is matched with.
 struct LivelinessCounts {
@@ -127,6 +119,9 @@ class ReaderCore {
   Result take_next(void* sample, bool& valid, EndpointGuid* writer = nullptr) noexcept;
   /// From now on, samples of one writer only (see kWriterHandoverSilenceNs). Set before the loop.
   void take_one_writer(std::uint64_t handover_silence_ns) noexcept;
+  /// take_one_writer() on a profile of ParticipantConfig::newest_only_reader_profiles: Reader<T>::take
+  /// then gives only the newest sample of the writer.
+  bool newest_only() const noexcept { return one_writer_ && newest_profile_; }
   /// Samples of another writer dropped (take_one_writer), and the times a new writer was taken after
   /// its predecessor's silence (the first writer not counted).
   std::uint64_t foreign_samples_total() const noexcept { return foreign_samples_total_; }
@@ -151,6 +146,7 @@ class ReaderCore {
   // take_one_writer(): the writer's GUID, when it was last heard (take time), what was dropped.
   bool from_the_writer(const EndpointGuid& writer) noexcept;
   bool one_writer_ = false;
+  bool newest_profile_ = false;
   std::uint64_t handover_silence_ns_ = 0;
   bool have_writer_ = false;
   EndpointGuid writer_{};
@@ -238,22 +234,28 @@ class Reader {
   Reader(const Participant& participant, const TopicSpec<T>& topic, std::string_view reader_profile)
       : Reader(participant, topic.name, reader_profile, topic.reader_partition) {
     if (topic.writers == Writers::kOne) core_->take_one_writer(kWriterHandoverSilenceNs);
+    newest_only_ = core_->newest_only();
   }
 
-  /// Oldest unread sample with data into `out` (kOk), or kNoData. Samples without data (instance
-  /// state changes) are skipped. `out` is untouched unless kOk.
+  /// Oldest unread sample with data into `out` (kOk), or kNoData; the newest one, the history
+  /// drained, for a reader of ReaderCore::newest_only(). Samples without data (instance state
+  /// changes) and a one-writer topic's samples of another writer are skipped. `out` is untouched
+  /// unless kOk.
   Result take(T& out) noexcept { return take(out, nullptr); }
   /// The same, with the GUID of the sample's writer into `writer` (Participant::writer_partition).
   Result take(T& out, EndpointGuid& writer) noexcept { return take(out, &writer); }
   Result take(T& out, EndpointGuid* writer) noexcept {
+    bool taken = false;
     for (;;) {
       bool valid = false;
-      const Result r = core_->take_next(scratch_.get(), valid, writer);
-      if (r != Result::kOk) return r;
-      if (valid) {
-        out = *scratch_;
-        return Result::kOk;
-      }
+      EndpointGuid from{};
+      const Result r = core_->take_next(scratch_.get(), valid, writer != nullptr ? &from : nullptr);
+      if (r != Result::kOk) return taken ? Result::kOk : r;
+      if (!valid) continue;
+      out = *scratch_;
+      if (writer != nullptr) *writer = from;
+      if (!newest_only_) return Result::kOk;
+      taken = true;
     }
   }
 
@@ -286,6 +288,7 @@ class Reader {
  private:
   std::unique_ptr<detail::ReaderCore> core_;
   std::unique_ptr<T> scratch_;   // a sample without data must not clobber the caller's
+  bool newest_only_ = false;
 };
 
 }  // namespace cdcr::dds

@@ -195,6 +195,9 @@ Participant make_participant(const NodeOptions& options) {
     config.reader_profile_overrides = {{std::string(qos::kControlReader), std::string(qos::kControlReaderWall)},
                                        {std::string(qos::kCableCmdReader), std::string(qos::kCableCmdReaderWall)},
                                        {std::string(qos::kRecordReader), std::string(qos::kRecordReaderWall)}};
+  // ... and its one-writer control readers take the newest sample of their writer (a cycle superseded
+  // is only late), from a history of 4 so that a forged sample cannot push the real one out.
+  if (options.clock == ClockMode::kWall) config.newest_only_reader_profiles = {std::string(qos::kControlReaderWall)};
   // And, on loopback, one multicast send per sample for all the host's readers instead of one unicast
   // send per reader (measured: docs/performance.md). Not with security (per-reader protection) nor
   // on the LAN profiles.
@@ -203,36 +206,6 @@ Participant make_participant(const NodeOptions& options) {
     config.data_multicast_group = options.data_multicast;
   config.ros2_names = options.ros2_names;
   return Participant(options.domain_id, config);
-}
-
-int run_guarded(std::string_view service_name, const std::function<int()>& body) {
-  try {
-    return body();
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}: {}", service_name, e.what());
-    return exit_code::kUsage;
-  } catch (const std::exception& e) {
-    spdlog::error("{}: {}", service_name, e.what());
-    return exit_code::kRuntimeError;
-  }
-}
-
-int run_service_main(CLI::App& app, int argc, char** argv, std::string_view service_name,
-                     const std::function<int()>& body) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e) == 0 ? exit_code::kOk : exit_code::kUsage;
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e) == 0 ? exit_code::kOk : exit_code::kUsage;
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return exit_code::kUsage;
-  } catch (const std::invalid_argument& e) {   // from a parse callback (e.g. --clock)
-    std::fprintf(stderr, "%s: %s\n", std::string(service_name).c_str(), e.what());
-    return exit_code::kUsage;
-  }
-  return run_guarded(service_name, body);
 }
 
 int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
@@ -245,7 +218,7 @@ int service_main(CLI::App& app, int argc, char** argv, std::string_view executab
     return exit_code::kUsage;
   }
   add_node_options(app, options, config);
-  return run_service_main(app, argc, argv, executable, [&] {
+  return run_cli_main(app, argc, argv, executable, [&] {
     WaitLoop::set_process_watchdog(std::chrono::nanoseconds(static_cast<std::int64_t>(options.watchdog_s * 1e9)),
                                    exit_code::kHung);
     return body(options);

@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 
+#include "config/cli_main.hpp"
 #include "services/topics.hpp"
 
 namespace CLI {
@@ -21,17 +22,6 @@ class App;
 }
 
 namespace cdcr::dds {
-
-/// Process exit codes of every cdcr executable.
-namespace exit_code {
-inline constexpr int kOk = 0;            ///< clean stop (including on SIGINT/SIGTERM)
-inline constexpr int kRuntimeError = 1;  ///< failed while running (DDS refused an entity, I/O error, ...)
-inline constexpr int kUsage = 2;         ///< bad flag, bad or missing configuration file or value
-inline constexpr int kNoAnswer = 3;      ///< a client got no answer in time (no supervisor running)
-inline constexpr int kRejected = 4;      ///< a client's request was answered with an error result
-inline constexpr int kUnreachable = 5;   ///< what a client waits for can no longer come (fault, e-stop)
-inline constexpr int kHung = 6;          ///< the service's loop stopped turning (its watchdog ended it)
-}  // namespace exit_code
 
 /// How simulated time advances (architecture.md, "Time").
 enum class ClockMode : std::uint8_t {
@@ -107,19 +97,9 @@ void setup_logging(std::string_view service_name, const std::string& level);
 /// constructor.
 Participant make_participant(const NodeOptions& options);
 
-/// Runs a service's main body with the exit-code convention: returns body()'s code; maps
-/// std::invalid_argument (bad configuration) to kUsage and any other exception to kRuntimeError,
-/// logging the message at error level first.
-int run_guarded(std::string_view service_name, const std::function<int()>& body);
-
-/// Parses argv with CLI11 and runs `body` under run_guarded. --help prints and returns kOk; a
-/// parse error prints CLI11's message and returns kUsage.
-int run_service_main(CLI::App& app, int argc, char** argv, std::string_view service_name,
-                     const std::function<int()>& body);
-
 /// The whole frame of a service's main(): NodeOptions from the environment (a malformed variable:
 /// its message and kUsage), the node options added to `app` after the service's own, the command line
-/// parsed, then `body(options)` as run_service_main runs it. `executable` names the program in errors.
+/// parsed, then `body(options)` as run_cli_main runs it. `executable` names the program in errors.
 int service_main(CLI::App& app, int argc, char** argv, std::string_view executable,
                  const std::function<int(const NodeOptions&)>& body, ConfigFile config = ConfigFile::kRead);
 

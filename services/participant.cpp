@@ -196,6 +196,7 @@ ParticipantCore::ParticipantCore(std::uint32_t domain_id, const ParticipantConfi
       profiles_file_(resolve_profiles_file(config.profiles_file)),
       ros2_names_(config.ros2_names),
       reader_profile_overrides_(config.reader_profile_overrides),
+      newest_only_reader_profiles_(config.newest_only_reader_profiles),
       data_multicast_group_(config.data_multicast_group) {
   if (ros2_names_ && !config.security.dir.empty())
     throw std::invalid_argument("dds: ROS 2 topic names (CDCR_ROS2_NAMES) with DDS Security: the permissions "

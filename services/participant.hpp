@@ -50,6 +50,13 @@ struct ParticipantConfig {
   /// profile name per topic, and a clock mode picks its own QoS for it (make_participant: the wall
   /// clock's best-effort control readers, docs/performance.md). Empty: every profile as named.
   std::vector<std::pair<std::string, std::string>> reader_profile_overrides{};
+  /// Reader profiles (as used, after the overrides) whose readers of a one-writer topic take only the
+  /// newest sample of their writer: a take drains the history. For the wall clock's control readers,
+  /// to which a superseded cycle is only a late one; their history keeps several samples, so a second
+  /// writer's sample arriving between the real one and the take cannot push it out (a KEEP_LAST 1
+  /// history would keep the forged one, which the reader then drops: the cycle lost). Empty: every
+  /// reader takes its samples oldest first.
+  std::vector<std::string> newest_only_reader_profiles{};
   /// An IPv4 multicast group (224.0.0.0/4) on which this participant's best-effort readers listen,
   /// each topic on its own port (data_multicast_port): a writer then sends each sample once for all
   /// of a host's readers of it. Empty: unicast only. make_participant sets it for the wall clock on

@@ -60,6 +60,12 @@ class ParticipantCore {
       if (from == profile) return to;
     return profile;
   }
+  /// True when `used_profile` is one of ParticipantConfig::newest_only_reader_profiles.
+  bool newest_only(std::string_view used_profile) const noexcept {
+    for (const auto& p : newest_only_reader_profiles_)
+      if (p == used_profile) return true;
+    return false;
+  }
 
  private:
   void destroy() noexcept;
@@ -69,6 +75,7 @@ class ParticipantCore {
   bool secure_ = false;
   bool ros2_names_ = false;
   std::vector<std::pair<std::string, std::string>> reader_profile_overrides_;
+  std::vector<std::string> newest_only_reader_profiles_;
   std::string data_multicast_group_;
   std::unique_ptr<ParticipantEvents> events_;   // outlives participant_ (deleted in destroy())
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;

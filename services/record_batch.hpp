@@ -20,7 +20,7 @@
 #include <fastcdr/exceptions/Exception.h>
 
 #include "services/endpoint.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "services/topics.hpp"
 
 namespace cdcr::dds {

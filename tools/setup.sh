@@ -16,7 +16,7 @@ packages=(
   openssl iproute2
   python3                    # the study and CLI tests check JSON and the docs with it
   clang libclang-rt-14-dev   # the Xbus parser's libFuzzer run (hardware/xbus/fuzz)
-  libzstd-dev                # MCAP recordings' chunk compression (services/recorder/mcap.hpp)
+  libzstd-dev                # MCAP recordings' chunk compression (recorder/mcap.hpp)
   nodejs                     # tests/mcap: the MCAP format's reference reader (@mcap/core, npm)
 )
 

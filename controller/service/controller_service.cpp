@@ -10,19 +10,13 @@
 #include <spdlog/spdlog.h>
 
 #include "controller/controller_params.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/controller_names.hpp"
 #include "services/record_batch.hpp"
 
 namespace cdcr::control {
 namespace {
 
-Vec3 vec3(const std::array<double, 3>& a) noexcept { return Vec3(a[0], a[1], a[2]); }
-Vec4 vec4(const std::array<double, 4>& a) noexcept { return Vec4(a[0], a[1], a[2], a[3]); }
-template <int N, std::size_t M>
-void put(std::array<double, M>& a, const Eigen::Matrix<double, N, 1>& v) noexcept {
-  for (int i = 0; i < N; ++i) a[i] = v(i);
-}
 template <std::size_t M>
 bool finite(const std::array<double, M>& a) noexcept {
   for (const double x : a)
@@ -37,7 +31,7 @@ constexpr double kMaxDt_s = 0.1;
 
 ControllerServiceConfig ControllerServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
   ControllerServiceConfig c;
-  const dds::ConfigSection own(root, "controller_service", origin);
+  const config::ConfigSection own(root, "controller_service", origin);
   own.allow_only({"input_timeout_s", "status_period_s", "period_s", "stale_input_max_cycles"});
   ControllerServiceSettings& s = c.settings;
   s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
@@ -306,7 +300,7 @@ struct ControllerService::Impl {
   std::uint64_t inputs_ahead_total = 0;
   std::uint32_t silent_logged = 0;   // join.silent() as last logged
   std::array<dds::CycleGuard, 3> guards{};
-  dds::RateLimit late_log, input_log, reject_log, dt_log, guard_log;
+  RateLimit late_log, input_log, reject_log, dt_log, guard_log;
 
   Impl(const dds::NodeOptions& o, std::string n, std::string_view alg, const ControllerServiceConfig& c)
       : options(o),
@@ -357,14 +351,14 @@ struct ControllerService::Impl {
     if (r != dds::Result::kOk) spdlog::warn("cycle {}: cable_cmd write failed: {}", k, dds::to_string(r));
     if (cycle.counters().dt_fallbacks_total != dt_fallbacks_before) {
       std::uint64_t suppressed = 0;
-      if (dt_log.should_log(dds::monotonic_ns(), suppressed))
+      if (dt_log.should_log(monotonic_ns(), suppressed))
         spdlog::warn("cycle {}: motor_state t_s step outside (0, 0.1] s: used the nominal period {} s "
                      "({} more not logged, {} in total)",
                      k, config.settings.period_s, suppressed, cycle.counters().dt_fallbacks_total);
     }
     if (cycle.counters().invalid_inputs_total != invalid_before) {
       std::uint64_t suppressed = 0;
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       if (!(has_tip && has_ref && has_motor)) {
         if (input_log.should_log(now, suppressed))
           spdlog::warn("cycle {}: gave up without {}{}{}: holding the last tensions ({} more not logged)", k,
@@ -397,14 +391,14 @@ struct ControllerService::Impl {
   void store(int index, std::uint64_t k, T& slot, const T& in) noexcept {
     // Each input's cycle through its own guard: a forged cycle of one source cannot stall the others.
     if (!dds::admit_logged(guards[static_cast<std::size_t>(index)], join, k, kInputNames[index], inputs_ahead_total,
-                           guard_log, dds::monotonic_ns()))
+                           guard_log, monotonic_ns()))
       return;
     switch (join.offer(k)) {
       case Join::Offer::kLate: {
         join.heard(index);
         ++late_samples_total;
         std::uint64_t suppressed = 0;
-        if (late_log.should_log(dds::monotonic_ns(), suppressed))
+        if (late_log.should_log(monotonic_ns(), suppressed))
           spdlog::warn("dropped a late input of cycle {} ({} more not logged)", k, suppressed);
         return;
       }
@@ -415,7 +409,7 @@ struct ControllerService::Impl {
         break;
     }
     slot = in;
-    join.store(index, k, dds::monotonic_ns());
+    join.store(index, k, monotonic_ns());
     if (join.complete()) emit();
   }
 
@@ -476,17 +470,17 @@ struct ControllerService::Impl {
     const auto status_ns = static_cast<std::uint64_t>(config.settings.status_period_s * 1e9);
     spdlog::info("running: --id {} (wire id {}), algorithm {}, domain {}, clock {}", name, cycle.wire_id(),
                  algorithm, options.domain_id, dds::to_string(options.clock));
-    publish_status(dds::monotonic_ns());
+    publish_status(monotonic_ns());
     const dds::Wake end = loop.run(std::chrono::milliseconds(10), [&](dds::Wake) {
       if (acker.lockstep()) acker.poll_hello(inputs_matched());   // status calls: lockstep only
       drain();
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       if (acker.lockstep() && join.timed_out(now, timeout_ns)) emit();
       if (now - last_status_ns >= status_ns) publish_status(now);
       batcher.poll(now);
       return true;
     });
-    publish_status(dds::monotonic_ns());
+    publish_status(monotonic_ns());
     const ControllerCounters& c = cycle.counters();
     spdlog::info("stopped: {} cycles, {} updates, {} saturated, {} invalid inputs ({} rejected references, "
                  "{} input deadline misses), {} inputs stood in for by an older one, {} idle, {} activations "
@@ -494,7 +488,7 @@ struct ControllerService::Impl {
                  c.cycles_total, c.updates_total, c.saturations_total, c.invalid_inputs_total,
                  c.rejected_references_total, c.input_deadline_misses_total, c.stale_inputs_total, c.not_active_total,
                  c.activations_total, c.handovers_total, c.dt_fallbacks_total, late_samples_total, inputs_ahead_total);
-    return end == dds::Wake::kError ? dds::exit_code::kRuntimeError : dds::exit_code::kOk;
+    return end == dds::Wake::kError ? cdcr::exit_code::kRuntimeError : cdcr::exit_code::kOk;
   }
 };
 

@@ -18,7 +18,7 @@
 #include "controller/controller.hpp"
 #include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "idl/cdcr_msgs.h"
 #include "model/nominal_model.hpp"
 #include "services/node.hpp"

@@ -4,7 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "controller/service/controller_service.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/stop_signals.hpp"
 
 int main(int argc, char** argv) {
@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
     if (id.empty()) id = algorithm;
     dds::setup_logging("controller:" + id, options.log_level);
     control::ControllerService service(
-        options, id, algorithm, dds::load_service_config<control::ControllerServiceConfig>(options.config_file));
+        options, id, algorithm, config::load_service_config<control::ControllerServiceConfig>(options.config_file));
     dds::StopOnSignals stop(service.loop());
     return service.run();
   });

@@ -11,8 +11,6 @@ estimator:
   # error against the real robot (millimetres, up to a centimetre at large bends): raise it if the
   # normalized innovation (NIS) is persistently above 4 on the rig.
   cable_length_noise_m: 0.002
-  # Spool radius, m: cable length = model rest length - spool_radius_m * output-shaft angle.
-  spool_radius_m: 0.015
   # Reject a correction whose NIS (4 dof) exceeds this; 30 is far in the chi-square tail (p ~ 5e-6).
   gate_chi2: 30.0
   # After this many gated corrections in a row (0.1 s at 100 Hz) the next one is applied anyway: a

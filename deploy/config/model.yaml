@@ -15,4 +15,3 @@ model:
   net_weight_N: 1.08                  # weight in air; buoyancy under water is left to the uncertainty F
   motor_inertia_kg_m2: 1.0e-3         # motor output side: it moves with the cables (J/r^2 = 4.4 kg per cable)
   motor_viscous_friction_Nms_per_rad: 0.02
-  spool_radius_m: 0.015

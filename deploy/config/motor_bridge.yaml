@@ -1,7 +1,6 @@
-# cdcr-motor-bridge (services/motor_bridge/, docs/services.md). Every value here is the code default
-# (services/motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
+# cdcr-motor-bridge (motor_bridge/, docs/services.md). Every value here is the code default
+# (motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
 motor_bridge:
-  spool_radius_m: 0.015        # m, = plant.motors.spool_radius_m and model.spool_radius_m
   motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
   torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
   pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N

@@ -46,7 +46,6 @@ plant:
     torque_limit_Nm: 6.0         # N m, the paper's limit
     no_load_speed_radps: 31.4    # rad/s (300 rpm): no torque left in the direction of motion
     gear_ratio: 6.0              # 6:1 reduction (encoder resolution if encoder_location = motor)
-    spool_radius_m: 0.015        # m
     output_inertia_kg_m2: 1.0e-3 # kg m^2, rotor (assumed 2.8e-5) x 36 + spool; not in the public datasheet
     torque_time_constant_s: 1.0e-3  # s, first-order current-loop response
     coulomb_friction_Nm: 0.01    # N m, residual after the drive's friction compensation; smoothed with tanh(omega / friction_smoothing_radps)

@@ -1,7 +1,14 @@
 # The whole system in one file: every section of the presets in this folder, at the code defaults.
 # Each service reads its own sections and ignores the rest, so one file can be passed to all:
 #   cdcr-plant --config deploy/config/system.yaml   (and the same for every service)
-# A test (services/test/node_test.cpp) keeps it equal to the per-service presets it is made of.
+# A test (config/test/config_test.cpp) keeps it equal to the per-service presets it is made of.
+
+# ---- from rig.yaml ----
+# The rig's physical constants that several services use, each declared once: a value here goes to
+# every section named beside it (config/config.hpp, apply_rig_constants), and a section that sets one
+# itself is refused. Every value here is the code default (model/rig_constants.hpp).
+rig:
+  spool_radius_m: 0.015        # m, the motors' cable spools: model, plant.motors, estimator, motor_bridge
 
 # ---- from plant_rig.yaml ----
 # Simulated rig (plant/plant_params.hpp). Every value here is the code default; the test
@@ -49,7 +56,6 @@ plant:
     torque_limit_Nm: 6.0         # N m, the paper's limit
     no_load_speed_radps: 31.4    # rad/s (300 rpm): no torque left in the direction of motion
     gear_ratio: 6.0              # 6:1 reduction (encoder resolution if encoder_location = motor)
-    spool_radius_m: 0.015        # m
     output_inertia_kg_m2: 1.0e-3 # kg m^2, rotor (assumed 2.8e-5) x 36 + spool; not in the public datasheet
     torque_time_constant_s: 1.0e-3  # s, first-order current-loop response
     coulomb_friction_Nm: 0.01    # N m, residual after the drive's friction compensation; smoothed with tanh(omega / friction_smoothing_radps)
@@ -103,7 +109,6 @@ model:
   net_weight_N: 1.08                  # weight in air; buoyancy under water is left to the uncertainty F
   motor_inertia_kg_m2: 1.0e-3         # motor output side: it moves with the cables (J/r^2 = 4.4 kg per cable)
   motor_viscous_friction_Nms_per_rad: 0.02
-  spool_radius_m: 0.015
 
 # ---- from controllers.yaml ----
 # Controller preset: every gain at its default (see controller/controller_params.hpp).
@@ -176,8 +181,6 @@ estimator:
   # error against the real robot (millimetres, up to a centimetre at large bends): raise it if the
   # normalized innovation (NIS) is persistently above 4 on the rig.
   cable_length_noise_m: 0.002
-  # Spool radius, m: cable length = model rest length - spool_radius_m * output-shaft angle.
-  spool_radius_m: 0.015
   # Reject a correction whose NIS (4 dof) exceeds this; 30 is far in the chi-square tail (p ~ 5e-6).
   gate_chi2: 30.0
   # After this many gated corrections in a row (0.1 s at 100 Hz) the next one is applied anyway: a
@@ -215,10 +218,9 @@ plant_service:
   duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)
 
 # ---- from motor_bridge.yaml ----
-# cdcr-motor-bridge (services/motor_bridge/, docs/services.md). Every value here is the code default
-# (services/motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
+# cdcr-motor-bridge (motor_bridge/, docs/services.md). Every value here is the code default
+# (motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
 motor_bridge:
-  spool_radius_m: 0.015        # m, = plant.motors.spool_radius_m and model.spool_radius_m
   motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
   torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
   pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N

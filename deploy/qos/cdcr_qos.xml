@@ -169,11 +169,14 @@
          loaded 2-core host the period's median went from 1 093 to 1 005 us and the bridge's cycles
          without a command from ~700/s to ~13/s. A lost sample is superseded by the next cycle's,
          which is what a 1 kHz loop does with a late one anyway. VOLATILE: a best-effort reader gets
-         no history. -->
+         no history. KEEP_LAST 4, not 1, for the reason control_reader keeps 4: a forged sample
+         arriving between the real one and the take must not push it out of the history. The readers
+         still see depth 1's semantics: make_participant names this profile newest-only, so each take
+         gives the newest sample of the topic's writer (services/participant.hpp). -->
     <data_reader profile_name="control_reader_wall">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>64</max_samples><max_instances>64</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>64</max_samples><max_instances>16</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>

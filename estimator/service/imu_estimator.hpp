@@ -13,7 +13,7 @@
 
 #include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "estimator/collocated_feedback.hpp"
 #include "estimator/tip_ekf.hpp"
 #include "idl/cdcr_msgs.h"

@@ -2,7 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "estimator/service/imu_estimator.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/stop_signals.hpp"
 #include "services/wait_loop.hpp"
 
@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   return dds::service_main(app, argc, argv, "cdcr-imu-estimator", [](const dds::NodeOptions& options) {
     dds::setup_logging("imu_estimator", options.log_level);
     estimation::ImuEstimatorService service(
-        options, dds::load_service_config<estimation::ImuEstimatorConfig>(options.config_file));
+        options, config::load_service_config<estimation::ImuEstimatorConfig>(options.config_file));
     dds::StopOnSignals stop(service.loop());
     return service.run();
   });

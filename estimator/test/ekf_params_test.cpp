@@ -35,8 +35,10 @@ TEST(TipEkfParams, PresetFileParsesToTheDefaults) {
   ASSERT_TRUE(root["estimator"]) << path;
   const EkfParams p = EkfParams::from_yaml(root["estimator"]);
   EXPECT_TRUE(same(p, EkfParams{}));
-  // Every field is present in the preset (so the file documents all of them).
-  EXPECT_EQ(root["estimator"].size(), 10u);
+  // Every field is present in the preset (so the file documents all of them), but spool_radius_m: a
+  // rig constant, declared in rig.yaml (config/config.hpp).
+  EXPECT_EQ(root["estimator"].size(), 9u);
+  EXPECT_FALSE(root["estimator"]["spool_radius_m"]);
 }
 
 TEST(TipEkfParams, MissingKeysKeepDefaultsAndGivenOnesAreRead) {

@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "hardware/xbus/serial_port.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 
 namespace cdcr::imu_driver {
 
@@ -40,7 +40,7 @@ std::size_t ImuDriverConfig::frame_bytes() {
 
 namespace {
 /// Four numbers w, x, y, z of norm 1 (within 1e-3, then normalised: hand-typed values).
-std::array<double, 4> unit_quaternion(const dds::ConfigSection& s, std::string_view key,
+std::array<double, 4> unit_quaternion(const config::ConfigSection& s, std::string_view key,
                                       const std::array<double, 4>& fallback) {
   if (!s.has(key)) return fallback;
   std::array<double, 4> q = s.list<double, 4>(key, fallback, "four numbers [w, x, y, z]");
@@ -54,7 +54,7 @@ std::array<double, 4> unit_quaternion(const dds::ConfigSection& s, std::string_v
 }  // namespace
 
 ImuDriverConfig ImuDriverConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
-  const dds::ConfigSection s(root, "imu_driver", origin);
+  const config::ConfigSection s(root, "imu_driver", origin);
   s.allow_only({"device", "baud_rate", "output_rate_hz", "reconnect_period_s", "read_timeout_s", "ack_timeout_s",
                 "configure_retries", "max_payload_bytes", "stats_period_s", "mounting"});
   ImuDriverConfig c;
@@ -74,7 +74,7 @@ ImuDriverConfig ImuDriverConfig::from_yaml(const YAML::Node& root, const std::st
   // mounting: {q_WE, q_BS} as a section of its own, so messages read "imu_driver.mounting.q_BS".
   YAML::Node wrapper(YAML::NodeType::Map);
   if (s.has("mounting")) wrapper["imu_driver.mounting"] = s.node("mounting");
-  const dds::ConfigSection m(wrapper, "imu_driver.mounting", origin);
+  const config::ConfigSection m(wrapper, "imu_driver.mounting", origin);
   m.allow_only({"q_WE", "q_BS"});
   c.mounting.q_WE = unit_quaternion(m, "q_WE", c.mounting.q_WE);
   c.mounting.q_BS = unit_quaternion(m, "q_BS", c.mounting.q_BS);

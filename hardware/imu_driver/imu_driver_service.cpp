@@ -10,14 +10,13 @@
 #include <spdlog/spdlog.h>
 
 #include "hardware/imu_driver/imu_driver_logic.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
 
 namespace cdcr::imu_driver {
 namespace {
 
-using dds::RateLimit;
 using namespace std::chrono_literals;
 
 std::chrono::nanoseconds seconds_ns(double s) {
@@ -108,7 +107,7 @@ void ImuDriverService::Impl::serial_thread() noexcept {
       } catch (const std::exception& e) {
         device.close();
         std::uint64_t suppressed = 0;
-        if (connect_log.should_log(dds::monotonic_ns(), suppressed))
+        if (connect_log.should_log(monotonic_ns(), suppressed))
           spdlog::warn("{} ({} more failed attempts not logged); retrying every {:.3f} s", e.what(), suppressed,
                        config.reconnect_period_s);
         {
@@ -174,14 +173,14 @@ void ImuDriverService::Impl::on_motor_raw(const msg::MotorRaw& m) noexcept {
       total = ++s.cycles_without_sample_total;
     }
     std::uint64_t suppressed = 0;
-    if (no_sample_log.should_log(dds::monotonic_ns(), suppressed))
+    if (no_sample_log.should_log(monotonic_ns(), suppressed))
       spdlog::warn("cycle {}: no fresh IMU sample since the last cycle, rig/imu_raw({}) not published ({} in total)",
                    k, k, total);
     return;
   }
   fill_imu_raw(taken, bridge_time_s(m.t_s(), m.header().stamp_ns(), taken.receive_ns), config.mounting,
                imu_sample);
-  const std::uint64_t now = dds::monotonic_ns();
+  const std::uint64_t now = monotonic_ns();
   imu_sample.header().stamp_ns(now);
   imu_sample.header().seq(++imu_seq);
   imu_sample.header().cycle(k);
@@ -197,7 +196,7 @@ void ImuDriverService::Impl::on_motor_raw(const msg::MotorRaw& m) noexcept {
 }
 
 void ImuDriverService::Impl::log_stats(bool force) noexcept {
-  const std::uint64_t now = dds::monotonic_ns();
+  const std::uint64_t now = monotonic_ns();
   if (!force && now < next_stats_ns) return;
   next_stats_ns = now + static_cast<std::uint64_t>(config.stats_period_s * 1e9);
   ImuDriverStats t;
@@ -246,7 +245,7 @@ int ImuDriverService::run() {
   Impl& m = *impl_;
   spdlog::info("cdcr-imu-driver: {} at {} baud, {} Hz; rig/motor_raw(k) -> rig/imu_raw(k)", m.config.device,
                m.config.baud_rate, m.config.output_rate_hz);
-  m.next_stats_ns = dds::monotonic_ns() + static_cast<std::uint64_t>(m.config.stats_period_s * 1e9);
+  m.next_stats_ns = monotonic_ns() + static_cast<std::uint64_t>(m.config.stats_period_s * 1e9);
   std::thread serial([&m] { m.serial_thread(); });
   const dds::Wake end = m.loop.run(100ms, [&m](dds::Wake) {
     while (m.motor_reader.take(m.motor_sample) == dds::Result::kOk) m.on_motor_raw(m.motor_sample);
@@ -262,9 +261,9 @@ int ImuDriverService::run() {
   m.log_stats(true);
   if (end == dds::Wake::kError) {
     spdlog::error("the WaitSet failed");
-    return dds::exit_code::kRuntimeError;
+    return cdcr::exit_code::kRuntimeError;
   }
-  return dds::exit_code::kOk;
+  return cdcr::exit_code::kOk;
 }
 
 }  // namespace cdcr::imu_driver

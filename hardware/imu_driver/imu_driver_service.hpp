@@ -43,7 +43,7 @@ class ImuDriverService {
   ImuDriverService(const ImuDriverService&) = delete;
   ImuDriverService& operator=(const ImuDriverService&) = delete;
 
-  /// Serves until request_stop(); returns dds::exit_code::kOk, or kRuntimeError if the WaitSet fails.
+  /// Serves until request_stop(); returns cdcr::exit_code::kOk, or kRuntimeError if the WaitSet fails.
   /// A missing or failing device never ends it.
   int run();
   /// Thread-safe.

@@ -3,7 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hardware/imu_driver/imu_driver_service.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/stop_signals.hpp"
 
 int main(int argc, char** argv) {
@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   return dds::service_main(app, argc, argv, "cdcr-imu-driver", [](const dds::NodeOptions& options) {
     dds::setup_logging("imu_driver", options.log_level);
     imu_driver::ImuDriverService service(
-        options, dds::load_service_config<imu_driver::ImuDriverConfig>(options.config_file));
+        options, config::load_service_config<imu_driver::ImuDriverConfig>(options.config_file));
     dds::StopOnSignals stop([&service](int) { service.request_stop(); });
     return service.run();
   });

@@ -4,13 +4,16 @@
 
 #include <csignal>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "config/cli_checks.hpp"
+#include "config/cli_main.hpp"
 #include "hardware/innfos/emulator.hpp"
-#include "services/cli_checks.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -34,28 +37,17 @@ int main(int argc, char** argv) {
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);  // prints the help or the error
-    return rc == 0 ? 0 : 2;
-  }
-  spdlog::set_level(spdlog::level::from_str(level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [innfos_emulator] [%^%l%$] %v");   // the services' line format
-  in_addr parsed{};
-  if (::inet_pton(AF_INET, config.host.c_str(), &parsed) != 1) {
-    std::fprintf(stderr, "--host: '%s' is not an IPv4 address (e.g. 127.0.0.1)\n", config.host.c_str());
-    return 2;
-  }
-  for (std::size_t i = 0; i < config.addresses.size(); ++i) {
-    for (std::size_t j = 0; j < i; ++j) {
-      if (config.addresses[i] == config.addresses[j]) {
-        std::fprintf(stderr, "--addresses: device id %d is given twice\n", static_cast<int>(config.addresses[i]));
-        return 2;
-      }
-    }
-  }
-  try {
+  return cdcr::run_cli_main(app, argc, argv, "cdcr-innfos-emulator", [&] {
+    spdlog::set_level(spdlog::level::from_str(level));
+    spdlog::set_pattern("[%H:%M:%S.%e] [innfos_emulator] [%^%l%$] %v");   // the services' line format
+    in_addr parsed{};
+    if (::inet_pton(AF_INET, config.host.c_str(), &parsed) != 1)
+      throw std::invalid_argument("--host: '" + config.host + "' is not an IPv4 address (e.g. 127.0.0.1)");
+    for (std::size_t i = 0; i < config.addresses.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j)
+        if (config.addresses[i] == config.addresses[j])
+          throw std::invalid_argument("--addresses: device id " + std::to_string(config.addresses[i]) +
+                                      " is given twice");
     cdcr::innfos::Emulator emulator(config);
     emulator.start();
     if (!can_interface.empty()) {
@@ -70,12 +62,6 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_signal);
     while (g_stop == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     emulator.stop();
-    return 0;
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+    return cdcr::exit_code::kOk;
+  });
 }

@@ -9,18 +9,17 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include "services/config.hpp"
-#include "services/endpoint.hpp"
+#include "config/config.hpp"
+#include "config/clock.hpp"
 
 namespace cdcr::innfos {
 
 namespace {
-using dds::monotonic_ns;
 std::uint64_t to_ns(double s) noexcept { return static_cast<std::uint64_t>(std::llround(s * 1e9)); }
 
 // A list of exactly 4 numbers under `key`, each checked by `check` (which throws naming the entry).
 template <class T, class Check>
-std::array<T, 4> four(const dds::ConfigSection& s, std::string_view key, const std::array<T, 4>& fallback,
+std::array<T, 4> four(const config::ConfigSection& s, std::string_view key, const std::array<T, 4>& fallback,
                       Check check) {
   const std::array<T, 4> out = s.list<T, 4>(key, fallback, "a list of 4 values (cables 0..3)");
   if (s.has(key))
@@ -32,7 +31,7 @@ std::array<T, 4> four(const dds::ConfigSection& s, std::string_view key, const s
 MotorGroupConfig MotorGroupConfig::from_yaml(const YAML::Node& section, const std::string& origin) {
   YAML::Node wrapper(YAML::NodeType::Map);
   if (section && !section.IsNull()) wrapper["motor_bridge.hardware"] = section;
-  const dds::ConfigSection s(wrapper, "motor_bridge.hardware", origin);
+  const config::ConfigSection s(wrapper, "motor_bridge.hardware", origin);
   s.allow_only({"transport", "gateway_host", "gateway_port", "can_interface", "addresses", "direction",
                 "zero_position_rev", "gear_ratio", "torque_constant_Nm_per_A", "current_full_scale_A",
                 "max_current_A", "heartbeat_period_s", "heartbeat_timeout_s", "alarm_poll_period_s",

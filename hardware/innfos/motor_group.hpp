@@ -12,7 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "hardware/innfos/transport.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 
 namespace cdcr::innfos {
 
@@ -146,7 +146,7 @@ class MotorGroup {
   bool enabled_ = false;
   std::uint64_t next_heartbeat_ns_ = 0, next_alarm_ns_ = 0, next_feedback_ns_ = 0;
   std::uint64_t heartbeat_period_ns_, heartbeat_timeout_ns_, alarm_period_ns_, feedback_period_ns_;
-  dds::RateLimit log_limit_{1'000'000'000};
+  RateLimit log_limit_{1'000'000'000};
 };
 
 }  // namespace cdcr::innfos

@@ -12,7 +12,8 @@
 #include <spdlog/spdlog.h>
 
 #include "hardware/innfos/motor_group.hpp"
-#include "services/config.hpp"
+#include "config/cli_main.hpp"
+#include "config/config.hpp"
 
 namespace innfos = cdcr::innfos;
 
@@ -32,6 +33,114 @@ bool ask(innfos::Transport& t, const innfos::Message& q, double timeout_s, innfo
   if (innfos::transact(t, q, m, timeout_s) != innfos::Status::ok) return false;
   return innfos::decode_reply(m, scale_A, r) == innfos::Status::ok;
 }
+
+/// The tool once its flags are parsed; throws as run_guarded expects (invalid_argument: bad input).
+int run(const CLI::App& app, Options& o, const std::string& level) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("motor_tool"));
+  spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");   // the services' line format
+  const std::string sub = app.get_subcommands().front()->get_name();
+
+  innfos::MotorGroupConfig config;
+  if (!o.config_file.empty()) {
+    const YAML::Node root = cdcr::config::load_config_file(o.config_file);
+    const YAML::Node bridge = root["motor_bridge"];
+    config = innfos::MotorGroupConfig::from_yaml(bridge && bridge.IsMap() ? bridge["hardware"] : YAML::Node(),
+                                                 o.config_file);
+  }
+  // Flags given on the command line win over the file.
+  if (app.count("--transport") || o.config_file.empty()) config.transport = o.transport;
+  if (app.count("--gateway-host") || o.config_file.empty()) config.gateway_host = o.host;
+  if (app.count("--gateway-port") || o.config_file.empty()) config.gateway_port = o.port;
+  if (app.count("--can-interface") || o.config_file.empty()) config.can_interface = o.can_interface;
+  std::vector<int> addresses = o.addresses;
+  if (addresses.empty() && sub != "scan") addresses.assign(config.addresses.begin(), config.addresses.end());
+
+  auto transport = innfos::open_transport(config);
+  if (sub == "scan" && addresses.empty()) {
+    if (config.transport == "udp") {
+      // The ECB's query (EE 00 02 00 00 ED): every actuator answers its id and serial, "about 0.5 s".
+      if (transport->send(innfos::make_read(0, innfos::cmd::ecb_query)) != innfos::Status::ok)
+        throw std::runtime_error("cannot send the ECB query");
+      const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(800);
+      innfos::Message m;
+      while (std::chrono::steady_clock::now() < end)
+        if (transport->receive(m, std::chrono::milliseconds(50)) == innfos::Status::ok &&
+            m.command == innfos::cmd::ecb_query && m.length == 4) {
+          std::printf("drive %3d: serial %08X\n", m.address, static_cast<unsigned>(innfos::params_i32(m)));
+          addresses.push_back(m.address);
+        }
+    } else {
+      for (int a = 1; a <= 254; ++a) addresses.push_back(a);
+    }
+    if (!app.count("--timeout")) o.timeout_s = 0.02;  // 254 heartbeats x 20 ms: 5 s at most
+  }
+  const double scale = config.current_full_scale_A;
+  int failures = 0;
+  std::vector<double> positions;
+  for (const int a8 : addresses) {
+    const auto a = static_cast<std::uint8_t>(a8);
+    innfos::Reply r;
+    if (sub == "scan") {
+      if (!ask(*transport, innfos::make_heartbeat(a), o.timeout_s, r, scale)) continue;
+      innfos::Reply mode, cs, en;
+      const bool m_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_mode), o.timeout_s, mode, scale);
+      const bool e_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_enabled), o.timeout_s, en, scale);
+      const bool c_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_current_scale), o.timeout_s, cs, scale);
+      std::printf("drive %3d: answers; mode %s; %s; current full scale %s\n", a8,
+                  m_ok ? std::to_string(static_cast<int>(mode.value)).c_str() : "?",
+                  e_ok ? (en.success ? "enabled" : "disabled") : "enable state ?",
+                  c_ok ? fmt::format("{:.2f} A", cs.value).c_str() : "?");
+      positions.push_back(0);
+    } else if (sub == "read") {
+      innfos::Reply pos, spd, cur;
+      if (!ask(*transport, innfos::make_read(a, innfos::cmd::read_position), o.timeout_s, pos, scale) ||
+          !ask(*transport, innfos::make_read(a, innfos::cmd::read_speed), o.timeout_s, spd, scale) ||
+          !ask(*transport, innfos::make_read(a, innfos::cmd::read_current), o.timeout_s, cur, scale)) {
+        std::printf("drive %3d: no reply\n", a8);
+        ++failures;
+        positions.push_back(0.0);
+        continue;
+      }
+      std::printf("drive %3d: position %.6f rev, speed %.2f rpm, current %.3f A (device side)\n", a8, pos.value,
+                  spd.value, cur.value);
+      positions.push_back(pos.value);
+    } else if (sub == "alarms") {
+      if (!ask(*transport, innfos::make_read_alarm(a), o.timeout_s, r, scale)) {
+        std::printf("drive %3d: no reply\n", a8);
+        ++failures;
+        continue;
+      }
+      std::printf("drive %3d: alarm 0x%04X", a8, r.alarm_bits);
+      for (std::uint32_t bit = 1; bit <= 0x8000; bit <<= 1)
+        if (r.alarm_bits & bit) std::printf(" [%s]", innfos::alarm::name(bit));
+      std::printf("\n");
+    } else if (sub == "clear-alarms") {
+      const bool ok = ask(*transport, innfos::make_clear_alarm(a), o.timeout_s, r, scale) && r.success;
+      std::printf("drive %3d: %s\n", a8, ok ? "alarm cleared" : "clear not acknowledged");
+      failures += ok ? 0 : 1;
+    } else if (sub == "disable") {
+      innfos::Message zero;
+      (void)innfos::make_current(a, 0.0, zero);
+      (void)transport->send(zero);
+      const bool ok = ask(*transport, innfos::make_enable(a, false), o.timeout_s, r, scale) && r.success;
+      std::printf("drive %3d: %s\n", a8, ok ? "disabled" : "disable not acknowledged");
+      failures += ok ? 0 : 1;
+    }
+  }
+  if (sub == "scan") {
+    std::printf("%zu drive(s) answered via %s\n", positions.size(), transport->describe().c_str());
+    return positions.empty() ? 1 : 0;
+  }
+  if (sub == "read" && failures == 0) {
+    std::string line = "zero_position_rev: [";
+    for (std::size_t i = 0; i < positions.size(); ++i)
+      line += fmt::format("{}{:.6f}", i ? ", " : "", positions[i]);
+    std::printf("%s]\n", line.c_str());
+  }
+  return failures == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -59,123 +168,5 @@ int main(int argc, char** argv) {
   app.add_subcommand("alarms", "print each drive's alarm code and its meaning");
   app.add_subcommand("clear-alarms", "clear each drive's alarm (after fixing its cause)");
   app.add_subcommand("disable", "current 0, then disable each drive");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);  // prints the help or the error
-    return rc == 0 ? 0 : 2;
-  }
-  spdlog::set_default_logger(spdlog::stderr_color_mt("motor_tool"));
-  spdlog::set_level(spdlog::level::from_str(level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");   // the services' line format
-  const std::string sub = app.get_subcommands().front()->get_name();
-
-  innfos::MotorGroupConfig config;
-  try {
-    if (!o.config_file.empty()) {
-      const YAML::Node root = cdcr::dds::load_config_file(o.config_file);
-      const YAML::Node bridge = root["motor_bridge"];
-      config = innfos::MotorGroupConfig::from_yaml(bridge && bridge.IsMap() ? bridge["hardware"] : YAML::Node(),
-                                                   o.config_file);
-    }
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  }
-  // Flags given on the command line win over the file.
-  if (app.count("--transport") || o.config_file.empty()) config.transport = o.transport;
-  if (app.count("--gateway-host") || o.config_file.empty()) config.gateway_host = o.host;
-  if (app.count("--gateway-port") || o.config_file.empty()) config.gateway_port = o.port;
-  if (app.count("--can-interface") || o.config_file.empty()) config.can_interface = o.can_interface;
-  std::vector<int> addresses = o.addresses;
-  if (addresses.empty() && sub != "scan") addresses.assign(config.addresses.begin(), config.addresses.end());
-
-  try {
-    auto transport = innfos::open_transport(config);
-    if (sub == "scan" && addresses.empty()) {
-      if (config.transport == "udp") {
-        // The ECB's query (EE 00 02 00 00 ED): every actuator answers its id and serial, "about 0.5 s".
-        if (transport->send(innfos::make_read(0, innfos::cmd::ecb_query)) != innfos::Status::ok)
-          throw std::runtime_error("cannot send the ECB query");
-        const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(800);
-        innfos::Message m;
-        while (std::chrono::steady_clock::now() < end)
-          if (transport->receive(m, std::chrono::milliseconds(50)) == innfos::Status::ok &&
-              m.command == innfos::cmd::ecb_query && m.length == 4) {
-            std::printf("drive %3d: serial %08X\n", m.address, static_cast<unsigned>(innfos::params_i32(m)));
-            addresses.push_back(m.address);
-          }
-      } else {
-        for (int a = 1; a <= 254; ++a) addresses.push_back(a);
-      }
-      if (!app.count("--timeout")) o.timeout_s = 0.02;  // 254 heartbeats x 20 ms: 5 s at most
-    }
-    const double scale = config.current_full_scale_A;
-    int failures = 0;
-    std::vector<double> positions;
-    for (const int a8 : addresses) {
-      const auto a = static_cast<std::uint8_t>(a8);
-      innfos::Reply r;
-      if (sub == "scan") {
-        if (!ask(*transport, innfos::make_heartbeat(a), o.timeout_s, r, scale)) continue;
-        innfos::Reply mode, cs, en;
-        const bool m_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_mode), o.timeout_s, mode, scale);
-        const bool e_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_enabled), o.timeout_s, en, scale);
-        const bool c_ok = ask(*transport, innfos::make_read(a, innfos::cmd::read_current_scale), o.timeout_s, cs, scale);
-        std::printf("drive %3d: answers; mode %s; %s; current full scale %s\n", a8,
-                    m_ok ? std::to_string(static_cast<int>(mode.value)).c_str() : "?",
-                    e_ok ? (en.success ? "enabled" : "disabled") : "enable state ?",
-                    c_ok ? fmt::format("{:.2f} A", cs.value).c_str() : "?");
-        positions.push_back(0);
-      } else if (sub == "read") {
-        innfos::Reply pos, spd, cur;
-        if (!ask(*transport, innfos::make_read(a, innfos::cmd::read_position), o.timeout_s, pos, scale) ||
-            !ask(*transport, innfos::make_read(a, innfos::cmd::read_speed), o.timeout_s, spd, scale) ||
-            !ask(*transport, innfos::make_read(a, innfos::cmd::read_current), o.timeout_s, cur, scale)) {
-          std::printf("drive %3d: no reply\n", a8);
-          ++failures;
-          positions.push_back(0.0);
-          continue;
-        }
-        std::printf("drive %3d: position %.6f rev, speed %.2f rpm, current %.3f A (device side)\n", a8, pos.value,
-                    spd.value, cur.value);
-        positions.push_back(pos.value);
-      } else if (sub == "alarms") {
-        if (!ask(*transport, innfos::make_read_alarm(a), o.timeout_s, r, scale)) {
-          std::printf("drive %3d: no reply\n", a8);
-          ++failures;
-          continue;
-        }
-        std::printf("drive %3d: alarm 0x%04X", a8, r.alarm_bits);
-        for (std::uint32_t bit = 1; bit <= 0x8000; bit <<= 1)
-          if (r.alarm_bits & bit) std::printf(" [%s]", innfos::alarm::name(bit));
-        std::printf("\n");
-      } else if (sub == "clear-alarms") {
-        const bool ok = ask(*transport, innfos::make_clear_alarm(a), o.timeout_s, r, scale) && r.success;
-        std::printf("drive %3d: %s\n", a8, ok ? "alarm cleared" : "clear not acknowledged");
-        failures += ok ? 0 : 1;
-      } else if (sub == "disable") {
-        innfos::Message zero;
-        (void)innfos::make_current(a, 0.0, zero);
-        (void)transport->send(zero);
-        const bool ok = ask(*transport, innfos::make_enable(a, false), o.timeout_s, r, scale) && r.success;
-        std::printf("drive %3d: %s\n", a8, ok ? "disabled" : "disable not acknowledged");
-        failures += ok ? 0 : 1;
-      }
-    }
-    if (sub == "scan") {
-      std::printf("%zu drive(s) answered via %s\n", positions.size(), transport->describe().c_str());
-      return positions.empty() ? 1 : 0;
-    }
-    if (sub == "read" && failures == 0) {
-      std::string line = "zero_position_rev: [";
-      for (std::size_t i = 0; i < positions.size(); ++i)
-        line += fmt::format("{}{:.6f}", i ? ", " : "", positions[i]);
-      std::printf("%s]\n", line.c_str());
-    }
-    return failures == 0 ? 0 : 1;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+  return cdcr::run_cli_main(app, argc, argv, "cdcr-motor-tool", [&] { return run(app, o, level); });
 }

@@ -17,7 +17,7 @@ add_library(cdcr::mti_emulator ALIAS cdcr_mti_emulator)
 target_link_libraries(cdcr_mti_emulator PUBLIC cdcr::xbus)
 
 add_executable(cdcr-mti-emulator emulator_main.cpp)
-target_link_libraries(cdcr-mti-emulator PRIVATE cdcr::mti_emulator CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(cdcr-mti-emulator PRIVATE cdcr::mti_emulator cdcr::config CLI11::CLI11 spdlog::spdlog)
 
 cdcr_add_tests(cdcr_xbus_tests LIBS cdcr::xbus LABELS hardware
                SOURCES test/xbus_test.cpp test/mtdata2_test.cpp)

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "config/cli_main.hpp"
 #include "hardware/xbus/emulator/mti_emulator.hpp"
 
 namespace {
@@ -43,15 +44,9 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
-  }
-  spdlog::set_pattern("[%H:%M:%S.%e] [mti_emulator] [%^%l%$] %v");   // the services' line format
-  spdlog::set_level(spdlog::level::from_str(log_level));
-  try {
+  return cdcr::run_cli_main(app, argc, argv, "cdcr-mti-emulator", [&] {
+    spdlog::set_pattern("[%H:%M:%S.%e] [mti_emulator] [%^%l%$] %v");   // the services' line format
+    spdlog::set_level(spdlog::level::from_str(log_level));
     MtiEmulator emulator(o);
     emulator.start();
     std::signal(SIGINT, on_signal);
@@ -73,12 +68,6 @@ int main(int argc, char** argv) {
     }
     emulator.stop();
     spdlog::info("stopped");
-    return 0;
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("{}", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+    return cdcr::exit_code::kOk;
+  });
 }

@@ -2,7 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "plant/service/plant_service.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/stop_signals.hpp"
 
 int main(int argc, char** argv) {
@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   return dds::service_main(app, argc, argv, "cdcr-plant", [](const dds::NodeOptions& options) {
     dds::setup_logging("plant", options.log_level);
     plant_service::PlantService service(
-        options, dds::load_service_config<plant_service::PlantServiceConfig>(options.config_file));
+        options, config::load_service_config<plant_service::PlantServiceConfig>(options.config_file));
     dds::StopOnSignals stop([&service](int) { service.request_stop(); });
     return service.run();
   });

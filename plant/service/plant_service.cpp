@@ -13,7 +13,7 @@
 #include "plant/plant.hpp"
 #include "plant/service/command_age.hpp"
 #include "plant/service/lockstep_gate.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "services/record_batch.hpp"
 #include "services/wait_loop.hpp"
 
@@ -22,7 +22,6 @@ namespace {
 
 constexpr std::uint64_t kSecondNs = 1'000'000'000;
 
-using dds::RateLimit;
 
 /// Stamps a rig sample: it is the origin of every chain computed from it.
 template <class T>
@@ -34,14 +33,6 @@ void stamp(T& sample, std::uint64_t cycle, std::uint64_t& seq, std::uint64_t now
 }
 
 template <class A>
-void copy3(A& dst, const Vec3& v) noexcept {
-  for (int i = 0; i < 3; ++i) dst[i] = v(i);
-}
-template <class A>
-void copy4(A& dst, const Vec4& v) noexcept {
-  for (int i = 0; i < kNumCables; ++i) dst[i] = v(i);
-}
-template <class A>
 void copy_quat(A& dst, const Quat& q) noexcept {
   dst[0] = q.w();
   dst[1] = q.x();
@@ -50,7 +41,7 @@ void copy_quat(A& dst, const Quat& q) noexcept {
 }
 
 void sleep_until_ns(std::uint64_t t_ns) noexcept {
-  // CLOCK_MONOTONIC is the clock of dds::monotonic_ns (steady_clock on Linux).
+  // CLOCK_MONOTONIC is the clock of monotonic_ns (steady_clock on Linux).
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(t_ns / kSecondNs);
   ts.tv_nsec = static_cast<long>(t_ns % kSecondNs);
@@ -153,28 +144,28 @@ void PlantService::Impl::publish(std::uint64_t k) noexcept {
   const ImuSample imu = plant.read_imu();
   const TipState truth = plant.tip_truth();
   const MotorReading motors = plant.read_motors();
-  const std::uint64_t now = dds::monotonic_ns();
+  const std::uint64_t now = monotonic_ns();
 
   stamp(imu_sample, k, imu_seq, now);
   imu_sample.t_s(t_s);
-  copy3(imu_sample.specific_force_B_mps2(), imu.specific_force_B_mps2);
-  copy3(imu_sample.rate_of_turn_B_radps(), imu.rate_of_turn_B_radps);
+  put(imu_sample.specific_force_B_mps2(), imu.specific_force_B_mps2);
+  put(imu_sample.rate_of_turn_B_radps(), imu.rate_of_turn_B_radps);
   copy_quat(imu_sample.q_WB(), imu.q_WB);
   imu_sample.counter(imu.counter);
   imu_sample.status_flags(0);
 
   stamp(truth_sample, k, truth_seq, now);
   truth_sample.t_s(t_s);
-  copy3(truth_sample.p_WT_m(), truth.p_WT_m);
-  copy3(truth_sample.v_WT_mps(), truth.v_WT_mps);
-  copy3(truth_sample.a_WT_mps2(), truth.a_WT_mps2);
+  put(truth_sample.p_WT_m(), truth.p_WT_m);
+  put(truth_sample.v_WT_mps(), truth.v_WT_mps);
+  put(truth_sample.a_WT_mps2(), truth.a_WT_mps2);
   copy_quat(truth_sample.q_WT(), truth.q_WT);
 
   stamp(motor_sample, k, motor_seq, now);
   motor_sample.t_s(t_s);
-  copy4(motor_sample.angle_rad(), motors.angle_rad);
-  copy4(motor_sample.speed_radps(), motors.speed_radps);
-  copy4(motor_sample.torque_Nm(), motors.torque_Nm);
+  put(motor_sample.angle_rad(), motors.angle_rad);
+  put(motor_sample.speed_radps(), motors.speed_radps);
+  put(motor_sample.torque_Nm(), motors.torque_Nm);
   motor_sample.drive_fault_flags(0);
 
   stamp(clock_sample, k, clock_seq, now);
@@ -208,7 +199,7 @@ void PlantService::Impl::step() noexcept {
   const plant::PlantCounters& c = plant.counters();
   if (c.non_finite_commands != last_plant_counters.non_finite_commands ||
       c.torque_commands_clamped != last_plant_counters.torque_commands_clamped) {
-    const std::uint64_t now = dds::monotonic_ns();
+    const std::uint64_t now = monotonic_ns();
     if (plant_log.allow(now))
       spdlog::warn("cycle {}: torque command [{:.3f}, {:.3f}, {:.3f}, {:.3f}] N m: non-finite {} / clamped {} so "
                    "far (the plant zeroes non-finite values and clamps at {} N m)",
@@ -227,7 +218,7 @@ bool PlantService::Impl::diverged() noexcept {
   spdlog::error("cycle {}: the plant diverged at t = {:.3f} s (tip at [{:.3f}, {:.3f}, {:.3f}] m, last torque command "
                 "[{:.3f}, {:.3f}, {:.3f}, {:.3f}] N m): nothing after it is physics, so the plant stops (exit {})",
                 cycle, plant.time_s(), p.x(), p.y(), p.z(), torque_Nm(0), torque_Nm(1), torque_Nm(2), torque_Nm(3),
-                dds::exit_code::kRuntimeError);
+                cdcr::exit_code::kRuntimeError);
   return true;
 }
 
@@ -240,7 +231,7 @@ bool PlantService::Impl::take_torques(std::uint64_t want) noexcept {
       // restart. Latched, it would be the newest for ever (docs/services.md, "Cycles").
       ++ahead;
       s_ahead.store(ahead, std::memory_order_relaxed);
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       if (ahead_log.allow(now))
         spdlog::warn("torque command of cycle {} ignored: the newest cycle published is {} ({} so far)", k, cycle,
                      ahead);
@@ -249,7 +240,7 @@ bool PlantService::Impl::take_torques(std::uint64_t want) noexcept {
     if (k < want) {
       ++late;
       s_late.store(late, std::memory_order_relaxed);
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       if (late_log.allow(now))
         spdlog::warn("torque command of cycle {} arrived at cycle {} ({} late so far)", k, want, late);
       if (lockstep) continue;   // lockstep applies exactly cycle k's command
@@ -302,7 +293,7 @@ void PlantService::Impl::log_status(std::uint64_t now_ns) noexcept {
 
 int PlantService::Impl::run_wall() {
   const auto tick_ns = static_cast<std::uint64_t>(std::llround(config.period_s / config.realtime_factor * 1e9));
-  std::uint64_t next_ns = dds::monotonic_ns();
+  std::uint64_t next_ns = monotonic_ns();
   for (std::uint64_t k = 1; !loop.stop_requested(); ++k) {
     publish(k);
     next_ns += tick_ns;
@@ -311,14 +302,14 @@ int PlantService::Impl::run_wall() {
     if (!take_torques(k)) {
       ++missing;
       s_missing.store(missing, std::memory_order_relaxed);
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       if (torque_log.allow(now))
         spdlog::debug("cycle {}: no torque command of the cycle by the tick, applying cycle {}'s ({} so far)", k,
                       torque_cycle, missing);
     }
     step();
-    if (diverged()) return dds::exit_code::kRuntimeError;
-    const std::uint64_t now = dds::monotonic_ns();
+    if (diverged()) return cdcr::exit_code::kRuntimeError;
+    const std::uint64_t now = monotonic_ns();
     batcher.poll(now);   // after the cycle's writes: a batch never goes out between two of them
     if (now > next_ns + tick_ns) {
       // Late by more than a period: count, log, and restart the timer instead of bursting to catch up.
@@ -333,10 +324,10 @@ int PlantService::Impl::run_wall() {
     log_status(now);
     if (done()) {
       spdlog::info("simulated {:.3f} s: stopping (duration_s)", plant.time_s());
-      return dds::exit_code::kOk;
+      return cdcr::exit_code::kOk;
     }
   }
-  return dds::exit_code::kOk;
+  return cdcr::exit_code::kOk;
 }
 
 void PlantService::Impl::wait_for_start_log(std::uint64_t now_ns, bool readers_matched) noexcept {
@@ -365,9 +356,9 @@ int PlantService::Impl::run_lockstep() {
   };
   while (!gate.can_start() || !readers_matched()) {
     const dds::Wake wake = loop.wait(nanoseconds(100'000'000));
-    if (wake == dds::Wake::kStop) return dds::exit_code::kOk;
-    if (wake == dds::Wake::kError) return dds::exit_code::kRuntimeError;
-    const std::uint64_t now = dds::monotonic_ns();
+    if (wake == dds::Wake::kStop) return cdcr::exit_code::kOk;
+    if (wake == dds::Wake::kError) return cdcr::exit_code::kRuntimeError;
+    const std::uint64_t now = monotonic_ns();
     take_acks(now);
     take_torques(0);
     wait_for_start_log(now, readers_matched());
@@ -376,20 +367,20 @@ int PlantService::Impl::run_lockstep() {
 
   for (std::uint64_t k = 1;; ++k) {
     publish(k);
-    gate.begin_cycle(k, dds::monotonic_ns());
+    gate.begin_cycle(k, monotonic_ns());
     bool have_torque = false;
     bool torque_timed_out = false;
     for (;;) {
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       const std::uint64_t due = gate.cycle_start_ns() + gate.ack_timeout_ns();
       const std::uint64_t left = due > now ? due - now : 0;
       const dds::Wake wake = loop.wait(nanoseconds(std::min<std::uint64_t>(left + 1'000'000, 100'000'000)));
-      if (wake == dds::Wake::kStop) return dds::exit_code::kOk;
+      if (wake == dds::Wake::kStop) return cdcr::exit_code::kOk;
       if (wake == dds::Wake::kError) {
         spdlog::error("the wait set failed");
-        return dds::exit_code::kRuntimeError;
+        return cdcr::exit_code::kRuntimeError;
       }
-      const std::uint64_t t = dds::monotonic_ns();
+      const std::uint64_t t = monotonic_ns();
       take_acks(t);
       have_torque = take_torques(k) || have_torque;
       // The torque command is waited for while the bridge is a member; without one (dropped, or not
@@ -413,12 +404,12 @@ int PlantService::Impl::run_lockstep() {
       }
     }
     step();
-    if (diverged()) return dds::exit_code::kRuntimeError;
-    batcher.poll(dds::monotonic_ns());
-    log_status(dds::monotonic_ns());
+    if (diverged()) return cdcr::exit_code::kRuntimeError;
+    batcher.poll(monotonic_ns());
+    log_status(monotonic_ns());
     if (done()) {
       spdlog::info("simulated {:.3f} s: stopping (duration_s)", plant.time_s());
-      return dds::exit_code::kOk;
+      return cdcr::exit_code::kOk;
     }
   }
 }

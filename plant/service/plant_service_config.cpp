@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/node.hpp"
 
 namespace cdcr::plant_service {
@@ -26,7 +26,7 @@ std::uint32_t service_id_of_name(const std::string& name, const std::string& whe
 }
 
 PlantServiceConfig PlantServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
-  const dds::ConfigSection s(root, "plant_service", origin);
+  const config::ConfigSection s(root, "plant_service", origin);
   s.allow_only({"period_s", "water", "seed", "lockstep", "realtime_factor", "pipeline_delay_cycles", "duration_s"});
   PlantServiceConfig c;
   c.period_s = s.number("period_s", c.period_s, 1e-4, 1.0);
@@ -39,7 +39,7 @@ PlantServiceConfig PlantServiceConfig::from_yaml(const YAML::Node& root, const s
 
   YAML::Node wrapper(YAML::NodeType::Map);
   if (s.has("lockstep")) wrapper["plant_service.lockstep"] = s.node("lockstep");
-  const dds::ConfigSection l(wrapper, "plant_service.lockstep", origin);
+  const config::ConfigSection l(wrapper, "plant_service.lockstep", origin);
   l.allow_only({"require", "min_controllers", "ack_timeout_s"});
   c.min_controllers = static_cast<int>(l.integer("min_controllers", c.min_controllers, 0, 16));
   c.ack_timeout_s = l.number("ack_timeout_s", c.ack_timeout_s, 1e-3, 3600.0);

@@ -68,7 +68,9 @@ TEST(PlantParams, PresetFileEqualsCodeDefaults) {
     else ++leaves;
   };
   count(file["plant"]);
-  EXPECT_EQ(leaves, 69) << "the preset must list every field of PlantParams";
+  // 69 fields; motors.spool_radius_m is a rig constant, declared in rig.yaml (config/config.hpp).
+  EXPECT_EQ(leaves, 68) << "the preset must list every field of PlantParams but the rig's constants";
+  EXPECT_FALSE(file["plant"]["motors"]["spool_radius_m"]);
 }
 
 TEST(PlantParams, LegacyPresetIsTheRigWithTheNewFeaturesOff) {

@@ -5,7 +5,7 @@
 
 #include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 
 namespace cdcr::dds {
 namespace {

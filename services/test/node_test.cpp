@@ -1,8 +1,7 @@
-// Common service options, configuration sections, ids and the lockstep acknowledgement.
+// Common service options, ids and the lockstep acknowledgement.
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -20,7 +19,6 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 
 #include "idl/cdcr_msgsPubSubTypes.h"
-#include "services/config.hpp"
 #include "services/controller_names.hpp"
 #include "services/node.hpp"
 #include "services/participant.hpp"
@@ -114,12 +112,6 @@ TEST(Node, CharFieldsAreTruncatedAndTerminated) {
   EXPECT_EQ(field_view(field), "ab");
   field.fill('x');  // not terminated: the view stops at the array's end
   EXPECT_EQ(field_view(field).size(), 8u);
-}
-
-std::filesystem::path write_yaml(const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() / ("cdcr_node_test_" + std::to_string(::getpid()) + ".yaml");
-  std::ofstream(path) << text;
-  return path;
 }
 
 TEST(ControllerNames, OnlyTheNameOfItsIdIsTakenAndOthersAreLabelledById) {
@@ -219,50 +211,6 @@ TEST(Ros2Names, ARos2NodesSubscriptionReceivesTheSamplesAndThePlainNameDoesNot) 
   EXPECT_THROW(Participant(kDomain, secure), std::invalid_argument);
 }
 
-TEST(Config, SectionValuesLimitsAndUnknownKeys) {
-  const auto path = write_yaml("motor_bridge:\n  torque_limit_Nm: 7.5\n  mode: sim\n  typo_key: 1\nother: {x: 1}\n");
-  const YAML::Node root = load_config_file(path);
-  const ConfigSection s(root, "motor_bridge", path.string());
-  EXPECT_DOUBLE_EQ(s.number("torque_limit_Nm", 6.0, 0.0, 10.0), 7.5);
-  EXPECT_DOUBLE_EQ(s.number("absent", 6.0, 0.0, 10.0), 6.0);
-  EXPECT_EQ(s.choice("mode", "hw", {"sim", "hw"}), "sim");
-  try {
-    s.number("torque_limit_Nm", 6.0, 0.0, 6.0);
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("motor_bridge.torque_limit_Nm"), std::string::npos) << what;
-    EXPECT_NE(what.find("7.5"), std::string::npos) << what;
-    EXPECT_NE(what.find("[0, 6]"), std::string::npos) << what;
-  }
-  try {
-    s.allow_only({"torque_limit_Nm", "mode"});
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("typo_key"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(s.choice("mode", "hw", {"hw", "can"}), std::invalid_argument);
-  EXPECT_THROW(s.integer("mode", 1, 0, 2), std::invalid_argument);
-  // Another service's section is not this one's business; an absent section gives the defaults.
-  const ConfigSection absent(root, "supervisor", path.string());
-  absent.allow_only({});
-  EXPECT_EQ(absent.integer("n", 3, 0, 5), 3);
-  std::filesystem::remove(path);
-}
-
-TEST(Config, UnreadableFilesAreNamed) {
-  EXPECT_THROW(load_config_file("/nonexistent/cdcr.yaml"), std::invalid_argument);
-  const auto path = write_yaml("- a list\n- not a map\n");
-  try {
-    load_config_file(path);
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos);
-  }
-  std::filesystem::remove(path);
-  EXPECT_TRUE(load_config_file("").IsMap());
-}
-
 TEST(StepAcker, SaysHelloUntilTheFirstAckThenAcknowledgesSteps) {
   constexpr std::uint32_t kDomain = 61;
   const Participant service_side(kDomain, "cdcr_local", CDCR_QOS_FILE);
@@ -313,30 +261,6 @@ TEST(StepAcker, SaysHelloUntilTheFirstAckThenAcknowledgesSteps) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_TRUE(hello_again);
-}
-
-}  // namespace
-}  // namespace cdcr::dds
-
-namespace cdcr::dds {
-namespace {
-
-// deploy/config/system.yaml is the presets of its folder in one file: every section equal to its source.
-TEST(Config, SystemFileHoldsEveryPresetSectionUnchanged) {
-  const std::filesystem::path dir = std::filesystem::path(CDCR_SOURCE_DIR) / "deploy" / "config";
-  const YAML::Node system = load_config_file(dir / "system.yaml");
-  int sections = 0;
-  for (const char* preset : {"plant_rig", "model", "controllers", "estimator", "plant_service", "motor_bridge",
-                             "imu_estimator", "controller_service", "supervisor"}) {
-    const YAML::Node source = load_config_file(dir / (std::string(preset) + ".yaml"));
-    for (const auto& entry : source) {
-      const std::string key = entry.first.as<std::string>();
-      ASSERT_TRUE(system[key]) << "system.yaml lacks section " << key << " of " << preset << ".yaml";
-      EXPECT_EQ(YAML::Dump(system[key]), YAML::Dump(entry.second)) << "section " << key << " of " << preset << ".yaml";
-      ++sections;
-    }
-  }
-  EXPECT_EQ(static_cast<int>(system.size()), sections) << "system.yaml has a section no preset has";
 }
 
 }  // namespace

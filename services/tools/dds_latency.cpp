@@ -152,7 +152,7 @@ int ping(const Options& o) {
       if (loop.wait(left) == dds::Wake::kStop) break;
       while (echo.take(back) == dds::Result::kOk) {
         if (back.header().seq() != seq) continue;   // a late echo of an earlier ping
-        const std::uint64_t now = dds::monotonic_ns();
+        const std::uint64_t now = monotonic_ns();
         answered = true;
         if (k >= kWarmupSamples) one_hop_us.push_back(0.5e-3 * static_cast<double>(now - back.header().stamp_ns()));
       }
@@ -181,7 +181,7 @@ int subscribe(const Options& o) {
   bool seen_writer = false;
   loop.run(100ms, [&](dds::Wake) {
     while (reader.take(sample) == dds::Result::kOk) {
-      const std::uint64_t now = dds::monotonic_ns();
+      const std::uint64_t now = monotonic_ns();
       const std::uint64_t seq = sample.header().seq();
       if (last_seq != 0 && seq > last_seq + 1) gaps += seq - last_seq - 1;
       last_seq = seq;
@@ -257,7 +257,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
   // Bad input found after parsing (an unknown profile, an empty topic) is std::invalid_argument: exit 2.
-  return dds::run_service_main(app, argc, argv, "cdcr-dds-latency", [&] {
+  return cdcr::run_cli_main(app, argc, argv, "cdcr-dds-latency", [&] {
     if (o.topic.empty() || o.echo_topic.empty()) throw std::invalid_argument("--topic and --echo-topic must not be empty");
     if (o.mode == "pingpong") return o.role == "pub" ? ping(o) : echo(o);
     return o.role == "pub" ? publish(o) : subscribe(o);

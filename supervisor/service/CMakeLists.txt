@@ -1,7 +1,10 @@
 # cdcr-supervisor: the daemon (serve) and its client commands. The logic (SupervisorCore) has no DDS;
 # the node, the client and the CLI put it on the wire.
 add_library(cdcr_supervisor_service
+  supervisor_settings.cpp
   supervisor_core.cpp
+  supervisor_requests.cpp
+  supervisor_cycles.cpp
   supervisor_node.cpp
   client.cpp
   cli.cpp
@@ -15,7 +18,8 @@ target_link_libraries(cdcr_supervisor_service
 add_executable(cdcr-supervisor main.cpp)
 target_link_libraries(cdcr-supervisor PRIVATE cdcr::supervisor_service)
 
-cdcr_add_tests(cdcr_supervisor_core_tests LIBS cdcr::supervisor_service SOURCES test/supervisor_core_test.cpp)
+cdcr_add_tests(cdcr_supervisor_core_tests LIBS cdcr::supervisor_service
+               SOURCES test/supervisor_core_test.cpp test/supervisor_switch_test.cpp)
 target_compile_definitions(cdcr_supervisor_core_tests PRIVATE CDCR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # SERIAL: several participants per test, and one test runs the real executable.

@@ -7,7 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
-#include "services/cli_checks.hpp"
+#include "config/cli_checks.hpp"
 #include "services/node.hpp"
 #include "supervisor/service/client.hpp"
 #include "supervisor/service/supervisor_node.hpp"
@@ -16,7 +16,7 @@ namespace cdcr::supervisor {
 namespace {
 
 int print_reply(const ClientReply& reply) {
-  std::FILE* stream = reply.exit_code == dds::exit_code::kOk ? stdout : stderr;
+  std::FILE* stream = reply.exit_code == cdcr::exit_code::kOk ? stdout : stderr;
   std::fprintf(stream, "%s\n", reply.message.c_str());
   return reply.exit_code;
 }
@@ -29,7 +29,7 @@ int supervisor_main(int argc, char** argv) {
     node = dds::NodeOptions::from_environment();
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "cdcr-supervisor: %s\n", e.what());
-    return dds::exit_code::kUsage;
+    return cdcr::exit_code::kUsage;
   }
   CLI::App app{
       "cdcr-supervisor: the state machine, health monitor, trajectory source and controller switch of the CDCR "
@@ -113,7 +113,7 @@ int supervisor_main(int argc, char** argv) {
       ->capture_default_str()
       ->check(cdcr::cli::kPositive);
 
-  return dds::run_service_main(app, argc, argv, "cdcr-supervisor", [&]() -> int {
+  return cdcr::run_cli_main(app, argc, argv, "cdcr-supervisor", [&]() -> int {
     const bool serving = serve_cmd->parsed() || app.get_subcommands().empty();
     dds::setup_logging(serving ? "supervisor" : "supervisor-client", node.log_level);
     if (serving) return serve(node, active_name, standby_name);
@@ -121,9 +121,9 @@ int supervisor_main(int argc, char** argv) {
     const dds::Participant participant = dds::make_participant(node);
     if (status_cmd->parsed()) {
       const StatusReport report = query_status(participant, client);
-      if (report.reply.exit_code != dds::exit_code::kOk) return print_reply(report.reply);
+      if (report.reply.exit_code != cdcr::exit_code::kOk) return print_reply(report.reply);
       std::printf("%s\n", json ? format_status_json(report).c_str() : format_status_text(report).c_str());
-      return dds::exit_code::kOk;
+      return cdcr::exit_code::kOk;
     }
     if (switch_cmd->parsed())
       return print_reply(send_request(participant, msg::COMMAND_SWITCH, switch_name, at_s, client));
@@ -151,10 +151,10 @@ int supervisor_main(int argc, char** argv) {
       if (wait_time_opt->count() > 0) condition.trajectory_time_s = wait_time;
       condition.ready = wait_ready;
       const WaitResult result = wait_for_status(participant, condition, wait_timeout_s);
-      std::fprintf(result.exit_code == dds::exit_code::kOk ? stdout : stderr, "%s\n", result.message.c_str());
+      std::fprintf(result.exit_code == cdcr::exit_code::kOk ? stdout : stderr, "%s\n", result.message.c_str());
       return result.exit_code;
     }
-    return dds::exit_code::kUsage;
+    return cdcr::exit_code::kUsage;
   });
 }
 

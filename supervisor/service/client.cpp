@@ -44,7 +44,7 @@ std::string service_name(std::uint32_t id, const std::map<std::uint32_t, std::st
 
 double seen_ago_s(std::uint64_t last_seen_ns) noexcept {
   if (last_seen_ns == 0) return -1.0;
-  const std::uint64_t now = dds::monotonic_ns();
+  const std::uint64_t now = monotonic_ns();
   return now > last_seen_ns ? static_cast<double>(now - last_seen_ns) / 1e9 : 0.0;
 }
 
@@ -53,7 +53,7 @@ double seen_ago_s(std::uint64_t last_seen_ns) noexcept {
 std::uint32_t make_client_id() noexcept {
   std::random_device device;
   const std::uint32_t r = static_cast<std::uint32_t>(device()) ^ (static_cast<std::uint32_t>(::getpid()) << 16) ^
-                          static_cast<std::uint32_t>(dds::monotonic_ns());
+                          static_cast<std::uint32_t>(monotonic_ns());
   return r == 0 ? 1u : r;
 }
 
@@ -65,7 +65,7 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
   if (argument.size() >= request.argument().size())
     throw std::invalid_argument(fmt::format("argument '{}' is {} characters long: at most {}", argument,
                                             argument.size(), request.argument().size() - 1));
-  const std::uint64_t start = dds::monotonic_ns();
+  const std::uint64_t start = monotonic_ns();
   dds::Writer<msg::SupervisorRequest> writer(participant, dds::topics::kSupervisorRequest);
   dds::Reader<msg::SupervisorReply> reader(participant, dds::topics::kSupervisorReply);
   dds::WaitLoop loop;
@@ -85,7 +85,7 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
   std::uint64_t unmatched_since = 0;
   msg::SupervisorReply reply;
   for (;;) {
-    const std::uint64_t now = dds::monotonic_ns();
+    const std::uint64_t now = monotonic_ns();
     // A supervisor is a reader of requests and the only writer of replies.
     const bool supervisor = writer.matched_readers() > 0 && reader.matched_writers() > 0;
     if (supervisor && !matched) {
@@ -101,7 +101,7 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
       ClientReply out;
       out.result = reply.result();
       out.message = std::string(dds::field_view(reply.message()));
-      out.exit_code = reply.result() == msg::RESULT_OK ? dds::exit_code::kOk : dds::exit_code::kRejected;
+      out.exit_code = reply.result() == msg::RESULT_OK ? cdcr::exit_code::kOk : cdcr::exit_code::kRejected;
       out.stamp_ns = reply.header().stamp_ns();
       return out;
     }
@@ -111,7 +111,7 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
     if (matched && sent_ns != 0 && reader.matched_writers() == 0) {
       if (unmatched_since == 0) unmatched_since = now;
       if (now - unmatched_since >= to_ns(options.timeout_s))
-        return {dds::exit_code::kNoAnswer, msg::RESULT_FAILED,
+        return {cdcr::exit_code::kNoAnswer, msg::RESULT_FAILED,
                 fmt::format("the supervisor on domain {} went away before answering (no reply writer for {:g} s)",
                             participant.domain_id(), options.timeout_s)};
     } else {
@@ -119,7 +119,7 @@ ClientReply send_request(const dds::Participant& participant, std::uint32_t comm
     }
     if (now >= deadline) {
       const double waited_s = static_cast<double>(deadline - start) / kNsPerS;
-      return {dds::exit_code::kNoAnswer, msg::RESULT_FAILED,
+      return {cdcr::exit_code::kNoAnswer, msg::RESULT_FAILED,
               matched ? fmt::format("the supervisor on domain {} did not answer within {:g} s", participant.domain_id(),
                                     waited_s)
                       : no_answer(participant, options.timeout_s)};
@@ -162,7 +162,7 @@ bool condition_unreachable(const WaitCondition& c, const msg::SystemStatus& s) n
 }
 
 WaitResult wait_for_status(const dds::Participant& participant, const WaitCondition& condition, double timeout_s) {
-  const std::uint64_t deadline = dds::monotonic_ns() + to_ns(timeout_s);
+  const std::uint64_t deadline = monotonic_ns() + to_ns(timeout_s);
   dds::Reader<msg::SystemStatus> reader(participant, dds::topics::kSystemStatus);
   dds::WaitLoop loop;
   loop.attach(reader);
@@ -172,7 +172,7 @@ WaitResult wait_for_status(const dds::Participant& participant, const WaitCondit
     while (reader.take(sample) == dds::Result::kOk) {
       out.status = sample;
       if (condition_holds(condition, sample)) {
-        out.exit_code = dds::exit_code::kOk;
+        out.exit_code = cdcr::exit_code::kOk;
         out.message = fmt::format("state {}, segment {}, trajectory time {:.3f} s, cycle {}",
                                   SupervisorCore::state_name(sample.state()),
                                   SupervisorCore::segment_name(sample.segment()), sample.trajectory_time_s(),
@@ -182,13 +182,13 @@ WaitResult wait_for_status(const dds::Participant& participant, const WaitCondit
     }
     // On the newest sample only: an older one in fault may have been reset since.
     if (out.status && condition_unreachable(condition, *out.status)) {
-      out.exit_code = dds::exit_code::kUnreachable;
+      out.exit_code = cdcr::exit_code::kUnreachable;
       out.message = fmt::format("cannot come: the system is in {} (only `reset` leaves it, to idle); last event: {}",
                                 SupervisorCore::state_name(out.status->state()), dds::field_view(out.status->last_event()));
       return out;
     }
-    if (dds::monotonic_ns() >= deadline) {
-      out.exit_code = dds::exit_code::kNoAnswer;
+    if (monotonic_ns() >= deadline) {
+      out.exit_code = cdcr::exit_code::kNoAnswer;
       if (!out.status) out.message = no_answer(participant, timeout_s);
       else
         out.message = fmt::format("condition not met within {:g} s: state {}, segment {}, trajectory time {:.3f} s",
@@ -208,18 +208,18 @@ StatusReport query_status(const dds::Participant& participant, const ClientOptio
   dds::Reader<msg::SystemStatus> status_reader(participant, dds::topics::kSystemStatus);
   StatusReport report;
   report.reply = send_request(participant, msg::COMMAND_STATUS, "", -1.0, options);
-  if (report.reply.exit_code != dds::exit_code::kOk) return report;
+  if (report.reply.exit_code != cdcr::exit_code::kOk) return report;
 
   // The supervisor publishes a status right after answering: prefer that one to the latched sample
   // from before the request. Best effort within one second.
-  const std::uint64_t deadline = dds::monotonic_ns() + kNsPerS;
+  const std::uint64_t deadline = monotonic_ns() + kNsPerS;
   dds::WaitLoop loop;
   loop.attach(status_reader);
   msg::SystemStatus status;
   for (;;) {
     if (status_reader.take_latest(status) == dds::Result::kOk) report.status = status;
     if (report.status.has_value() && report.status->header().stamp_ns() >= report.reply.stamp_ns) break;
-    if (dds::monotonic_ns() >= deadline) break;
+    if (monotonic_ns() >= deadline) break;
     loop.wait(kPollTimeout);
   }
   if (!report.status) return report;

@@ -15,7 +15,7 @@
 ///   reference keeps the last position with trajectory_id 0: controllers stop commanding and the
 ///   bridge's failsafe holds, then ramps to pretension. Only `reset` leaves FAULT (to IDLE).
 ///   Also in any state: a drive reporting MOTOR_DRIVE_FAULT or MOTOR_ENCODER_STALE in motor_state (on the
-///   rig: an alarm, a lost heartbeat, no position replies; services/motor_bridge hardware backend); while
+///   rig: an alarm, a lost heartbeat, no position replies; motor_bridge hardware backend); while
 ///   it persists, `reset` re-enters FAULT on the next cycle (one cable less cannot be controlled, frozen
 ///   encoders would feed the estimator a wrong tip).
 /// - FAULT too when the loop starves (a host that cannot keep the rate): more than

@@ -7,7 +7,7 @@
 #include <spdlog/spdlog.h>
 #include <yaml-cpp/yaml.h>
 
-#include "services/config.hpp"
+#include "config/config.hpp"
 #include "services/stop_signals.hpp"
 
 namespace cdcr::supervisor {
@@ -76,7 +76,7 @@ SupervisorNode::~SupervisorNode() = default;
 void SupervisorNode::count_write(dds::Result result, const char* topic) noexcept {
   if (result == dds::Result::kOk) return;
   ++write_failures_total_;
-  const std::uint64_t now = dds::monotonic_ns();
+  const std::uint64_t now = monotonic_ns();
   if (now - last_write_failure_log_ns_ > 1'000'000'000ull) {
     last_write_failure_log_ns_ = now;
     spdlog::warn("write on {} failed: {} ({} write failures so far)", topic, dds::to_string(result),
@@ -229,14 +229,14 @@ TopicLiveness SupervisorNode::plant_batch_liveness(std::uint64_t now_ns) noexcep
 
 bool SupervisorNode::run() {
   const dds::Wake end = loop_.run(kWaitTimeout, [this](dds::Wake) {
-    poll(dds::monotonic_ns());
+    poll(monotonic_ns());
     return true;
   });
   return end != dds::Wake::kError;
 }
 
 int serve(const dds::NodeOptions& options, const std::string& active, const std::string& standby) {
-  const YAML::Node root = dds::load_config_file(options.config_file);
+  const YAML::Node root = config::load_config_file(options.config_file);
   const std::string origin = options.config_file.empty() ? "defaults" : options.config_file;
   SupervisorSettings settings = SupervisorSettings::from_config(root, origin);
   if (!active.empty()) settings.default_active = active;
@@ -249,10 +249,10 @@ int serve(const dds::NodeOptions& options, const std::string& active, const std:
   dds::StopOnSignals stop(node.loop());
   if (!node.run()) {
     spdlog::error("the wait set failed: stopping");
-    return dds::exit_code::kRuntimeError;
+    return cdcr::exit_code::kRuntimeError;
   }
   spdlog::info("stopped (signal {})", stop.last_signal());
-  return dds::exit_code::kOk;
+  return cdcr::exit_code::kOk;
 }
 
 }  // namespace cdcr::supervisor

@@ -14,7 +14,7 @@
 #include "model/nominal_model.hpp"
 #include "services/controller_names.hpp"
 #include "services/node.hpp"
-#include "services/rate_limit.hpp"
+#include "config/rate_limit.hpp"
 #include "services/record_batch.hpp"
 #include "services/topics.hpp"
 #include "services/wait_loop.hpp"
@@ -108,7 +108,7 @@ class SupervisorNode {
   std::atomic<std::uint64_t> batch_entries_refused_total_{0};   // another source's, or not whole samples
   std::uint64_t malformed_batches_total_ = 0;
   std::atomic<std::uint64_t> unbound_batches_total_{0};   // batches / commands under an id not their writer's
-  dds::RateLimit refusal_log_;
+  RateLimit refusal_log_;
   msg::Reference reference_sample_;
   msg::ActiveController active_sample_;
   msg::SystemStatus status_sample_;

@@ -9,7 +9,7 @@
 // peak on the circle is 0.24 cm (docs/study.md, the lockstep demo); 1 cm is four times that, far below
 // what any of the attacks did before the fixes (a wedge, a hold of 55 cycles, 300 N on one cable).
 
-#include "services/recorder/recording.hpp"
+#include "recorder/recording.hpp"
 #include "tests/support/harness.hpp"
 
 namespace cdcr::attack {

@@ -50,9 +50,9 @@
 #include <thread>
 #include <vector>
 
-#include "services/motor_bridge/bridge_config.hpp"
+#include "motor_bridge/bridge_config.hpp"
 #include "services/record_batch.hpp"
-#include "services/recorder/recording.hpp"
+#include "recorder/recording.hpp"
 #include "tests/support/harness.hpp"
 #include "tools/launch/process_group.hpp"
 
@@ -183,7 +183,7 @@ struct Decision {
   std::uint64_t effective_cycle = 0;
 };
 
-/// What the checks need from a recording (services/recorder/recording.hpp), indexed by cycle.
+/// What the checks need from a recording (recorder/recording.hpp), indexed by cycle.
 struct RunRecord {
   std::map<std::uint64_t, std::array<double, 3>> truth;
   std::map<std::uint64_t, Ref> reference;

@@ -27,7 +27,7 @@
 #include <sstream>
 
 #include "services/record_batch.hpp"
-#include "services/recorder/recording.hpp"
+#include "recorder/recording.hpp"
 #include "services/controller_names.hpp"
 #include "tests/support/harness.hpp"
 #include "tests/support/mcap_reference.hpp"
@@ -312,7 +312,7 @@ TEST_F(MultiProcess, APlantRestartInLockstepCyclesAgainAndFaultsTheBrokenRun) {
   ASSERT_TRUE(system_->group().signal(system_->id("plant"), SIGKILL));
   ASSERT_FALSE(system_->group().wait(system_->id("plant"), 10s).running());
   const std::uint64_t kill_cycle = observer_->newest_cycle;
-  const std::uint64_t killed_ns = dds::monotonic_ns();   // the services' stamps use the same clock
+  const std::uint64_t killed_ns = monotonic_ns();   // the services' stamps use the same clock
   ASSERT_GT(kill_cycle, 300u);
   system_->start("plant_2", kPlantExe);
   system_->track(shm_);
@@ -495,7 +495,7 @@ TEST_F(MultiProcess, AMotorBridgeRestartTakesOverTheLoopAndTheRobotStaysWithinIt
   killed_ = true;
   ASSERT_TRUE(system_->group().signal(system_->id("motor_bridge"), SIGKILL));
   ASSERT_FALSE(system_->group().wait(system_->id("motor_bridge"), 10s).running());
-  const std::uint64_t killed_ns = dds::monotonic_ns();
+  const std::uint64_t killed_ns = monotonic_ns();
   observer_->poll();
   const std::uint64_t kill_cycle = observer_->newest_cycle;
   const auto plant_cycle = [&] { return observer_->truth.empty() ? 0 : observer_->truth.rbegin()->first; };

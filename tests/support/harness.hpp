@@ -335,7 +335,7 @@ class System {
         return true;
       });
       std::printf("[ client  ] %s -> %s\n%s", text.c_str(), r.status.describe().c_str(), r.output.c_str());
-      const bool no_answer = r.status.kind == launch::ExitStatus::Kind::kExited && r.status.code == dds::exit_code::kNoAnswer;
+      const bool no_answer = r.status.kind == launch::ExitStatus::Kind::kExited && r.status.code == cdcr::exit_code::kNoAnswer;
       if (!no_answer || attempt >= client_attempts_) return r;
       std::printf("[ attempt ] client attempt %d of %d got no answer: again, with a new participant\n", attempt,
                   client_attempts_);

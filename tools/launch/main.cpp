@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
     node = dds::NodeOptions::from_environment();
   } catch (const std::invalid_argument& e) {
     std::cerr << "cdcr-launch: " << e.what() << "\n";
-    return dds::exit_code::kUsage;
+    return cdcr::exit_code::kUsage;
   }
   dds::add_node_options(app, node);
   // Per-process flags: refused below with the reason, and not listed in --help (group "" hides them).
@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   app.add_option("--stop-grace-s", stop_grace_s, "SIGTERM -> SIGKILL grace (default: the file's stop_grace_s, 5)")
       ->check(CLI::Range(0.0, 600.0));
 
-  return dds::run_service_main(app, argc, argv, "launch", [&]() -> int {
+  return cdcr::run_cli_main(app, argc, argv, "launch", [&]() -> int {
     dds::setup_logging("launch", node.log_level);
     if (app.count("--config") > 0) {
       throw std::invalid_argument("--config: cdcr-launch takes none; give each process its --config in the launch file's args");
@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
     launch::Launcher launcher(launch::LaunchFile::load(file), options, dry_run);
     if (dry_run) {
       launcher.describe(std::cout);
-      return dds::exit_code::kOk;
+      return cdcr::exit_code::kOk;
     }
     std::atomic<bool> stop{false};
     dds::StopOnSignals signals([&stop](int signal_number) {

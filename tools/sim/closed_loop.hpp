@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "services/motor_bridge/bridge_logic.hpp"
+#include "motor_bridge/bridge_logic.hpp"
 #include "tools/sim/metrics.hpp"
 #include "tools/sim/sim_plant.hpp"
 #include "tools/sim/study_config.hpp"

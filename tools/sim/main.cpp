@@ -9,7 +9,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include "services/cli_checks.hpp"
+#include "config/cli_checks.hpp"
 #include "services/node.hpp"
 #include "tools/sim/study_app.hpp"
 

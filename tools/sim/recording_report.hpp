@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "services/recorder/recording.hpp"
+#include "recorder/recording.hpp"
 #include "tools/sim/closed_loop.hpp"
 
 namespace cdcr::study {

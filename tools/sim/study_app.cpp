@@ -58,12 +58,12 @@ void require_writable_directory(const std::filesystem::path& dir, const std::str
     throw std::invalid_argument(fmt::format("{}: directory {} is not writable", what, d.string()));
 }
 
-/// The services' exit-code policy (dds::run_guarded): 2 for std::invalid_argument (bad input), 1 for
+/// The services' exit-code policy (cdcr::run_guarded, config/cli_main.hpp): 2 for std::invalid_argument (bad input), 1 for
 /// any other failure, each logged.
 int exit_code_of(const std::function<void()>& body) {
-  return dds::run_guarded("cdcr-sim", [&] {
+  return cdcr::run_guarded("cdcr-sim", [&] {
     body();
-    return dds::exit_code::kOk;
+    return cdcr::exit_code::kOk;
   });
 }
 

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "config/config.hpp"
 #include "controller/controller.hpp"
 
 namespace cdcr::study {
@@ -92,7 +93,7 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     }
     if (file.IsNull()) continue;
     try {
-      check_keys(file, {"plant", "model", "controllers", "estimator", "feedback", "nominal_plant", "study"}, "config");
+      check_keys(file, {"rig", "plant", "model", "controllers", "estimator", "feedback", "nominal_plant", "study"}, "config");
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("config {}: {}", path.string(), e.what()));
     }
@@ -101,6 +102,10 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
       origin[kv.first.as<std::string>()] = path.string();
     }
   }
+  // The rig's constants (rig.spool_radius_m) into every section that uses them, across the files.
+  std::string files_text;
+  for (const auto& path : files) files_text += (files_text.empty() ? "" : ", ") + path.string();
+  config::apply_rig_constants(root, files_text.empty() ? "defaults" : files_text);
   StudyConfig config;
   std::string section;  // the one being read, to name its file in an error
   try {

@@ -146,7 +146,7 @@ TEST(ControllerServiceDds, AnswersEveryCycleInLockstep) {
   EXPECT_EQ(status->lifecycle(), msg::LIFECYCLE_ACTIVE);
   EXPECT_EQ(status->cycles_total(), kCycles);
   EXPECT_EQ(status->invalid_inputs_total(), 0u);
-  EXPECT_EQ(controller.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(controller.stop(), cdcr::exit_code::kOk);
 }
 
 // Issue 14: one reference with a cycle far ahead (forged, or from a supervisor of another run) used
@@ -193,7 +193,7 @@ TEST(ControllerServiceDds, AForgedFarAheadReferenceIsDroppedAndEveryCycleIsStill
     EXPECT_EQ(cmd->update_status(), msg::UPDATE_OK) << "cycle " << k;
     rig.apply(k, *cmd);
   }
-  EXPECT_EQ(controller.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(controller.stop(), cdcr::exit_code::kOk);
 }
 
 // A cycle whose reference never comes is given up after input_timeout_s (lockstep): the command
@@ -265,7 +265,7 @@ TEST(ControllerServiceDds, ExecutableRunsInLockstepAndStopsCleanlyOnSigterm) {
     rig.hold(k);   // nobody named it active: a shadow's command is not applied
     EXPECT_EQ(cmd->role(), msg::ROLE_SHADOW);
   }
-  EXPECT_EQ(child.stop(SIGTERM, 5s), std::optional<int>(dds::exit_code::kOk));
+  EXPECT_EQ(child.stop(SIGTERM, 5s), std::optional<int>(cdcr::exit_code::kOk));
 }
 
 }  // namespace

@@ -211,7 +211,7 @@ TEST(ImuDriverDds, OneImuRawPerCycleAcrossAnUnplug) {
                          2000ms));
   EXPECT_EQ(bridge.received.back().specific_force_B_mps2()[2], static_cast<double>(9.81f));
   EXPECT_EQ(emulator.stats().go_to_measurement, 2u);
-  EXPECT_EQ(driver.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(driver.stop(), cdcr::exit_code::kOk);
   emulator.stop();
 }
 

@@ -11,7 +11,7 @@
 #include "hardware/imu_driver/imu_driver_config.hpp"
 #include "hardware/imu_driver/imu_driver_logic.hpp"
 #include "hardware/xbus/test/golden_packets.hpp"
-#include "services/config.hpp"
+#include "config/config.hpp"
 
 namespace cdcr::imu_driver {
 namespace {
@@ -167,7 +167,7 @@ TEST(ImuDriverLogic, SlotHandsOverTheNewestOnce) {
 }
 
 TEST(ImuDriverConfig, TheDocumentedFileHoldsTheDefaults) {
-  const ImuDriverConfig file = dds::load_service_config<ImuDriverConfig>(CDCR_IMU_DRIVER_YAML);
+  const ImuDriverConfig file = config::load_service_config<ImuDriverConfig>(CDCR_IMU_DRIVER_YAML);
   const ImuDriverConfig code;
   EXPECT_EQ(file.device, code.device);
   EXPECT_EQ(file.baud_rate, code.baud_rate);

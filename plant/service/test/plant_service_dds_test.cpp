@@ -149,7 +149,7 @@ TEST(PlantServiceDds, LockstepPublishesTheNextCycleOnlyAfterTorqueAndEveryAck) {
   EXPECT_EQ(s.steps_by_command_age[0], kCycles);
   for (std::size_t a = 1; a < s.steps_by_command_age.size(); ++a) EXPECT_EQ(s.steps_by_command_age[a], 0u) << a;
   EXPECT_EQ(s.commands_beyond_delay_total, 0u);
-  EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(plant.stop(), cdcr::exit_code::kOk);
 }
 
 // Issue 14: one torque command for cycle 2^62 used to be latched as the newest for ever, and the
@@ -183,7 +183,7 @@ TEST(PlantServiceDds, ATorqueCommandForACycleNotYetPublishedIsIgnored) {
     EXPECT_LT(peers.raw.torque_Nm()[i], 2.0 * kTorque) << i;
   }
   EXPECT_EQ(plant.stats().torque_ahead_total, 1u);
-  EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(plant.stop(), cdcr::exit_code::kOk);
 }
 
 TEST(PlantServiceDds, LockstepDropsAMemberThatNeverAcksAfterTheTimeout) {
@@ -225,7 +225,7 @@ TEST(PlantServiceDds, LockstepDropsAMemberThatNeverAcksAfterTheTimeout) {
   EXPECT_EQ(plant.stats().member_joins_total, joins + 1);
   EXPECT_EQ(plant.stats().member_drops_total, 1u);
   EXPECT_EQ(plant.stats().torque_timeouts_total, 0u);
-  EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(plant.stop(), cdcr::exit_code::kOk);
 }
 
 TEST(PlantServiceDds, WallModeRunsAtAboutOneKilohertzAndStopsAfterItsDuration) {
@@ -236,7 +236,7 @@ TEST(PlantServiceDds, WallModeRunsAtAboutOneKilohertzAndStopsAfterItsDuration) {
   RunningPlant plant(dds::test::node_options(15, dds::ClockMode::kWall), config);
   ASSERT_TRUE(wait_until([&] { return plant.finished(); }, 10s)) << "did not stop after duration_s";
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_EQ(plant.stop(), dds::exit_code::kOk);
+  EXPECT_EQ(plant.stop(), cdcr::exit_code::kOk);
   const PlantServiceStats s = plant.stats();
   const auto expected_cycles = static_cast<std::uint64_t>(std::llround(kDurationS / config.period_s));
   EXPECT_EQ(s.cycle, expected_cycles);
@@ -261,7 +261,7 @@ TEST(PlantServiceDds, ADivergedPlantStopsWithAnError) {
     std::this_thread::sleep_for(5ms);
   }
   ASSERT_TRUE(plant.finished()) << "still running at cycle " << plant.stats().cycle;
-  EXPECT_EQ(plant.stop(), dds::exit_code::kRuntimeError);
+  EXPECT_EQ(plant.stop(), cdcr::exit_code::kRuntimeError);
   const PlantServiceStats s = plant.stats();
   std::printf("[ figures ] diverged plant stopped at cycle %llu (t %.3f s)\n", static_cast<unsigned long long>(s.cycle),
               s.sim_time_s);

@@ -279,12 +279,12 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   ASSERT_TRUE(eventually([&] { return fake.cycle > 100; }, 5000ms));
 
   const ClientReply unknown = send_request(client, msg::COMMAND_SWITCH, "zzz", -1.0, options);
-  EXPECT_EQ(unknown.exit_code, dds::exit_code::kRejected) << unknown.message;
+  EXPECT_EQ(unknown.exit_code, cdcr::exit_code::kRejected) << unknown.message;
   EXPECT_EQ(unknown.result, msg::RESULT_INVALID_ARGUMENT);
 
   const std::uint64_t before = fake.cycle;
   const ClientReply reply = send_request(client, msg::COMMAND_SWITCH, "b", -1.0, options);
-  ASSERT_EQ(reply.exit_code, dds::exit_code::kOk) << reply.message;
+  ASSERT_EQ(reply.exit_code, cdcr::exit_code::kOk) << reply.message;
   EXPECT_EQ(reply.result, msg::RESULT_OK);
   EXPECT_NE(reply.message.find("switched to b"), std::string::npos) << reply.message;
   // The reply came only once the bridge applied b, at the planned cycle: 50 after the newest cycle
@@ -300,17 +300,17 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
 
   // run: approach, track, hold; `wait` sees every state the test names.
   const ClientReply run = send_request(client, msg::COMMAND_RUN, "circle", -1.0, options);
-  ASSERT_EQ(run.exit_code, dds::exit_code::kOk) << run.message;
+  ASSERT_EQ(run.exit_code, cdcr::exit_code::kOk) << run.message;
   WaitCondition tracking;
   tracking.segment = msg::SEGMENT_TRACK;
   const WaitResult tracked = wait_for_status(client, tracking, 20.0);
-  EXPECT_EQ(tracked.exit_code, dds::exit_code::kOk) << tracked.message;
+  EXPECT_EQ(tracked.exit_code, cdcr::exit_code::kOk) << tracked.message;
   EXPECT_NE(fake.last_trajectory_id, 0u);
   WaitCondition held;
   held.state = msg::SYSTEM_HOLD;
   held.trajectory_time_s = 3.0;
   const WaitResult done = wait_for_status(client, held, 20.0);
-  ASSERT_EQ(done.exit_code, dds::exit_code::kOk) << done.message;
+  ASSERT_EQ(done.exit_code, cdcr::exit_code::kOk) << done.message;
   ASSERT_TRUE(done.status.has_value());
   EXPECT_EQ(done.status->segment(), msg::SEGMENT_HOLD);
   EXPECT_EQ(done.status->active_controller_id(), dds::controller_id_of("b"));
@@ -320,7 +320,7 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   // leaving client's reader of cdcr/controller_status triggered a Fast DDS 2.9.1 deadlock).
   const std::int32_t status_readers_before = fake.controller_status_readers_total();
   const StatusReport report = query_status(client, options);
-  ASSERT_EQ(report.reply.exit_code, dds::exit_code::kOk) << report.reply.message;
+  ASSERT_EQ(report.reply.exit_code, cdcr::exit_code::kOk) << report.reply.message;
   std::this_thread::sleep_for(300ms);   // a reader it made would have been matched by now
   EXPECT_EQ(fake.controller_status_readers_total(), status_readers_before);
   const std::string text = format_status_text(report);
@@ -329,11 +329,11 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   EXPECT_NE(format_status_json(report).find("\"state\": \"hold\""), std::string::npos);
 
   // e-stop reaches the bridge through active_controller; wait on the state.
-  ASSERT_EQ(send_request(client, msg::COMMAND_ESTOP, "", -1.0, options).exit_code, dds::exit_code::kOk);
+  ASSERT_EQ(send_request(client, msg::COMMAND_ESTOP, "", -1.0, options).exit_code, cdcr::exit_code::kOk);
   EXPECT_TRUE(eventually([&] { return fake.applied == 0u || fake.last_trajectory_id == 0u; }, 5000ms));
   WaitCondition estop;
   estop.state = msg::SYSTEM_ESTOP;
-  EXPECT_EQ(wait_for_status(client, estop, 5.0).exit_code, dds::exit_code::kOk);
+  EXPECT_EQ(wait_for_status(client, estop, 5.0).exit_code, cdcr::exit_code::kOk);
   // What cannot come in e-stop without a reset is said at once, not after the timeout; idle can come.
   const auto waited_s = [&](const WaitCondition& c, double timeout_s, WaitResult& result) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -342,7 +342,7 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   };
   WaitResult unreachable;
   const double unreachable_s = waited_s(held, 30.0, unreachable);
-  EXPECT_EQ(unreachable.exit_code, dds::exit_code::kUnreachable) << unreachable.message;
+  EXPECT_EQ(unreachable.exit_code, cdcr::exit_code::kUnreachable) << unreachable.message;
   EXPECT_LT(unreachable_s, 10.0) << "the wait for hold in e-stop ran towards its 30 s timeout";
   EXPECT_NE(unreachable.message.find("estop"), std::string::npos) << unreachable.message;
   WaitCondition idle_after_reset;
@@ -350,11 +350,11 @@ TEST(SupervisorDds, SwitchRunAndWaitThroughTheRealClient) {
   idle_after_reset.segment = msg::SEGMENT_NONE;
   WaitResult idle_wait;
   waited_s(idle_after_reset, 0.5, idle_wait);
-  EXPECT_EQ(idle_wait.exit_code, dds::exit_code::kNoAnswer) << "a reset leads there: " << idle_wait.message;
+  EXPECT_EQ(idle_wait.exit_code, cdcr::exit_code::kNoAnswer) << "a reset leads there: " << idle_wait.message;
   WaitCondition fault_in_estop;
   fault_in_estop.state = msg::SYSTEM_FAULT;
   EXPECT_FALSE(condition_unreachable(fault_in_estop, *unreachable.status)) << "a drive fault can come in e-stop";
-  EXPECT_EQ(send_request(client, msg::COMMAND_RUN, "circle", -1.0, options).exit_code, dds::exit_code::kRejected);
+  EXPECT_EQ(send_request(client, msg::COMMAND_RUN, "circle", -1.0, options).exit_code, cdcr::exit_code::kRejected);
 
   // Every motor_state(k) got reference(k), with the origin stamp carried over.
   EXPECT_GT(fake.references_ok, 500u);
@@ -450,14 +450,14 @@ TEST(SupervisorDds, ClientWithoutSupervisorExitsThreeWithinTheTimeout) {
   const dds::Participant client = participant(kDomain);
   const ClientReply reply = send_request(client, msg::COMMAND_STATUS, "", -1.0, ClientOptions{});
   const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_EQ(reply.exit_code, dds::exit_code::kNoAnswer);
+  EXPECT_EQ(reply.exit_code, cdcr::exit_code::kNoAnswer);
   EXPECT_EQ(reply.message, "no supervisor answered on domain 32 within 2 s");
   EXPECT_GE(elapsed_s, 2.0);
   EXPECT_LT(elapsed_s, 5.0);
   WaitCondition idle;
   idle.state = msg::SYSTEM_IDLE;
   const WaitResult waited = wait_for_status(client, idle, 0.5);
-  EXPECT_EQ(waited.exit_code, dds::exit_code::kNoAnswer);
+  EXPECT_EQ(waited.exit_code, cdcr::exit_code::kNoAnswer);
   EXPECT_NE(waited.message.find("no supervisor answered on domain 32"), std::string::npos) << waited.message;
 }
 
@@ -494,15 +494,15 @@ TEST(SupervisorDds, ExecutableServesWithNoArgumentsAndStopsCleanlyOnSigterm) {
   ASSERT_GT(server, 0);
   const pid_t client = spawn({exe, "status", "--timeout-s", "10", "--log-level", "warn"}, env);
   ASSERT_GT(client, 0);
-  EXPECT_EQ(wait_exit(client, 15s), std::optional<int>(dds::exit_code::kOk));
+  EXPECT_EQ(wait_exit(client, 15s), std::optional<int>(cdcr::exit_code::kOk));
   const pid_t bad = spawn({exe, "switch", "nobody", "--timeout-s", "10"}, env);
-  EXPECT_EQ(wait_exit(bad, 15s), std::optional<int>(dds::exit_code::kRejected));
+  EXPECT_EQ(wait_exit(bad, 15s), std::optional<int>(cdcr::exit_code::kRejected));
   const pid_t usage = spawn({exe, "run"}, env);   // missing trajectory
-  EXPECT_EQ(wait_exit(usage, 5s), std::optional<int>(dds::exit_code::kUsage));
+  EXPECT_EQ(wait_exit(usage, 5s), std::optional<int>(cdcr::exit_code::kUsage));
   ::kill(server, SIGTERM);
   const std::optional<int> code = wait_exit(server, 10s);
   if (!code) ::kill(server, SIGKILL), wait_exit(server, 5s);
-  EXPECT_EQ(code, std::optional<int>(dds::exit_code::kOk));
+  EXPECT_EQ(code, std::optional<int>(cdcr::exit_code::kOk));
 }
 
 }  // namespace
