@@ -40,7 +40,7 @@ void measure(benchmark::State& state, Call&& call) {
 void controller_update(benchmark::State& state, std::string algorithm) {
   const model::NominalModel model{model::NominalParams{}};
   auto controller = control::make_controller(algorithm);
-  controller->configure(model, YAML::Node{});
+  controller->configure(model, control::ControllersParams{});
   control::ControlInput in;
   in.reference.p_m << 0.2, 0.0, 0.1;
   in.reference.v_mps << 0.0, 0.0126, 0.0;

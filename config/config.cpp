@@ -116,6 +116,16 @@ void ConfigSection::finish() const {
   }
 }
 
+void ConfigSection::read_numbers(std::string_view key, std::vector<double>& field) const {
+  mark(key);
+  if (!has(key)) return;
+  const YAML::Node list = section_[std::string(key)];
+  if (!list.IsSequence()) throw std::invalid_argument(fmt::format("{} must be a list of numbers", where(key)));
+  std::vector<double> values(list.size());
+  read_list(key, values.data(), values.size(), "a list of numbers");
+  field = std::move(values);
+}
+
 ConfigSection ConfigSection::section(std::string_view key) const {
   mark(key);
   return of(has(key) ? section_[std::string(key)] : YAML::Node(), fmt::format("{}.{}", name_, key), origin_);

@@ -63,6 +63,12 @@ class ConfigSection {
   ConfigSection(const YAML::Node& root, std::string name, std::string origin);
   /// `section` itself, named `name` in messages ("controllers.tsmc"); `origin` may be empty.
   static ConfigSection of(const YAML::Node& section, std::string name, std::string origin = {});
+  ConfigSection(const ConfigSection&) = default;
+  ConfigSection(ConfigSection&&) = default;
+  /// No assignment: YAML::Node's operator= writes into the node it refers to, not rebinding it, so
+  /// assigning a section would overwrite part of the file's tree.
+  ConfigSection& operator=(const ConfigSection&) = delete;
+  ConfigSection& operator=(ConfigSection&&) = delete;
 
   /// Throws if the section holds a key not in `allowed`, or is not a map.
   void allow_only(std::initializer_list<std::string_view> allowed) const;
@@ -100,24 +106,31 @@ class ConfigSection {
     read_list(key, out.data(), N, what);
     return out;
   }
-  /// `key` into `field` when present; absent, `field` keeps its value. T: bool, an integer type, a
-  /// floating-point type, std::string, or a fixed-size list of numbers (std::array, a fixed Eigen
+  /// `key` into `field` when present; absent, `field` keeps its value. T: bool, an integer type (not
+  /// an unsigned 64-bit one: integer() with its bounds), a floating-point type, std::string,
+  /// std::vector<double> (any length), or a fixed-size list of numbers (std::array, a fixed Eigen
   /// vector: anything with data() and size()). Numbers must be finite; bounds are the caller's.
   template <class T>
   void read(std::string_view key, T& field) const {
     if constexpr (std::is_same_v<T, bool>) {
       field = flag(key, field);
     } else if constexpr (std::is_integral_v<T>) {
-      field = static_cast<T>(integer(key, field, std::numeric_limits<T>::min(), std::numeric_limits<T>::max()));
+      static_assert(sizeof(T) < sizeof(long long) || std::is_signed_v<T>, "read(): an unsigned 64-bit field needs its own bounds");
+      field = static_cast<T>(integer(key, static_cast<long long>(field), std::numeric_limits<T>::min(),
+                                     std::numeric_limits<T>::max()));
     } else if constexpr (std::is_floating_point_v<T>) {
       field = static_cast<T>(number(key, field, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max()));
     } else if constexpr (std::is_same_v<T, std::string>) {
       field = text(key, field);
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      read_numbers(key, field);
     } else {
       read_list(key, field.data(), static_cast<std::size_t>(field.size()),
                 "a list of " + std::to_string(field.size()) + " numbers");
     }
   }
+  /// A list of any length of finite numbers under `key` into `field`; absent: `field` kept.
+  void read_numbers(std::string_view key, std::vector<double>& field) const;
   /// The map under `key`, as a section named "section.key" of the same file (marks `key` known).
   ConfigSection section(std::string_view key) const;
   /// The raw node of `key` (undefined when absent), for nested structures (marks `key` known).

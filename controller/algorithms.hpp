@@ -21,7 +21,7 @@ class TsmcController final : public TaskSpaceController {
   Vec3 law(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2, Vec3& s_cmps) const noexcept;
 
  protected:
-  void configure_algorithm(const YAML::Node& section) override;
+  void configure_algorithm(const ControllersParams& controllers) override;
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
@@ -87,7 +87,7 @@ class FnitsmcController final : public TaskSpaceController {
   const FnitsmcParams& params() const noexcept { return law_.params(); }
 
  protected:
-  void configure_algorithm(const YAML::Node& section) override;
+  void configure_algorithm(const ControllersParams& controllers) override;
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
@@ -109,7 +109,7 @@ class AnnFnitsmcController final : public TaskSpaceController {
   const RbfWeights& weights() const noexcept { return network_.weights(); }
 
  protected:
-  void configure_algorithm(const YAML::Node& section) override;
+  void configure_algorithm(const ControllersParams& controllers) override;
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;
@@ -134,7 +134,7 @@ class PidController final : public TaskSpaceController {
   const PidParams& params() const noexcept { return params_; }
 
  protected:
-  void configure_algorithm(const YAML::Node& section) override;
+  void configure_algorithm(const ControllersParams& controllers) override;
   void reset_state(const CycleState& c) noexcept override;
   void take_over(const ControllerState& handover, const CycleState& c, const Vec3& target_force_N) noexcept override;
   AlgorithmCommand step(const CycleState& c, double dt_s) noexcept override;

@@ -14,9 +14,10 @@
 #include "model/nominal_model.hpp"
 #include "model/types.hpp"
 
-namespace YAML { class Node; }
 
 namespace cdcr::control {
+
+struct ControllersParams;   // controller_params.hpp
 
 /// What one control cycle sees. p/v_WT are the feedback (truth + noise, or the EKF's estimate).
 struct ControlInput {
@@ -67,11 +68,10 @@ class Controller {
   virtual std::string_view name() const noexcept = 0;
 
   /// Not real-time safe: may allocate; throws std::invalid_argument naming the bad value and its limit.
-  /// `controllers` is the `controllers:` section of the configuration: the algorithm reads its own
-  /// sub-section `controllers[name()]` and the shared `controllers["allocation"]`; missing keys (or an
-  /// undefined node) keep the documented defaults; unknown keys are an error.
-  /// The model must outlive the controller.
-  virtual void configure(const model::NominalModel& model, const YAML::Node& controllers) = 0;
+  /// The algorithm takes its own gains of `controllers` and the shared allocation (parsed and validated
+  /// at the edge: ControllersParams::from_yaml; validated again here). The model must outlive the
+  /// controller.
+  virtual void configure(const model::NominalModel& model, const ControllersParams& controllers) = 0;
 
   /// Real-time safe. Initialises internal state from the first input so that the first command is
   /// continuous: with `handover` (another controller's export_state()), the integral and weights are

@@ -210,8 +210,9 @@ void PidParams::validate() const {
          "must be below kd_per_s * kp_per_s2 = " + number(kd_per_s * kp_per_s2) + " (Routh-Hurwitz)");
 }
 
-void validate_controllers_section(const YAML::Node& controllers) {
-  if (!controllers.IsDefined() || controllers.IsNull()) return;
+ControllersParams ControllersParams::from_yaml(const YAML::Node& controllers) {
+  ControllersParams p;
+  if (!controllers.IsDefined() || controllers.IsNull()) return p;
   if (!controllers.IsMap()) throw std::invalid_argument("controllers: expected a map");
   for (const auto& kv : controllers) {
     const auto key = kv.first.as<std::string>();
@@ -221,11 +222,20 @@ void validate_controllers_section(const YAML::Node& controllers) {
       throw std::invalid_argument("controllers." + key +
                                   ": unknown section (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)");
   }
-  (void)AllocationParams::from_yaml(controllers["allocation"]);
-  (void)TsmcParams::from_yaml(controllers["tsmc"]);
-  (void)FnitsmcParams::from_yaml(controllers["fnitsmc"]);
-  (void)AnnFnitsmcParams::from_yaml(controllers["ann-fnitsmc"]);
-  (void)PidParams::from_yaml(controllers["pid"]);
+  p.allocation = AllocationParams::from_yaml(controllers["allocation"]);
+  p.tsmc = TsmcParams::from_yaml(controllers["tsmc"]);
+  p.fnitsmc = FnitsmcParams::from_yaml(controllers["fnitsmc"]);
+  p.ann_fnitsmc = AnnFnitsmcParams::from_yaml(controllers["ann-fnitsmc"]);
+  p.pid = PidParams::from_yaml(controllers["pid"]);
+  return p;
+}
+
+void ControllersParams::validate() const {
+  allocation.validate();
+  tsmc.validate();
+  fnitsmc.validate("controllers.fnitsmc");
+  ann_fnitsmc.validate();
+  pid.validate();
 }
 
 }  // namespace cdcr::control

@@ -119,8 +119,21 @@ struct PidParams {
   void validate() const;
 };
 
-/// Not real-time safe. Parses and validates a whole `controllers:` section (every algorithm and the
-/// allocation); throws std::invalid_argument on the first problem, including an unknown sub-section.
-void validate_controllers_section(const YAML::Node& controllers);
+/// Every algorithm's gains and the shared allocation: the `controllers:` section, parsed once, at the
+/// edge (a service's or the study's configuration), into what Controller::configure takes.
+struct ControllersParams {
+  AllocationParams allocation;
+  TsmcParams tsmc;
+  FnitsmcParams fnitsmc;
+  AnnFnitsmcParams ann_fnitsmc;
+  PidParams pid;
+
+  /// Not real-time safe. Parses and validates a whole `controllers:` section (every algorithm and the
+  /// allocation; missing sub-sections and keys keep the defaults); throws std::invalid_argument on the
+  /// first problem, an unknown sub-section included.
+  static ControllersParams from_yaml(const YAML::Node& controllers);
+  /// Throws as from_yaml for a value out of its bounds.
+  void validate() const;
+};
 
 }  // namespace cdcr::control

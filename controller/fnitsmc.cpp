@@ -43,8 +43,8 @@ void FnitsmcLaw::back_calculate(const Vec3& e_cm, const Vec3& e_dot_cmps, const 
 
 // ---- FNITSMC ---------------------------------------------------------------------------------------
 
-void FnitsmcController::configure_algorithm(const YAML::Node& section) {
-  law_ = FnitsmcLaw(FnitsmcParams::from_yaml(section));
+void FnitsmcController::configure_algorithm(const ControllersParams& controllers) {
+  law_ = FnitsmcLaw(controllers.fnitsmc);
 }
 
 void FnitsmcController::reset_state(const CycleState& c) noexcept { law_.reset(c.e_dot_cmps); }
@@ -71,8 +71,8 @@ void FnitsmcController::export_algorithm_state(ControllerState& state) const noe
 
 // ---- ANN-FNITSMC -----------------------------------------------------------------------------------
 
-void AnnFnitsmcController::configure_algorithm(const YAML::Node& section) {
-  params_ = AnnFnitsmcParams::from_yaml(section);
+void AnnFnitsmcController::configure_algorithm(const ControllersParams& controllers) {
+  params_ = controllers.ann_fnitsmc;
   law_ = FnitsmcLaw(params_.smc);
   ControlRbf::Centres centres;
   for (int j = 0; j < kRbfNodes; ++j) centres.col(j).setConstant(params_.rbf.centres[static_cast<std::size_t>(j)]);

@@ -2,7 +2,7 @@
 
 namespace cdcr::control {
 
-void PidController::configure_algorithm(const YAML::Node& section) { params_ = PidParams::from_yaml(section); }
+void PidController::configure_algorithm(const ControllersParams& controllers) { params_ = controllers.pid; }
 
 void PidController::reset_state(const CycleState&) noexcept {
   integral_cm_s_.setZero();

@@ -6,7 +6,6 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
-#include <yaml-cpp/yaml.h>
 
 namespace cdcr::control {
 namespace {
@@ -22,18 +21,12 @@ bool handover_ok(const ControllerState& h) noexcept {
          h.last_tension_N.allFinite();
 }
 
-YAML::Node child(const YAML::Node& node, const char* key) {
-  if (!node.IsDefined() || !node.IsMap()) return YAML::Node();
-  return node[key];
-}
-
 }  // namespace
 
-void TaskSpaceController::configure(const model::NominalModel& model, const YAML::Node& controllers) {
-  validate_controllers_section(controllers);  // a misspelt section would silently fall back to the defaults
-  const std::string own(name());
-  configure_algorithm(child(controllers, own.c_str()));
-  allocator_.configure(model, AllocationParams::from_yaml(child(controllers, "allocation")));
+void TaskSpaceController::configure(const model::NominalModel& model, const ControllersParams& controllers) {
+  controllers.validate();   // built in code, not only from a file: the bounds hold either way
+  configure_algorithm(controllers);
+  allocator_.configure(model, controllers.allocation);
   model_ = &model;
   dynamics_ = NominalDynamics(model);
   active_ = initialised_ = has_handover_ = has_output_ = false;

@@ -34,7 +34,7 @@ struct AlgorithmCommand {
 /// Base of the four algorithms. Derived classes implement only their law and its state.
 class TaskSpaceController : public Controller {
  public:
-  void configure(const model::NominalModel& model, const YAML::Node& controllers) final;
+  void configure(const model::NominalModel& model, const ControllersParams& controllers) final;
   void activate(const ControlInput& first, const ControllerState* handover) noexcept final;
   UpdateStatus update(const ControlInput& in, double dt_s, ControlOutput& out) noexcept final;
   void deactivate() noexcept final { active_ = false; }
@@ -46,7 +46,7 @@ class TaskSpaceController : public Controller {
 
  protected:
   /// Not real-time safe: parse and validate `controllers[name()]` (may be undefined or null).
-  virtual void configure_algorithm(const YAML::Node& section) = 0;
+  virtual void configure_algorithm(const ControllersParams& controllers) = 0;
   /// Activation without a handover: the algorithm's "s(t0) = 0" start.
   virtual void reset_state(const CycleState& c) noexcept = 0;
   /// Activation with a handover: take over what can be taken over (weights), then set the internal

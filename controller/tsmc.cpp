@@ -5,7 +5,7 @@
 
 namespace cdcr::control {
 
-void TsmcController::configure_algorithm(const YAML::Node& section) { params_ = TsmcParams::from_yaml(section); }
+void TsmcController::configure_algorithm(const ControllersParams& controllers) { params_ = controllers.tsmc; }
 
 Vec3 TsmcController::law(const Vec3& e_cm, const Vec3& e_dot_cmps, const Vec3& a_d_ddot_cmps2,
                          Vec3& s_cmps) const noexcept {

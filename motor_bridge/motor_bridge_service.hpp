@@ -23,7 +23,7 @@ class MotorBridgeService {
   MotorBridgeService(const MotorBridgeService&) = delete;
   MotorBridgeService& operator=(const MotorBridgeService&) = delete;
 
-  /// Serves until stopped; returns an exit code of dds::exit_code (kOk on a requested stop).
+  /// Serves until stopped; returns an exit code of cdcr::exit_code (kOk on a requested stop).
   int run();
   /// Thread-safe.
   void request_stop() noexcept;

@@ -12,7 +12,7 @@ target_link_libraries(cdcr_plant PUBLIC Eigen3::Eigen yaml-cpp PRIVATE cdcr::con
 # The modes of the linearised plant (docs/plant.md). Installed here: the top-level install list
 # names the other executables.
 add_executable(cdcr-plant-modes modes_main.cpp)
-target_link_libraries(cdcr-plant-modes PRIVATE cdcr::plant CLI11::CLI11 yaml-cpp)
+target_link_libraries(cdcr-plant-modes PRIVATE cdcr::plant cdcr::config CLI11::CLI11 yaml-cpp)
 include(GNUInstallDirs)
 install(TARGETS cdcr-plant-modes RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

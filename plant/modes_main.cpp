@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "plant/modes.hpp"
 #include "config/cli_checks.hpp"
 
@@ -39,7 +40,7 @@ int main(int argc, char** argv) {
   cdcr::plant::PlantParams params;
   cdcr::plant::ModesOptions options;
   try {
-    if (!config.empty()) params = cdcr::plant::PlantParams::from_yaml(YAML::LoadFile(config)["plant"]);
+    if (!config.empty()) params = cdcr::plant::PlantParams::from_yaml(cdcr::config::load_config_file(config)["plant"]);
     if (water) params.water.enabled = true;
     if (air) params.water.enabled = false;
     for (int i = 0; i < cdcr::kNumCables; ++i) options.torque_Nm[i] = torque[i];

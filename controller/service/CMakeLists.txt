@@ -1,5 +1,5 @@
 # cdcr-controller (docs/services.md, "Controllers"): library with the logic, thin main.
-add_library(cdcr_controller_service controller_service.cpp)
+add_library(cdcr_controller_service controller_cycle.cpp controller_service.cpp)
 add_library(cdcr::controller_service ALIAS cdcr_controller_service)
 target_include_directories(cdcr_controller_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cdcr_controller_service PUBLIC cdcr::controller cdcr::services cdcr::model spdlog::spdlog yaml-cpp)

@@ -16,6 +16,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
+#include "controller/controller_params.hpp"
 #include "services/cycle_guard.hpp"
 #include "services/cycle_join.hpp"
 #include "config/rate_limit.hpp"
@@ -45,9 +46,9 @@ struct ControllerServiceSettings {
 struct ControllerServiceConfig {
   ControllerServiceSettings settings;
   model::NominalParams model;
-  YAML::Node controllers;   ///< the `controllers:` section, for Controller::configure (undefined: defaults)
+  ControllersParams controllers;   ///< the `controllers:` section (absent: the defaults)
   /// Missing sections keep the defaults; throws std::invalid_argument naming "file: section.key", the
-  /// value and the limit. (The `controllers:` section is validated by Controller::configure.)
+  /// value and the limit (the `controllers:` section included: parsed and validated here, once).
   static ControllerServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
 };
 

@@ -9,7 +9,6 @@
 #include <Eigen/LU>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include "controller/algorithms.hpp"
 
@@ -32,9 +31,9 @@ ControlInput held_input(double t_s, const Vec3& reference_m, const Vec3& offset_
   return in;
 }
 
-YAML::Node ceiling(double max_tension_N) {
-  YAML::Node controllers;
-  controllers["allocation"]["max_tension_N"] = max_tension_N;
+ControllersParams ceiling(double max_tension_N) {
+  ControllersParams controllers;
+  controllers.allocation.max_tension_N = max_tension_N;
   return controllers;
 }
 
@@ -53,7 +52,7 @@ struct Held {
   double weight_change = 0;                            ///< ||W(end) - W(after the first cycle)||_F
 };
 
-Held run_held(std::string_view algorithm, const YAML::Node& controllers, const Vec3& reference_m, const Vec3& offset_m,
+Held run_held(std::string_view algorithm, const ControllersParams& controllers, const Vec3& reference_m, const Vec3& offset_m,
               int cycles) {
   auto c = make_controller(algorithm);
   c->configure(nominal(), controllers);
@@ -92,7 +91,7 @@ TEST_P(AntiWindup, TheCommandDoesNotRunAwayFromACeilingItCannotPass) {
 TEST_P(AntiWindup, TheCommandDoesNotRunAwayFromTheFloor) {
   // The straight tip at its rest length, the reference 3 cm beyond it: only cables that push would
   // get there, and they are at their floor.
-  const Held h = run_held(GetParam(), YAML::Node(), Vec3(0.0, 0.0, 0.33), Vec3(0.0, 0.0, -0.03), 500);
+  const Held h = run_held(GetParam(), ControllersParams{}, Vec3(0.0, 0.0, 0.33), Vec3(0.0, 0.0, -0.03), 500);
   EXPECT_EQ(h.saturated_cycles, 500);
   EXPECT_LE(h.late_shortfall_N, h.early_shortfall_N + 1e-3) << "early " << h.early_shortfall_N;
   std::printf("%s at the floor: shortfall %.4f N after 10 cycles, %.4f N after 500\n", std::string(GetParam()).c_str(),
@@ -100,7 +99,7 @@ TEST_P(AntiWindup, TheCommandDoesNotRunAwayFromTheFloor) {
 }
 
 TEST_P(AntiWindup, IntegralAndWeightsMoveWhenTheAllocationDoesNotSaturate) {
-  const Held h = run_held(GetParam(), YAML::Node(), kBentReference_m, Vec3(0.0, 0.02, 0.0), 500);
+  const Held h = run_held(GetParam(), ControllersParams{}, kBentReference_m, Vec3(0.0, 0.02, 0.0), 500);
   EXPECT_EQ(h.saturated_cycles, 0);
   EXPECT_GT(h.integral_change_cmps, 0.1);  // the same 500 ms integrate phi1 lambda1(2 cm) and more
   if (GetParam() == "ann-fnitsmc") EXPECT_GT(h.weight_change, 1e-4);

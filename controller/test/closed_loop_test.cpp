@@ -78,8 +78,8 @@ TEST(ClosedLoop, IntegralActionRemovesConstantDisturbance) {
 
 TEST(ClosedLoop, AnnWeightsStayBoundedOverTenMinutes) {
   // Persistent, oscillating disturbance; a tight bound so that the projection is exercised.
-  YAML::Node cfg;
-  cfg["ann-fnitsmc"]["w_max"] = 0.005;  // |F_hat| <= 0.013 N, below the disturbance's 0.02 .. 0.03 N
+  ControllersParams cfg;
+  cfg.ann_fnitsmc.rbf.w_max = 0.005;  // |F_hat| <= 0.013 N, below the disturbance's 0.02 .. 0.03 N
   auto ctrl = configured("ann-fnitsmc", nominal(), cfg);
   const auto& ann = dynamic_cast<const AnnFnitsmcController&>(*ctrl);
   auto disturbance = [](double t) {

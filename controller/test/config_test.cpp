@@ -12,12 +12,13 @@
 namespace cdcr::control {
 namespace {
 
-/// configure() with `yaml` must throw std::invalid_argument whose message contains every fragment.
+/// Parsing and configuring with `yaml` must throw std::invalid_argument whose message contains every
+/// fragment.
 void expect_rejected(std::string_view algorithm, const std::string& yaml, std::initializer_list<std::string> parts) {
   static const model::NominalModel model{model::NominalParams{}};
   auto ctrl = make_controller(algorithm);
   try {
-    ctrl->configure(model, YAML::Load(yaml));
+    ctrl->configure(model, ControllersParams::from_yaml(YAML::Load(yaml)));
     ADD_FAILURE() << "accepted: " << yaml;
   } catch (const std::invalid_argument& e) {
     const std::string msg = e.what();
@@ -59,14 +60,36 @@ TEST(ControllerConfig, UnknownKeysAndSectionsAreErrors) {
   expect_rejected("pid", "pid: {kp_per_s2: fast}", {"controllers.pid.kp_per_s2", "fast"});
 }
 
+// The typed parameters are parsed once, at the edge; configure() still refuses a bad value built in
+// code, naming it as the file's would be named.
+TEST(ControllerConfig, ParametersBuiltInCodeAreValidatedByConfigure) {
+  const model::NominalModel model{model::NominalParams{}};
+  ControllersParams p;
+  p.fnitsmc.gamma2 = 1.5;
+  FnitsmcController c;
+  try {
+    c.configure(model, p);
+    ADD_FAILURE() << "gamma2 = 1.5 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("controllers.fnitsmc.gamma2 = 1.5"), std::string::npos) << e.what();
+  }
+  p = ControllersParams{};
+  p.allocation.max_tension_N = 1.0;   // below the pretension
+  EXPECT_THROW(c.configure(model, p), std::invalid_argument);
+  p = ControllersParams{};
+  p.fnitsmc.k_m = 12.0;
+  c.configure(model, p);
+  EXPECT_EQ(c.params().k_m, 12.0);
+}
+
 TEST(ControllerConfig, MissingKeysKeepDefaultsAndGivenOnesApply) {
   const model::NominalModel model{model::NominalParams{}};
   FnitsmcController c;
-  c.configure(model, YAML::Load("fnitsmc: {k_m: 12}"));
+  c.configure(model, ControllersParams::from_yaml(YAML::Load("fnitsmc: {k_m: 12}")));
   EXPECT_EQ(c.params().k_m, 12.0);
   EXPECT_EQ(c.params().phi1, FnitsmcParams{}.phi1);
   EXPECT_NEAR(c.params().gamma1(), 1.0 / 9.0, 1e-15);
-  c.configure(model, YAML::Node());  // undefined section: all defaults
+  c.configure(model, ControllersParams::from_yaml(YAML::Node()));  // undefined section: all defaults
   EXPECT_EQ(c.params().k_m, FnitsmcParams{}.k_m);
 }
 
@@ -74,7 +97,7 @@ TEST(ControllerConfig, PresetHoldsEveryDefaultAndConfiguresEveryAlgorithm) {
   const YAML::Node root = YAML::LoadFile("deploy/config/controllers.yaml");
   const YAML::Node section = root["controllers"];
   ASSERT_TRUE(section.IsMap());
-  ASSERT_NO_THROW(validate_controllers_section(section));
+  ASSERT_NO_THROW((void)ControllersParams::from_yaml(section));
   // Every key present (a preset that omits a gain documents nothing about it).
   EXPECT_EQ(section["tsmc"].size(), 9u);
   EXPECT_EQ(section["fnitsmc"].size(), 10u);
@@ -111,7 +134,8 @@ TEST(ControllerConfig, PresetHoldsEveryDefaultAndConfiguresEveryAlgorithm) {
   EXPECT_EQ(al.max_tension_N, ald.max_tension_N);
 
   const model::NominalModel model{model::NominalParams{}};
-  for (std::string_view algo : kAlgorithms) EXPECT_NO_THROW(make_controller(algo)->configure(model, section)) << algo;
+  for (std::string_view algo : kAlgorithms)
+    EXPECT_NO_THROW(make_controller(algo)->configure(model, ControllersParams::from_yaml(section))) << algo;
 }
 
 TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
@@ -128,7 +152,7 @@ TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
 TEST(ControllerConfig, FirstMotionPresetIsValidSlowerAndWeakerThanTheDefaults) {
   // docs/hardware.md, step 6: the rig's first closed-loop move.
   const YAML::Node section = YAML::LoadFile("deploy/config/controllers_first_motion.yaml")["controllers"];
-  ASSERT_NO_THROW(validate_controllers_section(section));
+  ASSERT_NO_THROW((void)ControllersParams::from_yaml(section));
   const PidParams p = PidParams::from_yaml(section["pid"]), d;
   // A triple real pole at -w: kp = 3 w^2, kd = 3 w, ki = w^3 with one w, smaller than the default's.
   const double w = p.kd_per_s / 3.0, w_default = d.kd_per_s / 3.0;

@@ -4,9 +4,9 @@
 // so the interposed malloc affects nothing else.
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
+#include "controller/controller_params.hpp"
 #include "model/nominal_model.hpp"
 #include "tests/support/malloc_counter.hpp"
 
@@ -27,7 +27,7 @@ TEST(ControllerRealTime, UpdateDoesNotAllocate) {
   const model::NominalModel model{model::NominalParams{}};
   for (std::string_view algo : kAlgorithms) {
     auto ctrl = make_controller(algo);
-    ctrl->configure(model, YAML::Node{});
+    ctrl->configure(model, ControllersParams{});
     ControlInput in;
     in.reference.p_m << 0.2, 0.0, 0.1;
     in.reference.v_mps << 0.0, 0.0126, 0.0;

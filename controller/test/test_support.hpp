@@ -8,7 +8,6 @@
 #include <numbers>
 
 #include <Eigen/LU>
-#include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
 #include "model/nominal_model.hpp"
@@ -161,7 +160,7 @@ inline RunResult run_closed_loop(Controller& ctrl, const model::NominalModel& mo
 }
 
 inline std::unique_ptr<Controller> configured(std::string_view algorithm, const model::NominalModel& model,
-                                              const YAML::Node& controllers = YAML::Node()) {
+                                              const ControllersParams& controllers = ControllersParams{}) {
   auto c = make_controller(algorithm);
   c->configure(model, controllers);
   return c;

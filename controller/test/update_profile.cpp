@@ -13,9 +13,9 @@
 #include <memory>
 #include <string>
 
-#include <yaml-cpp/yaml.h>
 
 #include "controller/controller.hpp"
+#include "controller/controller_params.hpp"
 #include "model/nominal_model.hpp"
 
 int main(int argc, char** argv) {
@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   }
   try {
     const model::NominalModel model{model::NominalParams{}};
-    controller->configure(model, YAML::Node{});
+    controller->configure(model, control::ControllersParams{});
     control::ControlInput in;
     in.reference.p_m << 0.2, 0.0, 0.1;
     in.reference.v_mps << 0.0, 0.0126, 0.0;

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "config/cli_checks.hpp"
@@ -35,8 +36,16 @@ int main(int argc, char** argv) {
   app.add_option("--gear-ratio", config.gear_ratio, "device revolutions per output revolution")
       ->check(cdcr::cli::kPositive);
   std::string level = "info";
+  double linger_s = 1.0;
+  app.add_option("--linger-s", linger_s,
+                 "after SIGINT/SIGTERM, keep answering this long (s) before exiting: real drives outlive the "
+                 "process that stops them, and a launcher stops every process at once, so the motor bridge's "
+                 "disable on its way out still gets its acknowledgements")
+      ->check(CLI::Range(0.0, 10.0))->capture_default_str();
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  // Logs (and run_cli_main's error line) on stderr: stdout carries "port: N" for whoever started it.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("innfos_emulator"));
   return cdcr::run_cli_main(app, argc, argv, "cdcr-innfos-emulator", [&] {
     spdlog::set_level(spdlog::level::from_str(level));
     spdlog::set_pattern("[%H:%M:%S.%e] [innfos_emulator] [%^%l%$] %v");   // the services' line format
@@ -61,6 +70,8 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     while (g_stop == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    spdlog::info("cdcr-innfos-emulator: stopping in {:.1f} s (the drives still answer until then)", linger_s);
+    std::this_thread::sleep_for(std::chrono::duration<double>(linger_s));
     emulator.stop();
     return cdcr::exit_code::kOk;
   });

@@ -175,6 +175,4 @@ class DdsTest : public ::testing::Test {
   test::ShmTracker shm_;
 };
 
-// ---- the leftover check itself ---------------------------------------------------------------------
-
 }  // namespace cdcr::dds

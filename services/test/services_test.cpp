@@ -48,6 +48,8 @@ namespace {
 using test::wait_until;
 using namespace std::chrono_literals;
 
+// ---- the leftover check itself ---------------------------------------------------------------------
+
 TEST(ShmTracker, BlamesOnlyFilesThatAppearedAfterItWasMade) {
   const std::string stem = "fastrtps_cdcr_tracker_test_" + std::to_string(::getpid());
   const std::string stale = stem + "_stale";   // e.g. a port of a process SIGKILLed before this test

@@ -157,7 +157,7 @@ const ClosedLoopStudy::Start& ClosedLoopStudy::start_for(const RunSpec& spec) {
     // The warm-up is set-up, not part of any comparison: always one controller at its default gains,
     // whatever the configuration sweeps, so every run of a group starts from the same state.
     auto warmup_controller = control::make_controller(st.warmup_controller);
-    warmup_controller->configure(model_, YAML::Node(YAML::NodeType::Map));
+    warmup_controller->configure(model_, control::ControllersParams{});
     const MotorConversion motors{start->plant->spool_radius_m() / st.motor_efficiency, start->plant->torque_limit_Nm()};
     std::uint64_t clamps = 0;
     double max_torque = 0;

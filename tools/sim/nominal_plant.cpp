@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -13,21 +12,10 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
+
 namespace cdcr::study {
 namespace {
-
-Vec3 read_vec3(const YAML::Node& node, const char* key, const Vec3& fallback) {
-  if (!node[key]) return fallback;
-  std::vector<double> v;
-  try {
-    v = node[key].as<std::vector<double>>();
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("nominal_plant.{}: {}", key, e.what()));
-  }
-  if (v.size() != 3)
-    throw std::invalid_argument(fmt::format("nominal_plant.{}: expected 3 values, got {}", key, v.size()));
-  return {v[0], v[1], v[2]};
-}
 
 void require_finite(const Vec3& v, const char* key) {
   if (!v.allFinite()) throw std::invalid_argument(fmt::format("nominal_plant.{} must be finite", key));
@@ -54,27 +42,14 @@ void NominalPlantParams::validate() const {
 
 NominalPlantParams NominalPlantParams::from_yaml(const YAML::Node& node) {
   NominalPlantParams p;
-  if (!node || node.IsNull()) return p;
-  if (!node.IsMap()) throw std::invalid_argument("nominal_plant: expected a map");
-  static const std::set<std::string> known{"disturbance_mean_mps2", "disturbance_amplitude_mps2",
-                                           "disturbance_frequency_radps", "disturbance_phase_rad", "start_offset_m",
-                                           "max_substep_s"};
-  for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    if (!known.contains(key)) throw std::invalid_argument(fmt::format("nominal_plant.{}: unknown key", key));
-  }
-  p.disturbance_mean_mps2 = read_vec3(node, "disturbance_mean_mps2", p.disturbance_mean_mps2);
-  p.disturbance_amplitude_mps2 = read_vec3(node, "disturbance_amplitude_mps2", p.disturbance_amplitude_mps2);
-  p.disturbance_frequency_radps = read_vec3(node, "disturbance_frequency_radps", p.disturbance_frequency_radps);
-  p.disturbance_phase_rad = read_vec3(node, "disturbance_phase_rad", p.disturbance_phase_rad);
-  p.start_offset_m = read_vec3(node, "start_offset_m", p.start_offset_m);
-  if (node["max_substep_s"]) {
-    try {
-      p.max_substep_s = node["max_substep_s"].as<double>();
-    } catch (const YAML::Exception& e) {
-      throw std::invalid_argument(fmt::format("nominal_plant.max_substep_s: {}", e.what()));
-    }
-  }
+  const auto s = config::ConfigSection::of(node, "nominal_plant");
+  s.read("disturbance_mean_mps2", p.disturbance_mean_mps2);
+  s.read("disturbance_amplitude_mps2", p.disturbance_amplitude_mps2);
+  s.read("disturbance_frequency_radps", p.disturbance_frequency_radps);
+  s.read("disturbance_phase_rad", p.disturbance_phase_rad);
+  s.read("start_offset_m", p.start_offset_m);
+  s.read("max_substep_s", p.max_substep_s);
+  s.finish();
   p.validate();
   return p;
 }

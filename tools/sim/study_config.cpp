@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <set>
+#include <limits>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -12,35 +12,6 @@
 #include "controller/controller.hpp"
 
 namespace cdcr::study {
-namespace {
-
-void check_keys(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
-  if (!node || node.IsNull()) return;
-  if (!node.IsMap()) throw std::invalid_argument(where + ": expected a map");
-  for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    if (!known.contains(key)) throw std::invalid_argument(fmt::format("{}.{}: unknown key", where, key));
-  }
-}
-
-template <typename T>
-void read(const YAML::Node& node, const char* key, T& value) {
-  if (!node[key]) return;
-  try {
-    value = node[key].as<T>();
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("study.{}: {}", key, e.what()));
-  }
-}
-
-Vec3 read_vec3(const YAML::Node& node, const char* key, const Vec3& fallback) {
-  if (!node[key]) return fallback;
-  const auto v = node[key].as<std::vector<double>>();
-  if (v.size() != 3) throw std::invalid_argument(fmt::format("study.{}: expected 3 values, got {}", key, v.size()));
-  return {v[0], v[1], v[2]};
-}
-
-}  // namespace
 
 int sensor_periods_per_control(double period_s, double sensor_period_s) noexcept {
   const double ratio = period_s / sensor_period_s;
@@ -93,7 +64,8 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     }
     if (file.IsNull()) continue;
     try {
-      check_keys(file, {"rig", "plant", "model", "controllers", "estimator", "feedback", "nominal_plant", "study"}, "config");
+      config::ConfigSection::of(file, "config").allow_only(
+          {"rig", "plant", "model", "controllers", "estimator", "feedback", "nominal_plant", "study"});
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("config {}: {}", path.string(), e.what()));
     }
@@ -114,7 +86,7 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     section = "model";
     config.model = model::NominalParams::from_yaml(root["model"]);
     section = "controllers";
-    config.controllers = root["controllers"] ? root["controllers"] : YAML::Node(YAML::NodeType::Map);
+    config.controllers = control::ControllersParams::from_yaml(root["controllers"]);
     section = "estimator";
     config.estimator = estimation::EkfParams::from_yaml(root["estimator"]);
     section = "feedback";
@@ -122,28 +94,23 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
     section = "nominal_plant";
     config.nominal_plant = NominalPlantParams::from_yaml(root["nominal_plant"]);
     section = "study";
-    const YAML::Node s = root["study"];
-    check_keys(s,
-               {"duration_s", "periods_s", "sensor_period_s", "start_offset_m", "literal_start", "warmup_controller", "warmup_ramp_s",
-                "warmup_hold_s", "truth_position_noise_m", "truth_velocity_noise_mps", "convergence_band_cm",
-                "motor_efficiency", "seed"},
-               "study");
+    const auto s = config::ConfigSection::of(root["study"], "study");
     StudySettings& st = config.study;
-    if (s) {
-      read(s, "duration_s", st.duration_s);
-      read(s, "periods_s", st.periods_s);
-      read(s, "sensor_period_s", st.sensor_period_s);
-      st.start_offset_m = read_vec3(s, "start_offset_m", st.start_offset_m);
-      read(s, "literal_start", st.literal_start);
-      read(s, "warmup_controller", st.warmup_controller);
-      read(s, "warmup_ramp_s", st.warmup_ramp_s);
-      read(s, "warmup_hold_s", st.warmup_hold_s);
-      read(s, "truth_position_noise_m", st.truth_position_noise_m);
-      read(s, "truth_velocity_noise_mps", st.truth_velocity_noise_mps);
-      read(s, "convergence_band_cm", st.convergence_band_cm);
-      read(s, "motor_efficiency", st.motor_efficiency);
-      read(s, "seed", st.seed);
-    }
+    s.read("duration_s", st.duration_s);
+    s.read("periods_s", st.periods_s);
+    s.read("sensor_period_s", st.sensor_period_s);
+    s.read("start_offset_m", st.start_offset_m);
+    s.read("literal_start", st.literal_start);
+    s.read("warmup_controller", st.warmup_controller);
+    s.read("warmup_ramp_s", st.warmup_ramp_s);
+    s.read("warmup_hold_s", st.warmup_hold_s);
+    s.read("truth_position_noise_m", st.truth_position_noise_m);
+    s.read("truth_velocity_noise_mps", st.truth_velocity_noise_mps);
+    s.read("convergence_band_cm", st.convergence_band_cm);
+    s.read("motor_efficiency", st.motor_efficiency);
+    st.seed = static_cast<std::uint64_t>(
+        s.integer("seed", static_cast<long long>(st.seed), 0, std::numeric_limits<long long>::max()));
+    s.finish();
     st.validate();
   } catch (const std::invalid_argument& e) {
     const auto it = origin.find(section);

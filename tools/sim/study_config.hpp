@@ -10,6 +10,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "controller/controller_params.hpp"
 #include "estimator/collocated_feedback.hpp"
 #include "estimator/tip_ekf.hpp"
 #include "model/nominal_model.hpp"
@@ -52,7 +53,7 @@ struct StudySettings {
 struct StudyConfig {
   plant::PlantParams plant;
   model::NominalParams model;
-  YAML::Node controllers;                        ///< the `controllers:` section, read by each algorithm
+  control::ControllersParams controllers;        ///< the `controllers:` section (every algorithm's gains)
   estimation::EkfParams estimator;
   estimation::CollocatedParams feedback;         ///< what the controllers close the loop on
   NominalPlantParams nominal_plant;              ///< `--plant nominal`: disturbance and integration

@@ -74,7 +74,7 @@ TEST_P(HeadlineStudy, EstimateFeedbackReportsTheEkfError) {
 TEST(StudyDesign, AnnWithoutAdaptationReproducesFnitsmcExactly) {
   StudyConfig config = load_study_config();
   config.study.duration_s = 1.0;
-  config.controllers["ann-fnitsmc"]["eta_f"] = 0.0;
+  config.controllers.ann_fnitsmc.rbf.eta_f = 0.0;
   ClosedLoopStudy study(config);
   const RunResult ann = study.run({"ann-fnitsmc", "spiral", true, Feedback::kTruth, 1e-3}, false);
   const RunResult fn = study.run({"fnitsmc", "spiral", true, Feedback::kTruth, 1e-3}, false);
@@ -138,7 +138,7 @@ TEST(LongRun, AnnWeightsStayBoundedForTenMinutesUnderACurrent) {
   ClosedLoopStudy study(config);
   const std::string hold = std::string(CDCR_SOURCE_DIR) + "/deploy/trajectories/hold_spiral_start_10min.csv";
   const RunResult r = study.run({"ann-fnitsmc", hold, true, Feedback::kTruth, 1e-3}, true);
-  const double bound = control::AnnFnitsmcParams::from_yaml(config.controllers["ann-fnitsmc"]).rbf.w_max;
+  const double bound = config.controllers.ann_fnitsmc.rbf.w_max;
   // RMS tracking error (cm) over [from_s, to_s) of the run.
   const auto rms_cm = [&r](double from_s, double to_s) {
     double sum = 0.0;
