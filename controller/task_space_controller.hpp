@@ -45,7 +45,7 @@ class TaskSpaceController : public Controller {
   const TensionAllocator& allocator() const noexcept { return allocator_; }
 
  protected:
-  /// Not real-time safe: parse and validate `controllers[name()]` (may be undefined or null).
+  /// Not real-time safe: take the algorithm's own gains of `controllers` (validated by configure()).
   virtual void configure_algorithm(const ControllersParams& controllers) = 0;
   /// Activation without a handover: the algorithm's "s(t0) = 0" start.
   virtual void reset_state(const CycleState& c) noexcept = 0;

@@ -35,7 +35,7 @@ struct ControllerServiceSettings {
   /// (0, 0.1] s (counted), and on the first update after an activation.
   double period_s = 1e-3;
   /// Wall clock only (the service sets 0 in lockstep): an input of cycle k that did not come in time
-  /// (lost, or replaced in its KEEP_LAST 1 reader while the process was descheduled) is stood in for
+  /// (lost, or superseded in its newest-only reader while the process was descheduled) is stood in for
   /// by the newest one received if it is at most this many cycles old (counted in
   /// stale_inputs_total); older, the cycle is held as before. A late hop then costs a cycle of
   /// staleness instead of a held command, a fallback or the bridge's failsafe.

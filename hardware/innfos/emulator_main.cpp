@@ -40,8 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--linger-s", linger_s,
                  "after SIGINT/SIGTERM, keep answering this long (s) before exiting: real drives outlive the "
                  "process that stops them, and a launcher stops every process at once, so the motor bridge's "
-                 "disable on its way out still gets its acknowledgements")
-      ->check(CLI::Range(0.0, 10.0))->capture_default_str();
+                 "disable on its way out still gets its acknowledgements (at most 4 s: below the launch files' "
+                 "5 s stop grace)")
+      ->check(CLI::Range(0.0, 4.0))->capture_default_str();
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   // Logs (and run_cli_main's error line) on stderr: stdout carries "port: N" for whoever started it.
