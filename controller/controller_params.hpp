@@ -16,7 +16,7 @@ namespace cdcr::control {
 
 /// Cable-tension allocation shared by every algorithm (`controllers.allocation`).
 struct AllocationParams {
-  double pretension_N = 2.0;     ///< floor: cables pull, never push, and must never go slack
+  double pretension_N = kPretension_N;   ///< floor: cables pull, never push, and must never go slack
   double max_tension_N = 360.0;  ///< ceiling: 6 N m motor torque * 0.9 margin / 0.015 m spool radius
 
   /// Missing keys keep the defaults; unknown keys, wrong types and out-of-range values throw

@@ -45,7 +45,20 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
   p.motor_efficiency = s.number("motor_efficiency", p.motor_efficiency, 0.05, 1.0);
   // At most the QDD-NU80-6's peak torque (docs/hardware.md): 1000 N m was accepted (issue 14).
   p.torque_limit_Nm = s.number("torque_limit_Nm", p.torque_limit_Nm, 1e-3, 19.8);
+  // The failsafe holds the controllers' tension floor: declared once, as controllers.allocation.
+  // pretension_N, and taken from there. The bridge's own key is for a file without controllers (the
+  // emulated rig's drives hold no cable: 0); beside a different controllers' value it is refused.
+  const config::ConfigSection allocation = config::ConfigSection(root, "controllers", origin).section("allocation");
+  const bool own = s.has("pretension_N"), theirs = allocation.has("pretension_N");
   p.pretension_N = s.number("pretension_N", p.pretension_N, 0.0, 1e4);
+  if (theirs) {
+    const double floor_N = allocation.number("pretension_N", p.pretension_N, 0.0, 1e4);
+    if (own && floor_N != p.pretension_N)
+      throw std::invalid_argument(fmt::format(
+          "{} = {} differs from {} = {}: the failsafe holds the controllers' floor; remove motor_bridge.pretension_N",
+          s.where("pretension_N"), p.pretension_N, allocation.where("pretension_N"), floor_N));
+    p.pretension_N = floor_N;
+  }
   p.max_tension_N = s.number("max_tension_N", p.max_tension_N, 1e-3, 1e5);
   p.max_tension_step_N = s.number("max_tension_step_N", p.max_tension_step_N, 0.0, 1e4);
   p.max_tension_spread_N = s.number("max_tension_spread_N", p.max_tension_spread_N, 0.0, p.max_tension_N);

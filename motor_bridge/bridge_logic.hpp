@@ -20,7 +20,7 @@ struct BridgeParams {
   double spool_radius_m = kSpoolRadius_m;
   double motor_efficiency = 0.9;     ///< torque = tension * spool_radius_m / motor_efficiency
   double torque_limit_Nm = 6.0;      ///< |torque| above it is clamped (and counted)
-  double pretension_N = 2.0;         ///< failsafe target; equals the controllers' allocation floor
+  double pretension_N = kPretension_N;   ///< failsafe target: the controllers' allocation floor
   double max_tension_N = 360.0;      ///< commands with a tension outside [0, max] are refused
   /// An applied command moves each cable's tension by at most this much from the last cycle's (0:
   /// off). The controllers' largest step in a lockstep run is 1.4 N (a switch included), so 10 N

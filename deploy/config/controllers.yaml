@@ -3,7 +3,7 @@
 # uses cm; forces in N. "paper" = Chen, Ming, Qin, Robotica 2024, section 4; "ours" = our choice.
 controllers:
   allocation:
-    pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack)
+    pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack); the bridge's failsafe holds it too
     max_tension_N: 360.0     # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
 
   tsmc:                      # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)

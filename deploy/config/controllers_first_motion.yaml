@@ -4,7 +4,7 @@
 #   cdcr-controller --algorithm pid --id pid-first --config deploy/config/controllers_first_motion.yaml
 controllers:
   allocation:
-    pretension_N: 2.0        # N, = motor_bridge.pretension_N (unchanged)
+    pretension_N: 2.0        # N, the default (the bridge's failsafe holds the same, model/rig_constants.hpp)
     max_tension_N: 20.0      # N, 0.33 N m on the 15 mm spool (the default allows 360 N)
   pid:                       # triple real pole at -1 rad/s instead of -4: kp = 3 w^2, kd = 3 w, ki = w^3
     kp_per_s2: 3.0

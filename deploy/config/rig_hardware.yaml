@@ -11,7 +11,6 @@ motor_bridge:
   # k has a fresh IMU sample for the estimator (docs/hardware_imu.md, "cycles"). The controllers and
   # the supervisor take the period from consecutive motor_state stamps.
   period_s: 0.0025
-  pretension_N: 2.0            # N, = controllers.allocation.pretension_N
   torque_limit_Nm: 6.0         # N m, output side (the paper's limit; the NU80-6's nominal is 6.6)
   failsafe:                    # the defaults' hold of the pose and slow relax (docs/services.md)
     hold_s: 0.5

@@ -116,7 +116,7 @@ model:
 # uses cm; forces in N. "paper" = Chen, Ming, Qin, Robotica 2024, section 4; "ours" = our choice.
 controllers:
   allocation:
-    pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack)
+    pretension_N: 2.0        # tension floor, N (ours: cables pull, never go slack); the bridge's failsafe holds it too
     max_tension_N: 360.0     # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
 
   tsmc:                      # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)
@@ -223,7 +223,8 @@ plant_service:
 motor_bridge:
   motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
   torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
-  pretension_N: 2.0            # N, failsafe target; MUST equal controllers.allocation.pretension_N
+  # pretension_N, the failsafe's target: controllers.allocation.pretension_N (declared once, there);
+  #   set here only in a file without a controllers section (deploy/config/rig_hardware_emulated.yaml)
   max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
   max_tension_step_N: 10.0     # N per cycle an applied command may move a cable's tension (0: off;
                                #   the controllers' largest step is 1.4 N: this stops a forged jump)

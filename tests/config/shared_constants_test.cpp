@@ -1,6 +1,7 @@
 // A rig constant changed in one place, rig.spool_radius_m, reaches every service's typed configuration:
 // the plant's motors, the bridge, the estimator's EKF and model, the controllers' model, and the
-// offline study. Without it every one keeps the one code default (model/rig_constants.hpp).
+// offline study. Without it every one keeps the one code default (model/rig_constants.hpp). The same for
+// the tension floor, declared in controllers.allocation.
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -49,6 +50,39 @@ TEST(SharedConstants, OneRigValueReachesEveryServicesTypedConfig) {
   expect_all(spool_radii(path.string()), 0.02);
   // The system file as shipped: the one value of rig.yaml everywhere.
   expect_all(spool_radii(std::string(CDCR_SOURCE_DIR) + "/deploy/config/system.yaml", false), kSpoolRadius_m);
+  std::filesystem::remove(path);
+}
+
+// The tension floor is declared once, as controllers.allocation.pretension_N: the controllers, the
+// study and the bridge's failsafe take it; a bridge value beside a different one is refused, and alone
+// (a file without controllers: the emulated rig) it is the bridge's.
+TEST(SharedConstants, ThePretensionIsTheControllersFloorForTheBridgeToo) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const auto path = dir / ("cdcr_pretension_" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(path) << "controllers:\n  allocation:\n    pretension_N: 3.5\n";
+  EXPECT_DOUBLE_EQ(config::load_service_config<bridge::BridgeConfig>(path.string()).logic.pretension_N, 3.5);
+  EXPECT_DOUBLE_EQ(config::load_service_config<control::ControllerServiceConfig>(path.string()).controllers.allocation.pretension_N,
+                   3.5);
+  EXPECT_DOUBLE_EQ(study::load_study_config({path}).controllers.allocation.pretension_N, 3.5);
+  EXPECT_DOUBLE_EQ(config::load_service_config<bridge::BridgeConfig>("").logic.pretension_N, kPretension_N);
+  EXPECT_DOUBLE_EQ(config::load_service_config<control::ControllerServiceConfig>("").controllers.allocation.pretension_N,
+                   kPretension_N);
+
+  std::ofstream(path) << "controllers:\n  allocation:\n    pretension_N: 3.5\nmotor_bridge:\n  pretension_N: 2.0\n";
+  try {
+    (void)config::load_service_config<bridge::BridgeConfig>(path.string());
+    ADD_FAILURE() << "two different pretensions accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("motor_bridge.pretension_N = 2 differs from"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("controllers.allocation.pretension_N = 3.5"), std::string::npos) << e.what();
+  }
+  std::ofstream(path) << "controllers:\n  allocation:\n    pretension_N: 3.5\nmotor_bridge:\n  pretension_N: 3.5\n";
+  EXPECT_DOUBLE_EQ(config::load_service_config<bridge::BridgeConfig>(path.string()).logic.pretension_N, 3.5);
+  // The emulated rig's file: no controllers, the bridge's own 0.
+  EXPECT_DOUBLE_EQ(config::load_service_config<bridge::BridgeConfig>(std::string(CDCR_SOURCE_DIR) +
+                                                                     "/deploy/config/rig_hardware_emulated.yaml")
+                       .logic.pretension_N,
+                   0.0);
   std::filesystem::remove(path);
 }
 
