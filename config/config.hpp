@@ -26,6 +26,19 @@ namespace cdcr::config {
 /// or its root is not a map, and as apply_rig_constants.
 YAML::Node load_config_file(const std::filesystem::path& path);
 
+/// Runs `read` (a parameter struct's from_yaml, whose errors name section.key but not the file) and
+/// prefixes "origin: " to the std::invalid_argument it throws; a yaml-cpp error becomes one too.
+template <class F>
+decltype(auto) in_file(const std::string& origin, F&& read) {
+  try {
+    return read();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(origin + ": " + e.what());
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(origin + ": " + e.what());
+  }
+}
+
 /// A physical constant of the rig that several sections use: declared once, as rig.<key>, in a file
 /// (the default: model/rig_constants.hpp).
 struct RigConstant {

@@ -99,11 +99,7 @@ BridgeConfig BridgeConfig::from_yaml(const YAML::Node& root, const std::string& 
         c.hardware.feedback_period_s, c.can_bus_load(), kMaxCanBusLoad));
 
   const YAML::Node model_section = root && root.IsMap() ? root["model"] : YAML::Node();
-  try {
-    c.rest_length_m = model::NominalParams::from_yaml(model_section).rest_length_m;
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(origin + ": " + e.what());   // name the file
-  }
+  c.rest_length_m = config::in_file(origin, [&] { return model::NominalParams::from_yaml(model_section); }).rest_length_m;
   return c;
 }
 

@@ -43,21 +43,11 @@ ControllerServiceConfig ControllerServiceConfig::from_yaml(const YAML::Node& roo
   const auto section = [&](const char* name) {
     return root && root.IsMap() && root[name] ? YAML::Clone(root[name]) : YAML::Node();
   };
-  try {
+  config::in_file(origin, [&] {
     c.model = model::NominalParams::from_yaml(section("model"));
     c.model.validate();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(origin + ": " + e.what());
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(origin + ": " + e.what());
-  }
-  try {
     c.controllers = ControllersParams::from_yaml(section("controllers"));
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(origin + ": " + e.what());
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(origin + ": controllers: " + e.what());
-  }
+  });
   return c;
 }
 

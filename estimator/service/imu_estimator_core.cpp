@@ -56,17 +56,13 @@ ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const s
   s.join_velocity_cycles = static_cast<std::uint32_t>(
       own.integer("join_velocity_cycles", s.join_velocity_cycles, 2, static_cast<long long>(s.settle_window_corrections)));
   const auto section = [&](const char* name) { return root && root.IsMap() ? root[name] : YAML::Node(); };
-  try {
+  config::in_file(origin, [&] {
     c.ekf = EkfParams::from_yaml(section("estimator"));
     c.ekf.validate();
     c.feedback = CollocatedParams::from_yaml(section("feedback"));
     c.model = model::NominalParams::from_yaml(section("model"));
     c.model.validate();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(origin + ": " + e.what());
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(origin + ": " + e.what());
-  }
+  });
   return c;
 }
 

@@ -54,11 +54,7 @@ PlantServiceConfig PlantServiceConfig::from_yaml(const YAML::Node& root, const s
   for (const std::string& name : c.require_names) c.require_ids.push_back(service_id_of_name(name, l.where("require")));
 
   const YAML::Node plant_section = root && root.IsMap() ? root["plant"] : YAML::Node();
-  try {
-    c.plant = plant::PlantParams::from_yaml(plant_section);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(fmt::format("{}: {}", origin, e.what()));   // name the file
-  }
+  c.plant = config::in_file(origin, [&] { return plant::PlantParams::from_yaml(plant_section); });
   c.plant.water.enabled = c.water;
   if (c.period_s < c.plant.substep_s)
     throw std::invalid_argument(fmt::format("{}: plant_service.period_s = {} is below plant.substep_s = {}", origin,

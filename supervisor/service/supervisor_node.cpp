@@ -243,12 +243,7 @@ int serve(const dds::NodeOptions& options, const std::string& active, const std:
   if (!standby.empty()) settings.default_standby = standby;
   if (!settings.default_active.empty() && settings.default_active == settings.default_standby)
     throw std::invalid_argument("--standby " + settings.default_standby + " must differ from the active controller");
-  model::NominalParams model;
-  try {
-    model = model::NominalParams::from_yaml(root["model"]);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(origin + ": " + e.what());   // name the file
-  }
+  const model::NominalParams model = config::in_file(origin, [&] { return model::NominalParams::from_yaml(root["model"]); });
   const dds::Participant participant = dds::make_participant(options);
   SupervisorNode node(participant, settings, model, options.clock);
   dds::StopOnSignals stop(node.loop());
