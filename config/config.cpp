@@ -26,6 +26,28 @@ const std::array<RigConstant, 1> kRigConstants{{
     {"spool_radius_m", {"model", "plant.motors", "estimator", "motor_bridge"}, 1e-4, 0.1},
 }};
 
+namespace {
+
+/// The node of a dotted section path ("plant.motors") under `root`. With `create`, missing or empty
+/// sections on the way are made maps; without, an absent one gives an undefined node. A section that
+/// is not a map ends the walk there (its own reader names it). Rebinds with reset(): a YAML::Node's
+/// operator= would assign into the node it refers to.
+YAML::Node section_node(YAML::Node& root, std::string_view path, bool create) {
+  YAML::Node node;
+  node.reset(root);
+  while (!path.empty() && node.IsMap()) {
+    const std::size_t dot = path.find('.');
+    const std::string part(path.substr(0, dot));
+    path = dot == std::string_view::npos ? std::string_view{} : path.substr(dot + 1);
+    if (create && (!node[part] || node[part].IsNull())) node[part] = YAML::Node(YAML::NodeType::Map);
+    if (!node[part]) return YAML::Node(YAML::NodeType::Undefined);
+    node.reset(node[part]);
+  }
+  return path.empty() ? node : YAML::Node(YAML::NodeType::Undefined);
+}
+
+}  // namespace
+
 void apply_rig_constants(YAML::Node& root, const std::string& origin) {
   const ConfigSection rig(root, "rig", origin);
   for (const RigConstant& c : kRigConstants) {
@@ -34,18 +56,8 @@ void apply_rig_constants(YAML::Node& root, const std::string& origin) {
       where_list += fmt::format("{}{}", where_list.empty() ? "" : ", ", section);
     // A section that declares the constant itself: refused, whether or not rig: sets it.
     for (const std::string_view section : c.sections) {
-      YAML::Node node;
-      node.reset(root);
-      std::string_view rest = section;
-      bool found = true;
-      while (found && !rest.empty()) {
-        const std::size_t dot = rest.find('.');
-        const std::string part(rest.substr(0, dot));
-        rest = dot == std::string_view::npos ? std::string_view{} : rest.substr(dot + 1);
-        found = node.IsMap() && node[part];
-        if (found) node.reset(node[part]);   // reset: operator= would assign into the node
-      }
-      if (found && node.IsMap() && node[std::string(c.key)])
+      const YAML::Node node = section_node(root, section, false);
+      if (node.IsMap() && node[std::string(c.key)])
         throw std::invalid_argument(fmt::format(
             "{}: {}.{}: a rig constant, declared once as rig.{} (it applies to {}); remove it here", origin, section,
             c.key, c.key, where_list));
@@ -54,17 +66,7 @@ void apply_rig_constants(YAML::Node& root, const std::string& origin) {
     const double value = rig.number(c.key, 0.0, c.min, c.max);   // also marks the key known for finish()
     if (!given) continue;
     for (const std::string_view section : c.sections) {
-      YAML::Node node;
-      node.reset(root);
-      std::string_view rest = section;
-      while (!rest.empty()) {
-        const std::size_t dot = rest.find('.');
-        const std::string part(rest.substr(0, dot));
-        rest = dot == std::string_view::npos ? std::string_view{} : rest.substr(dot + 1);
-        if (!node[part] || node[part].IsNull()) node[part] = YAML::Node(YAML::NodeType::Map);
-        node.reset(node[part]);
-        if (!node.IsMap()) break;   // not a map: the section's own reader names it
-      }
+      YAML::Node node = section_node(root, section, true);
       if (node.IsMap()) node[std::string(c.key)] = value;
     }
   }
