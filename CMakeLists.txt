@@ -70,7 +70,7 @@ if(CDCR_SERVICES)
 foreach(service_dir plant/service motor_bridge estimator/service controller/service
                     supervisor/service tools/launch tests/support tests/multiprocess tests/multihost
                     tests/security tests/attack tests/deploy tests/hardware tests/cli
-                    tests/config)
+                    tests/config tools/config)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${service_dir}/CMakeLists.txt)
     add_subdirectory(${service_dir})
   endif()

@@ -38,4 +38,10 @@ int run_cli_main(CLI::App& app, int argc, char** argv, std::string_view name, co
   return run_guarded(name, body);
 }
 
+PrintConfigFlag::PrintConfigFlag(CLI::App& app) {
+  app.add_flag("--print-config", asked_,
+               "print the configuration this would run with (the --config file's sections it reads, or the "
+               "defaults), each key documented, and exit");
+}
+
 }  // namespace cdcr

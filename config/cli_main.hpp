@@ -3,7 +3,9 @@
 /// The exit-code convention of every cdcr executable and the frame of a main() that keeps it: the
 /// services, the tools and the drivers' emulators alike (DDS-free).
 
+#include <cstdio>
 #include <functional>
+#include <string>
 #include <string_view>
 
 namespace CLI {
@@ -32,5 +34,28 @@ int run_guarded(std::string_view name, const std::function<int()>& body);
 /// error prints CLI11's message and returns kUsage (CLI11's own codes, 105, 109, ..., mean nothing to
 /// a launcher).
 int run_cli_main(CLI::App& app, int argc, char** argv, std::string_view name, const std::function<int()>& body);
+
+/// A service's `--print-config`: prints the configuration it would run with (its sections of the
+/// --config file, or the defaults), every key with its documentation, as a file it reads back.
+class PrintConfigFlag {
+ public:
+  /// Adds the flag to `app`.
+  explicit PrintConfigFlag(CLI::App& app);
+  PrintConfigFlag(const PrintConfigFlag&) = delete;   // the app holds a pointer to asked_
+  PrintConfigFlag& operator=(const PrintConfigFlag&) = delete;
+  /// When the flag was given: prints `config.print()` on stdout and returns true (the main then
+  /// exits with kOk before starting anything).
+  bool asked() const noexcept { return asked_; }
+  template <class Config>
+  bool print_if_asked(const Config& config) const {
+    if (!asked_) return false;
+    const std::string text = config.print();
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return true;
+  }
+
+ private:
+  bool asked_ = false;
+};
 
 }  // namespace cdcr

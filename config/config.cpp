@@ -22,8 +22,31 @@ YAML::Node load_config_file(const std::filesystem::path& path) {
   return root;
 }
 
+ConfigFile ConfigFile::load(const std::filesystem::path& path) {
+  return ConfigFile(load_config_file(path), path.empty() ? "defaults" : path.string());
+}
+
+ConfigFile ConfigFile::parse(std::string_view text, std::string origin) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(text));
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(fmt::format("{}: cannot parse the configuration: {}", origin, e.what()));
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap())
+    throw std::invalid_argument(fmt::format("{}: the configuration's root must be a map of sections", origin));
+  apply_rig_constants(root, origin);
+  return ConfigFile(std::move(root), std::move(origin));
+}
+
+ConfigSection ConfigFile::section(std::string_view name) const { return ConfigSection(root_, std::string(name), origin_); }
+
+bool ConfigFile::has(std::string_view name) const { return root_.IsMap() && root_[std::string(name)]; }
+
 const std::array<RigConstant, 1> kRigConstants{{
-    {"spool_radius_m", {"model", "plant.motors", "estimator", "motor_bridge"}, 1e-4, 0.1},
+    {"spool_radius_m", {"model", "plant.motors", "estimator", "motor_bridge"}, 1e-4, 0.1,
+     "m, the motors' cable spools: model, plant.motors, estimator, motor_bridge"},
 }};
 
 namespace {
@@ -93,6 +116,16 @@ ConfigSection ConfigSection::of(const YAML::Node& section, std::string name, std
   return s;
 }
 
+ConfigSection ConfigSection::parse(std::string_view text, std::string name) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(std::string(text));
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(fmt::format("{}: cannot parse: {}", name, e.what()));
+  }
+  return of(node, std::move(name));
+}
+
 std::string ConfigSection::where(std::string_view key) const {
   if (origin_.empty()) return fmt::format("{}.{}", name_, key);
   return fmt::format("{}: {}.{}", origin_, name_, key);
@@ -125,6 +158,24 @@ void ConfigSection::read_numbers(std::string_view key, std::vector<double>& fiel
   if (!list.IsSequence()) throw std::invalid_argument(fmt::format("{} must be a list of numbers", where(key)));
   std::vector<double> values(list.size());
   read_list(key, values.data(), values.size(), "a list of numbers");
+  field = std::move(values);
+}
+
+void ConfigSection::read_strings(std::string_view key, std::vector<std::string>& field) const {
+  mark(key);
+  if (!has(key)) return;
+  const YAML::Node list = section_[std::string(key)];
+  if (list.IsNull()) {
+    field.clear();
+    return;
+  }
+  if (!list.IsSequence()) throw std::invalid_argument(fmt::format("{} must be a list of names", where(key)));
+  std::vector<std::string> values;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (!list[i].IsScalar())
+      throw std::invalid_argument(fmt::format("{}[{}] = '{}' is not a name", where(key), i, YAML::Dump(list[i])));
+    values.push_back(list[i].as<std::string>());
+  }
   field = std::move(values);
 }
 

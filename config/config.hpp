@@ -45,6 +45,7 @@ struct RigConstant {
   std::string_view key;                          ///< "spool_radius_m"
   std::array<std::string_view, 4> sections;      ///< where it applies: "model", "plant.motors", ...
   double min, max;                               ///< its bounds, in its unit
+  std::string_view doc;                          ///< its comment in a printed `rig:` section
 };
 /// spool_radius_m, m: the model, the plant's motors, the estimator and the motor bridge.
 extern const std::array<RigConstant, 1> kRigConstants;
@@ -55,11 +56,39 @@ extern const std::array<RigConstant, 1> kRigConstants;
 /// to the same value: it would drift), and for an unknown rig key or a value outside its bounds.
 void apply_rig_constants(YAML::Node& root, const std::string& origin);
 
+class ConfigSection;
+
+/// A configuration file, read and parsed once, its rig constants applied (load_config_file): what a
+/// service's configuration is built from. Headers that take one forward-declare it, so that only
+/// config/ and the .cpp files that read a file see yaml-cpp.
+class ConfigFile {
+ public:
+  /// `path`'s configuration; an empty path is the built-in defaults (origin "defaults"). Throws as
+  /// load_config_file.
+  static ConfigFile load(const std::filesystem::path& path);
+  /// A file's text (tests, tools), its rig constants applied; `origin` names it in messages. Throws
+  /// std::invalid_argument for a syntax error or a root that is not a map.
+  static ConfigFile parse(std::string_view text, std::string origin);
+
+  /// The top-level section `name` (undefined when absent: its reads keep their defaults).
+  ConfigSection section(std::string_view name) const;
+  bool has(std::string_view name) const;
+  /// The file's path, or "defaults".
+  const std::string& origin() const noexcept { return origin_; }
+  /// The parsed tree (config/ and the launcher only).
+  const YAML::Node& root() const noexcept { return root_; }
+
+ private:
+  ConfigFile(YAML::Node root, std::string origin) : root_(std::move(root)), origin_(std::move(origin)) {}
+  YAML::Node root_;
+  std::string origin_;
+};
+
 /// A service's configuration from its --config file (built-in defaults without one):
-/// Config::from_yaml(root, source), source being the file's path or "defaults". Throws as from_yaml.
+/// Config::from_config(ConfigFile::load(config_file)). Throws as from_config.
 template <class Config>
 Config load_service_config(const std::string& config_file) {
-  return Config::from_yaml(load_config_file(config_file), config_file.empty() ? "defaults" : config_file);
+  return Config::from_config(ConfigFile::load(config_file));
 }
 
 /// One section of a configuration (may be undefined: every getter then returns its default), the
@@ -76,6 +105,9 @@ class ConfigSection {
   ConfigSection(const YAML::Node& root, std::string name, std::string origin);
   /// `section` itself, named `name` in messages ("controllers.tsmc"); `origin` may be empty.
   static ConfigSection of(const YAML::Node& section, std::string name, std::string origin = {});
+  /// A section from its text (its keys as YAML), named `name`, of no file: tests and tools. Throws
+  /// std::invalid_argument for a syntax error or a text that is not a map.
+  static ConfigSection parse(std::string_view text, std::string name);
   ConfigSection(const ConfigSection&) = default;
   ConfigSection(ConfigSection&&) = default;
   /// No assignment: YAML::Node's operator= writes into the node it refers to, not rebinding it, so
@@ -121,7 +153,7 @@ class ConfigSection {
   }
   /// `key` into `field` when present; absent, `field` keeps its value. T: bool, an integer type (not
   /// an unsigned 64-bit one: integer() with its bounds), a floating-point type, std::string,
-  /// std::vector<double> (any length), or a fixed-size list of numbers (std::array, a fixed Eigen
+  /// std::vector<double> or std::vector<std::string> (any length), or a fixed-size list of numbers (std::array, a fixed Eigen
   /// vector: anything with data() and size()). Numbers must be finite; bounds are the caller's.
   template <class T>
   void read(std::string_view key, T& field) const {
@@ -137,6 +169,8 @@ class ConfigSection {
       field = text(key, field);
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
       read_numbers(key, field);
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      read_strings(key, field);
     } else {
       read_list(key, field.data(), static_cast<std::size_t>(field.size()),
                 "a list of " + std::to_string(field.size()) + " numbers");
@@ -144,6 +178,8 @@ class ConfigSection {
   }
   /// A list of any length of finite numbers under `key` into `field`; absent: `field` kept.
   void read_numbers(std::string_view key, std::vector<double>& field) const;
+  /// A list of any length of strings under `key` (an empty value: none); absent: `field` kept.
+  void read_strings(std::string_view key, std::vector<std::string>& field) const;
   /// The map under `key`, as a section named "section.key" of the same file (marks `key` known).
   ConfigSection section(std::string_view key) const;
   /// The raw node of `key` (undefined when absent), for nested structures (marks `key` known).
@@ -151,6 +187,7 @@ class ConfigSection {
   bool has(std::string_view key) const;
 
   const std::string& name() const noexcept { return name_; }
+  const std::string& origin() const noexcept { return origin_; }   ///< the file, "defaults" or empty
   std::string where(std::string_view key) const;   ///< "file: section.key" ("section.key" without a file)
 
  private:

@@ -12,9 +12,9 @@ add_library(cdcr_controller
 )
 add_library(cdcr::controller ALIAS cdcr_controller)
 target_include_directories(cdcr_controller PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen yaml-cpp PRIVATE cdcr::config)
+target_link_libraries(cdcr_controller PUBLIC cdcr::model Eigen3::Eigen)
 
-cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
+cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller cdcr::config
   SOURCES
     test/allocation_test.cpp
     test/anti_windup_test.cpp
@@ -26,7 +26,7 @@ cdcr_add_tests(cdcr_controller_tests LIBS cdcr::controller yaml-cpp
     test/reading_test.cpp
     test/sliding_math_test.cpp)
 # Interposes malloc to count allocations (tests/support/malloc_counter.hpp): kept out of the other tests' binary.
-cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller yaml-cpp SOURCES test/no_alloc_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
+cdcr_add_tests(cdcr_controller_rt_tests LIBS cdcr::controller SOURCES test/no_alloc_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/malloc_counter.cpp)
 # Profiling driver for callgrind (a fixed number of updates; not a test, not installed).
 add_executable(cdcr-controller-profile test/update_profile.cpp)
-target_link_libraries(cdcr-controller-profile PRIVATE cdcr::controller yaml-cpp)
+target_link_libraries(cdcr-controller-profile PRIVATE cdcr::controller)

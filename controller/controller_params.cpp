@@ -5,10 +5,6 @@
 #include <stdexcept>
 #include <string>
 
-#include <yaml-cpp/yaml.h>
-
-#include "config/config.hpp"
-
 namespace cdcr::control {
 namespace {
 
@@ -45,30 +41,7 @@ void require_at_most(std::string_view section, std::string_view key, double valu
 constexpr double kMaxGain = 1000.0;
 constexpr std::string_view kGainWhy = "more than 50 x the paper's gains; the loop could not follow it";
 
-void read_fnitsmc(const config::ConfigSection& s, FnitsmcParams& p) {
-  s.read("phi1", p.phi1);
-  s.read("phi2", p.phi2);
-  s.read("gamma2", p.gamma2);
-  s.read("rho1", p.rho1);
-  s.read("rho2", p.rho2);
-  s.read("eps1_cm", p.eps1_cm);
-  s.read("eps2_cmps", p.eps2_cmps);
-  s.read("k_m", p.k_m);
-  s.read("k_n", p.k_n);
-  s.read("sigmoid_delta_cmps", p.sigmoid_delta_cmps);
-}
-
 }  // namespace
-
-AllocationParams AllocationParams::from_yaml(const YAML::Node& node) {
-  AllocationParams p;
-  const auto s = config::ConfigSection::of(node, "controllers.allocation");
-  s.read("pretension_N", p.pretension_N);
-  s.read("max_tension_N", p.max_tension_N);
-  s.finish();
-  p.validate();
-  return p;
-}
 
 void AllocationParams::validate() const {
   constexpr std::string_view sec = "controllers.allocation";
@@ -76,23 +49,6 @@ void AllocationParams::validate() const {
   require_finite(sec, "max_tension_N", max_tension_N);
   if (!(max_tension_N > pretension_N))
     fail(sec, "max_tension_N", max_tension_N, "must exceed pretension_N = " + number(pretension_N));
-}
-
-TsmcParams TsmcParams::from_yaml(const YAML::Node& node) {
-  TsmcParams p;
-  const auto s = config::ConfigSection::of(node, "controllers.tsmc");
-  s.read("beta1", p.beta1);
-  s.read("beta2", p.beta2);
-  s.read("p", p.p);
-  s.read("q", p.q);
-  s.read("m", p.m);
-  s.read("n", p.n);
-  s.read("k_m", p.k_m);
-  s.read("k_n", p.k_n);
-  s.read("handover_decay_s", p.handover_decay_s);
-  s.finish();
-  p.validate();
-  return p;
 }
 
 void TsmcParams::validate() const {
@@ -113,15 +69,6 @@ void TsmcParams::validate() const {
   for (const auto& [key, v] : {std::pair<const char*, double>{"beta1", beta1}, {"beta2", beta2}, {"k_m", k_m}, {"k_n", k_n}})
     require_at_most(sec, key, v, kMaxGain, kGainWhy);
   require_at_most(sec, "handover_decay_s", handover_decay_s, 60.0, "a handover longer than a minute");
-}
-
-FnitsmcParams FnitsmcParams::from_yaml(const YAML::Node& node, std::string_view section) {
-  FnitsmcParams p;
-  const auto s = config::ConfigSection::of(node, std::string(section));
-  read_fnitsmc(s, p);
-  s.finish();
-  p.validate(section);
-  return p;
 }
 
 void FnitsmcParams::validate(std::string_view sec) const {
@@ -157,40 +104,9 @@ void RbfParams::validate(std::string_view sec) const {
   require_at_most(sec, "w_max", w_max, kMaxGain, "the network's output would dwarf the controller's");
 }
 
-AnnFnitsmcParams AnnFnitsmcParams::from_yaml(const YAML::Node& node) {
-  AnnFnitsmcParams p;
-  const auto s = config::ConfigSection::of(node, "controllers.ann-fnitsmc");
-  read_fnitsmc(s, p.smc);
-  s.read("eta_f", p.rbf.eta_f);
-  s.read("w_max", p.rbf.w_max);
-  s.read("rbf_width", p.rbf.width);
-  s.read("rbf_centres", p.rbf.centres);
-  std::string input = p.rbf.input == RbfParams::Input::kState ? "state" : "error";
-  s.read("rbf_input", input);
-  if (input == "error") p.rbf.input = RbfParams::Input::kError;
-  else if (input == "state") p.rbf.input = RbfParams::Input::kState;
-  else throw std::invalid_argument("controllers.ann-fnitsmc.rbf_input = '" + input + "' must be error or state");
-  s.read("rbf_input_scale", p.rbf.input_scale);
-  s.finish();
-  p.validate();
-  return p;
-}
-
 void AnnFnitsmcParams::validate() const {
   smc.validate("controllers.ann-fnitsmc");
   rbf.validate("controllers.ann-fnitsmc");
-}
-
-PidParams PidParams::from_yaml(const YAML::Node& node) {
-  PidParams p;
-  const auto s = config::ConfigSection::of(node, "controllers.pid");
-  s.read("kp_per_s2", p.kp_per_s2);
-  s.read("kd_per_s", p.kd_per_s);
-  s.read("ki_per_s3", p.ki_per_s3);
-  s.read("integral_limit_cm_s", p.integral_limit_cm_s);
-  s.finish();
-  p.validate();
-  return p;
 }
 
 void PidParams::validate() const {
@@ -208,26 +124,6 @@ void PidParams::validate() const {
   if (!(kd_per_s * kp_per_s2 > ki_per_s3))
     fail(sec, "ki_per_s3", ki_per_s3,
          "must be below kd_per_s * kp_per_s2 = " + number(kd_per_s * kp_per_s2) + " (Routh-Hurwitz)");
-}
-
-ControllersParams ControllersParams::from_yaml(const YAML::Node& controllers) {
-  ControllersParams p;
-  if (!controllers.IsDefined() || controllers.IsNull()) return p;
-  if (!controllers.IsMap()) throw std::invalid_argument("controllers: expected a map");
-  for (const auto& kv : controllers) {
-    const auto key = kv.first.as<std::string>();
-    bool known = key == "allocation";
-    for (std::string_view a : kAlgorithms) known = known || key == a;
-    if (!known)
-      throw std::invalid_argument("controllers." + key +
-                                  ": unknown section (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)");
-  }
-  p.allocation = AllocationParams::from_yaml(controllers["allocation"]);
-  p.tsmc = TsmcParams::from_yaml(controllers["tsmc"]);
-  p.fnitsmc = FnitsmcParams::from_yaml(controllers["fnitsmc"]);
-  p.ann_fnitsmc = AnnFnitsmcParams::from_yaml(controllers["ann-fnitsmc"]);
-  p.pid = PidParams::from_yaml(controllers["pid"]);
-  return p;
 }
 
 void ControllersParams::validate() const {

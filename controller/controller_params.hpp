@@ -2,15 +2,15 @@
 /// @file
 /// Gains of every controller and of the shared tension allocation, with their documented defaults.
 /// Lengths in the paper's centimetres (its gains are for cm), forces in N, time in s.
-/// The YAML preset deploy/config/controllers.yaml lists every key at its default.
+/// Each struct lists its keys once, in serialize() (config/archive.hpp): read_params reads them,
+/// print_params prints them; the preset deploy/config/controllers.yaml is that print of the defaults
+/// (`cdcr-controller --print-config`), compared with the code by a test.
 
 #include <array>
 #include <cstdint>
 #include <string_view>
 
 #include "controller/controller.hpp"
-
-namespace YAML { class Node; }
 
 namespace cdcr::control {
 
@@ -19,9 +19,12 @@ struct AllocationParams {
   double pretension_N = kPretension_N;   ///< floor: cables pull, never push, and must never go slack
   double max_tension_N = 360.0;  ///< ceiling: 6 N m motor torque * 0.9 margin / 0.015 m spool radius
 
-  /// Missing keys keep the defaults; unknown keys, wrong types and out-of-range values throw
-  /// std::invalid_argument naming the key, the value and the limit.
-  static AllocationParams from_yaml(const YAML::Node& node);
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("pretension_N", pretension_N, "tension floor, N (ours: cables pull, never go slack); the bridge's failsafe holds it too");
+    a.visit("max_tension_N", max_tension_N, "tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)");
+  }
+  /// Throws std::invalid_argument naming the key, the value and the limit.
   void validate() const;
 };
 
@@ -38,7 +41,18 @@ struct TsmcParams {
   /// this time constant (our choice).
   double handover_decay_s = 0.1;
 
-  static TsmcParams from_yaml(const YAML::Node& node);
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("beta1", beta1, "weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none; best of tools/sim/sweep.sh)");
+    a.visit("beta2", beta2, "weight of sig(e_dot)^(p/q), (cm/s)^(1-p/q) (ours)");
+    a.visit("p", p, "p/q = 5/3 in (1, 2) (ours, within the paper's constraint)");
+    a.visit("q", q);
+    a.visit("m", m, "m/n = 7/3 > p/q (ours, within the paper's constraint)");
+    a.visit("n", n);
+    a.visit("k_m", k_m, "linear reaching gain, 1/s (paper's k_m, shared for a fair comparison)");
+    a.visit("k_n", k_n, "switching gain, cm/s^2 (paper's k_n)");
+    a.visit("handover_decay_s", handover_decay_s, "time constant of the bumpless-handover offset, s (ours; TSMC has no integrator)");
+  }
   void validate() const;
 };
 
@@ -59,8 +73,20 @@ struct FnitsmcParams {
 
   double gamma1() const noexcept { return gamma2 / (2.0 - gamma2); }
 
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("phi1", phi1, "diagonal gain on lambda1(e), 1/s^2 per cm^gamma1 (paper's \"eta1 = 15\")");
+    a.visit("phi2", phi2, "diagonal gain on lambda2(e_dot) (paper's \"eta2 = 15\")");
+    a.visit("gamma2", gamma2, "fractional power of lambda2, in (0, 1) (paper's \"lambda2 = 1/5\"); gamma1 = 1/9 derived");
+    a.visit("rho1", rho1, "smooth power of lambda1 near zero, >= 1 (paper)");
+    a.visit("rho2", rho2, "smooth power of lambda2 near zero (paper)");
+    a.visit("eps1_cm", eps1_cm, "switch point of lambda1, cm (paper's eps1)");
+    a.visit("eps2_cmps", eps2_cmps, "switch point of lambda2, cm/s (paper's eps2)");
+    a.visit("k_m", k_m, "linear reaching gain, 1/s (paper)");
+    a.visit("k_n", k_n, "sigmoid reaching gain, cm/s^2 (paper)");
+    a.visit("sigmoid_delta_cmps", sigmoid_delta_cmps, "width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)");
+  }
   /// `section` only names the keys in error messages.
-  static FnitsmcParams from_yaml(const YAML::Node& node, std::string_view section = "controllers.fnitsmc");
   void validate(std::string_view section = "controllers.fnitsmc") const;
 };
 
@@ -99,7 +125,18 @@ struct AnnFnitsmcParams {
   FnitsmcParams smc;  ///< same keys and defaults as `controllers.fnitsmc`
   RbfParams rbf;      ///< keys eta_f, w_max, rbf_width, rbf_centres, rbf_input, rbf_input_scale
 
-  static AnnFnitsmcParams from_yaml(const YAML::Node& node);
+  /// One flat section: the FNITSMC keys, then the network's.
+  template <class Archive>
+  void serialize(Archive& a) {
+    smc.serialize(a);
+    a.visit("eta_f", rbf.eta_f, "adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant)");
+    a.visit("w_max", rbf.w_max, "projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)");
+    a.visit("rbf_width", rbf.width, "Gaussian width delta_j, in the input's units (paper)");
+    a.visit("rbf_centres", rbf.centres, "every input coordinate of node j's centre (paper)");
+    a.choice("rbf_input", rbf.input, {{"error", RbfParams::Input::kError}, {"state", RbfParams::Input::kState}},
+             "what the network sees: [e; e_dot] (paper) or the nominal configuration and its rate");
+    a.visit("rbf_input_scale", rbf.input_scale, "each input coordinate is divided by this (its half-range; ones: raw)");
+  }
   void validate() const;
 };
 
@@ -115,7 +152,13 @@ struct PidParams {
   /// Anti-windup clamp of |int(e)| per axis, cm s: Ki * limit = 640 cm/s^2 of integral authority.
   double integral_limit_cm_s = 10.0;
 
-  static PidParams from_yaml(const YAML::Node& node);
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("kp_per_s2", kp_per_s2, "3 omega^2, 1/s^2");
+    a.visit("kd_per_s", kd_per_s, "3 omega, 1/s");
+    a.visit("ki_per_s3", ki_per_s3, "omega^3, 1/s^3");
+    a.visit("integral_limit_cm_s", integral_limit_cm_s, "anti-windup clamp of |int(e)| per axis, cm s (Ki * limit = 6.4 m/s^2)");
+  }
   void validate() const;
 };
 
@@ -128,11 +171,17 @@ struct ControllersParams {
   AnnFnitsmcParams ann_fnitsmc;
   PidParams pid;
 
-  /// Not real-time safe. Parses and validates a whole `controllers:` section (every algorithm and the
-  /// allocation; missing sub-sections and keys keep the defaults); throws std::invalid_argument on the
-  /// first problem, an unknown sub-section included.
-  static ControllersParams from_yaml(const YAML::Node& controllers);
-  /// Throws as from_yaml for a value out of its bounds.
+  /// The `controllers:` section: missing sub-sections and keys keep the defaults, an unknown one is an
+  /// error (config::read_params).
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.section("allocation", allocation, "shared by every algorithm");
+    a.section("tsmc", tsmc, "eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)");
+    a.section("fnitsmc", fnitsmc, "eqs. 11-16 as design/controllers.md reads them");
+    a.section("ann-fnitsmc", ann_fnitsmc, "eqs. 17-26: FNITSMC (same keys) + RBF compensation");
+    a.section("pid", pid, "baseline: triple real pole at -4 rad/s on the nominal double integrator (ours)");
+  }
+  /// Throws std::invalid_argument naming the key, the value and the limit of the first bad value.
   void validate() const;
 };
 

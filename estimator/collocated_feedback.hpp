@@ -24,8 +24,6 @@
 #include "model/nominal_model.hpp"
 #include "model/types.hpp"
 
-namespace YAML { class Node; }
-
 namespace cdcr::estimation {
 
 /// The `feedback:` section.
@@ -53,8 +51,23 @@ struct CollocatedParams {
   double orientation_weight = 0.5;   ///< kFused only, in [0, 1]
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;
-  /// From the `feedback:` section; missing keys keep the defaults, unknown keys throw.
-  static CollocatedParams from_yaml(const YAML::Node& node);
+  /// Its keys (config/archive.hpp): config::read_params<CollocatedParams>(section) reads them,
+  /// print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("collocated", collocated, "false: on the absolute tip alone (the loop before docs/feedback.md) (ours)");
+    a.visit("correction_time_constant_s", correction_time_constant_s,
+            "tau of the slow correction (absolute tip - encoders' kinematic tip), s (ours)");
+    a.visit("correction_order", correction_order,
+            "1: first-order low-pass; 2: with a ramp state (no lag behind a ramping mismatch) (ours)");
+    a.visit("max_mismatch_m", max_mismatch_m,
+            "an absolute tip farther than this from the kinematic one is refused, m (ours)");
+    a.visit("orientation_weight", orientation_weight, "fused: the orientation's share, in [0, 1] (ours)");
+    a.choice("absolute_source", absolute_source,
+             {{"orientation", AbsoluteSource::kOrientation}, {"ekf", AbsoluteSource::kEkf},
+              {"fused", AbsoluteSource::kFused}},
+             "the absolute tip of estimate feedback; fused: the mean of both (ours)");
+  }
 };
 
 enum class FeedbackStatus : std::uint8_t {

@@ -12,8 +12,6 @@
 #include "model/nominal_model.hpp"
 #include "model/types.hpp"
 
-namespace YAML { class Node; }
-
 namespace cdcr::estimation {
 
 using StateVec = Eigen::Matrix<double, 9, 1>;
@@ -40,7 +38,29 @@ struct EkfParams {
   double initial_bias_sigma_mps2 = 0.05;
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;
-  static EkfParams from_yaml(const YAML::Node& node);  ///< missing keys keep defaults
+  /// Its keys (config/archive.hpp): config::read_params<EkfParams>(section) reads them, print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("accel_noise_density_mps2_rthz", accel_noise_density_mps2_rthz,
+            "white accelerometer noise, m/s^2/sqrt(Hz) (MTi-630 datasheet: 60 ug/sqrt(Hz)) (ours)");
+    a.visit("accel_bias_random_walk_mps3_rthz", accel_bias_random_walk_mps3_rthz,
+            "accelerometer bias random walk, m/s^3/sqrt(Hz): how fast the bias may move (ours)");
+    a.visit("orientation_noise_rad", orientation_noise_rad,
+            "per-sample error of the IMU's orientation, rad per axis (~ x 9.81 m/s^2 of velocity noise) (ours)");
+    a.visit("cable_length_noise_m", cable_length_noise_m,
+            "per-cable length noise, m: encoders AND the nominal model's error (raise if NIS > 4) (ours)");
+    a.visit("spool_radius_m", spool_radius_m,
+            "motor spool radius, m: cable length = rest length - radius * angle (ours)");
+    a.visit("gate_chi2", gate_chi2, "reject a correction whose NIS (4 dof) exceeds this (p ~ 5e-6 at 30) (ours)");
+    a.visit("initial_position_sigma_m", initial_position_sigma_m,
+            "one-sigma position uncertainty after reset(), m (ours)");
+    a.visit("initial_velocity_sigma_mps", initial_velocity_sigma_mps,
+            "one-sigma velocity uncertainty after reset(), m/s (ours)");
+    a.visit("initial_bias_sigma_mps2", initial_bias_sigma_mps2,
+            "one-sigma accelerometer bias uncertainty after reset(), m/s^2 (ours)");
+    a.visit("max_consecutive_gated", max_consecutive_gated,
+            "after this many gated corrections in a row the next is applied anyway; 0: never (ours)");
+  }
 };
 
 enum class CorrectionStatus : std::uint8_t { kApplied, kGated, kUnreachable, kInvalidInput };

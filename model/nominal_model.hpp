@@ -13,8 +13,6 @@
 
 #include "model/types.hpp"
 
-namespace YAML { class Node; }
-
 namespace cdcr::model {
 
 struct NominalParams {
@@ -42,8 +40,29 @@ struct NominalParams {
 
   /// Throws std::invalid_argument naming the value and its limit.
   void validate() const;
-  /// From the `model:` section; missing keys keep the defaults, unknown keys throw.
-  static NominalParams from_yaml(const YAML::Node& node);
+  /// Its keys (config/archive.hpp): config::read_params<NominalParams>(section) reads them (the
+  /// `model:` section), print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("rest_length_m", rest_length_m, "L0, unloaded backbone length, m (ours)");
+    a.visit("cable_radius_m", cable_radius_m, "cable holes' distance from the axis, m (ours)");
+    a.visit("cable_angle_rad", cable_angle_rad, "cable i's hole at this angle from +x about +z, rad (ours)");
+    a.visit("bending_stiffness_Nm_per_rad", bending_stiffness_Nm_per_rad,
+            "k_b, N m/rad: six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 24 mm) (ours)");
+    a.visit("axial_stiffness_N_per_m", axial_stiffness_N_per_m,
+            "k_a, N/m: six gaps in series of (rubber E A / 0.05 m + 4 x 600 N/m) (ours)");
+    a.visit("bending_damping_Nms_per_rad", bending_damping_Nms_per_rad, "bending damping, N m s/rad (ours)");
+    a.visit("axial_damping_Ns_per_m", axial_damping_Ns_per_m, "axial damping, N s/m (ours)");
+    a.visit("moving_mass_kg", moving_mass_kg, "six 14 g PLA disks + the 26 g rubber rod, kg (ours)");
+    a.visit("mass_points", mass_points, "n: the moving mass lumped at arc fractions k/n, k = 1..n (ours)");
+    a.visit("net_weight_N", net_weight_N, "weight in air, along -z, N; buoyancy is left to the uncertainty F (ours)");
+    a.visit("motor_inertia_kg_m2", motor_inertia_kg_m2,
+            "per motor, output side: it moves with the cables (J/r^2 = 4.4 kg per cable), kg m^2 (ours)");
+    a.visit("motor_viscous_friction_Nms_per_rad", motor_viscous_friction_Nms_per_rad,
+            "per motor, output side, N m s/rad (ours)");
+    a.visit("spool_radius_m", spool_radius_m,
+            "motor spool radius, m: cable length = rest length - radius * angle (ours)");
+  }
 };
 
 /// Task-space dynamics at one state (the paper's eq. 4 without F): I_hat a_ddot + K_hat a_dot + G_hat = T0.

@@ -7,7 +7,7 @@ add_library(cdcr_motor_bridge
 )
 add_library(cdcr::motor_bridge ALIAS cdcr_motor_bridge)
 target_include_directories(cdcr_motor_bridge PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_motor_bridge PUBLIC cdcr::bridge_logic cdcr::services cdcr::model cdcr::innfos yaml-cpp spdlog::spdlog)
+target_link_libraries(cdcr_motor_bridge PUBLIC cdcr::bridge_logic cdcr::services cdcr::model cdcr::innfos spdlog::spdlog)
 
 add_executable(cdcr-motor-bridge main.cpp)
 target_link_libraries(cdcr-motor-bridge PRIVATE cdcr::motor_bridge CLI11::CLI11)

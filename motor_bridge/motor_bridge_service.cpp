@@ -391,7 +391,7 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
     s.speed_radps()[i] = raw.speed_radps()[i];
     s.torque_Nm()[i] = raw.torque_Nm()[i];
     // The same conversion as TipEkf::correct_encoders: angle zero = rest length, positive winds in.
-    s.cable_length_m()[i] = config.rest_length_m - config.logic.spool_radius_m * raw.angle_rad()[i];
+    s.cable_length_m()[i] = config.model.rest_length_m - config.logic.spool_radius_m * raw.angle_rad()[i];
     s.applied_tension_N()[i] = last.tension_N[i];
     if ((last.clamped_mask & (1u << i)) != 0) faults |= msg::MOTOR_TORQUE_LIMIT << (8 * i);
     if ((last.limited_mask & (1u << i)) != 0) faults |= msg::MOTOR_TENSION_LIMIT << (8 * i);

@@ -8,9 +8,8 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <yaml-cpp/yaml.h>
 
-#include "config/config.hpp"
+#include "config/archive.hpp"
 #include "plant/modes.hpp"
 #include "config/cli_checks.hpp"
 
@@ -40,13 +39,16 @@ int main(int argc, char** argv) {
   cdcr::plant::PlantParams params;
   cdcr::plant::ModesOptions options;
   try {
-    if (!config.empty()) params = cdcr::plant::PlantParams::from_yaml(cdcr::config::load_config_file(config)["plant"]);
+    if (!config.empty()) {
+      const auto file = cdcr::config::ConfigFile::load(config);
+      params = cdcr::config::read_params<cdcr::plant::PlantParams>(file.section("plant"));
+    }
     if (water) params.water.enabled = true;
     if (air) params.water.enabled = false;
     for (int i = 0; i < cdcr::kNumCables; ++i) options.torque_Nm[i] = torque[i];
     options.max_frequency_radps = max_frequency;
     params.validate();
-  } catch (const std::exception& e) {  // std::invalid_argument from the parameters, YAML errors from the file
+  } catch (const std::exception& e) {  // std::invalid_argument from the file or the parameters
     std::cerr << "cdcr-plant-modes: " << e.what() << "\n";
     return 2;
   }

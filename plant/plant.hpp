@@ -6,7 +6,7 @@
 /// degrees routed through every disk and terminated at the last one (tension only), motors like the
 /// QDD NU80-6 with spools, and, under water, buoyancy, Morison drag, added mass and a time-varying
 /// current. A tip IMU like the MTi-630 and 16-bit encoders are its sensors. SI units; frames as in
-/// model/types.hpp. Parameters: PlantParams, loaded from the `plant:` section of a YAML file.
+/// model/types.hpp. Parameters: PlantParams, read from the `plant:` section of a configuration file.
 
 #include <cstdint>
 #include <random>
@@ -16,8 +16,6 @@
 #include <Eigen/Core>
 
 #include "model/types.hpp"
-
-namespace YAML { class Node; }
 
 namespace cdcr::plant {
 

@@ -1,11 +1,6 @@
 #include "plant/plant_params.hpp"
 
-#include <yaml-cpp/yaml.h>
-
-#include "config/config.hpp"
-
 #include <cmath>
-#include <initializer_list>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -136,102 +131,6 @@ void PlantParams::validate() const {
   require_non_negative("plant.imu.gyro_noise_density_radps_per_rtHz", imu.gyro_noise_density_radps_per_rtHz);
   require_non_negative("plant.imu.gyro_bias_sigma_radps", imu.gyro_bias_sigma_radps);
   require_range("plant.imu.orientation_noise_rad", imu.orientation_noise_rad, 0.0, 0.5);
-}
-
-PlantParams PlantParams::from_yaml(const YAML::Node& plant_section) {
-  PlantParams p;
-  const auto top = config::ConfigSection::of(plant_section, "plant");
-  top.read("substep_s", p.substep_s);
-  top.read("gravity_mps2", p.gravity_mps2);
-
-  const auto rod = top.section("rod");
-  rod.read("length_m", p.rod.length_m);
-  rod.read("diameter_m", p.rod.diameter_m);
-  rod.read("youngs_modulus_Pa", p.rod.youngs_modulus_Pa);
-  rod.read("shear_modulus_Pa", p.rod.shear_modulus_Pa);
-  rod.read("density_kg_per_m3", p.rod.density_kg_per_m3);
-  rod.read("shear_coefficient", p.rod.shear_coefficient);
-  rod.read("damping_ratio", p.rod.damping_ratio);
-
-  const auto disks = top.section("disks");
-  disks.read("count", p.disks.count);
-  disks.read("diameter_m", p.disks.diameter_m);
-  disks.read("thickness_m", p.disks.thickness_m);
-  disks.read("density_kg_per_m3", p.disks.density_kg_per_m3);
-
-  const auto springs = top.section("springs");
-  springs.read("enabled", p.springs.enabled);
-  springs.read("per_gap", p.springs.per_gap);
-  springs.read("radius_m", p.springs.radius_m);
-  springs.read("first_angle_rad", p.springs.first_angle_rad);
-  springs.read("stiffness_N_per_m", p.springs.stiffness_N_per_m);
-  springs.read("damping_Ns_per_m", p.springs.damping_Ns_per_m);
-  springs.read("solid_length_fraction", p.springs.solid_length_fraction);
-  springs.read("contact_stiffness_N_per_m", p.springs.contact_stiffness_N_per_m);
-  springs.read("clamped", p.springs.clamped);
-  springs.read("wire_diameter_m", p.springs.wire_diameter_m);
-  springs.read("mean_coil_diameter_m", p.springs.mean_coil_diameter_m);
-  springs.read("active_coils", p.springs.active_coils);
-  springs.read("wire_youngs_modulus_Pa", p.springs.wire_youngs_modulus_Pa);
-  springs.read("wire_shear_modulus_Pa", p.springs.wire_shear_modulus_Pa);
-
-  const auto cables = top.section("cables");
-  cables.read("hole_radius_m", p.cables.hole_radius_m);
-  cables.read("axial_stiffness_N", p.cables.axial_stiffness_N);
-  cables.read("damping_Ns_per_m", p.cables.damping_Ns_per_m);
-  cables.read("rest_length_offset_m", p.cables.rest_length_offset_m);
-  cables.read("friction_enabled", p.cables.friction_enabled);
-  cables.read("friction_coefficient", p.cables.friction_coefficient);
-  cables.read("friction_smoothing_speed_mps", p.cables.friction_smoothing_speed_mps);
-
-  const auto motors = top.section("motors");
-  motors.read("torque_limit_Nm", p.motors.torque_limit_Nm);
-  motors.read("no_load_speed_radps", p.motors.no_load_speed_radps);
-  motors.read("gear_ratio", p.motors.gear_ratio);
-  motors.read("spool_radius_m", p.motors.spool_radius_m);
-  motors.read("output_inertia_kg_m2", p.motors.output_inertia_kg_m2);
-  motors.read("torque_time_constant_s", p.motors.torque_time_constant_s);
-  motors.read("coulomb_friction_Nm", p.motors.coulomb_friction_Nm);
-  motors.read("friction_smoothing_radps", p.motors.friction_smoothing_radps);
-  motors.read("viscous_friction_Nms_per_rad", p.motors.viscous_friction_Nms_per_rad);
-  motors.read("encoder_bits", p.motors.encoder_bits);
-  motors.read_choice("encoder_location", p.motors.encoder_location,
-                     {{"output", EncoderLocation::kOutput}, {"motor", EncoderLocation::kMotor}});
-  motors.read("torque_noise_Nm", p.motors.torque_noise_Nm);
-  motors.read("speed_noise_radps", p.motors.speed_noise_radps);
-
-  const auto water = top.section("water");
-  water.read("enabled", p.water.enabled);
-  water.read("density_kg_per_m3", p.water.density_kg_per_m3);
-  water.read("disk_axial_drag_coefficient", p.water.disk_axial_drag_coefficient);
-  water.read("disk_lateral_drag_coefficient", p.water.disk_lateral_drag_coefficient);
-  water.read("rod_drag_coefficient", p.water.rod_drag_coefficient);
-  water.read("lateral_added_mass_coefficient", p.water.lateral_added_mass_coefficient);
-  water.read("axial_added_mass_coefficient", p.water.axial_added_mass_coefficient);
-  water.read("rocking_added_inertia_coefficient", p.water.rocking_added_inertia_coefficient);
-  water.read("rocking_drag_coefficient", p.water.rocking_drag_coefficient);
-  water.read("linear_drag_enabled", p.water.linear_drag_enabled);
-  water.read("kinematic_viscosity_m2_per_s", p.water.kinematic_viscosity_m2_per_s);
-  water.read("linear_drag_reference_frequency_radps", p.water.linear_drag_reference_frequency_radps);
-
-  const auto current = water.section("current");
-  current.read("mean_mps", p.water.current.mean_mps);
-  current.read("amplitude_mps", p.water.current.amplitude_mps);
-  current.read("period_s", p.water.current.period_s);
-  current.read("noise_sigma_mps", p.water.current.noise_sigma_mps);
-  current.read("noise_time_constant_s", p.water.current.noise_time_constant_s);
-
-  const auto imu = top.section("imu");
-  imu.read("accel_noise_density_mps2_per_rtHz", p.imu.accel_noise_density_mps2_per_rtHz);
-  imu.read("accel_bias_sigma_mps2", p.imu.accel_bias_sigma_mps2);
-  imu.read("gyro_noise_density_radps_per_rtHz", p.imu.gyro_noise_density_radps_per_rtHz);
-  imu.read("gyro_bias_sigma_radps", p.imu.gyro_bias_sigma_radps);
-  imu.read("orientation_noise_rad", p.imu.orientation_noise_rad);
-
-  for (const config::ConfigSection* section : {&top, &rod, &disks, &springs, &cables, &motors, &water, &current, &imu})
-    section->finish();
-  p.validate();
-  return p;
 }
 
 }  // namespace cdcr::plant

@@ -12,7 +12,7 @@ add_library(cdcr_services
 )
 add_library(cdcr::services ALIAS cdcr_services)
 target_include_directories(cdcr_services PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_services PUBLIC cdcr::idl cdcr::config spdlog::spdlog yaml-cpp PRIVATE fastrtps Threads::Threads CLI11::CLI11)
+target_link_libraries(cdcr_services PUBLIC cdcr::idl cdcr::config spdlog::spdlog PRIVATE fastrtps Threads::Threads CLI11::CLI11)
 # Where a service finds the QoS file when neither --qos nor FASTRTPS_DEFAULT_PROFILES_FILE names one.
 target_compile_definitions(cdcr_services PRIVATE
   CDCR_SOURCE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/cdcr_qos.xml"

@@ -103,6 +103,17 @@ std::int32_t WriterCore::matched_readers() const noexcept {
   return status.current_count;
 }
 
+bool WriterCore::wait_for_acknowledgments(std::chrono::milliseconds timeout) const noexcept {
+  try {
+    const auto ns = std::chrono::nanoseconds(timeout).count();
+    const eprosima::fastrtps::Duration_t max_wait(static_cast<std::int32_t>(ns / 1'000'000'000),
+                                        static_cast<std::uint32_t>(ns % 1'000'000'000));
+    return writer_->wait_for_acknowledgments(max_wait) == ReturnCode_t::RETCODE_OK;
+  } catch (...) {
+    return false;
+  }
+}
+
 std::int32_t WriterCore::matched_readers_total() const noexcept {
   fdds::PublicationMatchedStatus status;
   if (writer_->get_publication_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;

@@ -95,6 +95,7 @@ class WriterCore {
   /// Readers matched since creation (PublicationMatchedStatus.total_count): grows when a new one comes.
   std::int32_t matched_readers_total() const noexcept;
   std::uint64_t offered_deadline_missed_total() const noexcept;
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout) const noexcept;
   const std::string& topic_name() const noexcept { return topic_name_; }
 
  private:
@@ -205,6 +206,12 @@ class Writer {
   /// Readers currently matched (0: nobody listens).
   std::int32_t matched_readers() const noexcept { return core_->matched_readers(); }
   std::int32_t matched_readers_total() const noexcept { return core_->matched_readers_total(); }
+  /// Blocks until every matched reliable reader acknowledged what was written, or `timeout` passed
+  /// (false then). Not real-time safe: for a service stopping, before the writer goes (a reliable
+  /// sample still unacknowledged when its writer is deleted is never repaired).
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout) const noexcept {
+    return core_->wait_for_acknowledgments(timeout);
+  }
   /// Times this writer failed to write within its offered deadline, since creation.
   std::uint64_t offered_deadline_missed_total() const noexcept {
     return core_->offered_deadline_missed_total();

@@ -29,6 +29,11 @@ RecordBatcher::RecordBatcher(const Participant& participant, std::uint32_t servi
 
 RecordBatcher::~RecordBatcher() {
   flush();
+  // The writer goes with the batcher: an unacknowledged last batch would never be repaired (a lost
+  // datagram on a loaded host). A recorder that is already gone is unmatched and costs no wait.
+  if (!writer_.wait_for_acknowledgments(kFinalAckTimeout))
+    spdlog::warn("cdcr/record_batch: the last batch was not acknowledged within {} ms; a recorder may miss it",
+                 kFinalAckTimeout.count());
   spdlog::info("cdcr/record_batch: {} samples in {} batches ({} batches not written, {} samples not serialised)",
                entries_total_, batches_sent_total_, write_failures_total_, serialise_failures_total_);
 }

@@ -126,7 +126,9 @@ class RecordBatcher {
   /// A service's batcher (SERVICE_ID_*), in its service_partition. Throws std::invalid_argument for
   /// another id.
   RecordBatcher(const Participant& participant, std::uint32_t service_id);
-  /// Sends what is left.
+  /// Longest wait of the destructor for the recorder's acknowledgement of the last batch.
+  static constexpr std::chrono::milliseconds kFinalAckTimeout{500};
+  /// Sends what is left and waits (at most kFinalAckTimeout) until the readers have it.
   ~RecordBatcher();
   RecordBatcher(const RecordBatcher&) = delete;
   RecordBatcher& operator=(const RecordBatcher&) = delete;

@@ -2,7 +2,7 @@
 add_library(cdcr_controller_service controller_cycle.cpp controller_service.cpp)
 add_library(cdcr::controller_service ALIAS cdcr_controller_service)
 target_include_directories(cdcr_controller_service PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_controller_service PUBLIC cdcr::controller cdcr::services cdcr::model spdlog::spdlog yaml-cpp)
+target_link_libraries(cdcr_controller_service PUBLIC cdcr::controller cdcr::services cdcr::model spdlog::spdlog)
 
 add_executable(cdcr-controller main.cpp)
 target_link_libraries(cdcr-controller PRIVATE cdcr::controller_service CLI11::CLI11)

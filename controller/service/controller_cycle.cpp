@@ -12,7 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "controller/controller_params.hpp"
-#include "config/config.hpp"
+#include "config/archive.hpp"
 #include "services/controller_names.hpp"
 
 namespace cdcr::control {
@@ -30,25 +30,20 @@ constexpr double kMaxDt_s = 0.1;
 
 }  // namespace
 
-ControllerServiceConfig ControllerServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
+ControllerServiceConfig ControllerServiceConfig::from_config(const config::ConfigFile& file) {
   ControllerServiceConfig c;
-  const config::ConfigSection own(root, "controller_service", origin);
-  own.allow_only({"input_timeout_s", "status_period_s", "period_s", "stale_input_max_cycles"});
-  ControllerServiceSettings& s = c.settings;
-  s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
-  s.status_period_s = own.number("status_period_s", s.status_period_s, 1e-3, 10.0);
-  s.period_s = own.number("period_s", s.period_s, 1e-5, kMaxDt_s);
-  s.stale_input_max_cycles =
-      static_cast<int>(own.integer("stale_input_max_cycles", s.stale_input_max_cycles, 0, 20));
-  const auto section = [&](const char* name) {
-    return root && root.IsMap() && root[name] ? YAML::Clone(root[name]) : YAML::Node();
-  };
-  config::in_file(origin, [&] {
-    c.model = model::NominalParams::from_yaml(section("model"));
-    c.model.validate();
-    c.controllers = ControllersParams::from_yaml(section("controllers"));
-  });
+  c.settings = config::read_params<ControllerServiceSettings>(file.section("controller_service"));
+  c.model = config::read_params<model::NominalParams>(file.section("model"));
+  c.controllers = config::read_params<ControllersParams>(file.section("controllers"));
   return c;
+}
+
+std::string ControllerServiceConfig::print() const {
+  return config::ConfigPrinter()
+      .add("controller_service", settings)
+      .add("model", model)
+      .add("controllers", controllers)
+      .text();
 }
 
 std::uint32_t algorithm_code(std::string_view algorithm) {

@@ -13,8 +13,6 @@
 #include <string>
 #include <string_view>
 
-#include <yaml-cpp/yaml.h>
-
 #include "controller/controller.hpp"
 #include "controller/controller_params.hpp"
 #include "services/cycle_guard.hpp"
@@ -24,6 +22,8 @@
 #include "model/nominal_model.hpp"
 #include "services/node.hpp"
 #include "services/wait_loop.hpp"
+
+namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::control {
 
@@ -40,6 +40,14 @@ struct ControllerServiceSettings {
   /// stale_inputs_total); older, the cycle is held as before. A late hop then costs a cycle of
   /// staleness instead of a held command, a fallback or the bridge's failsafe.
   int stale_input_max_cycles = 2;
+
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("input_timeout_s", input_timeout_s, "lockstep give-up, wall time since the cycle's first input, s", 1e-4, 10.0);
+    a.visit("status_period_s", status_period_s, "cdcr/controller_status period, wall time, s", 1e-3, 10.0);
+    a.visit("period_s", period_s, "nominal control period, s (the dt of a first or irregular update)", 1e-5, 0.1);
+    a.visit("stale_input_max_cycles", stale_input_max_cycles, "wall clock: oldest input that stands in for a late one, cycles", 0, 20);
+  }
 };
 
 /// Everything the service reads from a configuration file.
@@ -49,7 +57,10 @@ struct ControllerServiceConfig {
   ControllersParams controllers;   ///< the `controllers:` section (absent: the defaults)
   /// Missing sections keep the defaults; throws std::invalid_argument naming "file: section.key", the
   /// value and the limit (the `controllers:` section included: parsed and validated here, once).
-  static ControllerServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
+  static ControllerServiceConfig from_config(const config::ConfigFile& file);
+  /// Every section the service reads (controller_service, model, controllers), as YAML with each key's
+  /// documentation: `cdcr-controller --print-config`.
+  std::string print() const;
 };
 
 /// ALGORITHM_* of an algorithm name; throws std::invalid_argument listing the known names.

@@ -1,10 +1,13 @@
 // Configuration: bad gains throw with messages naming key, value and limit; the shipped preset holds
 // every gain at its default.
 
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
+
+#include "config/archive.hpp"
 
 #include "controller/algorithms.hpp"
 #include "controller/controller_params.hpp"
@@ -18,7 +21,7 @@ void expect_rejected(std::string_view algorithm, const std::string& yaml, std::i
   static const model::NominalModel model{model::NominalParams{}};
   auto ctrl = make_controller(algorithm);
   try {
-    ctrl->configure(model, ControllersParams::from_yaml(YAML::Load(yaml)));
+    ctrl->configure(model, config::params_from_text<ControllersParams>(yaml, "controllers"));
     ADD_FAILURE() << "accepted: " << yaml;
   } catch (const std::invalid_argument& e) {
     const std::string msg = e.what();
@@ -56,7 +59,7 @@ TEST(ControllerConfig, UnknownKeysAndSectionsAreErrors) {
   expect_rejected("fnitsmc", "fnitsmc: {k_mm: 3}", {"controllers.fnitsmc.k_mm", "unknown key"});
   // eta_f belongs to ann-fnitsmc only.
   expect_rejected("fnitsmc", "fnitsmc: {eta_f: 3}", {"controllers.fnitsmc.eta_f", "unknown key"});
-  expect_rejected("tsmc", "tsmcc: {beta1: 3}", {"controllers.tsmcc", "unknown section"});
+  expect_rejected("tsmc", "tsmcc: {beta1: 3}", {"controllers.tsmcc", "unknown key (known: allocation, tsmc, fnitsmc, ann-fnitsmc, pid)"});
   expect_rejected("pid", "pid: {kp_per_s2: fast}", {"controllers.pid.kp_per_s2", "fast"});
 }
 
@@ -85,57 +88,36 @@ TEST(ControllerConfig, ParametersBuiltInCodeAreValidatedByConfigure) {
 TEST(ControllerConfig, MissingKeysKeepDefaultsAndGivenOnesApply) {
   const model::NominalModel model{model::NominalParams{}};
   FnitsmcController c;
-  c.configure(model, ControllersParams::from_yaml(YAML::Load("fnitsmc: {k_m: 12}")));
+  c.configure(model, config::params_from_text<ControllersParams>("fnitsmc: {k_m: 12}", "controllers"));
   EXPECT_EQ(c.params().k_m, 12.0);
   EXPECT_EQ(c.params().phi1, FnitsmcParams{}.phi1);
   EXPECT_NEAR(c.params().gamma1(), 1.0 / 9.0, 1e-15);
-  c.configure(model, ControllersParams::from_yaml(YAML::Node()));  // undefined section: all defaults
+  c.configure(model, config::params_from_text<ControllersParams>("", "controllers"));  // empty section: all defaults
   EXPECT_EQ(c.params().k_m, FnitsmcParams{}.k_m);
 }
 
-TEST(ControllerConfig, PresetHoldsEveryDefaultAndConfiguresEveryAlgorithm) {
-  const YAML::Node root = YAML::LoadFile("deploy/config/controllers.yaml");
-  const YAML::Node section = root["controllers"];
-  ASSERT_TRUE(section.IsMap());
-  ASSERT_NO_THROW((void)ControllersParams::from_yaml(section));
-  // Every key present (a preset that omits a gain documents nothing about it).
-  EXPECT_EQ(section["tsmc"].size(), 9u);
-  EXPECT_EQ(section["fnitsmc"].size(), 10u);
-  EXPECT_EQ(section["ann-fnitsmc"].size(), 14u);
-  EXPECT_EQ(section["pid"].size(), 4u);
-  EXPECT_EQ(section["allocation"].size(), 2u);
+std::string file_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
 
-  const TsmcParams t = TsmcParams::from_yaml(section["tsmc"]), td;
-  EXPECT_EQ(t.beta1, td.beta1);
-  EXPECT_EQ(t.beta2, td.beta2);
-  EXPECT_EQ(t.p * 1000 + t.q * 100 + t.m * 10 + t.n, td.p * 1000 + td.q * 100 + td.m * 10 + td.n);
-  EXPECT_EQ(t.k_m, td.k_m);
-  EXPECT_EQ(t.k_n, td.k_n);
-  EXPECT_EQ(t.handover_decay_s, td.handover_decay_s);
-  auto same_smc = [](const FnitsmcParams& a, const FnitsmcParams& b) {
-    return a.phi1 == b.phi1 && a.phi2 == b.phi2 && a.gamma2 == b.gamma2 && a.rho1 == b.rho1 && a.rho2 == b.rho2 &&
-           a.eps1_cm == b.eps1_cm && a.eps2_cmps == b.eps2_cmps && a.k_m == b.k_m && a.k_n == b.k_n &&
-           a.sigmoid_delta_cmps == b.sigmoid_delta_cmps;
-  };
-  EXPECT_TRUE(same_smc(FnitsmcParams::from_yaml(section["fnitsmc"]), FnitsmcParams{}));
-  const AnnFnitsmcParams a = AnnFnitsmcParams::from_yaml(section["ann-fnitsmc"]), ad;
-  EXPECT_TRUE(same_smc(a.smc, ad.smc));
-  EXPECT_EQ(a.rbf.eta_f, ad.rbf.eta_f);
-  EXPECT_EQ(a.rbf.w_max, ad.rbf.w_max);
-  EXPECT_EQ(a.rbf.width, ad.rbf.width);
-  EXPECT_EQ(a.rbf.centres, ad.rbf.centres);
-  const PidParams p = PidParams::from_yaml(section["pid"]), pd;
-  EXPECT_EQ(p.kp_per_s2, pd.kp_per_s2);
-  EXPECT_EQ(p.kd_per_s, pd.kd_per_s);
-  EXPECT_EQ(p.ki_per_s3, pd.ki_per_s3);
-  EXPECT_EQ(p.integral_limit_cm_s, pd.integral_limit_cm_s);
-  const AllocationParams al = AllocationParams::from_yaml(section["allocation"]), ald;
-  EXPECT_EQ(al.pretension_N, ald.pretension_N);
-  EXPECT_EQ(al.max_tension_N, ald.max_tension_N);
+// The preset is the code's print of the defaults (cdcr-controller --print-config) below its
+// opening comment: a gain added, renamed or changed in the code without the preset fails here.
+TEST(ControllerConfig, PresetIsTheCodesPrintOfEveryDefaultAndConfiguresEveryAlgorithm) {
+  const std::string text = file_text("deploy/config/controllers.yaml");
+  const std::size_t body = text.find("\ncontrollers:\n");
+  ASSERT_NE(body, std::string::npos);
+  EXPECT_EQ(text.substr(body + 1), config::print_params("controllers", ControllersParams{}))
+      << "regenerate the section with: build/bin/cdcr-controller --print-config";
 
+  const auto section = config::ConfigFile::load("deploy/config/controllers.yaml").section("controllers");
+  const auto read = config::read_params<ControllersParams>(section);
+  // Read back, the print gives the defaults again (every key, exactly).
+  EXPECT_EQ(config::print_params("controllers", read), config::print_params("controllers", ControllersParams{}));
   const model::NominalModel model{model::NominalParams{}};
-  for (std::string_view algo : kAlgorithms)
-    EXPECT_NO_THROW(make_controller(algo)->configure(model, ControllersParams::from_yaml(section))) << algo;
+  for (std::string_view algo : kAlgorithms) EXPECT_NO_THROW(make_controller(algo)->configure(model, read)) << algo;
 }
 
 TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
@@ -151,15 +133,17 @@ TEST(ControllerConfig, MakeControllerKnowsEveryNameAndListsThemOtherwise) {
 
 TEST(ControllerConfig, FirstMotionPresetIsValidSlowerAndWeakerThanTheDefaults) {
   // docs/hardware.md, step 6: the rig's first closed-loop move.
-  const YAML::Node section = YAML::LoadFile("deploy/config/controllers_first_motion.yaml")["controllers"];
-  ASSERT_NO_THROW((void)ControllersParams::from_yaml(section));
-  const PidParams p = PidParams::from_yaml(section["pid"]), d;
+  const auto file = config::ConfigFile::load("deploy/config/controllers_first_motion.yaml");
+  const ControllersParams c = config::read_params<ControllersParams>(file.section("controllers"));
+  const PidParams& p = c.pid;
+  const PidParams d;
   // A triple real pole at -w: kp = 3 w^2, kd = 3 w, ki = w^3 with one w, smaller than the default's.
   const double w = p.kd_per_s / 3.0, w_default = d.kd_per_s / 3.0;
   EXPECT_NEAR(p.kp_per_s2, 3.0 * w * w, 1e-12);
   EXPECT_NEAR(p.ki_per_s3, w * w * w, 1e-12);
   EXPECT_LE(w, w_default / 4.0);
-  const AllocationParams a = AllocationParams::from_yaml(section["allocation"]), ad;
+  const AllocationParams& a = c.allocation;
+  const AllocationParams ad;
   EXPECT_EQ(a.pretension_N, ad.pretension_N);   // the bridge's pretension is unchanged
   EXPECT_LE(a.max_tension_N, ad.max_tension_N / 10.0);
 }

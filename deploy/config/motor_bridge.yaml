@@ -1,28 +1,38 @@
 # cdcr-motor-bridge (motor_bridge/, docs/services.md). Every value here is the code default
 # (motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
-motor_bridge:
-  motor_efficiency: 0.9        # torque = tension * spool_radius_m / motor_efficiency (as tools/sim)
-  torque_limit_Nm: 6.0         # N m, output side; beyond it the setpoint is clamped and counted
-  # pretension_N, the failsafe's target: controllers.allocation.pretension_N (declared once, there);
-  #   set here only in a file without a controllers section (deploy/config/rig_hardware_emulated.yaml)
-  max_tension_N: 360.0         # N, cable commands with a tension outside [0, max] are refused
-  max_tension_step_N: 10.0     # N per cycle an applied command may move a cable's tension (0: off;
-                               #   the controllers' largest step is 1.4 N: this stops a forged jump)
-  max_tension_spread_N: 20.0   # N the highest applied tension may be above the lowest (0: off): the
-                               #   simulated robot diverges at 40 N on one cable; the demo's largest is 12.6 N
-  fallback_after_cycles: 3     # consecutive cycles without the applied controller's cable_cmd
-  command_max_age_cycles: 2    # wall clock only: a command this many cycles old still counts (0 in lockstep)
-  failsafe:                    # nobody commands: hold the pose, then relax it slowly (docs/services.md)
-    hold_s: 0.5                # s of plant time: the last tensions and a spring on each cable's length
-    ramp_s: 20.0               # s of plant time, linear: the tensions to the pretension
-    stiffness_N_per_m: 10000.0 # N/m on a cable's length from its motor angle (0: tensions alone; <= 1e5)
-    damping_N_s_per_m: 100.0   # N s/m on its rate from the motor speed (<= 3000)
-    max_spring_N: 10.0         # N the spring and damper add or take at most, per cable
-    relax_mps: 0.001           # m/s of cable: after the hold the spring's set point follows the pose
-                               #   no faster (<= 0.01), also once the pretension is reached
-  input_timeout_s: 0.05        # s of wall time, lockstep only: give up on a cycle's cable_cmd
-  backend: sim                 # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:`
-  period_s: 0.001              # s, backend hardware only: the bridge numbers the cycles at this period
-  # hardware: {...}            # the drives (hardware/innfos/motor_group.hpp): see deploy/config/rig_hardware.yaml
-# The encoder -> cable length map uses model.rest_length_m (model::NominalParams, default 0.30 m):
-# cable_length_m = rest_length_m - spool_radius_m * angle_rad, as TipEkf::correct_encoders.
+motor_bridge:               # cdcr-motor-bridge (motor_bridge/, docs/services.md)
+  motor_efficiency: 0.9     # torque = tension * spool_radius_m / motor_efficiency [0.05, 1.0]
+  torque_limit_Nm: 6.0      # N m, output side; beyond it the setpoint is clamped and counted [0.001, 19.8]
+  max_tension_N: 360.0      # N, cable commands with a tension outside [0, max] are refused [0.001, 100000.0]
+  max_tension_step_N: 10.0  # N per cycle an applied command may move a cable's tension (0: off) [0.0, 10000.0]
+  max_tension_spread_N: 20.0  # N the highest applied tension may be above the lowest (0: off) [0.0, 360.0]
+  fallback_after_cycles: 3  # consecutive cycles without the applied controller's cable_cmd [1, 100000]
+  command_max_age_cycles: 2  # wall clock only: a command this many cycles old still counts (0 in lockstep) [0, 1000]
+  input_timeout_s: 0.05     # s of wall time, lockstep only: give up on a cycle's cable_cmd [1.0e-4, 60.0]
+  backend: sim              # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:` (sim | hardware)
+  period_s: 0.001           # s, backend hardware only: the bridge numbers the cycles at this period [1.0e-4, 0.1]
+  hardware:                 # the drives (hardware/innfos/motor_group.hpp), checked with backend sim too
+    transport: udp          # udp: the ECB Ethernet gateway; socketcan: a CAN adapter (can_interface) (udp | socketcan)
+    gateway_host: 192.168.1.30  # transport udp: the ECB's address (factory 192.168.1.30)
+    gateway_port: 2000      # transport udp: the ECB's UDP port [1, 65535]
+    can_interface: can0     # transport socketcan: the interface (bitrate 1000000)
+    addresses: [1, 2, 3, 4]  # device ids of cables 0..3, distinct, 1..254
+    direction: [1, 1, 1, 1]  # +1/-1 per cable: positive output angle winds the cable in
+    zero_position_rev: [0.0, 0.0, 0.0, 0.0]  # device revolutions at the rest pose (cdcr-motor-tool read)
+    gear_ratio: 6.0         # device revolutions per output revolution (unverified) [0.001, 1000.0]
+    torque_constant_Nm_per_A: 0.6  # N m/A, output side (QDD-NU80-6: 0.6) [1.0e-4, 100.0]
+    current_full_scale_A: 33.0  # A at IQ24 1.0 (the drive's current scale) [0.001, 1000.0]
+    max_current_A: 10.0     # A, setpoints beyond it are clamped and counted [0.0, 33.0]
+    heartbeat_period_s: 0.05  # s between heartbeats to each drive [0.001, 10.0]
+    heartbeat_timeout_s: 0.2  # s, a drive silent this long is a drive fault (> period) [0.001, 60.0]
+    alarm_poll_period_s: 0.1  # s between alarm reads [0.001, 60.0]
+    feedback_period_s: 0.0  # s, position/speed/current reads at most this often (0: every cycle) [0.0, 1.0]
+    response_timeout_s: 0.1  # s, a configuration step's reply [0.001, 10.0]
+    handshake_timeout_s: 0.5  # s, the ECB handshake at open [0.001, 60.0]
+  failsafe:                 # nobody commands: hold the pose, then relax it slowly (docs/services.md)
+    hold_s: 0.5             # s of plant time: the last tensions and a spring on each cable's length [0.0, 3600.0]
+    ramp_s: 20.0            # s of plant time, linear: the tensions to the pretension [0.0, 3600.0]
+    stiffness_N_per_m: 10000.0  # N/m on a cable's length from its motor angle (0: the tensions alone) [0.0, 100000.0]
+    damping_N_s_per_m: 100.0  # N s/m on its rate from the motor speed [0.0, 3000.0]
+    max_spring_N: 10.0      # N the spring and damper add or take at most, per cable [0.0, 360.0]
+    relax_mps: 0.001        # m/s of cable: after the hold the spring's set point follows the pose no faster [1.0e-6, 0.01]

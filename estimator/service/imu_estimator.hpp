@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <random>
@@ -21,7 +22,7 @@
 #include "services/node.hpp"
 #include "services/wait_loop.hpp"
 
-namespace YAML { class Node; }
+namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::estimation {
 
@@ -50,6 +51,42 @@ struct ImuEstimatorSettings {
   /// cable lengths (centimetres at this NIS), so the filter starts over as at a join (re-settles,
   /// no TIP_VALID meanwhile) instead of feeding the controllers a diverging tip.
   double rejoin_nis = 1000.0;
+
+  /// Its keys and their bounds (config/archive.hpp): config::read_params<ImuEstimatorSettings>(section)
+  /// reads them (a value outside its bounds names "file: imu_estimator.key = value is outside [min,
+  /// max]"), print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.choice("source", source, {{"ekf", Source::kEkf}, {"ground_truth", Source::kGroundTruth}},
+             "ekf: the tip EKF; ground_truth: the true tip + white noise");
+    a.visit("truth_position_noise_m", truth_position_noise_m,
+            "std of the noise on the true position (ground_truth only), m (ours)", 0.0, 0.1);
+    a.visit("truth_velocity_noise_mps", truth_velocity_noise_mps,
+            "std of the noise on the true velocity (ground_truth only), m/s (ours)", 0.0, 1.0);
+    a.visit("seed", seed, "of that noise (ours)", std::uint64_t{0},
+            static_cast<std::uint64_t>(std::numeric_limits<long long>::max()));
+    a.visit("input_timeout_s", input_timeout_s,
+            "lockstep: give up on a cycle this long after its first input (wall time), s (ours)", 1e-4, 10.0);
+    a.visit("join_offset_m", join_offset_m, "tip offset from the rest tip that counts as running, m (ours)", 1e-4,
+            1.0);
+    a.visit("join_position_sigma_m", join_position_sigma_m,
+            "prior sigma of the cable lengths' tip (the model's error), m (ours)", 1e-4, 1.0);
+    a.visit("join_velocity_sigma_mps", join_velocity_sigma_mps, "prior sigma of the velocity (starts at 0), m/s (ours)",
+            1e-3, 10.0);
+    // The bridge's failsafe hold (0.5 s) and the supervisor's fault (0.5 s) bound how long a running
+    // robot may go without a valid tip: keep window + count well below 500 cycles (1 kHz).
+    a.visit("settle_window_corrections", settle_window_corrections,
+            "corrections applied ungated after a join (ours)", 1u, 100000u);
+    a.visit("settle_nis_count", settle_nis_count, "then consecutive NIS under the gate before TIP_VALID (ours)", 1u,
+            100000u);
+    // At least 2 cycles for a difference, and within the window (read above): TIP_VALID only after the
+    // velocity is.
+    a.visit("join_velocity_cycles", join_velocity_cycles,
+            "velocity from the cable lengths' change over this many cycles, at most the window (ours)", 2u,
+            settle_window_corrections);
+    a.visit("rejoin_nis", rejoin_nis, "after settling, a gated NIS above this starts over as at a join (ours)", 1.0,
+            1e12);
+  }
 };
 
 /// Everything the service reads from a configuration file: `imu_estimator:`, `estimator:`,
@@ -61,7 +98,9 @@ struct ImuEstimatorConfig {
   model::NominalParams model;
   /// Missing sections keep the defaults; throws std::invalid_argument naming "file: section.key",
   /// the value and its limit.
-  static ImuEstimatorConfig from_yaml(const YAML::Node& root, const std::string& origin);
+  static ImuEstimatorConfig from_config(const config::ConfigFile& file);
+  /// The four sections as YAML, each key with its documentation (`--print-config`).
+  std::string print() const;
 };
 
 /// Counters of the estimator (never silently dropped or degraded).

@@ -6,17 +6,16 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include <spdlog/spdlog.h>
-#include <yaml-cpp/yaml.h>
 
-#include "config/config.hpp"
+#include "config/archive.hpp"
 
 namespace cdcr::estimation {
 namespace {
 
 constexpr double kGravity_mps2 = 9.81;   // as the EKF's prediction (estimator/tip_ekf.cpp)
-
 
 ImuSample to_sample(const msg::ImuRaw& raw) noexcept {
   ImuSample s;
@@ -30,40 +29,22 @@ ImuSample to_sample(const msg::ImuRaw& raw) noexcept {
 
 }  // namespace
 
-ImuEstimatorConfig ImuEstimatorConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
+ImuEstimatorConfig ImuEstimatorConfig::from_config(const config::ConfigFile& file) {
   ImuEstimatorConfig c;
-  const config::ConfigSection own(root, "imu_estimator", origin);
-  own.allow_only({"source", "truth_position_noise_m", "truth_velocity_noise_mps", "seed", "input_timeout_s",
-                  "join_offset_m", "join_position_sigma_m", "join_velocity_sigma_mps", "settle_window_corrections",
-                  "settle_nis_count", "join_velocity_cycles", "rejoin_nis"});
-  ImuEstimatorSettings& s = c.settings;
-  s.source = own.choice("source", "ekf", {"ekf", "ground_truth"}) == "ekf" ? ImuEstimatorSettings::Source::kEkf
-                                                                         : ImuEstimatorSettings::Source::kGroundTruth;
-  s.truth_position_noise_m = own.number("truth_position_noise_m", s.truth_position_noise_m, 0.0, 0.1);
-  s.truth_velocity_noise_mps = own.number("truth_velocity_noise_mps", s.truth_velocity_noise_mps, 0.0, 1.0);
-  s.seed = static_cast<std::uint64_t>(own.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
-  s.input_timeout_s = own.number("input_timeout_s", s.input_timeout_s, 1e-4, 10.0);
-  s.join_offset_m = own.number("join_offset_m", s.join_offset_m, 1e-4, 1.0);
-  s.join_position_sigma_m = own.number("join_position_sigma_m", s.join_position_sigma_m, 1e-4, 1.0);
-  s.join_velocity_sigma_mps = own.number("join_velocity_sigma_mps", s.join_velocity_sigma_mps, 1e-3, 10.0);
-  // The bridge's failsafe hold (0.5 s) and the supervisor's fault (0.5 s) bound how long a running
-  // robot may go without a valid tip: keep window + count well below 500 cycles (1 kHz).
-  s.settle_window_corrections =
-      static_cast<std::uint32_t>(own.integer("settle_window_corrections", s.settle_window_corrections, 1, 100000));
-  s.settle_nis_count = static_cast<std::uint32_t>(own.integer("settle_nis_count", s.settle_nis_count, 1, 100000));
-  s.rejoin_nis = own.number("rejoin_nis", s.rejoin_nis, 1.0, 1e12);
-  // At least 2 cycles for a difference, and within the window: TIP_VALID only after the velocity is.
-  s.join_velocity_cycles = static_cast<std::uint32_t>(
-      own.integer("join_velocity_cycles", s.join_velocity_cycles, 2, static_cast<long long>(s.settle_window_corrections)));
-  const auto section = [&](const char* name) { return root && root.IsMap() ? root[name] : YAML::Node(); };
-  config::in_file(origin, [&] {
-    c.ekf = EkfParams::from_yaml(section("estimator"));
-    c.ekf.validate();
-    c.feedback = CollocatedParams::from_yaml(section("feedback"));
-    c.model = model::NominalParams::from_yaml(section("model"));
-    c.model.validate();
-  });
+  c.settings = config::read_params<ImuEstimatorSettings>(file.section("imu_estimator"));
+  c.ekf = config::read_params<EkfParams>(file.section("estimator"));
+  c.feedback = config::read_params<CollocatedParams>(file.section("feedback"));
+  c.model = config::read_params<model::NominalParams>(file.section("model"));
   return c;
+}
+
+std::string ImuEstimatorConfig::print() const {
+  return config::ConfigPrinter()
+      .add("imu_estimator", settings, "cdcr-imu-estimator's own settings (estimator/service/imu_estimator.hpp)")
+      .add("estimator", ekf, "the tip EKF (estimator/tip_ekf.hpp)")
+      .add("feedback", feedback, "what the controllers close their loop on (estimator/collocated_feedback.hpp)")
+      .add("model", model, "the controllers' nominal model (model/nominal_model.hpp)")
+      .text();
 }
 
 ImuEstimatorCore::ImuEstimatorCore(const ImuEstimatorConfig& config)

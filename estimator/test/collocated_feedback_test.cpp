@@ -7,9 +7,10 @@
 #include <string>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/archive.hpp"
 #include "estimator/collocated_feedback.hpp"
+#include "estimator/test/param_keys.hpp"
 #include "tests/support/malloc_counter.hpp"
 
 namespace cdcr::estimation {
@@ -179,7 +180,7 @@ TEST(CollocatedFeedback, AbsoluteTipIsTheChosenSourceOrTheWeightedMeanOfBoth) {
 TEST(CollocatedFeedback, ParamsValidateAndParseNamingTheKey) {
   auto error_of = [](const std::string& text) {
     try {
-      CollocatedParams::from_yaml(YAML::Load(text));
+      config::params_from_text<CollocatedParams>(text, "feedback");
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
@@ -192,23 +193,26 @@ TEST(CollocatedFeedback, ParamsValidateAndParseNamingTheKey) {
   EXPECT_NE(error_of("orientation_weight: 1.5").find("orientation_weight = 1.5 must be in [0, 1]"), std::string::npos);
   EXPECT_NE(error_of("colocated: true").find("feedback.colocated: unknown key"), std::string::npos);
   EXPECT_NE(error_of("collocated: maybe").find("true or false"), std::string::npos);
-  const CollocatedParams p = CollocatedParams::from_yaml(YAML::Load("collocated: false\nabsolute_source: orientation"));
+  const CollocatedParams p =
+      config::params_from_text<CollocatedParams>("collocated: false\nabsolute_source: orientation", "feedback");
   EXPECT_FALSE(p.collocated);
   EXPECT_EQ(p.absolute_source, CollocatedParams::AbsoluteSource::kOrientation);
 }
 
 TEST(CollocatedFeedback, PresetSectionIsTheDefaults) {
   const auto path = std::filesystem::path(CDCR_SOURCE_DIR) / "deploy/config/estimator.yaml";
-  const YAML::Node section = YAML::LoadFile(path.string())["feedback"];
-  ASSERT_TRUE(section) << path;
-  const CollocatedParams p = CollocatedParams::from_yaml(section), d;
+  const config::ConfigFile file = config::ConfigFile::load(path);
+  ASSERT_TRUE(file.has("feedback")) << path;
+  const config::ConfigSection section = file.section("feedback");
+  const CollocatedParams p = config::read_params<CollocatedParams>(section), d;   // and no unknown key
   EXPECT_EQ(p.collocated, d.collocated);
   EXPECT_EQ(p.correction_time_constant_s, d.correction_time_constant_s);
   EXPECT_EQ(p.correction_order, d.correction_order);
   EXPECT_EQ(p.max_mismatch_m, d.max_mismatch_m);
   EXPECT_EQ(p.absolute_source, d.absolute_source);
   EXPECT_EQ(p.orientation_weight, d.orientation_weight);
-  EXPECT_EQ(section.size(), 6u);   // every field is in the preset
+  for (const std::string& key : test::param_keys<CollocatedParams>())   // every field is in the preset
+    EXPECT_TRUE(section.has(key)) << key;
 }
 
 TEST(CollocatedFeedback, UpdateDoesNotAllocate) {

@@ -1,10 +1,13 @@
 #include "estimator/tip_ekf.hpp"
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include <filesystem>
 #include <string>
+#include <vector>
+
+#include "config/archive.hpp"
+#include "estimator/test/param_keys.hpp"
 
 namespace cdcr::estimation {
 namespace {
@@ -19,10 +22,12 @@ bool same(const EkfParams& a, const EkfParams& b) {
          a.initial_bias_sigma_mps2 == b.initial_bias_sigma_mps2 && a.max_consecutive_gated == b.max_consecutive_gated;
 }
 
-/// Expects from_yaml(text) to throw std::invalid_argument whose message contains every fragment.
+EkfParams from_text(const std::string& text) { return config::params_from_text<EkfParams>(text, "estimator"); }
+
+/// Expects from_text(text) to throw std::invalid_argument whose message contains every fragment.
 void expect_invalid(const std::string& text, std::initializer_list<std::string> fragments) {
   try {
-    EkfParams::from_yaml(YAML::Load(text));
+    from_text(text);
     ADD_FAILURE() << "no exception for: " << text;
   } catch (const std::invalid_argument& e) {
     for (const auto& f : fragments) EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
@@ -31,24 +36,26 @@ void expect_invalid(const std::string& text, std::initializer_list<std::string> 
 
 TEST(TipEkfParams, PresetFileParsesToTheDefaults) {
   const auto path = std::filesystem::path(CDCR_SOURCE_DIR) / "deploy/config/estimator.yaml";
-  const YAML::Node root = YAML::LoadFile(path.string());
-  ASSERT_TRUE(root["estimator"]) << path;
-  const EkfParams p = EkfParams::from_yaml(root["estimator"]);
+  const config::ConfigFile file = config::ConfigFile::load(path);
+  ASSERT_TRUE(file.has("estimator")) << path;
+  const config::ConfigSection section = file.section("estimator");
+  const EkfParams p = config::read_params<EkfParams>(section);   // and no unknown key
   EXPECT_TRUE(same(p, EkfParams{}));
   // Every field is present in the preset (so the file documents all of them), but spool_radius_m: a
   // rig constant, declared in rig.yaml (config/config.hpp).
-  EXPECT_EQ(root["estimator"].size(), 9u);
-  EXPECT_FALSE(root["estimator"]["spool_radius_m"]);
+  const std::vector<std::string> keys = test::param_keys<EkfParams>();
+  EXPECT_EQ(keys.size(), 10u);
+  for (const std::string& key : keys) EXPECT_EQ(section.has(key), key != "spool_radius_m") << key;
 }
 
 TEST(TipEkfParams, MissingKeysKeepDefaultsAndGivenOnesAreRead) {
-  EXPECT_TRUE(same(EkfParams::from_yaml(YAML::Node()), EkfParams{}));
-  EXPECT_TRUE(same(EkfParams::from_yaml(YAML::Load("{}")), EkfParams{}));
-  const EkfParams p = EkfParams::from_yaml(YAML::Load("cable_length_noise_m: 0.005\ngate_chi2: 40"));
+  EXPECT_TRUE(same(from_text(""), EkfParams{}));
+  EXPECT_TRUE(same(from_text("{}"), EkfParams{}));
+  const EkfParams p = from_text("cable_length_noise_m: 0.005\ngate_chi2: 40");
   EXPECT_DOUBLE_EQ(p.cable_length_noise_m, 0.005);
   EXPECT_DOUBLE_EQ(p.gate_chi2, 40.0);
   EXPECT_DOUBLE_EQ(p.spool_radius_m, EkfParams{}.spool_radius_m);
-  EXPECT_EQ(EkfParams::from_yaml(YAML::Load("max_consecutive_gated: 0")).max_consecutive_gated, 0);
+  EXPECT_EQ(from_text("max_consecutive_gated: 0").max_consecutive_gated, 0);
 }
 
 TEST(TipEkfParams, UnknownKeyIsNamed) {

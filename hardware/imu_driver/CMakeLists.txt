@@ -6,7 +6,7 @@ add_library(cdcr_imu_driver
 )
 add_library(cdcr::imu_driver ALIAS cdcr_imu_driver)
 target_include_directories(cdcr_imu_driver PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_imu_driver PUBLIC cdcr::xbus cdcr::services yaml-cpp spdlog::spdlog Eigen3::Eigen)
+target_link_libraries(cdcr_imu_driver PUBLIC cdcr::xbus cdcr::services spdlog::spdlog Eigen3::Eigen)
 
 add_executable(cdcr-imu-driver main.cpp)
 target_link_libraries(cdcr-imu-driver PRIVATE cdcr::imu_driver CLI11::CLI11)

@@ -1,14 +1,16 @@
 #include "hardware/imu_driver/imu_driver_config.hpp"
 
+#include <array>
 #include <chrono>
 #include <cmath>
-#include <string_view>
 #include <stdexcept>
+#include <string_view>
+#include <utility>
 
 #include <fmt/format.h>
 
+#include "config/archive.hpp"
 #include "hardware/xbus/serial_port.hpp"
-#include "config/config.hpp"
 
 namespace cdcr::imu_driver {
 
@@ -39,55 +41,63 @@ std::size_t ImuDriverConfig::frame_bytes() {
 }
 
 namespace {
-/// Four numbers w, x, y, z of norm 1 (within 1e-3, then normalised: hand-typed values).
-std::array<double, 4> unit_quaternion(const config::ConfigSection& s, std::string_view key,
-                                      const std::array<double, 4>& fallback) {
-  if (!s.has(key)) return fallback;
-  std::array<double, 4> q = s.list<double, 4>(key, fallback, "four numbers [w, x, y, z]");
-  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-  if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3)
-    throw std::invalid_argument(fmt::format("{} = [{}, {}, {}, {}] has norm {}, not 1 (within 1e-3)", s.where(key), q[0],
-                                            q[1], q[2], q[3], norm));
-  for (double& v : q) v /= norm;
-  return q;
+
+/// Calls `f(key, q)` for each quaternion of a Mounting, through Mounting::serialize (which names them).
+template <class F>
+struct EachQuaternion {
+  F f;
+  void visit(std::string_view key, std::array<double, 4>& q, std::string_view /*doc*/ = {}) { f(key, q); }
+};
+template <class F>
+void each_quaternion(Mounting& m, F f) {
+  EachQuaternion<F> visitor{std::move(f)};
+  m.serialize(visitor);
 }
+
+double norm(const std::array<double, 4>& q) { return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]); }
+
 }  // namespace
 
-ImuDriverConfig ImuDriverConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
-  const config::ConfigSection s(root, "imu_driver", origin);
-  s.allow_only({"device", "baud_rate", "output_rate_hz", "reconnect_period_s", "read_timeout_s", "ack_timeout_s",
-                "configure_retries", "max_payload_bytes", "stats_period_s", "mounting"});
-  ImuDriverConfig c;
-  c.device = s.text("device", c.device);
-  if (c.device.empty()) throw std::invalid_argument(s.where("device") + " is empty");
-  c.baud_rate = static_cast<std::uint32_t>(s.integer("baud_rate", c.baud_rate, 50, 4000000));
-  if (!xbus::is_supported_baud_rate(c.baud_rate))
-    throw std::invalid_argument(fmt::format("{} = {} is not a termios rate (e.g. 115200, 230400, 460800, 921600, "
-                                            "2000000)", s.where("baud_rate"), c.baud_rate));
-  c.output_rate_hz = static_cast<std::uint16_t>(s.integer("output_rate_hz", c.output_rate_hz, 1, 2000));
-  c.reconnect_period_s = s.number("reconnect_period_s", c.reconnect_period_s, 0.01, 600.0);
-  c.read_timeout_s = s.number("read_timeout_s", c.read_timeout_s, 0.01, 60.0);
-  c.ack_timeout_s = s.number("ack_timeout_s", c.ack_timeout_s, 0.01, 10.0);
-  c.configure_retries = static_cast<int>(s.integer("configure_retries", c.configure_retries, 1, 100));
-  c.max_payload_bytes = static_cast<std::uint32_t>(s.integer("max_payload_bytes", c.max_payload_bytes, 64, 65535));
-  c.stats_period_s = s.number("stats_period_s", c.stats_period_s, 0.1, 3600.0);
-  // mounting: {q_WE, q_BS} as a section of its own, so messages read "imu_driver.mounting.q_BS".
-  YAML::Node wrapper(YAML::NodeType::Map);
-  if (s.has("mounting")) wrapper["imu_driver.mounting"] = s.node("mounting");
-  const config::ConfigSection m(wrapper, "imu_driver.mounting", origin);
-  m.allow_only({"q_WE", "q_BS"});
-  c.mounting.q_WE = unit_quaternion(m, "q_WE", c.mounting.q_WE);
-  c.mounting.q_BS = unit_quaternion(m, "q_BS", c.mounting.q_BS);
-  const double needed_baud = 1.1 * 10.0 * static_cast<double>(frame_bytes()) * c.output_rate_hz;
-  if (c.baud_rate < needed_baud)
-    throw std::invalid_argument(fmt::format("{} = {} cannot carry output_rate_hz = {} ({} bytes per "
+void ImuDriverConfig::validate() const {
+  if (device.empty()) throw std::invalid_argument("imu_driver.device is empty");
+  if (!xbus::is_supported_baud_rate(baud_rate))
+    throw std::invalid_argument(fmt::format("imu_driver.baud_rate = {} is not a termios rate (e.g. 115200, 230400, "
+                                            "460800, 921600, 2000000)", baud_rate));
+  // Hand-typed values: a unit norm within 1e-3 (from_config normalises them).
+  Mounting m = mounting;
+  each_quaternion(m, [](std::string_view key, const std::array<double, 4>& q) {
+    if (!std::isfinite(norm(q)) || std::abs(norm(q) - 1.0) > 1e-3)
+      throw std::invalid_argument(fmt::format("imu_driver.mounting.{} = [{}, {}, {}, {}] has norm {}, not 1 (within "
+                                              "1e-3)", key, q[0], q[1], q[2], q[3], norm(q)));
+  });
+  const double needed_baud = 1.1 * 10.0 * static_cast<double>(frame_bytes()) * output_rate_hz;
+  if (baud_rate < needed_baud)
+    throw std::invalid_argument(fmt::format("imu_driver.baud_rate = {} cannot carry output_rate_hz = {} ({} bytes per "
                                             "sample need at least {:.0f} baud)",
-                                            s.where("baud_rate"), c.baud_rate, c.output_rate_hz, frame_bytes(),
-                                            needed_baud));
-  if (c.read_timeout_s * c.output_rate_hz < 2.0)
-    throw std::invalid_argument(fmt::format("{} = {} s is shorter than two sample periods at {} Hz",
-                                            s.where("read_timeout_s"), c.read_timeout_s, c.output_rate_hz));
+                                            baud_rate, output_rate_hz, frame_bytes(), needed_baud));
+  if (read_timeout_s * output_rate_hz < 2.0)
+    throw std::invalid_argument(fmt::format("imu_driver.read_timeout_s = {} s is shorter than two sample periods at "
+                                            "{} Hz", read_timeout_s, output_rate_hz));
+}
+
+ImuDriverConfig ImuDriverConfig::from_config(const config::ConfigFile& file) {
+  const config::ConfigSection s = file.section("imu_driver");
+  // The quaternions' shape in the words of the file's comments (ReadArchive says "a list of 4 numbers").
+  const config::ConfigSection m = s.section("mounting");
+  Mounting shape;
+  each_quaternion(shape, [&](std::string_view key, std::array<double, 4>& q) {
+    q = m.list<double, 4>(key, q, "four numbers [w, x, y, z]");
+  });
+  ImuDriverConfig c = config::read_params<ImuDriverConfig>(s);
+  each_quaternion(c.mounting, [](std::string_view, std::array<double, 4>& q) {
+    const double n = norm(q);
+    for (double& v : q) v /= n;
+  });
   return c;
+}
+
+std::string ImuDriverConfig::print() const {
+  return config::print_params("imu_driver", *this, "cdcr-imu-driver (hardware/imu_driver/, docs/hardware_imu.md)");
 }
 
 }  // namespace cdcr::imu_driver

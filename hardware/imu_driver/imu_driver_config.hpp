@@ -5,10 +5,10 @@
 #include <cstdint>
 #include <string>
 
-#include <yaml-cpp/yaml.h>
-
 #include "hardware/imu_driver/imu_driver_logic.hpp"
 #include "hardware/xbus/mti_device.hpp"
+
+namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::imu_driver {
 
@@ -29,10 +29,38 @@ struct ImuDriverConfig {
   /// Bytes on the wire per sample of the configured outputs (xbus::default_outputs).
   static std::size_t frame_bytes();
 
-  /// From a configuration root (empty: defaults). Throws std::invalid_argument naming
-  /// "origin: imu_driver.key", the value and the limit, also when baud_rate cannot carry
-  /// output_rate_hz samples (10 bits per byte on the wire, 10 % margin).
-  static ImuDriverConfig from_yaml(const YAML::Node& root, const std::string& origin);
+  /// The `imu_driver:` section's keys (config/archive.hpp), bounds included; from_config reads them,
+  /// print() prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("device", device, "the MTi's serial port; prefer a stable /dev/serial/by-id/... link");
+    a.visit("baud_rate", baud_rate, "MUST equal the rate stored in the MTi (factory 115200: set it with MT Manager)",
+            std::uint32_t{50}, std::uint32_t{4000000});
+    a.visit("output_rate_hz", output_rate_hz, "Hz of Quaternion, Acceleration, RateOfTurn (MTi-630: at most 400)",
+            std::uint16_t{1}, std::uint16_t{2000});
+    a.visit("reconnect_period_s", reconnect_period_s, "s between attempts to reopen + reconfigure a missing device",
+            0.01, 600.0);
+    a.visit("read_timeout_s", read_timeout_s, "s without a sample while measuring -> treated as a lost device", 0.01,
+            60.0);
+    a.visit("ack_timeout_s", ack_timeout_s, "s per configuration message (GoToConfig, ReqDID, ...)", 0.01, 10.0);
+    a.visit("configure_retries", configure_retries, "GoToConfig attempts (a streaming device may miss the first)", 1,
+            100);
+    a.visit("max_payload_bytes", max_payload_bytes, "longer Xbus payloads are counted as oversized and dropped",
+            std::uint32_t{64}, std::uint32_t{65535});
+    a.visit("stats_period_s", stats_period_s, "s between info log lines with every counter", 0.1, 3600.0);
+    a.section("mounting", mounting, "how the MTi sits on the robot (docs/hardware.md, bring-up step 2), w x y z");
+  }
+  /// What the bounds above cannot say: an empty device, a baud rate termios lacks or that cannot
+  /// carry output_rate_hz samples (10 bits per byte on the wire, 10 % margin), a read timeout
+  /// shorter than two samples, a mounting quaternion whose norm is not 1 within 1e-3. Throws
+  /// std::invalid_argument naming "imu_driver.key", the value and the limit.
+  void validate() const;
+
+  /// From a configuration file (built-in defaults: every default); the mounting's quaternions
+  /// normalised. Throws std::invalid_argument naming "file: imu_driver.key", the value and the limit.
+  static ImuDriverConfig from_config(const config::ConfigFile& file);
+  /// The section it reads (imu_driver), as YAML with every key's documentation.
+  std::string print() const;
 };
 
 }  // namespace cdcr::imu_driver

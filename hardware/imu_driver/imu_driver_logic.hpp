@@ -38,6 +38,13 @@ bool complete(const xbus::MtData2Sample& sample) noexcept;
 struct Mounting {
   std::array<double, 4> q_WE{1.0, 0.0, 0.0, 0.0};   ///< ENU -> W: the base frame's heading and tilt
   std::array<double, 4> q_BS{1.0, 0.0, 0.0, 0.0};   ///< S -> B: the sensor on the tip disk
+
+  /// Its keys (config/archive.hpp), the section imu_driver.mounting (ImuDriverConfig checks the norms).
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("q_WE", q_WE, "ENU -> W (the base frame): its heading from east and its tilt");
+    a.visit("q_BS", q_BS, "sensor S (the case's axes) -> B (the tip disk: z along the backbone)");
+  }
 };
 
 /// Fills `out` (all but the header) from `sample`, with t_s by bridge_time_s: f_B = R_BS f_S,

@@ -10,7 +10,7 @@ add_library(cdcr_innfos
 )
 add_library(cdcr::innfos ALIAS cdcr_innfos)
 target_include_directories(cdcr_innfos PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_innfos PUBLIC cdcr::config spdlog::spdlog yaml-cpp)
+target_link_libraries(cdcr_innfos PUBLIC cdcr::config spdlog::spdlog)
 
 add_library(cdcr_innfos_emulator emulator.cpp)
 add_library(cdcr::innfos_emulator ALIAS cdcr_innfos_emulator)

@@ -9,69 +9,33 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include "config/config.hpp"
 #include "config/clock.hpp"
 
 namespace cdcr::innfos {
 
 namespace {
 std::uint64_t to_ns(double s) noexcept { return static_cast<std::uint64_t>(std::llround(s * 1e9)); }
-
-// A list of exactly 4 numbers under `key`, each checked by `check` (which throws naming the entry).
-template <class T, class Check>
-std::array<T, 4> four(const config::ConfigSection& s, std::string_view key, const std::array<T, 4>& fallback,
-                      Check check) {
-  const std::array<T, 4> out = s.list<T, 4>(key, fallback, "a list of 4 values (cables 0..3)");
-  if (s.has(key))
-    for (std::size_t i = 0; i < 4; ++i) check(out[i], fmt::format("{}[{}]", s.where(key), i));
-  return out;
-}
 }  // namespace
 
-MotorGroupConfig MotorGroupConfig::from_yaml(const YAML::Node& section, const std::string& origin) {
-  YAML::Node wrapper(YAML::NodeType::Map);
-  if (section && !section.IsNull()) wrapper["motor_bridge.hardware"] = section;
-  const config::ConfigSection s(wrapper, "motor_bridge.hardware", origin);
-  s.allow_only({"transport", "gateway_host", "gateway_port", "can_interface", "addresses", "direction",
-                "zero_position_rev", "gear_ratio", "torque_constant_Nm_per_A", "current_full_scale_A",
-                "max_current_A", "heartbeat_period_s", "heartbeat_timeout_s", "alarm_poll_period_s",
-                "feedback_period_s", "response_timeout_s", "handshake_timeout_s"});
-  MotorGroupConfig c;
-  c.transport = s.choice("transport", c.transport, {"udp", "socketcan"});
-  c.gateway_host = s.text("gateway_host", c.gateway_host);
-  c.gateway_port = static_cast<int>(s.integer("gateway_port", c.gateway_port, 1, 65535));
-  c.can_interface = s.text("can_interface", c.can_interface);
-  c.addresses = four<int>(s, "addresses", c.addresses, [](int v, const std::string& where) {
-    if (v < 1 || v > 254) throw std::invalid_argument(fmt::format("{} = {} is outside [1, 254]", where, v));
-  });
+void MotorGroupConfig::validate(std::string_view section) const {
+  for (std::size_t i = 0; i < 4; ++i)
+    if (addresses[i] < 1 || addresses[i] > 254)
+      throw std::invalid_argument(fmt::format("{}.addresses[{}] = {} is outside [1, 254]", section, i, addresses[i]));
   for (int i = 0; i < 4; ++i)
     for (int j = i + 1; j < 4; ++j)
-      if (c.addresses[i] == c.addresses[j])
-        throw std::invalid_argument(fmt::format("{} = {} appears twice (cables {} and {}): addresses must be "
-                                                "distinct", s.where("addresses"), c.addresses[i], i, j));
-  c.direction = four<int>(s, "direction", c.direction, [](int v, const std::string& where) {
-    if (v != 1 && v != -1) throw std::invalid_argument(fmt::format("{} = {} must be +1 or -1", where, v));
-  });
-  c.zero_position_rev = four<double>(s, "zero_position_rev", c.zero_position_rev,
-                                     [](double v, const std::string& where) {
-    if (!std::isfinite(v) || v < -128.0 || v >= 128.0)
-      throw std::invalid_argument(fmt::format("{} = {} is outside the IQ24 range [-128, 128)", where, v));
-  });
-  c.gear_ratio = s.number("gear_ratio", c.gear_ratio, 1e-3, 1000.0);
-  c.torque_constant_Nm_per_A = s.number("torque_constant_Nm_per_A", c.torque_constant_Nm_per_A, 1e-4, 100.0);
-  c.current_full_scale_A = s.number("current_full_scale_A", c.current_full_scale_A, 1e-3, 1000.0);
-  c.max_current_A = s.number("max_current_A", c.max_current_A, 0.0, c.current_full_scale_A);
-  c.heartbeat_period_s = s.number("heartbeat_period_s", c.heartbeat_period_s, 1e-3, 10.0);
-  c.heartbeat_timeout_s = s.number("heartbeat_timeout_s", c.heartbeat_timeout_s, 1e-3, 60.0);
-  if (c.heartbeat_timeout_s <= c.heartbeat_period_s)
-    throw std::invalid_argument(fmt::format("{} = {} must be above heartbeat_period_s = {}",
-                                            s.where("heartbeat_timeout_s"), c.heartbeat_timeout_s,
-                                            c.heartbeat_period_s));
-  c.alarm_poll_period_s = s.number("alarm_poll_period_s", c.alarm_poll_period_s, 1e-3, 60.0);
-  c.feedback_period_s = s.number("feedback_period_s", c.feedback_period_s, 0.0, 1.0);
-  c.response_timeout_s = s.number("response_timeout_s", c.response_timeout_s, 1e-3, 10.0);
-  c.handshake_timeout_s = s.number("handshake_timeout_s", c.handshake_timeout_s, 1e-3, 60.0);
-  return c;
+      if (addresses[i] == addresses[j])
+        throw std::invalid_argument(fmt::format("{}.addresses = {} appears twice (cables {} and {}): addresses must "
+                                                "be distinct", section, addresses[i], i, j));
+  for (std::size_t i = 0; i < 4; ++i)
+    if (direction[i] != 1 && direction[i] != -1)
+      throw std::invalid_argument(fmt::format("{}.direction[{}] = {} must be +1 or -1", section, i, direction[i]));
+  for (std::size_t i = 0; i < 4; ++i)
+    if (!std::isfinite(zero_position_rev[i]) || zero_position_rev[i] < -128.0 || zero_position_rev[i] >= 128.0)
+      throw std::invalid_argument(fmt::format("{}.zero_position_rev[{}] = {} is outside the IQ24 range [-128, 128)",
+                                              section, i, zero_position_rev[i]));
+  if (heartbeat_timeout_s <= heartbeat_period_s)
+    throw std::invalid_argument(fmt::format("{}.heartbeat_timeout_s = {} must be above heartbeat_period_s = {}",
+                                            section, heartbeat_timeout_s, heartbeat_period_s));
 }
 
 std::unique_ptr<Transport> open_transport(const MotorGroupConfig& c) {

@@ -8,8 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
-
-#include <yaml-cpp/yaml.h>
+#include <string_view>
 
 #include "hardware/innfos/transport.hpp"
 #include "config/rate_limit.hpp"
@@ -35,9 +34,38 @@ struct MotorGroupConfig {
   double feedback_period_s = 0.0;                    ///< reads at most this often (0: every poll)
   double response_timeout_s = 0.1;                   ///< configuration step replies
   double handshake_timeout_s = 0.5;                  ///< ECB handshake at open
-  /// From the motor_bridge `hardware` node (may be undefined: defaults). Throws std::invalid_argument
-  /// "origin: motor_bridge.hardware.key ..." naming the value and the limit.
-  static MotorGroupConfig from_yaml(const YAML::Node& section, const std::string& origin);
+
+  /// Its keys (config/archive.hpp): config::read_params<MotorGroupConfig>(section) reads them (the
+  /// section motor_bridge.hardware, bounds included), print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.choice("transport", transport, {{"udp", "udp"}, {"socketcan", "socketcan"}},
+             "udp: the ECB Ethernet gateway; socketcan: a CAN adapter (can_interface)");
+    a.visit("gateway_host", gateway_host, "transport udp: the ECB's address (factory 192.168.1.30)");
+    a.visit("gateway_port", gateway_port, "transport udp: the ECB's UDP port", 1, 65535);
+    a.visit("can_interface", can_interface, "transport socketcan: the interface (bitrate 1000000)");
+    a.visit("addresses", addresses, "device ids of cables 0..3, distinct, 1..254");
+    a.visit("direction", direction, "+1/-1 per cable: positive output angle winds the cable in");
+    a.visit("zero_position_rev", zero_position_rev, "device revolutions at the rest pose (cdcr-motor-tool read)");
+    a.visit("gear_ratio", gear_ratio, "device revolutions per output revolution (unverified)", 1e-3, 1000.0);
+    a.visit("torque_constant_Nm_per_A", torque_constant_Nm_per_A, "N m/A, output side (QDD-NU80-6: 0.6)", 1e-4,
+            100.0);
+    a.visit("current_full_scale_A", current_full_scale_A, "A at IQ24 1.0 (the drive's current scale)", 1e-3, 1000.0);
+    a.visit("max_current_A", max_current_A, "A, setpoints beyond it are clamped and counted", 0.0,
+            current_full_scale_A);
+    a.visit("heartbeat_period_s", heartbeat_period_s, "s between heartbeats to each drive", 1e-3, 10.0);
+    a.visit("heartbeat_timeout_s", heartbeat_timeout_s, "s, a drive silent this long is a drive fault (> period)",
+            1e-3, 60.0);
+    a.visit("alarm_poll_period_s", alarm_poll_period_s, "s between alarm reads", 1e-3, 60.0);
+    a.visit("feedback_period_s", feedback_period_s,
+            "s, position/speed/current reads at most this often (0: every cycle)", 0.0, 1.0);
+    a.visit("response_timeout_s", response_timeout_s, "s, a configuration step's reply", 1e-3, 10.0);
+    a.visit("handshake_timeout_s", handshake_timeout_s, "s, the ECB handshake at open", 1e-3, 60.0);
+  }
+  /// What the bounds above cannot say (each list entry, distinct addresses, the heartbeat timeout
+  /// above its period). Throws std::invalid_argument "section.key = value ..."; `section` names the
+  /// keys in the message.
+  void validate(std::string_view section = "motor_bridge.hardware") const;
 };
 
 /// Opens the transport the configuration names (the ECB handshake included). Throws std::runtime_error.

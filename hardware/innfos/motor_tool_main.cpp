@@ -12,8 +12,8 @@
 #include <spdlog/spdlog.h>
 
 #include "hardware/innfos/motor_group.hpp"
+#include "config/archive.hpp"
 #include "config/cli_main.hpp"
-#include "config/config.hpp"
 
 namespace innfos = cdcr::innfos;
 
@@ -42,12 +42,9 @@ int run(const CLI::App& app, Options& o, const std::string& level) {
   const std::string sub = app.get_subcommands().front()->get_name();
 
   innfos::MotorGroupConfig config;
-  if (!o.config_file.empty()) {
-    const YAML::Node root = cdcr::config::load_config_file(o.config_file);
-    const YAML::Node bridge = root["motor_bridge"];
-    config = innfos::MotorGroupConfig::from_yaml(bridge && bridge.IsMap() ? bridge["hardware"] : YAML::Node(),
-                                                 o.config_file);
-  }
+  if (!o.config_file.empty())
+    config = cdcr::config::read_params<innfos::MotorGroupConfig>(
+        cdcr::config::ConfigFile::load(o.config_file).section("motor_bridge").section("hardware"));
   // Flags given on the command line win over the file.
   if (app.count("--transport") || o.config_file.empty()) config.transport = o.transport;
   if (app.count("--gateway-host") || o.config_file.empty()) config.gateway_host = o.host;

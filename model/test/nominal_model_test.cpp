@@ -1,9 +1,11 @@
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/archive.hpp"
 #include "model/nominal_model.hpp"
 
 namespace cdcr::model {
@@ -137,6 +139,9 @@ TEST(NominalModel, CoriolisSatisfiesSkewSymmetryInTaskSpace) {
   EXPECT_NEAR(lhs, rhs, 1e-6 * std::max(std::abs(rhs), 1e-6));
 }
 
+/// `text` as the `model:` section (of no file).
+NominalParams from_text(const std::string& text) { return config::params_from_text<NominalParams>(text, "model"); }
+
 TEST(NominalParams, ValidationNamesTheValue) {
   NominalParams p;
   p.rest_length_m = -1;
@@ -146,15 +151,15 @@ TEST(NominalParams, ValidationNamesTheValue) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("rest_length_m = -1"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(NominalParams::from_yaml(YAML::Load("rest_lenght_m: 0.3")), std::invalid_argument);
-  EXPECT_THROW(NominalParams::from_yaml(YAML::Load("mass_points: 0")), std::invalid_argument);
-  EXPECT_THROW(NominalParams::from_yaml(YAML::Load("moving_mass_kg: heavy")), std::invalid_argument);
-  EXPECT_DOUBLE_EQ(NominalParams::from_yaml(YAML::Load("moving_mass_kg: 0.2")).moving_mass_kg, 0.2);
+  EXPECT_THROW(from_text("rest_lenght_m: 0.3"), std::invalid_argument);
+  EXPECT_THROW(from_text("mass_points: 0"), std::invalid_argument);
+  EXPECT_THROW(from_text("moving_mass_kg: heavy"), std::invalid_argument);
+  EXPECT_DOUBLE_EQ(from_text("moving_mass_kg: 0.2").moving_mass_kg, 0.2);
   // Upper bounds (issue 14: rest_length_m 1e6 was accepted).
   for (const char* yaml : {"rest_length_m: 1e6", "spool_radius_m: 1", "moving_mass_kg: 1e3", "cable_radius_m: 0.2",
                            "net_weight_N: -1e4"}) {
     try {
-      NominalParams::from_yaml(YAML::Load(yaml));
+      from_text(yaml);
       ADD_FAILURE() << "accepted " << yaml;
     } catch (const std::invalid_argument& e) {
       const std::string key = std::string(yaml).substr(0, std::string(yaml).find(':'));

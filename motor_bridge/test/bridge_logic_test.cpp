@@ -5,8 +5,8 @@
 #include <random>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "controller/controller_params.hpp"
 #include "motor_bridge/bridge_config.hpp"
 #include "motor_bridge/bridge_logic.hpp"
@@ -585,15 +585,15 @@ TEST(BridgeLogicRandom, GarbageInNeverGivesANaNOrATorqueBeyondTheLimit) {
 }
 
 TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
-  const BridgeConfig d = BridgeConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
+  const BridgeConfig d = BridgeConfig::from_config(config::ConfigFile::load(""));
   EXPECT_DOUBLE_EQ(d.logic.spool_radius_m, 0.015);
   EXPECT_DOUBLE_EQ(d.logic.pretension_N, 2.0);
   EXPECT_EQ(d.logic.fallback_after_cycles, 3);
-  EXPECT_DOUBLE_EQ(d.rest_length_m, 0.30);
+  EXPECT_DOUBLE_EQ(d.model.rest_length_m, 0.30);
   EXPECT_EQ(d.backend, "sim");
   auto message = [](const char* text) {
     try {
-      BridgeConfig::from_yaml(YAML::Load(text), "test.yaml");
+      BridgeConfig::from_config(config::ConfigFile::parse(text, "test.yaml"));
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
@@ -613,13 +613,13 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("motor_bridge.torque_limit_Nm"), std::string::npos);
   EXPECT_NE(message("motor_bridge: {torque_limit_Nm: 1000}").find("19.8"), std::string::npos)
       << message("motor_bridge: {torque_limit_Nm: 1000}");
-  // The failsafe's spring: beyond what a 1 kHz loop on the encoders damps (bridge_config.cpp).
+  // The failsafe's spring: beyond what a 1 kHz loop on the encoders damps (bridge_config.hpp).
   const std::string stiff = message("motor_bridge: {failsafe: {stiffness_N_per_m: 1e6}}");
   EXPECT_NE(stiff.find("motor_bridge.failsafe.stiffness_N_per_m"), std::string::npos) << stiff;
   EXPECT_NE(stiff.find("100000"), std::string::npos) << stiff;
   EXPECT_NE(message("motor_bridge: {failsafe: {relax_mps: 1}}").find("relax_mps"), std::string::npos);
   // deploy/config/motor_bridge.yaml mirrors the code defaults one to one.
-  const BridgeConfig f = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML), CDCR_MOTOR_BRIDGE_YAML);
+  const BridgeConfig f = config::load_service_config<BridgeConfig>(CDCR_MOTOR_BRIDGE_YAML);
   EXPECT_EQ(f.logic.spool_radius_m, d.logic.spool_radius_m);
   EXPECT_EQ(f.logic.motor_efficiency, d.logic.motor_efficiency);
   EXPECT_EQ(f.logic.torque_limit_Nm, d.logic.torque_limit_Nm);
@@ -639,8 +639,9 @@ TEST(BridgeConfig, DefaultsAndErrorsNameTheKeyValueAndLimit) {
   const control::AllocationParams allocation;
   EXPECT_EQ(d.logic.pretension_N, allocation.pretension_N);
   EXPECT_EQ(d.logic.max_tension_N, allocation.max_tension_N);
-  const BridgeConfig m = BridgeConfig::from_yaml(YAML::Load("model: {rest_length_m: 0.25}"), "test.yaml");
-  EXPECT_DOUBLE_EQ(m.rest_length_m, 0.25);
+  const BridgeConfig m =
+      BridgeConfig::from_config(config::ConfigFile::parse("model: {rest_length_m: 0.25}", "test.yaml"));
+  EXPECT_DOUBLE_EQ(m.model.rest_length_m, 0.25);
 }
 
 }  // namespace

@@ -10,8 +10,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"
 #include "motor_bridge/bridge_config.hpp"
@@ -78,7 +78,7 @@ Motion failsafe_motion(const std::string& controller, const BridgeParams& params
 // ramp to the pretension): the spring holds the tip closer, and the robot relaxes slower than the
 // task itself moved it. The old one fails the second check (its ramp moved the tip at 13 cm/s).
 TEST(Failsafe, CommandsStoppingMidCircleHoldTheTipWithinOneCentimetreThenRelaxItSlowly) {
-  const BridgeConfig deployed = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_SYSTEM_YAML), CDCR_SYSTEM_YAML);
+  const BridgeConfig deployed = config::load_service_config<BridgeConfig>(CDCR_SYSTEM_YAML);
   ASSERT_GT(deployed.logic.failsafe_stiffness_N_per_m, 0.0) << "the deployed failsafe holds the pose";
   BridgeParams old = deployed.logic;
   old.failsafe_stiffness_N_per_m = 0.0;
@@ -103,7 +103,7 @@ TEST(Failsafe, CommandsStoppingMidCircleHoldTheTipWithinOneCentimetreThenRelaxIt
 // each other, that far above the pretension for 7 s under water must not make it diverge. Printed:
 // how far it bends, and what twice the limit on one cable does (it diverged when measured).
 TEST(Failsafe, TheRobotSurvivesTheBridgesTensionSpreadOnOneOrTwoCables) {
-  const BridgeConfig deployed = BridgeConfig::from_yaml(YAML::LoadFile(CDCR_SYSTEM_YAML), CDCR_SYSTEM_YAML);
+  const BridgeConfig deployed = config::load_service_config<BridgeConfig>(CDCR_SYSTEM_YAML);
   const study::StudyConfig config = study::load_study_config();
   const double pre = deployed.logic.pretension_N, spread = deployed.logic.max_tension_spread_N;
   ASSERT_GT(spread, 0.0);

@@ -7,8 +7,8 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "services/controller_names.hpp"
 #include "motor_bridge/motor_bridge_service.hpp"
 #include "motor_bridge/test/running_bridge.hpp"
@@ -104,8 +104,8 @@ constexpr int kMaxProbeCycles = 200;
 
 TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueCommands) {
   // The tensions below jump by tens of newtons: the step limit (tested in bridge_logic_test) is off.
-  const BridgeConfig config = BridgeConfig::from_yaml(
-      YAML::Load("motor_bridge: {max_tension_step_N: 0}"), "the test");
+  const BridgeConfig config =
+      BridgeConfig::from_config(config::ConfigFile::parse("motor_bridge: {max_tension_step_N: 0}", "the test"));
   const BridgeParams& p = config.logic;
   Peers peers(11);
   RunningBridge bridge(dds::test::node_options(11, dds::ClockMode::kLockstep), config);
@@ -144,7 +144,8 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
     peers.send_raw(k, 0.01 * k);
     ASSERT_TRUE(take_cycle(peers.state, state, k, 2s)) << k;
     for (int i = 0; i < kCables; ++i)
-      EXPECT_NEAR(state.cable_length_m()[i], config.rest_length_m - p.spool_radius_m * (0.01 * k + 0.1 * i), 1e-12);
+      EXPECT_NEAR(state.cable_length_m()[i], config.model.rest_length_m - p.spool_radius_m * (0.01 * k + 0.1 * i),
+                  1e-12);
     EXPECT_DOUBLE_EQ(state.speed_radps()[1], -0.5);
     // What was applied in cycle k - 1.
     EXPECT_EQ(state.applied_controller_id(), kA);
@@ -246,7 +247,8 @@ TEST(MotorBridgeDds, LockstepAppliesTheActiveControllerFallsBackAndRejectsRogueC
 }
 
 TEST(MotorBridgeDds, WallModeGivesUpOnANewerCycleAndObeysTheEstop) {
-  const BridgeConfig config = BridgeConfig::from_yaml(YAML::Load("motor_bridge: {max_tension_step_N: 0}"), "the test");
+  const BridgeConfig config =
+      BridgeConfig::from_config(config::ConfigFile::parse("motor_bridge: {max_tension_step_N: 0}", "the test"));
   const double torque_per_newton = config.logic.spool_radius_m / config.logic.motor_efficiency;
   Peers peers(12);
   RunningBridge bridge(dds::test::node_options(12, dds::ClockMode::kWall), config);

@@ -6,11 +6,13 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
 #include <thread>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "hardware/innfos/emulator.hpp"
 #include "services/controller_names.hpp"
 #include "motor_bridge/motor_bridge_service.hpp"
@@ -28,31 +30,43 @@ constexpr std::array<int, 4> kAddresses{11, 12, 13, 14};
 constexpr std::array<int, 4> kDirection{1, -1, 1, -1};
 const std::uint32_t kA = dds::controller_id_of("a");
 
-/// The repository's motor_bridge.yaml with backend hardware pointed at the emulator.
-YAML::Node hardware_root(int port, double pretension_N) {
-  YAML::Node root = YAML::LoadFile(CDCR_MOTOR_BRIDGE_YAML);
-  YAML::Node mb = root["motor_bridge"];
-  mb["backend"] = "hardware";
-  mb["pretension_N"] = pretension_N;
-  mb["period_s"] = 0.0025;   // the rig's (a CAN bus budget the configuration accepts)
-  YAML::Node hw(YAML::NodeType::Map);
-  hw["transport"] = "udp";
-  hw["gateway_host"] = "127.0.0.1";
-  hw["gateway_port"] = port;
-  for (int c = 0; c < 4; ++c) {
-    hw["addresses"].push_back(kAddresses[c]);
-    hw["direction"].push_back(kDirection[c]);
-    hw["zero_position_rev"].push_back(0.25 * c);
+/// A rig's file: backend hardware pointed at the emulator, every other key at the code default (as
+/// in deploy/config/motor_bridge.yaml: bridge_logic_test checks that it holds the defaults).
+struct RigFile {
+  RigFile(int emulator_port, double pretension) : port(emulator_port), pretension_N(pretension) {}
+
+  int port;
+  double pretension_N;
+  std::string backend = "hardware";
+  double period_s = 0.0025;            // the rig's (a CAN bus budget the configuration accepts)
+  double feedback_period_s = 0.005;
+  std::string more_hardware;           // further lines of motor_bridge.hardware
+
+  BridgeConfig read(const std::string& origin) const {
+    const auto four = [](const auto& v) { return fmt::format("[{}, {}, {}, {}]", v[0], v[1], v[2], v[3]); };
+    const std::string text = fmt::format(
+        "motor_bridge:\n"
+        "  backend: {}\n"
+        "  pretension_N: {}\n"
+        "  period_s: {}\n"
+        "  hardware:\n"
+        "    transport: udp\n"
+        "    gateway_host: 127.0.0.1\n"
+        "    gateway_port: {}\n"
+        "    addresses: {}\n"
+        "    direction: {}\n"
+        "    zero_position_rev: [0.0, 0.25, 0.5, 0.75]\n"   // 0.25 c
+        "    feedback_period_s: {}\n"
+        "    heartbeat_period_s: 0.05\n"
+        "    heartbeat_timeout_s: 0.2\n"
+        "    alarm_poll_period_s: 0.05\n"
+        "    response_timeout_s: 0.5\n"   // generous: a loaded 2-core machine
+        "    handshake_timeout_s: 1.0\n"
+        "{}",
+        backend, pretension_N, period_s, port, four(kAddresses), four(kDirection), feedback_period_s, more_hardware);
+    return BridgeConfig::from_config(config::ConfigFile::parse(text, origin));
   }
-  hw["feedback_period_s"] = 0.005;
-  hw["heartbeat_period_s"] = 0.05;
-  hw["heartbeat_timeout_s"] = 0.2;
-  hw["alarm_poll_period_s"] = 0.05;
-  hw["response_timeout_s"] = 0.5;   // generous: a loaded 2-core machine
-  hw["handshake_timeout_s"] = 1.0;
-  mb["hardware"] = hw;
-  return root;
-}
+};
 
 using test::RunningBridge;
 
@@ -118,7 +132,7 @@ TEST(MotorBridgeHardware, DrivesTheEmulatedMotorsAndReportsTheirState) {
   innfos::Emulator emulator(ec);
   emulator.start();
   // No pretension: idle means zero current, so the emulated shafts stay where the test puts them.
-  const BridgeConfig config = BridgeConfig::from_yaml(hardware_root(emulator.port(), 0.0), "test");
+  const BridgeConfig config = RigFile{emulator.port(), 0.0}.read("test");
   const innfos::MotorGroupConfig& hw = config.hardware;
   Peers peers;
   auto bridge = std::make_unique<RunningBridge>(dds::test::node_options(kDomain, dds::ClockMode::kWall), config);
@@ -148,7 +162,7 @@ TEST(MotorBridgeHardware, DrivesTheEmulatedMotorsAndReportsTheirState) {
       << "motor_state angles " << peers.last_state.angle_rad()[0] << " " << peers.last_state.angle_rad()[1];
   for (int c = 0; c < 4; ++c)
     EXPECT_NEAR(peers.last_state.cable_length_m()[c],
-                config.rest_length_m - config.logic.spool_radius_m * angle_of(c), 1e-9);
+                config.model.rest_length_m - config.logic.spool_radius_m * angle_of(c), 1e-9);
   EXPECT_EQ(peers.last_state.fault_flags(), 0u);
   // rig/motor_raw carries the cycles the bridge numbers itself (the IMU driver's clock).
   msg::MotorRaw raw_a, raw_b;
@@ -254,7 +268,7 @@ TEST(MotorBridgeHardware, ConfigurationErrorsNameTheKeyAndTheHardwareNeedsTheWal
   ec.addresses.assign(kAddresses.begin(), kAddresses.end());
   innfos::Emulator emulator(ec);
   emulator.start();
-  const BridgeConfig config = BridgeConfig::from_yaml(hardware_root(emulator.port(), 2.0), "test");
+  const BridgeConfig config = RigFile{emulator.port(), 2.0}.read("test");
   try {
     MotorBridgeService service(dds::test::node_options(kDomain, dds::ClockMode::kLockstep), config);
     ADD_FAILURE() << "lockstep with backend hardware was accepted";
@@ -264,10 +278,10 @@ TEST(MotorBridgeHardware, ConfigurationErrorsNameTheKeyAndTheHardwareNeedsTheWal
   // Nothing was enabled by the refused service.
   for (const int a : kAddresses) EXPECT_FALSE(emulator.drive(a).enabled) << a;
 
-  YAML::Node bad = hardware_root(emulator.port(), 2.0);
-  bad["motor_bridge"]["hardware"]["torque_constant_Nm_per_A"] = -1.0;
+  RigFile bad{emulator.port(), 2.0};
+  bad.more_hardware = "    torque_constant_Nm_per_A: -1.0\n";
   try {
-    (void)BridgeConfig::from_yaml(bad, "rig.yaml");
+    (void)bad.read("rig.yaml");
     ADD_FAILURE() << "a negative torque constant was accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("rig.yaml: motor_bridge.hardware.torque_constant_Nm_per_A"),
@@ -275,25 +289,25 @@ TEST(MotorBridgeHardware, ConfigurationErrorsNameTheKeyAndTheHardwareNeedsTheWal
         << e.what();
   }
   // Reads every 1 ms cycle: far beyond the 1 Mbit/s bus (the estimate names both periods).
-  YAML::Node busy = hardware_root(emulator.port(), 2.0);
-  busy["motor_bridge"]["period_s"] = 0.001;
-  busy["motor_bridge"]["hardware"]["feedback_period_s"] = 0.0;
+  RigFile busy{emulator.port(), 2.0};
+  busy.period_s = 0.001;
+  busy.feedback_period_s = 0.0;
   try {
-    (void)BridgeConfig::from_yaml(busy, "rig.yaml");
+    (void)busy.read("rig.yaml");
     ADD_FAILURE() << "reads every millisecond were accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("motor_bridge.hardware.feedback_period_s"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("CAN bus"), std::string::npos) << e.what();
   }
-  YAML::Node unknown = hardware_root(emulator.port(), 2.0);
-  unknown["motor_bridge"]["backend"] = "can";
-  EXPECT_THROW((void)BridgeConfig::from_yaml(unknown, "rig.yaml"), std::invalid_argument);
+  RigFile unknown{emulator.port(), 2.0};
+  unknown.backend = "can";
+  EXPECT_THROW((void)unknown.read("rig.yaml"), std::invalid_argument);
 }
 
 TEST(MotorBridgeHardware, RigPresetSelectsTheDrivesAndItsLimitsAgree) {
   // Tests run in the source tree (cdcr_add_tests' working directory).
   const std::string file = "deploy/config/rig_hardware.yaml";
-  const BridgeConfig c = BridgeConfig::from_yaml(YAML::LoadFile(file), file);
+  const BridgeConfig c = config::load_service_config<BridgeConfig>(file);
   EXPECT_EQ(c.backend, "hardware");
   // The drive-side current clamp and the bridge's torque clamp are the same limit.
   EXPECT_NEAR(c.hardware.max_current_A * c.hardware.torque_constant_Nm_per_A, c.logic.torque_limit_Nm, 1e-9);

@@ -7,7 +7,7 @@ add_library(cdcr_plant_service
 )
 add_library(cdcr::plant_service ALIAS cdcr_plant_service)
 target_include_directories(cdcr_plant_service PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cdcr_plant_service PUBLIC cdcr::plant cdcr::services yaml-cpp spdlog::spdlog)
+target_link_libraries(cdcr_plant_service PUBLIC cdcr::plant cdcr::services spdlog::spdlog)
 
 add_executable(cdcr-plant main.cpp)
 target_link_libraries(cdcr-plant PRIVATE cdcr::plant_service CLI11::CLI11)

@@ -1,10 +1,15 @@
 #include "plant/service/plant_service_config.hpp"
 
+#include <algorithm>
+#include <cstddef>
 #include <stdexcept>
+#include <string_view>
+#include <type_traits>
+#include <utility>
 
 #include <fmt/format.h>
 
-#include "config/config.hpp"
+#include "config/archive.hpp"
 #include "services/node.hpp"
 
 namespace cdcr::plant_service {
@@ -25,41 +30,64 @@ std::uint32_t service_id_of_name(const std::string& name, const std::string& whe
       "{}: '{}' is not a lockstep member (motor_bridge, imu_estimator, supervisor or controller:NAME)", where, name));
 }
 
-PlantServiceConfig PlantServiceConfig::from_yaml(const YAML::Node& root, const std::string& origin) {
-  const config::ConfigSection s(root, "plant_service", origin);
-  s.allow_only({"period_s", "water", "seed", "lockstep", "realtime_factor", "pipeline_delay_cycles", "duration_s"});
-  PlantServiceConfig c;
-  c.period_s = s.number("period_s", c.period_s, 1e-4, 1.0);
-  c.water = s.flag("water", c.water);
-  c.seed = static_cast<std::uint64_t>(s.integer("seed", static_cast<long long>(c.seed), 0, (1LL << 62)));
-  c.realtime_factor = s.number("realtime_factor", c.realtime_factor, 1e-3, 1e3);
-  c.pipeline_delay_cycles = static_cast<std::uint64_t>(
-      s.integer("pipeline_delay_cycles", static_cast<long long>(c.pipeline_delay_cycles), 0, 20));
-  c.duration_s = s.number("duration_s", c.duration_s, 0.0, 1e7);
+namespace {
 
-  YAML::Node wrapper(YAML::NodeType::Map);
-  if (s.has("lockstep")) wrapper["plant_service.lockstep"] = s.node("lockstep");
-  const config::ConfigSection l(wrapper, "plant_service.lockstep", origin);
-  l.allow_only({"require", "min_controllers", "ack_timeout_s"});
-  c.min_controllers = static_cast<int>(l.integer("min_controllers", c.min_controllers, 0, 16));
-  c.ack_timeout_s = l.number("ack_timeout_s", c.ack_timeout_s, 1e-3, 3600.0);
-  if (l.has("require")) {
-    const YAML::Node list = l.node("require");
-    if (!list.IsSequence() && !list.IsNull())
-      throw std::invalid_argument(fmt::format("{} must be a list of service names", l.where("require")));
-    c.require_names.clear();
-    if (list.IsSequence())
-      for (const auto& item : list) c.require_names.push_back(item.as<std::string>());
+// The plant_service: section's keys, declared once (config/archive.hpp), with their bounds. The
+// lockstep keys are fields of PlantServiceConfig itself: these views give them their sections.
+struct LockstepKeys {
+  PlantServiceConfig& c;
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("require", c.require_names,
+            "hello needed before cycle 1 (motor_bridge, imu_estimator, supervisor, controller:NAME)");
+    a.visit("min_controllers", c.min_controllers, "and at least this many controllers", 0, 16);
+    a.visit("ack_timeout_s", c.ack_timeout_s, "s wall: a silent member is dropped, a missing torque replaced by the previous",
+            1e-3, 3600.0);
   }
-  for (const std::string& name : c.require_names) c.require_ids.push_back(service_id_of_name(name, l.where("require")));
+};
 
-  const YAML::Node plant_section = root && root.IsMap() ? root["plant"] : YAML::Node();
-  c.plant = config::in_file(origin, [&] { return plant::PlantParams::from_yaml(plant_section); });
+struct PlantServiceKeys {
+  PlantServiceConfig& c;
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("period_s", c.period_s, "s, one control cycle = one plant step (>= plant.substep_s)", 1e-4, 1.0);
+    a.visit("water", c.water, "under water (overrides plant.water.enabled): the paper's condition");
+    a.visit("seed", c.seed, "sensor noise and water current", std::uint64_t{0}, std::uint64_t{1} << 62);
+    LockstepKeys lockstep{c};
+    a.section("lockstep", lockstep, "--clock lockstep only (docs/services.md \"Lockstep\")");
+    a.visit("realtime_factor", c.realtime_factor, "--clock wall only: simulated seconds per wall second", 1e-3, 1e3);
+    a.visit("pipeline_delay_cycles", c.pipeline_delay_cycles,
+            "cycles: bound on the age of the sample behind an applied command (counted beyond)", std::uint64_t{0},
+            std::uint64_t{20});
+    a.visit("duration_s", c.duration_s, "s simulated; 0 = run until stopped, > 0: exit 0 after it (tests)", 0.0, 1e7);
+  }
+};
+
+}  // namespace
+
+PlantServiceConfig PlantServiceConfig::from_config(const config::ConfigFile& file) {
+  PlantServiceConfig c;
+  const config::ConfigSection s = file.section("plant_service");
+  config::ReadArchive archive(s);
+  PlantServiceKeys{c}.serialize(archive);
+  s.finish();
+  const std::string require_key = s.section("lockstep").where("require");
+  for (const std::string& name : c.require_names) c.require_ids.push_back(service_id_of_name(name, require_key));
+
+  c.plant = config::read_params<plant::PlantParams>(file.section("plant"));
   c.plant.water.enabled = c.water;
   if (c.period_s < c.plant.substep_s)
-    throw std::invalid_argument(fmt::format("{}: plant_service.period_s = {} is below plant.substep_s = {}", origin,
-                                            c.period_s, c.plant.substep_s));
+    throw std::invalid_argument(fmt::format("{}: plant_service.period_s = {} is below plant.substep_s = {}",
+                                            file.origin(), c.period_s, c.plant.substep_s));
   return c;
+}
+
+std::string PlantServiceConfig::print() const {
+  PlantServiceConfig values = *this;   // the keys' view takes the fields it reads, not const
+  return config::ConfigPrinter()
+      .add("plant_service", PlantServiceKeys{values}, "cdcr-plant (docs/services.md)")
+      .add("plant", plant, "the simulated rig (plant/plant_params.hpp)")
+      .text();
 }
 
 }  // namespace cdcr::plant_service

@@ -8,9 +8,9 @@
 #include <string_view>
 #include <vector>
 
-#include <yaml-cpp/yaml.h>
-
 #include "plant/plant_params.hpp"
+
+namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::plant_service {
 
@@ -20,7 +20,7 @@ struct PlantServiceConfig {
   std::uint64_t seed = 1;          ///< sensor noise and current
   /// lockstep.require: service names (motor_bridge, imu_estimator, supervisor, or controller:NAME).
   std::vector<std::string> require_names{"motor_bridge", "imu_estimator", "supervisor"};
-  std::vector<std::uint32_t> require_ids;   ///< the same as wire ids (filled by from_yaml)
+  std::vector<std::uint32_t> require_ids;   ///< the same as wire ids (filled by from_config)
   int min_controllers = 1;         ///< lockstep.min_controllers
   double ack_timeout_s = 2.0;      ///< lockstep.ack_timeout_s, wall time
   double realtime_factor = 1.0;    ///< wall mode: simulated seconds per wall second
@@ -30,9 +30,12 @@ struct PlantServiceConfig {
   double duration_s = 0.0;         ///< simulated time after which the plant exits 0; 0 = forever
   plant::PlantParams plant;        ///< `plant:` section, water.enabled = water
 
-  /// From a configuration root (an empty map gives every default). Throws std::invalid_argument
-  /// naming "origin: plant_service.key", the value and the limit (or the plant's own key).
-  static PlantServiceConfig from_yaml(const YAML::Node& root, const std::string& origin);
+  /// From a configuration file (one without these sections gives every default). Throws
+  /// std::invalid_argument naming "origin: plant_service.key", the value and the limit (or the plant's own key).
+  static PlantServiceConfig from_config(const config::ConfigFile& file);
+  /// Every section it reads (plant_service:, plant:) as YAML, each key with its documentation: the
+  /// values in use (--print-config). plant.water.enabled is printed as in use (= water).
+  std::string print() const;
 };
 
 /// NAME of a lockstep member "controller:NAME"; empty for any other member name.

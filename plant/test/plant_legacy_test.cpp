@@ -1,10 +1,10 @@
 // The legacy preset (deploy/config/plant_legacy.yaml) with the new code is the plant before issue 13.
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <iostream>
 
+#include "config/archive.hpp"
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"
 
@@ -51,7 +51,7 @@ Outcome run(PlantParams p, bool water) {
 }
 
 PlantParams legacy() {
-  return PlantParams::from_yaml(YAML::LoadFile("deploy/config/plant_legacy.yaml")["plant"]);
+  return config::read_params<PlantParams>(config::ConfigFile::load("deploy/config/plant_legacy.yaml").section("plant"));
 }
 
 // The run swings the tip by more than 10 cm and is chaotic enough that any change of a force term

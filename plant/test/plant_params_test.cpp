@@ -1,14 +1,20 @@
-// Parameter validation, YAML loading and the preset file (deploy/config/plant_rig.yaml).
+// Parameter validation, reading the `plant:` section and the preset file (deploy/config/plant_rig.yaml).
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
-#include <functional>
+#include <cstddef>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
+#include "config/archive.hpp"
 #include "plant/plant.hpp"
 #include "plant/plant_params.hpp"
 
@@ -46,36 +52,64 @@ void expect_equal(const PlantParams& a, const PlantParams& b) {
 #undef CDCR_EQ
 }
 
-std::string error_of(const std::string& yaml) {
+// `text`: the keys of the `plant:` section.
+std::string error_of(const std::string& text) {
   try {
-    PlantParams::from_yaml(YAML::Load(yaml)["plant"]);
+    config::params_from_text<PlantParams>(text, "plant");
   } catch (const std::invalid_argument& e) {
     return e.what();
   }
   return "";
 }
 
+PlantParams from_file(const char* path) {
+  return config::read_params<PlantParams>(config::ConfigFile::load(path).section("plant"));
+}
+
+// The dotted key of every line with a value in a block-style YAML text ("plant.rod.length_m"), sorted.
+std::vector<std::string> value_keys(const std::string& text) {
+  std::vector<std::string> keys;
+  std::vector<std::pair<std::size_t, std::string>> sections;   // indent and name of the maps around the line
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const std::size_t indent = line.find_first_not_of(' ');
+    if (indent == std::string::npos || line[indent] == '#') continue;
+    const std::size_t colon = line.find(':', indent);
+    if (colon == std::string::npos) continue;
+    while (!sections.empty() && sections.back().first >= indent) sections.pop_back();
+    std::string path;
+    for (const auto& section : sections) path += section.second + ".";
+    const std::string key = line.substr(indent, colon - indent);
+    const std::size_t value = line.find_first_not_of(' ', colon + 1);
+    if (value == std::string::npos || line[value] == '#') sections.emplace_back(indent, key);
+    else keys.push_back(path + key);
+  }
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
 TEST(PlantParams, PresetFileEqualsCodeDefaults) {
   // ctest runs from the project source directory (cdcr_add_tests sets WORKING_DIRECTORY).
-  const YAML::Node file = YAML::LoadFile("deploy/config/plant_rig.yaml");
-  const PlantParams loaded = PlantParams::from_yaml(file["plant"]);
-  expect_equal(loaded, PlantParams{});
-  // Every key of the file was read (from_yaml rejects unknown keys), and the file sets every field:
-  // flipping each default in a copy and reloading would be circular, so count the leaves instead.
-  int leaves = 0;
-  std::function<void(const YAML::Node&)> count = [&](const YAML::Node& n) {
-    if (n.IsMap()) for (const auto& kv : n) count(kv.second);
-    else ++leaves;
-  };
-  count(file["plant"]);
-  // 69 fields; motors.spool_radius_m is a rig constant, declared in rig.yaml (config/config.hpp).
-  EXPECT_EQ(leaves, 68) << "the preset must list every field of PlantParams but the rig's constants";
-  EXPECT_FALSE(file["plant"]["motors"]["spool_radius_m"]);
+  const char* path = "deploy/config/plant_rig.yaml";
+  expect_equal(from_file(path), PlantParams{});
+  // Every key of the file was read (read_params rejects unknown keys), and the file sets every field:
+  // flipping each default in a copy and reloading would be circular, so compare the keys instead with
+  // those the code declares (serialize(), as printed).
+  std::ifstream in(path);
+  const std::vector<std::string> in_file =
+      value_keys(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
+  std::vector<std::string> declared = value_keys(config::print_params("plant", PlantParams{}));
+  // motors.spool_radius_m is a rig constant: printed as rig.spool_radius_m, declared in rig.yaml
+  // (config/config.hpp), never in the plant's own section.
+  std::erase_if(declared, [](const std::string& key) { return !key.starts_with("plant."); });
+  EXPECT_EQ(in_file, declared) << "the preset must list every field of PlantParams but the rig's constants";
+  // 69 fields, less the one rig constant.
+  EXPECT_EQ(in_file.size(), 68u);
+  EXPECT_EQ(std::count(in_file.begin(), in_file.end(), "plant.motors.spool_radius_m"), 0);
 }
 
 TEST(PlantParams, LegacyPresetIsTheRigWithTheNewFeaturesOff) {
-  const PlantParams legacy =
-      PlantParams::from_yaml(YAML::LoadFile("deploy/config/plant_legacy.yaml")["plant"]);
+  const PlantParams legacy = from_file("deploy/config/plant_legacy.yaml");
   PlantParams expected;
   expected.springs.clamped = false;
   expected.water.linear_drag_enabled = false;
@@ -84,19 +118,19 @@ TEST(PlantParams, LegacyPresetIsTheRigWithTheNewFeaturesOff) {
 }
 
 TEST(PlantParams, NewFeaturesValidateNamingValueAndLimit) {
-  const std::string e1 = error_of("plant:\n  springs:\n    active_coils: 12\n");
+  const std::string e1 = error_of("springs:\n  active_coils: 12\n");
   std::cout << "  message: " << e1 << "\n";
   EXPECT_NE(e1.find("not within 1 % of plant.springs.stiffness_N_per_m = 600"), std::string::npos) << e1;
-  EXPECT_EQ(error_of("plant:\n  springs:\n    active_coils: 12\n    clamped: false\n"), "");
-  const std::string e2 = error_of("plant:\n  cables:\n    friction_coefficient: 1.5\n");
+  EXPECT_EQ(error_of("springs:\n  active_coils: 12\n  clamped: false\n"), "");
+  const std::string e2 = error_of("cables:\n  friction_coefficient: 1.5\n");
   EXPECT_NE(e2.find("plant.cables.friction_coefficient = 1.5 is above the maximum 1"), std::string::npos) << e2;
-  const std::string e3 = error_of("plant:\n  cables:\n    friction_smoothing_speed_mps: 0\n");
+  const std::string e3 = error_of("cables:\n  friction_smoothing_speed_mps: 0\n");
   EXPECT_NE(e3.find("plant.cables.friction_smoothing_speed_mps = 0 is below the minimum 0.0001"), std::string::npos) << e3;
-  const std::string e4 = error_of("plant:\n  water:\n    kinematic_viscosity_m2_per_s: -1\n");
+  const std::string e4 = error_of("water:\n  kinematic_viscosity_m2_per_s: -1\n");
   EXPECT_NE(e4.find("plant.water.kinematic_viscosity_m2_per_s = -1 is below the minimum"), std::string::npos) << e4;
-  const std::string e5 = error_of("plant:\n  water:\n    linear_drag_reference_frequency_radps: 0\n");
+  const std::string e5 = error_of("water:\n  linear_drag_reference_frequency_radps: 0\n");
   EXPECT_NE(e5.find("plant.water.linear_drag_reference_frequency_radps = 0"), std::string::npos) << e5;
-  const std::string e6 = error_of("plant:\n  springs:\n    wire_diameter_m: 0.02\n    clamped: false\n");
+  const std::string e6 = error_of("springs:\n  wire_diameter_m: 0.02\n  clamped: false\n");
   EXPECT_NE(e6.find("plant.springs.wire_diameter_m = 0.02 is above the maximum 0.01"), std::string::npos) << e6;
   // The preset's helix has the modelled axial rate (G d^4 / (8 D^3 n), recomputed here).
   const PlantParams p;
@@ -107,34 +141,34 @@ TEST(PlantParams, NewFeaturesValidateNamingValueAndLimit) {
 }
 
 TEST(PlantParams, MissingKeysKeepDefaults) {
-  const PlantParams p = PlantParams::from_yaml(YAML::Load("plant:\n  disks:\n    count: 12\n")["plant"]);
+  const PlantParams p = config::params_from_text<PlantParams>("disks:\n  count: 12\n", "plant");
   EXPECT_EQ(p.disks.count, 12);
   PlantParams expected;
   expected.disks.count = 12;
   expect_equal(p, expected);
-  expect_equal(PlantParams::from_yaml(YAML::Node()), PlantParams{});
+  expect_equal(config::params_from_text<PlantParams>("", "plant"), PlantParams{});
 }
 
 TEST(PlantParams, UnknownKeysThrowNamingTheKey) {
-  EXPECT_NE(error_of("plant:\n  rod:\n    lenght_m: 0.3\n").find("plant.rod.lenght_m"), std::string::npos);
-  EXPECT_NE(error_of("plant:\n  substeps: 1\n").find("plant.substeps"), std::string::npos);
-  EXPECT_NE(error_of("plant:\n  water:\n    current:\n      sigma: 1\n").find("plant.water.current.sigma"),
+  EXPECT_NE(error_of("rod:\n  lenght_m: 0.3\n").find("plant.rod.lenght_m"), std::string::npos);
+  EXPECT_NE(error_of("substeps: 1\n").find("plant.substeps"), std::string::npos);
+  EXPECT_NE(error_of("water:\n  current:\n    sigma: 1\n").find("plant.water.current.sigma"),
             std::string::npos);
 }
 
 TEST(PlantParams, BadValuesThrowNamingKeyValueAndLimit) {
-  const std::string e1 = error_of("plant:\n  disks:\n    count: 0\n");
+  const std::string e1 = error_of("disks:\n  count: 0\n");
   std::cout << "  message: " << e1 << "\n";
   EXPECT_NE(e1.find("plant.disks.count = 0 is below the minimum 2"), std::string::npos) << e1;
-  const std::string e2 = error_of("plant:\n  rod:\n    youngs_modulus_Pa: -1\n");
+  const std::string e2 = error_of("rod:\n  youngs_modulus_Pa: -1\n");
   EXPECT_NE(e2.find("plant.rod.youngs_modulus_Pa = -1"), std::string::npos) << e2;
-  const std::string e3 = error_of("plant:\n  substep_s: 0.01\n");
+  const std::string e3 = error_of("substep_s: 0.01\n");
   EXPECT_NE(e3.find("plant.substep_s = 0.01 is above the maximum 0.001"), std::string::npos) << e3;
-  const std::string e4 = error_of("plant:\n  motors:\n    encoder_location: shaft\n");
+  const std::string e4 = error_of("motors:\n  encoder_location: shaft\n");
   EXPECT_NE(e4.find("plant.motors.encoder_location"), std::string::npos) << e4;
-  const std::string e5 = error_of("plant:\n  water:\n    current:\n      mean_mps: [1, 2]\n");
+  const std::string e5 = error_of("water:\n  current:\n    mean_mps: [1, 2]\n");
   EXPECT_NE(e5.find("plant.water.current.mean_mps"), std::string::npos) << e5;
-  const std::string e6 = error_of("plant:\n  cables:\n    damping_Ns_per_m: abc\n");
+  const std::string e6 = error_of("cables:\n  damping_Ns_per_m: abc\n");
   EXPECT_NE(e6.find("plant.cables.damping_Ns_per_m"), std::string::npos) << e6;
 
   PlantParams p;

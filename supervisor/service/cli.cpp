@@ -53,6 +53,7 @@ int supervisor_main(int argc, char** argv) {
                         "controller active from the start (overrides supervisor.default_active; default: the first seen)");
   serve_cmd->add_option("--standby", standby_name,
                         "its standby (overrides supervisor.default_standby; default: the next one seen)");
+  const cdcr::PrintConfigFlag print_config(app), serve_print_config(*serve_cmd);
 
   CLI::App* status_cmd = app.add_subcommand("status", "print the system status: state, controllers, health, counters");
   add_client(status_cmd, 2.0);
@@ -116,7 +117,7 @@ int supervisor_main(int argc, char** argv) {
   return cdcr::run_cli_main(app, argc, argv, "cdcr-supervisor", [&]() -> int {
     const bool serving = serve_cmd->parsed() || app.get_subcommands().empty();
     dds::setup_logging(serving ? "supervisor" : "supervisor-client", node.log_level);
-    if (serving) return serve(node, active_name, standby_name);
+    if (serving) return serve(node, active_name, standby_name, print_config.asked() || serve_print_config.asked());
 
     const dds::Participant participant = dds::make_participant(node);
     if (status_cmd->parsed()) {

@@ -39,7 +39,7 @@
 #include "services/cycle_guard.hpp"
 #include "supervisor/trajectory.hpp"
 
-namespace YAML { class Node; }
+namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::supervisor {
 
@@ -80,9 +80,87 @@ struct SupervisorSettings {
   double max_arc_length_m = 0.305;         ///< ... within these bounds (cables only shorten the backbone)
   double reachability_step_s = 0.001;      ///< trajectories are checked at this time step
 
-  /// From the `supervisor:` section of `root` (missing keys keep the defaults). Throws
-  /// std::invalid_argument naming "origin: supervisor.key", the value and the limit.
-  static SupervisorSettings from_config(const YAML::Node& root, const std::string& origin);
+  /// The sub-sections' keys, stored flat above (supervisor.health.lost_after_s is lost_after_s).
+  struct HealthKeys {
+    SupervisorSettings& s;
+    template <class Archive>
+    void serialize(Archive& a) {
+      a.visit("lost_after_s", s.lost_after_s, "s, nothing received this long (or liveliness lost): LOST", 0.01, 60.0);
+      a.visit("deadline_window_s", s.deadline_window_s,
+              "s, a deadline miss (or a skipped cable_cmd cycle) within this: DEGRADED", 0.01, 600.0);
+    }
+  };
+  struct FaultKeys {
+    SupervisorSettings& s;
+    template <class Archive>
+    void serialize(Archive& a) {
+      a.visit("after_lost_s", s.fault_after_lost_s, "s, motor bridge or estimator LOST this long while running: FAULT",
+              0.0, 600.0);
+      a.visit("failsafe_s", s.fault_failsafe_s,
+              "s of plant time the bridge in failsafe after applying (or an e-stop not ordered): FAULT", 0.0, 600.0);
+      a.visit("starved_fraction", s.fault_starved_fraction,
+              "more than this fraction of a window's cycles without a command in time: FAULT; 0: off", 0.0, 1.0);
+      a.visit("starved_window_s", s.fault_starved_window_s, "s of plant time: that window", 0.01, 600.0);
+      a.visit("tracking_error_m", s.fault_tracking_error_m, "m, the estimator's tip this far from the reference ...",
+              0.0, 1.0);
+      a.visit("tracking_error_s", s.fault_tracking_error_s,
+              "s, ... for this long (plant time) while a trajectory runs: FAULT; 0 m: off", 0.0, 600.0);
+    }
+  };
+  struct WorkspaceKeys {
+    SupervisorSettings& s;
+    template <class Archive>
+    void serialize(Archive& a) {
+      a.visit("min_arc_length_m", s.min_arc_length_m, "m, a reachable tip has a nominal arc length ...", 0.0, 10.0);
+      a.visit("max_arc_length_m", s.max_arc_length_m,
+              "m, ... within these bounds: the cables only shorten the backbone", 0.0, 10.0);
+    }
+  };
+
+  /// The `supervisor:` section's keys (config/archive.hpp), bounds included; from_config reads them,
+  /// `cdcr-supervisor serve --print-config` prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("approach_ramp_s", approach_ramp_s, "s, run: minimum-jerk blend in configuration space to the start ...",
+            0.0, 600.0);
+    a.visit("approach_hold_s", approach_hold_s, "s, ... then hold it (as the offline study's warm-up)", 0.0, 600.0);
+    a.visit("switch_lead_cycles", switch_lead_cycles,
+            "`switch NAME` without --at-s takes effect this many cycles ahead", std::uint64_t{1},
+            std::uint64_t{1'000'000});
+    a.visit("switch_min_lead_cycles", switch_min_lead_cycles, "`switch --at-s T` refused when T is closer than this",
+            std::uint64_t{1}, std::uint64_t{1'000'000});
+    a.visit("switch_reply_timeout_s", switch_reply_timeout_s,
+            "s of plant time after the effective cycle without the bridge applying it: RESULT_FAILED", 0.01, 600.0);
+    a.visit("status_period_s", status_period_s, "s, cdcr/system_status period (wall clock)", 0.001, 10.0);
+    a.visit("trajectory_duration_s", trajectory_duration_s, "s, circle/spiral duration without `run --duration-s`",
+            0.001, 86400.0);
+    // from_config resolves it against the file's folder and checks it; printed absolute, so that a
+    // printed file reads back to the same folder wherever it is saved.
+    std::string dir = Archive::kReads || trajectory_dir.empty() ? trajectory_dir.string()
+                                                                 : std::filesystem::absolute(trajectory_dir).lexically_normal().string();
+    a.visit("trajectory_dir", dir, "`run NAME.csv` reads NAME.csv from this folder (relative to the file; \"\": none)");
+    trajectory_dir = dir;
+    a.visit("default_active", default_active, "controller name; \"\": the first controller seen becomes active ...");
+    a.visit("default_standby", default_standby, "... and the second standby");
+    a.visit("controller_alive_s", controller_alive_s, "s, `switch` only to a controller whose status is younger", 0.01,
+            60.0);
+    a.visit("reachability_step_s", reachability_step_s, "s, `run` checks every trajectory point at this time step",
+            1e-4, 1.0);
+    HealthKeys health{*this};
+    a.section("health", health, "the inputs' health");
+    FaultKeys fault{*this};
+    a.section("fault", fault, "when a run becomes FAULT");
+    WorkspaceKeys workspace{*this};
+    a.section("workspace", workspace, "the tips a trajectory may reach");
+  }
+  /// What the bounds above cannot say: max_arc_length_m above min_arc_length_m, a default standby
+  /// other than the default active. Throws std::invalid_argument naming "supervisor.key" and the value.
+  void validate() const;
+
+  /// From the `supervisor:` section of `file` (missing keys keep the defaults); a relative
+  /// trajectory_dir is relative to the file's folder and must exist. Throws std::invalid_argument
+  /// naming "file: supervisor.key", the value and the limit.
+  static SupervisorSettings from_config(const config::ConfigFile& file);
 };
 
 /// What the DDS node knows about one single-writer input topic (Reader status polls).

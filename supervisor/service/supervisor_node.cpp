@@ -5,9 +5,8 @@
 #include <stdexcept>
 
 #include <spdlog/spdlog.h>
-#include <yaml-cpp/yaml.h>
 
-#include "config/config.hpp"
+#include "config/archive.hpp"
 #include "services/stop_signals.hpp"
 
 namespace cdcr::supervisor {
@@ -235,15 +234,22 @@ bool SupervisorNode::run() {
   return end != dds::Wake::kError;
 }
 
-int serve(const dds::NodeOptions& options, const std::string& active, const std::string& standby) {
-  const YAML::Node root = config::load_config_file(options.config_file);
-  const std::string origin = options.config_file.empty() ? "defaults" : options.config_file;
-  SupervisorSettings settings = SupervisorSettings::from_config(root, origin);
+int serve(const dds::NodeOptions& options, const std::string& active, const std::string& standby, bool print_config) {
+  const config::ConfigFile file = config::ConfigFile::load(options.config_file);
+  SupervisorSettings settings = SupervisorSettings::from_config(file);
   if (!active.empty()) settings.default_active = active;
   if (!standby.empty()) settings.default_standby = standby;
   if (!settings.default_active.empty() && settings.default_active == settings.default_standby)
     throw std::invalid_argument("--standby " + settings.default_standby + " must differ from the active controller");
-  const model::NominalParams model = config::in_file(origin, [&] { return model::NominalParams::from_yaml(root["model"]); });
+  const model::NominalParams model = config::read_params<model::NominalParams>(file.section("model"));
+  if (print_config) {
+    const std::string text = config::ConfigPrinter()
+                                 .add("supervisor", settings, "cdcr-supervisor serve (supervisor/service/, docs/services.md)")
+                                 .add("model", model)
+                                 .text();
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return cdcr::exit_code::kOk;
+  }
   const dds::Participant participant = dds::make_participant(options);
   SupervisorNode node(participant, settings, model, options.clock);
   dds::StopOnSignals stop(node.loop());

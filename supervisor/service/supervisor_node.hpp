@@ -124,6 +124,8 @@ class SupervisorNode {
 /// `serve`: configuration, participant, node, signals; returns an exit code (throws
 /// std::invalid_argument for a bad configuration, which run_guarded maps to kUsage).
 /// `active` / `standby`: controller names that override the configuration's defaults ("" keeps them).
-int serve(const dds::NodeOptions& options, const std::string& active = {}, const std::string& standby = {});
+/// `print_config`: print the configuration it would run with (--print-config) and return kOk.
+int serve(const dds::NodeOptions& options, const std::string& active = {}, const std::string& standby = {},
+          bool print_config = false);
 
 }  // namespace cdcr::supervisor

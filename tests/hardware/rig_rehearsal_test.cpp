@@ -17,8 +17,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "services/node.hpp"
 #include "tests/support/harness.hpp"
 #include "tools/launch/process_group.hpp"
@@ -36,8 +36,9 @@ TEST(RigRehearsal, HardwareLaunchFileRunsOnTheEmulatorsEndToEnd) {
   for (const char* exe : {test_harness::kLaunchExe, test_harness::kBridgeExe, test_harness::kEstimatorExe})
     if (exe == nullptr) GTEST_SKIP() << "a service executable is not built";
   const fs::path source(CDCR_SOURCE_DIR);
-  const YAML::Node cfg = YAML::LoadFile((source / "deploy/config/rig_hardware_emulated.yaml").string());
-  const double period_s = cfg["motor_bridge"]["period_s"].as<double>();
+  const config::ConfigFile rig_file = config::ConfigFile::load(source / "deploy/config/rig_hardware_emulated.yaml");
+  // As the bridge reads it (bridge_config.hpp: default 1 ms, within [0.1 ms, 100 ms]).
+  const double period_s = rig_file.section("motor_bridge").number("period_s", 1e-3, 1e-4, 0.1);
   const fs::path log_dir = fs::path(CDCR_BINARY_DIR) / "hardware-logs";
   fs::create_directories(log_dir);
   const fs::path launcher_log = log_dir / "launch.log";

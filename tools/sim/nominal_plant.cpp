@@ -10,9 +10,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
-
-#include "config/config.hpp"
 
 namespace cdcr::study {
 namespace {
@@ -38,20 +35,6 @@ void NominalPlantParams::validate() const {
   if (!(max_substep_s >= 1e-6 && max_substep_s <= 1e-3))
     throw std::invalid_argument(
         fmt::format("nominal_plant.max_substep_s = {} must be in [1e-6, 1e-3] s", max_substep_s));
-}
-
-NominalPlantParams NominalPlantParams::from_yaml(const YAML::Node& node) {
-  NominalPlantParams p;
-  const auto s = config::ConfigSection::of(node, "nominal_plant");
-  s.read("disturbance_mean_mps2", p.disturbance_mean_mps2);
-  s.read("disturbance_amplitude_mps2", p.disturbance_amplitude_mps2);
-  s.read("disturbance_frequency_radps", p.disturbance_frequency_radps);
-  s.read("disturbance_phase_rad", p.disturbance_phase_rad);
-  s.read("start_offset_m", p.start_offset_m);
-  s.read("max_substep_s", p.max_substep_s);
-  s.finish();
-  p.validate();
-  return p;
 }
 
 NominalPlant::NominalPlant(const model::NominalModel& model, const NominalPlantParams& params,

@@ -34,8 +34,6 @@
 #include "plant/plant_params.hpp"
 #include "tools/sim/sim_plant.hpp"
 
-namespace YAML { class Node; }
-
 namespace cdcr::study {
 
 /// The `nominal_plant:` section of a study configuration.
@@ -57,8 +55,18 @@ struct NominalPlantParams {
 
   /// Throws std::invalid_argument naming the key, the value and the limit.
   void validate() const;
-  /// Missing keys keep the defaults; unknown keys throw std::invalid_argument naming the key.
-  static NominalPlantParams from_yaml(const YAML::Node& node);
+  /// Its keys (config/archive.hpp): config::read_params<NominalPlantParams>(section) reads them,
+  /// print_params prints them.
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("disturbance_mean_mps2", disturbance_mean_mps2, "d(t)'s constant part, task space, m/s^2 (ours)");
+    a.visit("disturbance_amplitude_mps2", disturbance_amplitude_mps2, "amplitude of each axis' sine, m/s^2 (ours)");
+    a.visit("disturbance_frequency_radps", disturbance_frequency_radps, "frequency of each axis' sine, rad/s (ours)");
+    a.visit("disturbance_phase_rad", disturbance_phase_rad, "phase of each axis' sine, rad (ours)");
+    a.visit("start_offset_m", start_offset_m,
+            "the controller takes over this far from the trajectory's first point, m (ours)");
+    a.visit("max_substep_s", max_substep_s, "RK4 substep bound, s, in [1e-6, 1e-3] (ours)");
+  }
 };
 
 /// The nominal model integrated as a plant (see the file comment).

@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "config/config.hpp"
+#include "config/archive.hpp"
 #include "controller/controller.hpp"
 
 namespace cdcr::study {
@@ -81,37 +81,18 @@ StudyConfig load_study_config(const std::vector<std::filesystem::path>& files) {
   StudyConfig config;
   std::string section;  // the one being read, to name its file in an error
   try {
-    section = "plant";
-    config.plant = plant::PlantParams::from_yaml(root["plant"]);
-    section = "model";
-    config.model = model::NominalParams::from_yaml(root["model"]);
-    section = "controllers";
-    config.controllers = control::ControllersParams::from_yaml(root["controllers"]);
-    section = "estimator";
-    config.estimator = estimation::EkfParams::from_yaml(root["estimator"]);
-    section = "feedback";
-    config.feedback = estimation::CollocatedParams::from_yaml(root["feedback"]);
-    section = "nominal_plant";
-    config.nominal_plant = NominalPlantParams::from_yaml(root["nominal_plant"]);
-    section = "study";
-    const auto s = config::ConfigSection::of(root["study"], "study");
-    StudySettings& st = config.study;
-    s.read("duration_s", st.duration_s);
-    s.read("periods_s", st.periods_s);
-    s.read("sensor_period_s", st.sensor_period_s);
-    s.read("start_offset_m", st.start_offset_m);
-    s.read("literal_start", st.literal_start);
-    s.read("warmup_controller", st.warmup_controller);
-    s.read("warmup_ramp_s", st.warmup_ramp_s);
-    s.read("warmup_hold_s", st.warmup_hold_s);
-    s.read("truth_position_noise_m", st.truth_position_noise_m);
-    s.read("truth_velocity_noise_mps", st.truth_velocity_noise_mps);
-    s.read("convergence_band_cm", st.convergence_band_cm);
-    s.read("motor_efficiency", st.motor_efficiency);
-    st.seed = static_cast<std::uint64_t>(
-        s.integer("seed", static_cast<long long>(st.seed), 0, std::numeric_limits<long long>::max()));
-    s.finish();
-    st.validate();
+    // Sections named without a file: the catch below names the file the section came from.
+    const auto read = [&](const char* name, auto& into) {
+      section = name;
+      into = config::read_params<std::decay_t<decltype(into)>>(config::ConfigSection::of(root[name], name));
+    };
+    read("plant", config.plant);
+    read("model", config.model);
+    read("controllers", config.controllers);
+    read("estimator", config.estimator);
+    read("feedback", config.feedback);
+    read("nominal_plant", config.nominal_plant);
+    read("study", config.study);
   } catch (const std::invalid_argument& e) {
     const auto it = origin.find(section);
     if (it == origin.end()) throw;

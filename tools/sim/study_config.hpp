@@ -5,10 +5,9 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
-
-#include <yaml-cpp/yaml.h>
 
 #include "controller/controller_params.hpp"
 #include "estimator/collocated_feedback.hpp"
@@ -47,6 +46,25 @@ struct StudySettings {
   double convergence_band_cm = 0.2;              ///< converged once |e| stays below this
   double motor_efficiency = 0.9;                 ///< tension = efficiency * torque / spool radius
   std::uint64_t seed = 1;
+
+  /// The `study:` section (config/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("duration_s", duration_s, "length of each run, s");
+    a.visit("periods_s", periods_s, "control periods to compare, s (the paper's 0.05 and the services' 0.001)");
+    a.visit("sensor_period_s", sensor_period_s, "IMU, encoders and scoring period, s");
+    a.visit("start_offset_m", start_offset_m, "warm-up end point minus the trajectory's first point, m");
+    a.visit("literal_start", literal_start, "start straight at [0, 0, L0] (the paper's literal start)");
+    a.visit("warmup_controller", warmup_controller, "brings the robot from straight to the start");
+    a.visit("warmup_ramp_s", warmup_ramp_s, "from straight to the start, s");
+    a.visit("warmup_hold_s", warmup_hold_s, "then held there, s");
+    a.visit("truth_position_noise_m", truth_position_noise_m, "truth feedback: white noise on the tip position, m");
+    a.visit("truth_velocity_noise_mps", truth_velocity_noise_mps, "and on its velocity, m/s");
+    a.visit("convergence_band_cm", convergence_band_cm, "converged once |e| stays below this, cm");
+    a.visit("motor_efficiency", motor_efficiency, "tension = efficiency * torque / spool radius");
+    a.visit("seed", seed, "random seed of the noises", std::uint64_t{0},
+            static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()));
+  }
   void validate() const;                         ///< throws std::invalid_argument
 };
 

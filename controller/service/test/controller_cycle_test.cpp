@@ -7,12 +7,14 @@
 
 #include <gtest/gtest.h>
 
+#include "config/config.hpp"
+
 #include "cycle_harness.hpp"
 
 namespace cdcr::control::service_test {
 namespace {
 
-ControllerServiceConfig default_config() { return ControllerServiceConfig::from_yaml(YAML::Node(), "defaults"); }
+ControllerServiceConfig default_config() { return ControllerServiceConfig::from_config(config::ConfigFile::load("")); }
 /// As the service configures its cycle in lockstep: every input of the cycle or nothing.
 ControllerServiceConfig lockstep_config() {
   ControllerServiceConfig c = default_config();
@@ -39,15 +41,31 @@ struct Pair {
   }
 };
 
+void expect_config_error(const std::string& text, const std::string& message) {
+  try {
+    (void)ControllerServiceConfig::from_config(config::ConfigFile::parse(text, "test.yaml"));
+    ADD_FAILURE() << "accepted: " << text;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+  }
+}
+
 TEST(ControllerCycle, ConfigurationRejectsUnknownKeysAndAlgorithms) {
-  YAML::Node root = YAML::Load("controller_service: {period_s: 0.001, typo_s: 1}");
-  EXPECT_THROW(ControllerServiceConfig::from_yaml(root, "test.yaml"), std::invalid_argument);
-  root = YAML::Load("controller_service: {period_s: 0.5}");
-  EXPECT_THROW(ControllerServiceConfig::from_yaml(root, "test.yaml"), std::invalid_argument);
+  expect_config_error("controller_service: {period_s: 0.001, typo_s: 1}", "test.yaml: controller_service.typo_s: unknown key");
+  expect_config_error("controller_service: {period_s: 0.5}", "test.yaml: controller_service.period_s = 0.5 is outside [1e-05, 0.1]");
+  expect_config_error("controllers: {fnitsmc: {no_such_gain: 1}}", "test.yaml: controllers.fnitsmc.no_such_gain: unknown key");
+  expect_config_error("controllers: {fnitsmc: {phi1: -1}}", "test.yaml: controllers.fnitsmc.phi1 = -1 must be > 0");
   EXPECT_THROW(ControllerCycle("lqr", 1, default_config()), std::invalid_argument);
-  root = YAML::Load("controllers: {fnitsmc: {no_such_gain: 1}}");
-  EXPECT_THROW(ControllerCycle("fnitsmc", 1, ControllerServiceConfig::from_yaml(root, "test.yaml")),
-               std::invalid_argument);
+}
+
+// The print of a configuration reads back to the same configuration (cdcr-controller --print-config).
+TEST(ControllerCycle, PrintedConfigurationReadsBackTheSame) {
+  const auto c = ControllerServiceConfig::from_config(
+      config::ConfigFile::parse("controller_service: {period_s: 0.002}\ncontrollers: {pid: {kp_per_s2: 30}}", "test.yaml"));
+  const std::string printed = c.print();
+  EXPECT_NE(printed.find("  period_s: 0.002"), std::string::npos) << printed;
+  EXPECT_NE(printed.find("    kp_per_s2: 30.0"), std::string::npos) << printed;
+  EXPECT_EQ(ControllerServiceConfig::from_config(config::ConfigFile::parse(printed, "printed")).print(), printed);
 }
 
 // Switch A -> B at E: B re-activates from motor_state (A's T0 and tensions of E-1) plus its own

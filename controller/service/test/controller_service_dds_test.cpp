@@ -40,7 +40,7 @@ struct Peers {
 class RunningController {
  public:
   RunningController(std::uint32_t domain, const std::string& name, std::string_view algorithm)
-      : service_(options(domain), name, algorithm, ControllerServiceConfig::from_yaml(YAML::Node(), "defaults")),
+      : service_(options(domain), name, algorithm, ControllerServiceConfig{}),
         thread_([this] { code_ = service_.run(); }) {}
   ~RunningController() { stop(); }
   int stop() {

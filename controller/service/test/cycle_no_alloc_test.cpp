@@ -13,7 +13,7 @@ namespace cdcr::control::service_test {
 namespace {
 
 TEST(ControllerCycleRealTime, StepDoesNotAllocate) {
-  const auto config = ControllerServiceConfig::from_yaml(YAML::Node(), "defaults");
+  const auto config = ControllerServiceConfig{};
   for (std::string_view algo : kAlgorithms) {
     ControllerCycle a(algo, dds::controller_id_of("A"), config);
     ControllerCycle b("ann-fnitsmc", dds::controller_id_of("B"), config);

@@ -9,7 +9,6 @@
 #include <string>
 #include <thread>
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 #include "services/test/child_process.hpp"
 #include "estimator/service/imu_estimator.hpp"
 #include "plant/plant.hpp"

@@ -10,7 +10,8 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
+
+#include "config/archive.hpp"
 
 namespace cdcr::estimation {
 namespace {
@@ -298,9 +299,10 @@ TEST(TipEkfSettling, UngatedCorrectionAppliesWhatTheGateRejects) {
 }
 
 TEST(ImuEstimatorConfig, SettlingKeysAreReadAndRangeChecked) {
-  const YAML::Node good = YAML::Load("imu_estimator: {settle_window_corrections: 50, settle_nis_count: 7, "
-                                     "join_velocity_sigma_mps: 0.3, join_position_sigma_m: 0.01, join_offset_m: 0.002}");
-  const ImuEstimatorConfig c = ImuEstimatorConfig::from_yaml(good, "test.yaml");
+  const ImuEstimatorConfig c = ImuEstimatorConfig::from_config(config::ConfigFile::parse(
+      "imu_estimator: {settle_window_corrections: 50, settle_nis_count: 7, "
+      "join_velocity_sigma_mps: 0.3, join_position_sigma_m: 0.01, join_offset_m: 0.002}",
+      "test.yaml"));
   EXPECT_EQ(c.settings.settle_window_corrections, 50u);
   EXPECT_EQ(c.settings.settle_nis_count, 7u);
   EXPECT_DOUBLE_EQ(c.settings.join_velocity_sigma_mps, 0.3);
@@ -309,12 +311,64 @@ TEST(ImuEstimatorConfig, SettlingKeysAreReadAndRangeChecked) {
   for (const char* bad : {"imu_estimator: {settle_window_corrections: 0}", "imu_estimator: {settle_nis_count: 0}",
                           "imu_estimator: {join_velocity_sigma_mps: -1}", "imu_estimator: {join_offset_m: 2}"}) {
     try {
-      (void)ImuEstimatorConfig::from_yaml(YAML::Load(bad), "test.yaml");
+      (void)ImuEstimatorConfig::from_config(config::ConfigFile::parse(bad, "test.yaml"));
       ADD_FAILURE() << bad << " accepted";
     } catch (const std::invalid_argument& e) {
       EXPECT_NE(std::string(e.what()).find("imu_estimator."), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(ImuEstimatorConfig, PrintReadsBackAndErrorsNameFileKeyAndLimit) {
+  ImuEstimatorConfig changed;
+  changed.settings.source = ImuEstimatorSettings::Source::kGroundTruth;
+  changed.settings.seed = 7;
+  changed.settings.join_velocity_cycles = 3;
+  changed.settings.rejoin_nis = 123.5;
+  changed.ekf.gate_chi2 = 40.0;
+  changed.ekf.spool_radius_m = changed.model.spool_radius_m = 0.02;   // a rig constant: both, or it drifts
+  changed.feedback.absolute_source = CollocatedParams::AbsoluteSource::kEkf;
+  changed.model.mass_points = 5;
+  const std::string text = changed.print();
+  // The rig constant once, under rig:, first; then the four sections.
+  EXPECT_EQ(text.rfind("rig:", 0), 0u) << text;
+  for (const char* line : {"\n  spool_radius_m: 0.02 ", "\nimu_estimator:", "\n  source: ground_truth ",
+                           "\n  seed: 7 ", "\nestimator:", "\nfeedback:", "\nmodel:"})
+    EXPECT_NE(text.find(line), std::string::npos) << line << " not in\n" << text;
+  const ImuEstimatorConfig back = ImuEstimatorConfig::from_config(config::ConfigFile::parse(text, "printed"));
+  EXPECT_EQ(back.print(), text);
+  EXPECT_EQ(back.settings.source, changed.settings.source);
+  EXPECT_EQ(back.settings.seed, 7u);
+  EXPECT_EQ(back.settings.join_velocity_cycles, 3u);
+  EXPECT_EQ(back.settings.rejoin_nis, 123.5);
+  EXPECT_EQ(back.ekf.gate_chi2, 40.0);
+  EXPECT_EQ(back.ekf.spool_radius_m, 0.02);
+  EXPECT_EQ(back.model.spool_radius_m, 0.02);
+  EXPECT_EQ(back.feedback.absolute_source, CollocatedParams::AbsoluteSource::kEkf);
+  EXPECT_EQ(back.model.mass_points, 5);
+
+  auto error_of = [](const char* file_text) {
+    try {
+      (void)ImuEstimatorConfig::from_config(config::ConfigFile::parse(file_text, "test.yaml"));
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of("imu_estimator: {seed: -1}"),
+            "test.yaml: imu_estimator.seed = -1 is outside [0, 9223372036854775807]");
+  EXPECT_EQ(error_of("imu_estimator: {settle_window_corrections: -1}"),
+            "test.yaml: imu_estimator.settle_window_corrections = -1 is outside [1, 100000]");
+  EXPECT_EQ(error_of("imu_estimator: {settle_window_corrections: 50, join_velocity_cycles: 51}"),
+            "test.yaml: imu_estimator.join_velocity_cycles = 51 is outside [2, 50]");
+  EXPECT_EQ(error_of("imu_estimator: {source: kalman}"),
+            "test.yaml: imu_estimator.source = 'kalman' is not one of ekf, ground_truth");
+  EXPECT_EQ(error_of("estimator: {gate_chi2: 0}"),
+            "test.yaml: estimator.gate_chi2 = 0 must be finite and above the minimum 0");
+  EXPECT_NE(error_of("feedback: {colocated: true}").find("test.yaml: feedback.colocated: unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of("model: {mass_points: 0}").find("test.yaml: model.mass_points = 0 must be in [1, 64]"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -10,7 +10,6 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 namespace cdcr::estimation {
 namespace {

@@ -18,7 +18,7 @@ namespace {
 
 std::string error_of(const std::string& yaml) {
   try {
-    ImuDriverConfig::from_yaml(YAML::Load(yaml), "test.yaml");
+    ImuDriverConfig::from_config(config::ConfigFile::parse(yaml, "test.yaml"));
   } catch (const std::invalid_argument& e) {
     return e.what();
   }
@@ -180,7 +180,7 @@ TEST(ImuDriverConfig, TheDocumentedFileHoldsTheDefaults) {
   EXPECT_EQ(file.stats_period_s, code.stats_period_s);
   EXPECT_EQ(file.mounting.q_WE, code.mounting.q_WE);
   EXPECT_EQ(file.mounting.q_BS, code.mounting.q_BS);
-  const ImuDriverConfig defaults = ImuDriverConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
+  const ImuDriverConfig defaults = ImuDriverConfig::from_config(config::ConfigFile::load(""));
   EXPECT_EQ(defaults.baud_rate, code.baud_rate);
 }
 

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "config/archive.hpp"
 #include "hardware/innfos/emulator.hpp"
 #include "hardware/innfos/motor_group.hpp"
 
@@ -270,11 +271,16 @@ TEST_F(MotorGroupTest, SilentGatewayFailsTheHandshake) {
   }
 }
 
+/// `hardware` (a flow map) as the motor_bridge.hardware section of a file "rig.yaml".
+MotorGroupConfig from_rig_file(const std::string& hardware) {
+  const config::ConfigFile file = config::ConfigFile::parse("motor_bridge: {hardware: " + hardware + "}", "rig.yaml");
+  return config::read_params<MotorGroupConfig>(file.section("motor_bridge").section("hardware"));
+}
+
 TEST(MotorGroupConfigTest, ReadsAndChecksTheSection) {
-  const YAML::Node ok = YAML::Load(
+  const MotorGroupConfig c = from_rig_file(
       "{transport: socketcan, can_interface: vcan3, addresses: [4, 3, 2, 1], direction: [1, -1, -1, 1],"
       " zero_position_rev: [0.1, 0.2, 0.3, 0.4], max_current_A: 5}");
-  const MotorGroupConfig c = MotorGroupConfig::from_yaml(ok, "rig.yaml");
   EXPECT_EQ(c.transport, "socketcan");
   EXPECT_EQ(c.can_interface, "vcan3");
   EXPECT_EQ(c.addresses, (std::array<int, 4>{4, 3, 2, 1}));
@@ -282,13 +288,13 @@ TEST(MotorGroupConfigTest, ReadsAndChecksTheSection) {
   EXPECT_DOUBLE_EQ(c.zero_position_rev[3], 0.4);
   EXPECT_DOUBLE_EQ(c.max_current_A, 5.0);
   EXPECT_DOUBLE_EQ(c.current_full_scale_A, 33.0);
-  const MotorGroupConfig d = MotorGroupConfig::from_yaml(YAML::Node(), "defaults");
+  const auto d = config::params_from_text<MotorGroupConfig>("", "motor_bridge.hardware");
   EXPECT_EQ(d.gateway_host, "192.168.1.30");
   EXPECT_EQ(d.gateway_port, 2000);
 
   auto error_of = [](const std::string& yaml) {
     try {
-      (void)MotorGroupConfig::from_yaml(YAML::Load(yaml), "rig.yaml");
+      (void)from_rig_file(yaml);
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }

@@ -1,7 +1,11 @@
 // LockstepGate (membership, start, completion, drop, rejoin) and the plant service's configuration.
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "config/config.hpp"
 #include "plant/service/lockstep_gate.hpp"
 #include "plant/service/plant_service_config.hpp"
 #include "services/node.hpp"
@@ -100,8 +104,8 @@ TEST(LockstepGate, ARestartedMemberSayingHelloAgainRejoins) {
 }
 
 TEST(PlantServiceConfig, DefaultsFileEqualsCodeDefaultsAndErrorsNameTheKey) {
-  const PlantServiceConfig d = PlantServiceConfig::from_yaml(YAML::Node(YAML::NodeType::Map), "defaults");
-  const PlantServiceConfig f = PlantServiceConfig::from_yaml(YAML::LoadFile(CDCR_PLANT_SERVICE_YAML), "file");
+  const PlantServiceConfig d = PlantServiceConfig::from_config(config::ConfigFile::load({}));
+  const PlantServiceConfig f = PlantServiceConfig::from_config(config::ConfigFile::load(CDCR_PLANT_SERVICE_YAML));
   EXPECT_EQ(d.period_s, f.period_s);
   EXPECT_EQ(d.water, f.water);
   EXPECT_EQ(d.seed, f.seed);
@@ -114,7 +118,7 @@ TEST(PlantServiceConfig, DefaultsFileEqualsCodeDefaultsAndErrorsNameTheKey) {
   EXPECT_EQ(d.require_ids, (std::vector<std::uint32_t>{kBridge, kEstimator, kSupervisor}));
   auto message = [](const char* text) {
     try {
-      PlantServiceConfig::from_yaml(YAML::Load(text), "t.yaml");
+      PlantServiceConfig::from_config(config::ConfigFile::parse(text, "t.yaml"));
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
@@ -126,10 +130,44 @@ TEST(PlantServiceConfig, DefaultsFileEqualsCodeDefaultsAndErrorsNameTheKey) {
   EXPECT_NE(message("plant_service: {lockstep: {require: [bridge]}}").find("bridge"), std::string::npos);
   EXPECT_NE(message("plant_service: {lockstep: {requires: []}}").find("requires"), std::string::npos);
   EXPECT_NE(message("plant: {disks: {count: 0}}").find("plant.disks.count"), std::string::npos);
-  const PlantServiceConfig c =
-      PlantServiceConfig::from_yaml(YAML::Load("plant_service: {water: false, lockstep: {require: [controller:A]}}"), "t");
+  const PlantServiceConfig c = PlantServiceConfig::from_config(
+      config::ConfigFile::parse("plant_service: {water: false, lockstep: {require: [controller:A]}}", "t"));
   EXPECT_FALSE(c.plant.water.enabled);
   EXPECT_EQ(c.require_ids, (std::vector<std::uint32_t>{dds::controller_id_of("A")}));
+}
+
+TEST(PlantServiceConfig, PrintReadsBackToTheSameValues) {
+  // Every plant_service key off its default, and a few of the plant's (the rig constant included).
+  const PlantServiceConfig c = PlantServiceConfig::from_config(config::ConfigFile::parse(
+      "plant_service: {period_s: 2.0e-3, water: false, seed: 7, realtime_factor: 2.5, pipeline_delay_cycles: 3,\n"
+      "  duration_s: 4.0, lockstep: {require: [supervisor, controller:A], min_controllers: 2, ack_timeout_s: 0.5}}\n"
+      "plant: {disks: {count: 8}, motors: {encoder_location: motor}, water: {current: {period_s: 3.0}}}\n"
+      "rig: {spool_radius_m: 0.02}\n",
+      "t.yaml"));
+  const std::string text = c.print();
+  std::cout << text;
+  const PlantServiceConfig r = PlantServiceConfig::from_config(config::ConfigFile::parse(text, "printed"));
+  EXPECT_EQ(r.period_s, c.period_s);
+  EXPECT_EQ(r.water, c.water);
+  EXPECT_EQ(r.seed, 7u);
+  EXPECT_EQ(r.require_names, (std::vector<std::string>{"supervisor", "controller:A"}));
+  EXPECT_EQ(r.require_ids, c.require_ids);
+  EXPECT_EQ(r.min_controllers, 2);
+  EXPECT_EQ(r.ack_timeout_s, c.ack_timeout_s);
+  EXPECT_EQ(r.realtime_factor, c.realtime_factor);
+  EXPECT_EQ(r.pipeline_delay_cycles, 3u);
+  EXPECT_EQ(r.duration_s, c.duration_s);
+  EXPECT_EQ(r.plant.disks.count, 8);
+  EXPECT_EQ(r.plant.motors.encoder_location, plant::EncoderLocation::kMotor);
+  EXPECT_EQ(r.plant.water.current.period_s, 3.0);
+  EXPECT_EQ(r.plant.motors.spool_radius_m, 0.02);
+  EXPECT_FALSE(r.plant.water.enabled);
+  EXPECT_EQ(r.print(), text);
+  // An empty require list prints as one and reads back empty.
+  const PlantServiceConfig none = PlantServiceConfig::from_config(
+      config::ConfigFile::parse("plant_service: {lockstep: {require: []}}", "t.yaml"));
+  const PlantServiceConfig none_again = PlantServiceConfig::from_config(config::ConfigFile::parse(none.print(), "p"));
+  EXPECT_TRUE(none_again.require_names.empty());
 }
 
 }  // namespace

@@ -6,8 +6,8 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/config.hpp"
 #include "plant/service/plant_service.hpp"
 #include "services/test/dds_test_support.hpp"
 
@@ -19,7 +19,9 @@ using dds::test::wait_until;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-PlantServiceConfig config_of(const char* yaml) { return PlantServiceConfig::from_yaml(YAML::Load(yaml), "test"); }
+PlantServiceConfig config_of(const char* yaml) {
+  return PlantServiceConfig::from_config(config::ConfigFile::parse(yaml, "test"));
+}
 
 class RunningPlant {
  public:

@@ -3,7 +3,6 @@
 // with short settings, driven cycle by cycle with the bridge's, the estimator's and the controllers'
 // samples as the node would feed them.
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include <array>
 #include <cmath>

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "config/config.hpp"
+
 namespace cdcr::supervisor {
 namespace {
 
@@ -519,15 +521,15 @@ TEST(SupervisorCore, NamedDefaultsArePublishedWithTheBridgesFirstState) {
 }
 
 TEST(SupervisorSettings, FromConfigChecksKeysAndLimits) {
-  const auto settings = SupervisorSettings::from_config(
-      YAML::Load("supervisor: {switch_lead_cycles: 20, health: {lost_after_s: 0.5}, default_active: x}"), "f.yaml");
+  const auto settings = SupervisorSettings::from_config(config::ConfigFile::parse(
+      "supervisor: {switch_lead_cycles: 20, health: {lost_after_s: 0.5}, default_active: x}", "f.yaml"));
   EXPECT_EQ(settings.switch_lead_cycles, 20u);
   EXPECT_EQ(settings.lost_after_s, 0.5);
   EXPECT_EQ(settings.default_active, "x");
   EXPECT_EQ(settings.approach_ramp_s, 4.0);
   const auto message = [](const char* yaml) {
     try {
-      SupervisorSettings::from_config(YAML::Load(yaml), "f.yaml");
+      SupervisorSettings::from_config(config::ConfigFile::parse(yaml, "f.yaml"));
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
@@ -541,7 +543,7 @@ TEST(SupervisorSettings, FromConfigChecksKeysAndLimits) {
             std::string::npos);
   // The deployed file is valid and at the defaults; its trajectory folder is relative to the file.
   const std::string deployed = std::string(CDCR_SOURCE_DIR) + "/deploy/config/supervisor.yaml";
-  const auto file = SupervisorSettings::from_config(YAML::LoadFile(deployed), deployed);
+  const auto file = config::load_service_config<SupervisorSettings>(deployed);
   EXPECT_TRUE(std::filesystem::equivalent(file.trajectory_dir,
                                           std::filesystem::path(CDCR_SOURCE_DIR) / "deploy/trajectories"))
       << file.trajectory_dir;

@@ -8,8 +8,8 @@
 
 #include <Eigen/Cholesky>
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include "config/archive.hpp"
 #include "estimator/collocated_feedback.hpp"
 #include "tools/sim/nominal_plant.hpp"
 
@@ -181,9 +181,7 @@ TEST(NominalPlant, StartsStraightInEquilibriumAndRejectsBadParameters) {
   EXPECT_THROW(NominalPlant(model, bad, quiet_motors(), kEfficiency, 1), std::invalid_argument);
   EXPECT_THROW(NominalPlant(model, NominalPlantParams{}, quiet_motors(), 1.5, 1), std::invalid_argument);
   try {
-    YAML::Node node;
-    node["max_substep_s"] = 0.5;
-    NominalPlantParams::from_yaml(node);
+    config::params_from_text<NominalPlantParams>("max_substep_s: 0.5", "nominal_plant");
     ADD_FAILURE() << "max_substep_s = 0.5 accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("max_substep_s = 0.5"), std::string::npos) << e.what();
