@@ -35,16 +35,47 @@ std::string PrintArchive::quoted(const std::string& text) {
   return emitter.c_str();
 }
 
+std::string PrintArchive::flow_list(const std::vector<std::string>& names) {
+  YAML::Emitter emitter;
+  emitter << YAML::Flow << YAML::BeginSeq;
+  for (const std::string& name : names) emitter << name;
+  emitter << YAML::EndSeq;
+  return emitter.c_str();
+}
+
 namespace {
+/// `doc` as comment lines of at most kLineWidth characters at `indent`, words kept whole.
+void append_comment_block(std::string& out, int indent, std::string_view doc) {
+  const std::string lead = std::string(static_cast<std::size_t>(indent), ' ') + "#";
+  std::string line = lead;
+  while (!doc.empty()) {
+    const std::size_t space = doc.find(' ');
+    const std::string_view word = doc.substr(0, space);
+    doc = space == std::string_view::npos ? std::string_view{} : doc.substr(space + 1);
+    if (line.size() > lead.size() && line.size() + 1 + word.size() > PrintArchive::kLineWidth) {
+      out += line + '\n';
+      line = lead;
+    }
+    line += ' ';
+    line += word;
+  }
+  out += line + '\n';
+}
+
 void append_line(std::string& out, int indent, std::string_view key, const std::string& value, std::string_view doc) {
   std::string text(static_cast<std::size_t>(indent), ' ');
   text += key;
   text += ':';
   if (!value.empty()) text += ' ' + value;
   if (!doc.empty()) {
-    text.resize(std::max(text.size() + 2, PrintArchive::kCommentColumn), ' ');
-    text += "# ";
-    text += doc;
+    const std::size_t column = std::max(text.size() + 2, PrintArchive::kCommentColumn);
+    if (column + 2 + doc.size() <= PrintArchive::kLineWidth) {
+      text.resize(column, ' ');
+      text += "# ";
+      text += doc;
+    } else {
+      append_comment_block(out, indent, doc);   // a long one above its key, as a paragraph
+    }
   }
   out += text;
   out += '\n';
@@ -68,8 +99,14 @@ const RigConstant* rig_constant_of(std::string_view path, std::string_view key) 
 bool PrintArchive::is_rig_constant(std::string_view key) const { return rig_constant_of(path_, key) != nullptr; }
 
 void PrintArchive::rig_constant(std::string_view key, const std::string& value) {
-  for (const PrintedRigConstant& c : rig_)
-    if (c.key == key) return;   // every section holds the one value read from rig:
+  for (const PrintedRigConstant& c : rig_) {
+    if (c.key != key) continue;
+    // Every section read from one file holds the one value of rig:; two values cannot be one file.
+    if (c.value != value)
+      throw std::invalid_argument("rig." + std::string(key) + " is " + c.value + " in one section and " + value +
+                                  " in " + path_ + ": a file declares it once");
+    return;
+  }
   rig_.push_back({std::string(key), value, std::string(rig_constant_of(path_, key)->doc)});
 }
 

@@ -73,21 +73,32 @@ class ReadArchive {
   const ConfigSection& section_;
 };
 
-/// `P`'s defaults overwritten by what `section` holds, then validated. Throws std::invalid_argument:
-/// a bad or unknown key names "file: section.key" (ConfigSection), a value out of its bounds names
-/// what P::validate() names, prefixed with the file.
+/// What `section` holds into `p` (its serialize()), unknown keys refused; no validate(). For a
+/// service section whose checks need more than its own keys.
 template <class P>
-P read_params(const ConfigSection& section) {
-  P p;
+void read_into(const ConfigSection& section, P& p) {
   ReadArchive archive(section);
   p.serialize(archive);
   section.finish();
+}
+
+/// `P`'s defaults overwritten by what `section` holds, then validated. Throws std::invalid_argument:
+/// a bad or unknown key names "file: section.key" (ConfigSection), a value out of its bounds names
+/// what P::validate() names, prefixed with the file (as is an error of the YAML tree itself).
+template <class P>
+P read_params(const ConfigSection& section) {
+  const std::string prefix = section.origin().empty() ? std::string() : section.origin() + ": ";
+  P p;
+  try {
+    read_into(section, p);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(prefix + section.name() + ": " + e.what());
+  }
   if constexpr (requires { p.validate(); }) {
     try {
       p.validate();
     } catch (const std::invalid_argument& e) {
-      if (section.origin().empty()) throw;
-      throw std::invalid_argument(section.origin() + ": " + e.what());
+      throw std::invalid_argument(prefix + e.what());
     }
   }
   return p;
@@ -109,6 +120,8 @@ class PrintArchive {
  public:
   /// Column where the comments start (a longer line moves its comment right).
   static constexpr std::size_t kCommentColumn = 28;
+  /// Longest line: a comment that would run past it goes above its key, wrapped.
+  static constexpr std::size_t kLineWidth = 110;
   static constexpr bool kReads = false;
 
   /// `path`: the dotted name of the section being printed ("plant.motors"), for the rig constants.
@@ -122,6 +135,7 @@ class PrintArchive {
   }
   template <class T>
   void visit(std::string_view key, const T& field, std::string_view doc, T min, T max) {
+    if (is_rig_constant(key)) return rig_constant(key, value_text(field));
     line(key, value_text(field), std::string(doc) + " [" + value_text(min) + ", " + value_text(max) + "]");
   }
   template <class E>
@@ -133,6 +147,8 @@ class PrintArchive {
       names += (names.empty() ? "" : " | ") + std::string(name);
       if (e == field) current = name;
     }
+    // A value no file can name would print as no value: a bug of the struct, not of a file.
+    if (current.empty()) throw std::logic_error(path_ + "." + std::string(key) + " holds a value not among " + names);
     line(key, std::string(current), doc.empty() ? names : std::string(doc) + " (" + names + ")");
   }
   template <class S>
@@ -159,9 +175,7 @@ class PrintArchive {
     } else if constexpr (std::is_same_v<T, std::string>) {
       return quoted(field);
     } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
-      std::string list = "[";
-      for (std::size_t i = 0; i < field.size(); ++i) list += (i == 0 ? "" : ", ") + quoted(field[i]);
-      return list + "]";
+      return flow_list(field);
     } else {
       std::string list = "[";
       for (std::size_t i = 0; i < static_cast<std::size_t>(field.size()); ++i)
@@ -170,6 +184,7 @@ class PrintArchive {
     }
   }
   static std::string quoted(const std::string& text);
+  static std::string flow_list(const std::vector<std::string>& names);   // quoted as each needs
 
   std::string& out_;
   int indent_;

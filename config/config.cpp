@@ -7,19 +7,30 @@
 
 namespace cdcr::config {
 
-YAML::Node load_config_file(const std::filesystem::path& path) {
-  if (path.empty()) return YAML::Node(YAML::NodeType::Map);
+namespace {
+
+/// A configuration's root from `load` (which parses a file or a text), checked and with the rig's
+/// constants applied. `what` says which: "read" (a file) or "parse" (a text).
+template <class Load>
+YAML::Node checked_root(Load&& load, const std::string& origin, std::string_view what) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path.string());
+    root = load();
   } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("{}: cannot read the configuration: {}", path.string(), e.what()));
+    throw std::invalid_argument(fmt::format("{}: cannot {} the configuration: {}", origin, what, e.what()));
   }
-  if (root.IsNull()) return YAML::Node(YAML::NodeType::Map);
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap())
-    throw std::invalid_argument(fmt::format("{}: the configuration's root must be a map of sections", path.string()));
-  apply_rig_constants(root, path.string());
+    throw std::invalid_argument(fmt::format("{}: the configuration's root must be a map of sections", origin));
+  apply_rig_constants(root, origin);
   return root;
+}
+
+}  // namespace
+
+YAML::Node load_config_file(const std::filesystem::path& path) {
+  if (path.empty()) return YAML::Node(YAML::NodeType::Map);
+  return checked_root([&] { return YAML::LoadFile(path.string()); }, path.string(), "read");
 }
 
 ConfigFile ConfigFile::load(const std::filesystem::path& path) {
@@ -27,16 +38,7 @@ ConfigFile ConfigFile::load(const std::filesystem::path& path) {
 }
 
 ConfigFile ConfigFile::parse(std::string_view text, std::string origin) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(text));
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(fmt::format("{}: cannot parse the configuration: {}", origin, e.what()));
-  }
-  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  if (!root.IsMap())
-    throw std::invalid_argument(fmt::format("{}: the configuration's root must be a map of sections", origin));
-  apply_rig_constants(root, origin);
+  YAML::Node root = checked_root([&] { return YAML::Load(std::string(text)); }, origin, "parse");
   return ConfigFile(std::move(root), std::move(origin));
 }
 
@@ -165,11 +167,8 @@ void ConfigSection::read_strings(std::string_view key, std::vector<std::string>&
   mark(key);
   if (!has(key)) return;
   const YAML::Node list = section_[std::string(key)];
-  if (list.IsNull()) {
-    field.clear();
-    return;
-  }
-  if (!list.IsSequence()) throw std::invalid_argument(fmt::format("{} must be a list of names", where(key)));
+  // `key:` is no value, as for every parameter; no names is `key: []`.
+  if (!list.IsSequence()) throw std::invalid_argument(fmt::format("{} must be a list of names ([] for none)", where(key)));
   std::vector<std::string> values;
   for (std::size_t i = 0; i < list.size(); ++i) {
     if (!list[i].IsScalar())

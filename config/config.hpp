@@ -26,7 +26,7 @@ namespace cdcr::config {
 /// or its root is not a map, and as apply_rig_constants.
 YAML::Node load_config_file(const std::filesystem::path& path);
 
-/// Runs `read` (a parameter struct's from_yaml, whose errors name section.key but not the file) and
+/// Runs `read` (a validate(), whose errors name section.key but not the file) and
 /// prefixes "origin: " to the std::invalid_argument it throws; a yaml-cpp error becomes one too.
 template <class F>
 decltype(auto) in_file(const std::string& origin, F&& read) {
@@ -178,7 +178,7 @@ class ConfigSection {
   }
   /// A list of any length of finite numbers under `key` into `field`; absent: `field` kept.
   void read_numbers(std::string_view key, std::vector<double>& field) const;
-  /// A list of any length of strings under `key` (an empty value: none); absent: `field` kept.
+  /// A list of any length of strings under `key` (`[]`: none); absent: `field` kept.
   void read_strings(std::string_view key, std::vector<std::string>& field) const;
   /// The map under `key`, as a section named "section.key" of the same file (marks `key` known).
   ConfigSection section(std::string_view key) const;

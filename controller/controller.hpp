@@ -69,7 +69,7 @@ class Controller {
 
   /// Not real-time safe: may allocate; throws std::invalid_argument naming the bad value and its limit.
   /// The algorithm takes its own gains of `controllers` and the shared allocation (parsed and validated
-  /// at the edge: ControllersParams::from_yaml; validated again here). The model must outlive the
+  /// at the edge: config::read_params<ControllersParams>; validated again here). The model must outlive the
   /// controller.
   virtual void configure(const model::NominalModel& model, const ControllersParams& controllers) = 0;
 

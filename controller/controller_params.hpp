@@ -129,7 +129,10 @@ struct AnnFnitsmcParams {
   template <class Archive>
   void serialize(Archive& a) {
     smc.serialize(a);
-    a.visit("eta_f", rbf.eta_f, "adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant)");
+    a.visit("eta_f", rbf.eta_f,
+            "adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant; with I_hat ~ "
+            "0.3 .. 0.7 kg light, ~18 .. 32 kg axial the s-loop is overdamped, adaptation pole ~-0.6 .. -0.24 "
+            "rad/s light, ~-0.01 rad/s axial)");
     a.visit("w_max", rbf.w_max, "projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)");
     a.visit("rbf_width", rbf.width, "Gaussian width delta_j, in the input's units (paper)");
     a.visit("rbf_centres", rbf.centres, "every input coordinate of node j's centre (paper)");

@@ -46,9 +46,12 @@ struct EkfParams {
     a.visit("accel_bias_random_walk_mps3_rthz", accel_bias_random_walk_mps3_rthz,
             "accelerometer bias random walk, m/s^3/sqrt(Hz): how fast the bias may move (ours)");
     a.visit("orientation_noise_rad", orientation_noise_rad,
-            "per-sample error of the IMU's orientation, rad per axis (~ x 9.81 m/s^2 of velocity noise) (ours)");
+            "per-sample orientation error of the IMU's quaternion, rad per axis; a tilt error moves gravity "
+            "sideways in a_W, so it enters as extra velocity noise of about this times 9.81 m/s^2 (ours)");
     a.visit("cable_length_noise_m", cable_length_noise_m,
-            "per-cable length noise, m: encoders AND the nominal model's error (raise if NIS > 4) (ours)");
+            "cable-length measurement noise, m, per cable: covers encoder quantization AND the nominal model's "
+            "error against the real robot (millimetres, up to a centimetre at large bends): raise it if the "
+            "normalized innovation (NIS) is persistently above 4 on the rig (ours)");
     a.visit("spool_radius_m", spool_radius_m,
             "motor spool radius, m: cable length = rest length - radius * angle (ours)");
     a.visit("gate_chi2", gate_chi2, "reject a correction whose NIS (4 dof) exceeds this (p ~ 5e-6 at 30) (ours)");
@@ -59,7 +62,8 @@ struct EkfParams {
     a.visit("initial_bias_sigma_mps2", initial_bias_sigma_mps2,
             "one-sigma accelerometer bias uncertainty after reset(), m/s^2 (ours)");
     a.visit("max_consecutive_gated", max_consecutive_gated,
-            "after this many gated corrections in a row the next is applied anyway; 0: never (ours)");
+            "after this many gated corrections in a row (0.1 s at 100 Hz) the next one is applied anyway: a "
+            "filter that rejects everything drifts and never recovers; 0: never override the gate (ours)");
   }
 };
 

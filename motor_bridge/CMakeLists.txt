@@ -4,6 +4,7 @@
 add_library(cdcr_motor_bridge
   bridge_config.cpp
   motor_bridge_service.cpp
+  motor_bridge_hardware.cpp
 )
 add_library(cdcr::motor_bridge ALIAS cdcr_motor_bridge)
 target_include_directories(cdcr_motor_bridge PUBLIC ${PROJECT_SOURCE_DIR})
@@ -12,7 +13,7 @@ target_link_libraries(cdcr_motor_bridge PUBLIC cdcr::bridge_logic cdcr::services
 add_executable(cdcr-motor-bridge main.cpp)
 target_link_libraries(cdcr-motor-bridge PRIVATE cdcr::motor_bridge CLI11::CLI11)
 
-cdcr_add_tests(cdcr_motor_bridge_logic_tests LIBS cdcr::motor_bridge SOURCES test/bridge_logic_test.cpp)
+cdcr_add_tests(cdcr_motor_bridge_logic_tests LIBS cdcr::motor_bridge SOURCES test/bridge_logic_test.cpp test/bridge_config_test.cpp)
 target_compile_definitions(cdcr_motor_bridge_logic_tests PRIVATE
   CDCR_MOTOR_BRIDGE_YAML="${PROJECT_SOURCE_DIR}/deploy/config/motor_bridge.yaml")
 # The failsafe on the simulated robot: the offline study's closed loop with the bridge's logic.

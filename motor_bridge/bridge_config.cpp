@@ -49,9 +49,8 @@ void BridgeConfig::validate() const {
 BridgeConfig BridgeConfig::from_config(const config::ConfigFile& file) {
   BridgeConfig c;
   const config::ConfigSection s = file.section("motor_bridge");
-  config::ReadArchive archive(s);
-  c.serialize(archive);
-  s.finish();
+  config::read_into(s, c);
+  if (s.has("pretension_N")) c.pretension_from = PretensionFrom::kBridgeKey;
   // The failsafe holds the controllers' tension floor: declared once, as controllers.allocation.
   // pretension_N, and taken from there. The bridge's own key is for a file without controllers (the
   // emulated rig's drives hold no cable: 0); beside a different controllers' value it is refused.
@@ -64,6 +63,7 @@ BridgeConfig BridgeConfig::from_config(const config::ConfigFile& file) {
           "{} = {} differs from {} = {}: the failsafe holds the controllers' floor; remove motor_bridge.pretension_N",
           s.where("pretension_N"), c.logic.pretension_N, allocation.where("pretension_N"), floor_N));
     c.logic.pretension_N = floor_N;
+    c.pretension_from = PretensionFrom::kControllers;
   }
   config::in_file(file.origin(), [&] { c.validate(); });
   c.model = config::read_params<model::NominalParams>(file.section("model"));
@@ -88,11 +88,14 @@ struct PrintedPretension {
 }  // namespace
 
 std::string BridgeConfig::print() const {
-  return config::ConfigPrinter()
-      .add("motor_bridge", *this, "cdcr-motor-bridge (motor_bridge/, docs/services.md)")
-      .add("controllers", PrintedPretension{{logic.pretension_N}}, "the bridge reads the allocation's floor only")
-      .add("model", model, "the controllers' nominal model (model/nominal_model.hpp)")
-      .text();
+  config::ConfigPrinter printer;
+  printer.add("motor_bridge", *this,
+              "cdcr-motor-bridge (motor_bridge/, docs/services.md). Its encoder -> cable length map uses "
+              "model.rest_length_m: cable_length_m = rest_length_m - spool_radius_m * angle_rad, as "
+              "TipEkf::correct_encoders");
+  if (pretension_from == PretensionFrom::kControllers)
+    printer.add("controllers", PrintedPretension{{logic.pretension_N}}, "the bridge reads the allocation's floor only");
+  return printer.add("model", model, "the controllers' nominal model (model/nominal_model.hpp)").text();
 }
 
 }  // namespace cdcr::bridge

@@ -24,6 +24,10 @@ struct BridgeConfig {
   innfos::MotorGroupConfig hardware;
   /// The `model:` section; model.rest_length_m is the cable length at motor angle 0.
   model::NominalParams model;
+  /// Where logic.pretension_N came from: print() writes it back there, so that a printed file never
+  /// declares it twice, and never hands a controller the bridge-only 0 of a file without controllers.
+  enum class PretensionFrom : std::uint8_t { kDefault, kBridgeKey, kControllers };
+  PretensionFrom pretension_from = PretensionFrom::kDefault;
 
   /// Backend hardware: the estimated share of the 1 Mbit/s CAN bus (behind the ECB gateway too) the
   /// bridge's traffic takes: current setpoints every period_s, three reads per drive every
@@ -54,7 +58,8 @@ struct BridgeConfig {
               p.max_tension_N);
       // At most 1 cm/s of cable: tens of cm/s of tip, no longer a slow relax.
       a.visit("relax_mps", p.failsafe_relax_mps,
-              "m/s of cable: after the hold the spring's set point follows the pose no faster", 1e-6, 1e-2);
+              "m/s of cable: after the hold the spring's set point follows the pose no faster, also once the "
+              "pretension is reached", 1e-6, 1e-2);
     }
   };
 
@@ -70,15 +75,19 @@ struct BridgeConfig {
     // At most the QDD-NU80-6's peak torque (docs/hardware.md): 1000 N m was accepted (issue 14).
     a.visit("torque_limit_Nm", p.torque_limit_Nm, "N m, output side; beyond it the setpoint is clamped and counted",
             1e-3, 19.8);
-    // Read here only for a file without controllers (from_config); printed where it is declared,
-    // as controllers.allocation.pretension_N (print()), so that a print never declares it twice.
-    if constexpr (Archive::kReads) a.visit("pretension_N", p.pretension_N, {}, 0.0, 1e4);
+    // For a file without controllers (from_config); printed only if it came from here.
+    if (Archive::kReads || pretension_from == PretensionFrom::kBridgeKey)
+      a.visit("pretension_N", p.pretension_N,
+              "N, the failsafe's floor; a file with controllers declares it as controllers.allocation.pretension_N",
+              0.0, 1e4);
     a.visit("max_tension_N", p.max_tension_N, "N, cable commands with a tension outside [0, max] are refused", 1e-3,
             1e5);
     a.visit("max_tension_step_N", p.max_tension_step_N,
-            "N per cycle an applied command may move a cable's tension (0: off)", 0.0, 1e4);
+            "N per cycle an applied command may move a cable's tension (0: off; the controllers' largest step "
+            "is 1.4 N: this stops a forged jump)", 0.0, 1e4);
     a.visit("max_tension_spread_N", p.max_tension_spread_N,
-            "N the highest applied tension may be above the lowest (0: off)", 0.0, p.max_tension_N);
+            "N the highest applied tension may be above the lowest (0: off): the simulated robot diverges at "
+            "40 N on one cable; the demo's largest is 12.6 N", 0.0, p.max_tension_N);
     a.visit("fallback_after_cycles", p.fallback_after_cycles,
             "consecutive cycles without the applied controller's cable_cmd", 1, 100000);
     a.visit("command_max_age_cycles", p.command_max_age_cycles,
@@ -102,7 +111,8 @@ struct BridgeConfig {
   /// different one is refused). Throws std::invalid_argument naming "file: motor_bridge.key", the
   /// value and the limit.
   static BridgeConfig from_config(const config::ConfigFile& file);
-  /// The sections it reads (motor_bridge, model), as YAML with every key's documentation.
+  /// The sections it reads (motor_bridge, model; controllers.allocation.pretension_N when it came
+  /// from there), as YAML with every key's documentation.
   std::string print() const;
 };
 

@@ -1,20 +1,9 @@
-#include "config/rate_limit.hpp"
-#include "motor_bridge/motor_bridge_service.hpp"
+// MotorBridgeService: the cycle (decisions, commands, motor_raw, the failsafe's output, the loop);
+// backend hardware's clock and drives are motor_bridge_hardware.cpp.
+#include "motor_bridge/motor_bridge_impl.hpp"
 
-#include "services/controller_names.hpp"
-
-#include <array>
-#include <chrono>
 #include <cmath>
-#include <limits>
-#include <optional>
 #include <stdexcept>
-
-#include <spdlog/spdlog.h>
-
-#include "services/cycle_guard.hpp"
-#include "services/record_batch.hpp"
-#include "services/wait_loop.hpp"
 
 namespace cdcr::bridge {
 
@@ -30,8 +19,6 @@ static_assert(kCables == static_cast<int>(msg::NUM_CABLES));
 
 namespace {
 
-constexpr std::uint64_t kSecondNs = 1'000'000'000;
-
 std::string_view mode_name(Mode mode) noexcept {
   switch (mode) {
     case Mode::kFailsafePretension: return "pretension";
@@ -42,33 +29,6 @@ std::string_view mode_name(Mode mode) noexcept {
   }
   return "?";
 }
-
-
-/// "At most once a second per controller id" for rejected commands, in a fixed table.
-class PerIdRateLimit {
- public:
-  bool allow(std::uint32_t id, std::uint64_t now_ns) noexcept {
-    Entry* oldest = &entries_[0];
-    for (Entry& e : entries_) {
-      if (e.id == id && e.last_ns != 0) {
-        if (now_ns - e.last_ns < kSecondNs) return false;
-        e.last_ns = now_ns;
-        return true;
-      }
-      if (e.last_ns < oldest->last_ns) oldest = &e;
-    }
-    oldest->id = id;
-    oldest->last_ns = now_ns;
-    return true;
-  }
-
- private:
-  struct Entry {
-    std::uint32_t id = 0;
-    std::uint64_t last_ns = 0;
-  };
-  std::array<Entry, 16> entries_{};
-};
 
 bool all_finite(const std::array<double, 3>& v) noexcept {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
@@ -106,124 +66,41 @@ const BridgeConfig& checked(const BridgeConfig& cfg, dds::ClockMode clock) {
   return cfg;
 }
 
-struct MotorBridgeService::Impl {
-  Impl(const dds::NodeOptions& options, const BridgeConfig& cfg)
-      : config(checked(cfg, options.clock)),
-        lockstep(options.clock == dds::ClockMode::kLockstep),
-        hardware(cfg.backend == "hardware"),
-        participant(dds::make_participant(options)),
-        command_writers(participant),
-        cable_cmd(participant, dds::topics::kCableCmd, dds::qos::kCableCmdReader),
-        active(participant, dds::topics::kActiveController),
-        batcher(participant, msg::SERVICE_ID_MOTOR_BRIDGE),
-        torque_writer(participant, dds::topics::kMotorTorqueCmd),
-        state_writer(participant, dds::topics::kMotorState),
-        acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
-        logic(params_for(cfg.logic, options.clock)) {
-    dds::record_into(torque_writer, batcher);
-    dds::record_into(state_writer, batcher);
-    if (hardware) {
-      // Before the drives are enabled: a DDS failure must not leave them powered.
-      motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
-      drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
-      drives->enable_current_mode();
-      // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-      dds::WaitLoop::set_hang_hook(
-          [](void* group) noexcept {
-            if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
-          },
-          drives.get());
-      spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
-                   drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
-    } else {
-      motor_raw.emplace(participant, dds::topics::kMotorRaw);
-      loop.attach(*motor_raw);
-    }
-    loop.attach(cable_cmd);
-    loop.attach(active);
+MotorBridgeService::Impl::Impl(const dds::NodeOptions& options, const BridgeConfig& cfg)
+    : config(checked(cfg, options.clock)),
+      lockstep(options.clock == dds::ClockMode::kLockstep),
+      hardware(cfg.backend == "hardware"),
+      participant(dds::make_participant(options)),
+      command_writers(participant),
+      cable_cmd(participant, dds::topics::kCableCmd, dds::qos::kCableCmdReader),
+      active(participant, dds::topics::kActiveController),
+      batcher(participant, msg::SERVICE_ID_MOTOR_BRIDGE),
+      torque_writer(participant, dds::topics::kMotorTorqueCmd),
+      state_writer(participant, dds::topics::kMotorState),
+      acker(participant, msg::SERVICE_ID_MOTOR_BRIDGE, options.clock),
+      logic(params_for(cfg.logic, options.clock)) {
+  dds::record_into(torque_writer, batcher);
+  dds::record_into(state_writer, batcher);
+  if (hardware) {
+    // Before the drives are enabled: a DDS failure must not leave them powered.
+    motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
+    drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
+    drives->enable_current_mode();
+    // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
+    dds::WaitLoop::set_hang_hook(
+        [](void* group) noexcept {
+          if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
+        },
+        drives.get());
+    spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
+                 drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
+  } else {
+    motor_raw.emplace(participant, dds::topics::kMotorRaw);
+    loop.attach(*motor_raw);
   }
-
-  ~Impl() {
-    if (drives) dds::WaitLoop::set_hang_hook(nullptr, nullptr);   // before the drives go
-  }
-  Impl(const Impl&) = delete;
-  Impl& operator=(const Impl&) = delete;
-
-  int run();
-  void take_decisions() noexcept;
-  void take_commands(std::uint64_t now_ns) noexcept;
-  void on_motor_raw(const msg::MotorRaw& raw, std::uint64_t now_ns) noexcept;
-  /// A restarted plant: the cycles start over (the counters and the decision stay).
-  void start_over(const char* why, std::uint64_t cycle) noexcept;
-  void finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept;
-  void log_status(std::uint64_t now_ns) noexcept;
-  void hardware_tick(std::uint64_t now_ns) noexcept;
-  void apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept;
-
-  BridgeConfig config;
-  bool lockstep;
-  bool hardware;
-  dds::Participant participant;
-  std::optional<dds::Reader<msg::MotorRaw>> motor_raw;         // backend sim
-  std::optional<dds::Writer<msg::MotorRaw>> motor_raw_writer;  // backend hardware
-  std::unique_ptr<innfos::MotorGroup> drives;                   // backend hardware
-  dds::WriterIds command_writers;
-  dds::Reader<msg::CableCmd> cable_cmd;
-  dds::Reader<msg::ActiveController> active;
-  dds::RecordBatcher batcher;   // before the writers recorded into it
-  dds::Writer<msg::MotorTorqueCmd> torque_writer;
-  dds::Writer<msg::MotorState> state_writer;
-  dds::StepAcker acker;
-  dds::WaitLoop loop;   // after the readers it waits on
-  BridgeLogic logic;
-
-  // Samples reused every cycle (no allocation in the loop).
-  msg::MotorRaw raw_sample;
-  msg::CableCmd cmd_sample;
-  dds::EndpointGuid cmd_writer{};
-  msg::ActiveController active_sample;
-  msg::MotorTorqueCmd torque_sample;
-  msg::MotorState state_sample;
-
-  bool cycle_open = false;          // motor_raw(open_cycle) seen, torque of it not yet written
-  std::uint64_t open_cycle = 0;
-  double open_t_s = 0.0;
-  std::uint64_t open_raw_stamp_ns = 0;
-  std::uint64_t opened_ns = 0;
-  std::uint64_t last_raw_cycle = 0;
-  dds::CycleGuard raw_guard;
-  std::uint64_t liveliness_losses_seen = 0;
-
-  std::uint64_t give_ups_total = 0;       // cycles written without waiting for the applied command
-  // Lockstep: after kSilentAfterTimeouts cycles in a row timed out without the command, the controllers
-  // are silent (dead): a cycle is written without waiting input_timeout_s until a command is heard
-  // again. Otherwise the loop would run at 1 / input_timeout_s cycles a second through the failsafe.
-  static constexpr std::uint32_t kSilentAfterTimeouts = 3;
-  std::uint32_t timeouts_in_a_row = 0;
-  bool commands_silent = false;
-  std::uint64_t raw_out_of_order_total = 0;
-  std::uint64_t raw_gaps_total = 0;       // motor_raw cycles never seen (KEEP_LAST 1 overwrote them)
-  Mode last_mode = Mode::kFailsafePretension;
-  std::uint32_t last_applied_id = 0;
-
-  // Backend hardware: the cycle clock and the drives' state.
-  std::uint64_t hw_start_ns = 0;
-  std::uint64_t hw_next_tick_ns = 0;
-  std::uint64_t hw_cycle = 0;
-  std::uint64_t hw_overruns_total = 0;
-  std::uint64_t hw_reenable_failures_total = 0;
-  std::uint64_t hw_last_reenable_ns = 0;
-  std::uint32_t hw_last_faults = 0;
-  bool hw_estop_disabled = false;
-  std::uint64_t plant_restarts_total = 0;    // motor_raw started over at cycle 1
-  std::uint64_t raw_writer_changes = 0;     // motor_raw->writer_changes_total() last seen
-  std::uint64_t commands_ahead_total = 0;   // cable_cmd for a cycle the drives have not reached
-  std::uint64_t commands_unbound_total = 0; // cable_cmd under an id not its writer's partition's
-
-  RateLimit give_up_log, clamp_log, gap_log, status_log, mode_log, hw_log;
-  PerIdRateLimit rejected_log, unbound_log;
-  dds::ControllerNames names;   // from the decisions, for the log lines
-};
+  loop.attach(cable_cmd);
+  loop.attach(active);
+}
 
 void MotorBridgeService::Impl::take_decisions() noexcept {
   while (active.take(active_sample) == dds::Result::kOk) {
@@ -431,82 +308,6 @@ void MotorBridgeService::Impl::on_motor_raw(const msg::MotorRaw& raw, std::uint6
   open_t_s = raw.t_s();
   open_raw_stamp_ns = raw.header().stamp_ns();
   opened_ns = now_ns;
-}
-
-void MotorBridgeService::Impl::hardware_tick(std::uint64_t now_ns) noexcept {
-  const auto period_ns = static_cast<std::uint64_t>(std::llround(config.period_s * 1e9));
-  if (now_ns > hw_next_tick_ns + period_ns) {
-    // More than a period late: count, log, and restart the clock instead of bursting to catch up.
-    ++hw_overruns_total;
-    if (hw_log.allow(now_ns))
-      spdlog::warn("hardware cycle {}: {:.3f} ms late ({} overruns)", hw_cycle + 1,
-                   static_cast<double>(now_ns - hw_next_tick_ns) * 1e-6, hw_overruns_total);
-    hw_next_tick_ns = now_ns;
-  }
-  const std::uint64_t tick_ns = hw_next_tick_ns;
-  hw_next_tick_ns += period_ns;
-  drives->poll(now_ns);
-  msg::MotorRaw& raw = raw_sample;
-  raw.header().cycle(++hw_cycle);
-  // The tick's scheduled time: k * period_s while no tick overran (the simulation's plant clock).
-  raw.t_s(static_cast<double>(tick_ns - hw_start_ns) * 1e-9);
-  const auto& fb = drives->feedback();
-  for (int i = 0; i < kCables; ++i) {
-    raw.angle_rad()[i] = fb[i].angle_rad;
-    raw.speed_radps()[i] = fb[i].speed_radps;
-    raw.torque_Nm()[i] = fb[i].torque_Nm;
-  }
-  const std::uint32_t faults = drives->fault_flags();
-  raw.drive_fault_flags(faults);
-  if (faults != hw_last_faults) {
-    // Changes only (a fault lasts many cycles); the supervisor sees every cycle's flags in motor_state.
-    spdlog::log(faults != 0 ? spdlog::level::err : spdlog::level::info,
-                "hardware cycle {}: drive fault flags 0x{:08x} -> 0x{:08x} (alarms {} {} {} {}; heartbeat losses {}, "
-                "alarms {}, position timeouts {})",
-                hw_cycle, hw_last_faults, faults, drives->alarm_code(0), drives->alarm_code(1), drives->alarm_code(2),
-                drives->alarm_code(3), drives->counters().heartbeat_losses, drives->counters().alarms,
-                drives->counters().timeouts);
-    hw_last_faults = faults;
-  }
-  const dds::Result written = motor_raw_writer->write_stamped(raw);
-  if (written != dds::Result::kOk && hw_log.allow(now_ns))
-    spdlog::error("hardware cycle {}: motor_raw write failed: {}", hw_cycle, dds::to_string(written));
-  on_motor_raw(raw, now_ns);
-}
-
-void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept {
-  if (out.mode == Mode::kEstop) {
-    // Once per e-stop, whatever enabled() says: a drive that did not acknowledge an earlier disable
-    // gets another one.
-    if (!hw_estop_disabled) {
-      spdlog::warn("cycle {}: e-stop: disabling the drives", out.cycle);
-      drives->disable_all();
-      hw_estop_disabled = true;
-    }
-    return;
-  }
-  hw_estop_disabled = false;
-  if (!drives->enabled()) {
-    // The e-stop was reset: enable again (blocking for the drives' replies, at most once a second).
-    if (hw_last_reenable_ns != 0 && now_ns - hw_last_reenable_ns < kSecondNs) return;
-    hw_last_reenable_ns = now_ns;
-    try {
-      drives->enable_current_mode();
-      // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-      dds::WaitLoop::set_hang_hook(
-          [](void* group) noexcept {
-            if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
-          },
-          drives.get());
-      spdlog::info("cycle {}: e-stop left: drives enabled in current mode again", out.cycle);
-    } catch (const std::exception& e) {
-      ++hw_reenable_failures_total;
-      spdlog::error("cycle {}: enabling the drives again failed ({} times): {}", out.cycle, hw_reenable_failures_total,
-                    e.what());
-      return;
-    }
-  }
-  drives->command_torque(out.torque_Nm);
 }
 
 void MotorBridgeService::Impl::log_status(std::uint64_t now_ns) noexcept {

@@ -1,6 +1,8 @@
 // A parameter struct's one declaration (serialize) read from YAML, bounded, printed and read back.
 #include <array>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -108,6 +110,30 @@ struct WithSpool {
   }
 };
 
+// What a print must never do: write a name list that reads back as other names, a choice as no
+// value, or one rig constant with two values.
+struct Names {
+  std::vector<std::string> names{"a, b", "c]", "plain"};
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.visit("names", names);
+  }
+};
+struct BadChoice {
+  Mode mode = static_cast<Mode>(7);
+  template <class Archive>
+  void serialize(Archive& a) {
+    a.choice("mode", mode, {{"slow", Mode::kSlow}, {"fast", Mode::kFast}});
+  }
+};
+
+TEST(ConfigArchive, PrintsNamesExactlyAndRefusesWhatNoFileCouldHold) {
+  const Names n;
+  const std::string text = print_params("n", n);
+  EXPECT_EQ(read_params<Names>(ConfigFile::parse(text, "printed").section("n")).names, n.names) << text;
+  EXPECT_THROW((void)print_params("b", BadChoice{}), std::logic_error);
+}
+
 TEST(ConfigArchive, ARigConstantIsPrintedOnceUnderRig) {
   WithSpool model, bridge;
   model.spool_radius_m = bridge.spool_radius_m = 0.0175;
@@ -122,6 +148,8 @@ TEST(ConfigArchive, ARigConstantIsPrintedOnceUnderRig) {
   const ConfigFile file = ConfigFile::parse(text, "printed");
   EXPECT_EQ(read_params<WithSpool>(file.section("model")).spool_radius_m, 0.0175);
   EXPECT_EQ(read_params<WithSpool>(file.section("motor_bridge")).spool_radius_m, 0.0175);
+  bridge.spool_radius_m = 0.02;   // two values cannot come from one file
+  EXPECT_THROW((void)ConfigPrinter().add("model", model).add("motor_bridge", bridge).text(), std::invalid_argument);
 }
 
 // Short, exact, and numbers to a YAML 1.1 reader too (PyYAML takes "1e-04" for a string).

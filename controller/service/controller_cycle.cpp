@@ -25,9 +25,6 @@ bool finite(const std::array<double, M>& a) noexcept {
   return true;
 }
 
-/// Largest t_s step taken as a real control interval; beyond it (or <= 0) the nominal period is used.
-constexpr double kMaxDt_s = 0.1;
-
 }  // namespace
 
 ControllerServiceConfig ControllerServiceConfig::from_config(const config::ConfigFile& file) {

@@ -27,6 +27,9 @@ namespace cdcr::config { class ConfigFile; }
 
 namespace cdcr::control {
 
+/// Largest t_s step taken as a real control interval; beyond it (or <= 0) the nominal period is used.
+inline constexpr double kMaxDt_s = 0.1;
+
 /// The `controller_service:` section.
 struct ControllerServiceSettings {
   double input_timeout_s = 0.05;   ///< lockstep give-up, wall time since the cycle's first input
@@ -43,10 +46,19 @@ struct ControllerServiceSettings {
 
   template <class Archive>
   void serialize(Archive& a) {
-    a.visit("input_timeout_s", input_timeout_s, "lockstep give-up, wall time since the cycle's first input, s", 1e-4, 10.0);
+    a.visit("input_timeout_s", input_timeout_s,
+            "lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish "
+            "UPDATE_INVALID_INPUT with the last tensions (docs/services.md, \"the input rule\"), s",
+            1e-4, 10.0);
     a.visit("status_period_s", status_period_s, "cdcr/controller_status period, wall time, s", 1e-3, 10.0);
-    a.visit("period_s", period_s, "nominal control period, s (the dt of a first or irregular update)", 1e-5, 0.1);
-    a.visit("stale_input_max_cycles", stale_input_max_cycles, "wall clock: oldest input that stands in for a late one, cycles", 0, 20);
+    a.visit("period_s", period_s,
+            "nominal control period: the dt of the first update after an activation, and of any cycle whose "
+            "motor_state t_s step is outside (0, 0.1] s (counted), s",
+            1e-5, kMaxDt_s);
+    a.visit("stale_input_max_cycles", stale_input_max_cycles,
+            "wall clock only (0 in lockstep): an input of the cycle that did not come is stood in for by the "
+            "newest one received if at most this many cycles old (counted: stale_inputs_total), cycles",
+            0, 20);
   }
 };
 

@@ -10,7 +10,8 @@ plant:
     shear_modulus_Pa: 1.0e+6  # Pa, G of rubber
     density_kg_per_m3: 1100.0  # kg/m^3, lumped onto the disks (mass and, in water, volume)
     shear_coefficient: 0.9  # Timoshenko kappa, solid circular section
-    damping_ratio: 1.0      # Kelvin-Voigt, per relative coordinate, referred to one disk (ours: rubber is lossy)
+    # Kelvin-Voigt, per relative coordinate, referred to one disk (ours: rubber is lossy)
+    damping_ratio: 1.0
   disks:                    # PLA joint disks, solid cylinders, equally spaced
     count: 6                # disk k at s = k * length / count; the last one is the tip
     diameter_m: 0.06        # m
@@ -20,11 +21,13 @@ plant:
     enabled: true           # support springs on (false: none)
     per_gap: 4              # in every gap, base -> disk 1 included (ours; the paper has 20 in all)
     radius_m: 0.024         # m, attachment radius (ours: 18 mm buckled under the spiral's compression)
-    first_angle_rad: 0.7853981633974483  # rad (45 deg), spring j at first + j 2 pi / per_gap: between the cables
+    # rad (45 deg), spring j at first + j 2 pi / per_gap: between the cables
+    first_angle_rad: 0.7853981633974483
     stiffness_N_per_m: 600.0  # N/m, rest length = gap length
     damping_Ns_per_m: 0.5   # N s/m
     solid_length_fraction: 0.3  # coils touch below this fraction of the gap (disk contact)
-    contact_stiffness_N_per_m: 100000.0  # N/m per solid spring: full pull within ~4 mm (ours: 4e5 is unstable in air)
+    # N/m per solid spring: full pull within ~4 mm (ours: 4e5 is unstable in air)
+    contact_stiffness_N_per_m: 100000.0
     clamped: true           # clamped to both disks: shear, bending, torsion of the helix (false: axial only)
     wire_diameter_m: 9.0e-4  # m, d: music wire; G d^4 / (8 D^3 n) within 1 % of stiffness_N_per_m
     mean_coil_diameter_m: 0.01  # m, D (outer 10.9 mm)
@@ -62,16 +65,19 @@ plant:
     axial_added_mass_coefficient: 1.0  # times (8/3) rho R^3 (potential flow, thin disk)
     rocking_added_inertia_coefficient: 1.0  # times (16/45) rho R^5 (potential flow, thin disk)
     rocking_drag_coefficient: 1.2  # Cd of the face pressure when the disk rocks
-    linear_drag_enabled: true  # laminar skin friction (Stokes layer) beside the quadratic drag (false: quadratic only)
+    # laminar skin friction (Stokes layer) beside the quadratic drag (false: quadratic only)
+    linear_drag_enabled: true
     kinematic_viscosity_m2_per_s: 1.0e-6  # m^2/s, water at 20 C
-    linear_drag_reference_frequency_radps: 4.0  # rad/s, the Stokes layer's frequency: the first bending mode under water
+    # rad/s, the Stokes layer's frequency: the first bending mode under water
+    linear_drag_reference_frequency_radps: 4.0
     current:                # the paper's disturbance T_d: mean + amplitude sin + Ornstein-Uhlenbeck noise
       mean_mps: [0.03, 0.01, 0.0]  # m/s
       amplitude_mps: [0.02, 0.02, 0.0]  # m/s, of sin(2 pi t / period)
       period_s: 4.0         # s
       noise_sigma_mps: 0.01  # m/s, stationary sigma of the Ornstein-Uhlenbeck part
       noise_time_constant_s: 0.5  # s
-  imu:                      # Xsens MTi-630-like, at the tip disk centre; sigma = density / sqrt(read interval)
+  # Xsens MTi-630-like, at the tip disk centre; sigma = density / sqrt(read interval)
+  imu:
     accel_noise_density_mps2_per_rtHz: 6.0e-4  # m/s^2/sqrt(Hz)
     accel_bias_sigma_mps2: 0.02  # m/s^2, constant per axis drawn at reset
     gyro_noise_density_radps_per_rtHz: 1.2e-4  # rad/s/sqrt(Hz)

@@ -23,7 +23,8 @@ plant:
     shear_modulus_Pa: 1.0e+6  # Pa, G of rubber
     density_kg_per_m3: 1100.0  # kg/m^3, lumped onto the disks (mass and, in water, volume)
     shear_coefficient: 0.9  # Timoshenko kappa, solid circular section
-    damping_ratio: 1.0      # Kelvin-Voigt, per relative coordinate, referred to one disk (ours: rubber is lossy)
+    # Kelvin-Voigt, per relative coordinate, referred to one disk (ours: rubber is lossy)
+    damping_ratio: 1.0
   disks:                    # PLA joint disks, solid cylinders, equally spaced
     count: 6                # disk k at s = k * length / count; the last one is the tip
     diameter_m: 0.06        # m
@@ -33,11 +34,13 @@ plant:
     enabled: true           # support springs on (false: none)
     per_gap: 4              # in every gap, base -> disk 1 included (ours; the paper has 20 in all)
     radius_m: 0.024         # m, attachment radius (ours: 18 mm buckled under the spiral's compression)
-    first_angle_rad: 0.7853981633974483  # rad (45 deg), spring j at first + j 2 pi / per_gap: between the cables
+    # rad (45 deg), spring j at first + j 2 pi / per_gap: between the cables
+    first_angle_rad: 0.7853981633974483
     stiffness_N_per_m: 600.0  # N/m, rest length = gap length
     damping_Ns_per_m: 0.5   # N s/m
     solid_length_fraction: 0.3  # coils touch below this fraction of the gap (disk contact)
-    contact_stiffness_N_per_m: 100000.0  # N/m per solid spring: full pull within ~4 mm (ours: 4e5 is unstable in air)
+    # N/m per solid spring: full pull within ~4 mm (ours: 4e5 is unstable in air)
+    contact_stiffness_N_per_m: 100000.0
     clamped: true           # clamped to both disks: shear, bending, torsion of the helix (false: axial only)
     wire_diameter_m: 9.0e-4  # m, d: music wire; G d^4 / (8 D^3 n) within 1 % of stiffness_N_per_m
     mean_coil_diameter_m: 0.01  # m, D (outer 10.9 mm)
@@ -75,16 +78,19 @@ plant:
     axial_added_mass_coefficient: 1.0  # times (8/3) rho R^3 (potential flow, thin disk)
     rocking_added_inertia_coefficient: 1.0  # times (16/45) rho R^5 (potential flow, thin disk)
     rocking_drag_coefficient: 1.2  # Cd of the face pressure when the disk rocks
-    linear_drag_enabled: true  # laminar skin friction (Stokes layer) beside the quadratic drag (false: quadratic only)
+    # laminar skin friction (Stokes layer) beside the quadratic drag (false: quadratic only)
+    linear_drag_enabled: true
     kinematic_viscosity_m2_per_s: 1.0e-6  # m^2/s, water at 20 C
-    linear_drag_reference_frequency_radps: 4.0  # rad/s, the Stokes layer's frequency: the first bending mode under water
+    # rad/s, the Stokes layer's frequency: the first bending mode under water
+    linear_drag_reference_frequency_radps: 4.0
     current:                # the paper's disturbance T_d: mean + amplitude sin + Ornstein-Uhlenbeck noise
       mean_mps: [0.03, 0.01, 0.0]  # m/s
       amplitude_mps: [0.02, 0.02, 0.0]  # m/s, of sin(2 pi t / period)
       period_s: 4.0         # s
       noise_sigma_mps: 0.01  # m/s, stationary sigma of the Ornstein-Uhlenbeck part
       noise_time_constant_s: 0.5  # s
-  imu:                      # Xsens MTi-630-like, at the tip disk centre; sigma = density / sqrt(read interval)
+  # Xsens MTi-630-like, at the tip disk centre; sigma = density / sqrt(read interval)
+  imu:
     accel_noise_density_mps2_per_rtHz: 6.0e-4  # m/s^2/sqrt(Hz)
     accel_bias_sigma_mps2: 0.02  # m/s^2, constant per axis drawn at reset
     gyro_noise_density_radps_per_rtHz: 1.2e-4  # rad/s/sqrt(Hz)
@@ -99,15 +105,19 @@ plant:
 model:
   rest_length_m: 0.3        # L0, unloaded backbone length, m (ours)
   cable_radius_m: 0.025     # cable holes' distance from the axis, m (ours)
-  cable_angle_rad: [0.0, 1.5707963267948966, 3.141592653589793, 4.71238898038469]  # cable i's hole at this angle from +x about +z, rad (ours)
-  bending_stiffness_Nm_per_rad: 0.12  # k_b, N m/rad: six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 24 mm) (ours)
-  axial_stiffness_N_per_m: 1185.0  # k_a, N/m: six gaps in series of (rubber E A / 0.05 m + 4 x 600 N/m) (ours)
+  # cable i's hole at this angle from +x about +z, rad (ours)
+  cable_angle_rad: [0.0, 1.5707963267948966, 3.141592653589793, 4.71238898038469]
+  # k_b, N m/rad: six gaps in series of (rubber E I / 0.05 m + four 600 N/m springs at 24 mm) (ours)
+  bending_stiffness_Nm_per_rad: 0.12
+  # k_a, N/m: six gaps in series of (rubber E A / 0.05 m + 4 x 600 N/m) (ours)
+  axial_stiffness_N_per_m: 1185.0
   bending_damping_Nms_per_rad: 0.01  # bending damping, N m s/rad (ours)
   axial_damping_Ns_per_m: 2.0  # axial damping, N s/m (ours)
   moving_mass_kg: 0.11      # six 14 g PLA disks + the 26 g rubber rod, kg (ours)
   mass_points: 6            # n: the moving mass lumped at arc fractions k/n, k = 1..n (ours)
   net_weight_N: 1.08        # weight in air, along -z, N; buoyancy is left to the uncertainty F (ours)
-  motor_inertia_kg_m2: 0.001  # per motor, output side: it moves with the cables (J/r^2 = 4.4 kg per cable), kg m^2 (ours)
+  # per motor, output side: it moves with the cables (J/r^2 = 4.4 kg per cable), kg m^2 (ours)
+  motor_inertia_kg_m2: 0.001
   motor_viscous_friction_Nms_per_rad: 0.02  # per motor, output side, N m s/rad (ours)
 
 # ---- from controllers.yaml ----
@@ -118,10 +128,12 @@ model:
 # uses cm; forces in N. "paper" = Chen, Ming, Qin, Robotica 2024, section 4; "ours" = our choice.
 controllers:
   allocation:               # shared by every algorithm
-    pretension_N: 2.0       # tension floor, N (ours: cables pull, never go slack); the bridge's failsafe holds it too
+    # tension floor, N (ours: cables pull, never go slack); the bridge's failsafe holds it too
+    pretension_N: 2.0
     max_tension_N: 360.0    # tension ceiling, N (ours: 6 N m motor torque * 0.9 margin / 0.015 m spool)
   tsmc:                     # eq. 10, reaching law s_dot = -k_m s - k_n sgn(s)
-    beta1: 3.0              # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none; best of tools/sim/sweep.sh)
+    # weight of sig(e)^(m/n), cm^(1-m/n)/s (ours: the paper gives none; best of tools/sim/sweep.sh)
+    beta1: 3.0
     beta2: 0.1              # weight of sig(e_dot)^(p/q), (cm/s)^(1-p/q) (ours)
     p: 5                    # p/q = 5/3 in (1, 2) (ours, within the paper's constraint)
     q: 3
@@ -133,31 +145,40 @@ controllers:
   fnitsmc:                  # eqs. 11-16 as design/controllers.md reads them
     phi1: 15.0              # diagonal gain on lambda1(e), 1/s^2 per cm^gamma1 (paper's "eta1 = 15")
     phi2: 15.0              # diagonal gain on lambda2(e_dot) (paper's "eta2 = 15")
-    gamma2: 0.2             # fractional power of lambda2, in (0, 1) (paper's "lambda2 = 1/5"); gamma1 = 1/9 derived
+    # fractional power of lambda2, in (0, 1) (paper's "lambda2 = 1/5"); gamma1 = 1/9 derived
+    gamma2: 0.2
     rho1: 5.0               # smooth power of lambda1 near zero, >= 1 (paper)
     rho2: 5.0               # smooth power of lambda2 near zero (paper)
     eps1_cm: 0.1            # switch point of lambda1, cm (paper's eps1)
     eps2_cmps: 0.1          # switch point of lambda2, cm/s (paper's eps2)
     k_m: 20.0               # linear reaching gain, 1/s (paper)
     k_n: 5.0                # sigmoid reaching gain, cm/s^2 (paper)
-    sigmoid_delta_cmps: 0.5  # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
+    # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
+    sigmoid_delta_cmps: 0.5
   ann-fnitsmc:              # eqs. 17-26: FNITSMC (same keys) + RBF compensation
     phi1: 15.0              # diagonal gain on lambda1(e), 1/s^2 per cm^gamma1 (paper's "eta1 = 15")
     phi2: 15.0              # diagonal gain on lambda2(e_dot) (paper's "eta2 = 15")
-    gamma2: 0.2             # fractional power of lambda2, in (0, 1) (paper's "lambda2 = 1/5"); gamma1 = 1/9 derived
+    # fractional power of lambda2, in (0, 1) (paper's "lambda2 = 1/5"); gamma1 = 1/9 derived
+    gamma2: 0.2
     rho1: 5.0               # smooth power of lambda1 near zero, >= 1 (paper)
     rho2: 5.0               # smooth power of lambda2 near zero (paper)
     eps1_cm: 0.1            # switch point of lambda1, cm (paper's eps1)
     eps2_cmps: 0.1          # switch point of lambda2, cm/s (paper's eps2)
     k_m: 20.0               # linear reaching gain, 1/s (paper)
     k_n: 5.0                # sigmoid reaching gain, cm/s^2 (paper)
-    sigmoid_delta_cmps: 0.5  # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
-    eta_f: 0.005            # adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant)
+    # width of sigmoid(s) = s/(|s|+delta), cm/s (ours: dt (k_m + k_n/delta) = 1.5 < 2 at 0.05 s)
+    sigmoid_delta_cmps: 0.5
+    # adaptation gain of W_dot = eta_f h s^T, N/(cm/s)/s (ours: best measured on the plant; with I_hat ~ 0.3
+    # .. 0.7 kg light, ~18 .. 32 kg axial the s-loop is overdamped, adaptation pole ~-0.6 .. -0.24 rad/s
+    # light, ~-0.01 rad/s axial)
+    eta_f: 0.005
     w_max: 2.0              # projection bound ||W||_F <= w_max, so |F_hat| <= 5.3 N (ours)
     rbf_width: 10.0         # Gaussian width delta_j, in the input's units (paper)
     rbf_centres: [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]  # every input coordinate of node j's centre (paper)
-    rbf_input: error        # what the network sees: [e; e_dot] (paper) or the nominal configuration and its rate (error | state)
-    rbf_input_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # each input coordinate is divided by this (its half-range; ones: raw)
+    # what the network sees: [e; e_dot] (paper) or the nominal configuration and its rate (error | state)
+    rbf_input: error
+    # each input coordinate is divided by this (its half-range; ones: raw)
+    rbf_input_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   pid:                      # baseline: triple real pole at -4 rad/s on the nominal double integrator (ours)
     kp_per_s2: 48.0         # 3 omega^2, 1/s^2
     kd_per_s: 12.0          # 3 omega, 1/s
@@ -167,22 +188,34 @@ controllers:
 # ---- from estimator.yaml ----
 # Tip EKF (estimator/tip_ekf.hpp, EkfParams). Every field is at its default; unknown keys are an error.
 estimator:                  # the tip EKF (estimator/tip_ekf.hpp)
-  accel_noise_density_mps2_rthz: 6.0e-4  # white accelerometer noise, m/s^2/sqrt(Hz) (MTi-630 datasheet: 60 ug/sqrt(Hz)) (ours)
-  accel_bias_random_walk_mps3_rthz: 1.0e-4  # accelerometer bias random walk, m/s^3/sqrt(Hz): how fast the bias may move (ours)
-  orientation_noise_rad: 0.005  # per-sample error of the IMU's orientation, rad per axis (~ x 9.81 m/s^2 of velocity noise) (ours)
-  cable_length_noise_m: 0.002  # per-cable length noise, m: encoders AND the nominal model's error (raise if NIS > 4) (ours)
+  # white accelerometer noise, m/s^2/sqrt(Hz) (MTi-630 datasheet: 60 ug/sqrt(Hz)) (ours)
+  accel_noise_density_mps2_rthz: 6.0e-4
+  # accelerometer bias random walk, m/s^3/sqrt(Hz): how fast the bias may move (ours)
+  accel_bias_random_walk_mps3_rthz: 1.0e-4
+  # per-sample orientation error of the IMU's quaternion, rad per axis; a tilt error moves gravity sideways in
+  # a_W, so it enters as extra velocity noise of about this times 9.81 m/s^2 (ours)
+  orientation_noise_rad: 0.005
+  # cable-length measurement noise, m, per cable: covers encoder quantization AND the nominal model's error
+  # against the real robot (millimetres, up to a centimetre at large bends): raise it if the normalized
+  # innovation (NIS) is persistently above 4 on the rig (ours)
+  cable_length_noise_m: 0.002
   gate_chi2: 30.0           # reject a correction whose NIS (4 dof) exceeds this (p ~ 5e-6 at 30) (ours)
   initial_position_sigma_m: 0.02  # one-sigma position uncertainty after reset(), m (ours)
   initial_velocity_sigma_mps: 0.05  # one-sigma velocity uncertainty after reset(), m/s (ours)
   initial_bias_sigma_mps2: 0.05  # one-sigma accelerometer bias uncertainty after reset(), m/s^2 (ours)
-  max_consecutive_gated: 10  # after this many gated corrections in a row the next is applied anyway; 0: never (ours)
+  # after this many gated corrections in a row (0.1 s at 100 Hz) the next one is applied anyway: a filter that
+  # rejects everything drifts and never recovers; 0: never override the gate (ours)
+  max_consecutive_gated: 10
 feedback:                   # what the controllers close their loop on (estimator/collocated_feedback.hpp)
   collocated: true          # false: on the absolute tip alone (the loop before docs/feedback.md) (ours)
-  correction_time_constant_s: 0.5  # tau of the slow correction (absolute tip - encoders' kinematic tip), s (ours)
-  correction_order: 1       # 1: first-order low-pass; 2: with a ramp state (no lag behind a ramping mismatch) (ours)
+  # tau of the slow correction (absolute tip - encoders' kinematic tip), s (ours)
+  correction_time_constant_s: 0.5
+  # 1: first-order low-pass; 2: with a ramp state (no lag behind a ramping mismatch) (ours)
+  correction_order: 1
   max_mismatch_m: 0.03      # an absolute tip farther than this from the kinematic one is refused, m (ours)
   orientation_weight: 0.5   # fused: the orientation's share, in [0, 1] (ours)
-  absolute_source: fused    # the absolute tip of estimate feedback; fused: the mean of both (ours) (orientation | ekf | fused)
+  # the absolute tip of estimate feedback; fused: the mean of both (ours) (orientation | ekf | fused)
+  absolute_source: fused
 
 # ---- from plant_service.yaml ----
 # cdcr-plant (plant/service/, docs/services.md). Every value here is the code default
@@ -193,29 +226,40 @@ plant_service:              # cdcr-plant (docs/services.md)
   water: true               # under water (overrides plant.water.enabled): the paper's condition
   seed: 1                   # sensor noise and water current [0, 4611686018427387904]
   lockstep:                 # --clock lockstep only (docs/services.md "Lockstep")
-    require: [motor_bridge, imu_estimator, supervisor]  # hello needed before cycle 1 (motor_bridge, imu_estimator, supervisor, controller:NAME)
+    # hello needed before cycle 1 (motor_bridge, imu_estimator, supervisor, controller:NAME)
+    require: [motor_bridge, imu_estimator, supervisor]
     min_controllers: 1      # and at least this many controllers [0, 16]
-    ack_timeout_s: 2.0      # s wall: a silent member is dropped, a missing torque replaced by the previous [0.001, 3600.0]
+    # s wall: a silent member is dropped, a missing torque replaced by the previous [0.001, 3600.0]
+    ack_timeout_s: 2.0
   realtime_factor: 1.0      # --clock wall only: simulated seconds per wall second [0.001, 1000.0]
-  pipeline_delay_cycles: 2  # cycles: bound on the age of the sample behind an applied command (counted beyond) [0, 20]
+  # cycles: bound on the age of the sample behind an applied command (counted beyond) [0, 20]
+  pipeline_delay_cycles: 2
   duration_s: 0.0           # s simulated; 0 = run until stopped, > 0: exit 0 after it (tests) [0.0, 1.0e+7]
 
 # ---- from motor_bridge.yaml ----
 # cdcr-motor-bridge (motor_bridge/, docs/services.md). Every value here is the code default
 # (motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
-motor_bridge:               # cdcr-motor-bridge (motor_bridge/, docs/services.md)
+motor_bridge:
   motor_efficiency: 0.9     # torque = tension * spool_radius_m / motor_efficiency [0.05, 1.0]
   torque_limit_Nm: 6.0      # N m, output side; beyond it the setpoint is clamped and counted [0.001, 19.8]
   max_tension_N: 360.0      # N, cable commands with a tension outside [0, max] are refused [0.001, 100000.0]
-  max_tension_step_N: 10.0  # N per cycle an applied command may move a cable's tension (0: off) [0.0, 10000.0]
-  max_tension_spread_N: 20.0  # N the highest applied tension may be above the lowest (0: off) [0.0, 360.0]
+  # N per cycle an applied command may move a cable's tension (0: off; the controllers' largest step is 1.4 N:
+  # this stops a forged jump) [0.0, 10000.0]
+  max_tension_step_N: 10.0
+  # N the highest applied tension may be above the lowest (0: off): the simulated robot diverges at 40 N on
+  # one cable; the demo's largest is 12.6 N [0.0, 360.0]
+  max_tension_spread_N: 20.0
   fallback_after_cycles: 3  # consecutive cycles without the applied controller's cable_cmd [1, 100000]
-  command_max_age_cycles: 2  # wall clock only: a command this many cycles old still counts (0 in lockstep) [0, 1000]
+  # wall clock only: a command this many cycles old still counts (0 in lockstep) [0, 1000]
+  command_max_age_cycles: 2
   input_timeout_s: 0.05     # s of wall time, lockstep only: give up on a cycle's cable_cmd [1.0e-4, 60.0]
-  backend: sim              # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:` (sim | hardware)
-  period_s: 0.001           # s, backend hardware only: the bridge numbers the cycles at this period [1.0e-4, 0.1]
+  # sim: the rig/* topics of cdcr-plant; hardware: the INNFOS drives of `hardware:` (sim | hardware)
+  backend: sim
+  # s, backend hardware only: the bridge numbers the cycles at this period [1.0e-4, 0.1]
+  period_s: 0.001
   hardware:                 # the drives (hardware/innfos/motor_group.hpp), checked with backend sim too
-    transport: udp          # udp: the ECB Ethernet gateway; socketcan: a CAN adapter (can_interface) (udp | socketcan)
+    # udp: the ECB Ethernet gateway; socketcan: a CAN adapter (can_interface) (udp | socketcan)
+    transport: udp
     gateway_host: 192.168.1.30  # transport udp: the ECB's address (factory 192.168.1.30)
     gateway_port: 2000      # transport udp: the ECB's UDP port [1, 65535]
     can_interface: can0     # transport socketcan: the interface (bitrate 1000000)
@@ -233,12 +277,16 @@ motor_bridge:               # cdcr-motor-bridge (motor_bridge/, docs/services.md
     response_timeout_s: 0.1  # s, a configuration step's reply [0.001, 10.0]
     handshake_timeout_s: 0.5  # s, the ECB handshake at open [0.001, 60.0]
   failsafe:                 # nobody commands: hold the pose, then relax it slowly (docs/services.md)
-    hold_s: 0.5             # s of plant time: the last tensions and a spring on each cable's length [0.0, 3600.0]
+    # s of plant time: the last tensions and a spring on each cable's length [0.0, 3600.0]
+    hold_s: 0.5
     ramp_s: 20.0            # s of plant time, linear: the tensions to the pretension [0.0, 3600.0]
-    stiffness_N_per_m: 10000.0  # N/m on a cable's length from its motor angle (0: the tensions alone) [0.0, 100000.0]
+    # N/m on a cable's length from its motor angle (0: the tensions alone) [0.0, 100000.0]
+    stiffness_N_per_m: 10000.0
     damping_N_s_per_m: 100.0  # N s/m on its rate from the motor speed [0.0, 3000.0]
     max_spring_N: 10.0      # N the spring and damper add or take at most, per cable [0.0, 360.0]
-    relax_mps: 0.001        # m/s of cable: after the hold the spring's set point follows the pose no faster [1.0e-6, 0.01]
+    # m/s of cable: after the hold the spring's set point follows the pose no faster, also once the pretension
+    # is reached [1.0e-6, 0.01]
+    relax_mps: 0.001
 
 # ---- from imu_estimator.yaml ----
 # cdcr-imu-estimator (estimator/service/): its own section. Every value is the code default; unknown
@@ -246,28 +294,51 @@ motor_bridge:               # cdcr-motor-bridge (motor_bridge/, docs/services.md
 # nominal model, see model.yaml) from the same file when present: put them in one system file to
 # change them (missing sections keep the code defaults).
 imu_estimator:              # cdcr-imu-estimator's own settings (estimator/service/imu_estimator.hpp)
-  source: ekf               # ekf: the tip EKF; ground_truth: the true tip + white noise (ekf | ground_truth)
-  truth_position_noise_m: 2.0e-4  # std of the noise on the true position (ground_truth only), m (ours) [0.0, 0.1]
-  truth_velocity_noise_mps: 0.002  # std of the noise on the true velocity (ground_truth only), m/s (ours) [0.0, 1.0]
+  # ekf: rig/imu_raw + cdcr/motor_state through the tip EKF (the robot's way); ground_truth: sim/ground_truth
+  # + white noise, to compare with the offline study's truth feedback (ekf | ground_truth)
+  source: ekf
+  # std of the noise on the true position (ground_truth only), m (ours) [0.0, 0.1]
+  truth_position_noise_m: 2.0e-4
+  # std of the noise on the true velocity (ground_truth only), m/s (ours) [0.0, 1.0]
+  truth_velocity_noise_mps: 0.002
   seed: 1                   # of that noise (ours) [0, 9223372036854775807]
-  input_timeout_s: 0.05     # lockstep: give up on a cycle this long after its first input (wall time), s (ours) [1.0e-4, 10.0]
-  join_offset_m: 0.005      # tip offset from the rest tip that counts as running, m (ours) [1.0e-4, 1.0]
-  join_position_sigma_m: 0.02  # prior sigma of the cable lengths' tip (the model's error), m (ours) [1.0e-4, 1.0]
+  # lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish it marked
+  # TIP_IMU_STALE / TIP_ENCODER_STALE (docs/services.md, "the input rule"), s (ours) [1.0e-4, 10.0]
+  input_timeout_s: 0.05
+  # a start inside a running system (a restarted estimator, docs/services.md): when the first cable lengths
+  # put the tip farther than this from the rest tip, the EKF starts at the cable lengths' tip with a wide
+  # prior, applies its corrections ungated and publishes tip_state without TIP_VALID until it has settled
+  # (settle_*), m (ours) [1.0e-4, 1.0]
+  join_offset_m: 0.005
+  # prior sigma of the cable lengths' tip (the model's error), m (ours) [1.0e-4, 1.0]
+  join_position_sigma_m: 0.02
   join_velocity_sigma_mps: 0.5  # prior sigma of the velocity (starts at 0), m/s (ours) [0.001, 10.0]
-  settle_window_corrections: 100  # corrections applied ungated after a join (ours) [1, 100000]
-  settle_nis_count: 20      # then consecutive NIS under the gate before TIP_VALID (ours) [1, 100000]
-  join_velocity_cycles: 20  # velocity from the cable lengths' change over this many cycles, at most the window (ours) [2, 100]
-  rejoin_nis: 1000.0        # after settling, a gated NIS above this starts over as at a join (ours) [1.0, 1.0e+12]
+  # corrections applied ungated after a join; window + settle_nis_count must stay well below the bridge's
+  # failsafe hold (0.5 s = 500 cycles), or the supervisor faults meanwhile (ours) [1, 100000]
+  settle_window_corrections: 100
+  # then consecutive NIS <= estimator.gate_chi2 before TIP_VALID (the gate is back from then on) (ours) [1,
+  # 100000]
+  settle_nis_count: 20
+  # velocity from the cable lengths' change over this many cycles, at most the window (ours) [2, 100]
+  join_velocity_cycles: 20
+  # after settling, a gated NIS above this starts over as at a join (ours) [1.0, 1.0e+12]
+  rejoin_nis: 1000.0
 
 # ---- from controller_service.yaml ----
 # cdcr-controller (controller/service/): its own section. Every value is the code default; unknown
 # keys are an error. The service also reads `controllers:` (gains, same format as controllers.yaml,
 # passed to Controller::configure) and `model:` (model.yaml) from the same file when present.
 controller_service:
-  input_timeout_s: 0.05     # lockstep give-up, wall time since the cycle's first input, s [1.0e-4, 10.0]
+  # lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish
+  # UPDATE_INVALID_INPUT with the last tensions (docs/services.md, "the input rule"), s [1.0e-4, 10.0]
+  input_timeout_s: 0.05
   status_period_s: 0.05     # cdcr/controller_status period, wall time, s [0.001, 10.0]
-  period_s: 0.001           # nominal control period, s (the dt of a first or irregular update) [1.0e-5, 0.1]
-  stale_input_max_cycles: 2  # wall clock: oldest input that stands in for a late one, cycles [0, 20]
+  # nominal control period: the dt of the first update after an activation, and of any cycle whose motor_state
+  # t_s step is outside (0, 0.1] s (counted), s [1.0e-5, 0.1]
+  period_s: 0.001
+  # wall clock only (0 in lockstep): an input of the cycle that did not come is stood in for by the newest one
+  # received if at most this many cycles old (counted: stale_inputs_total), cycles [0, 20]
+  stale_input_max_cycles: 2
 
 # ---- from supervisor.yaml ----
 # cdcr-supervisor serve (supervisor/service/supervisor_core.hpp), at the code defaults. The supervisor

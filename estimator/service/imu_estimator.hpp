@@ -58,7 +58,8 @@ struct ImuEstimatorSettings {
   template <class Archive>
   void serialize(Archive& a) {
     a.choice("source", source, {{"ekf", Source::kEkf}, {"ground_truth", Source::kGroundTruth}},
-             "ekf: the tip EKF; ground_truth: the true tip + white noise");
+             "ekf: rig/imu_raw + cdcr/motor_state through the tip EKF (the robot's way); ground_truth: "
+             "sim/ground_truth + white noise, to compare with the offline study's truth feedback");
     a.visit("truth_position_noise_m", truth_position_noise_m,
             "std of the noise on the true position (ground_truth only), m (ours)", 0.0, 0.1);
     a.visit("truth_velocity_noise_mps", truth_velocity_noise_mps,
@@ -66,9 +67,15 @@ struct ImuEstimatorSettings {
     a.visit("seed", seed, "of that noise (ours)", std::uint64_t{0},
             static_cast<std::uint64_t>(std::numeric_limits<long long>::max()));
     a.visit("input_timeout_s", input_timeout_s,
-            "lockstep: give up on a cycle this long after its first input (wall time), s (ours)", 1e-4, 10.0);
-    a.visit("join_offset_m", join_offset_m, "tip offset from the rest tip that counts as running, m (ours)", 1e-4,
-            1.0);
+            "lockstep: give up on a cycle this long (wall time) after its first input arrived, and publish it "
+            "marked TIP_IMU_STALE / TIP_ENCODER_STALE (docs/services.md, \"the input rule\"), s (ours)",
+            1e-4, 10.0);
+    a.visit("join_offset_m", join_offset_m,
+            "a start inside a running system (a restarted estimator, docs/services.md): when the first cable "
+            "lengths put the tip farther than this from the rest tip, the EKF starts at the cable lengths' tip "
+            "with a wide prior, applies its corrections ungated and publishes tip_state without TIP_VALID until "
+            "it has settled (settle_*), m (ours)",
+            1e-4, 1.0);
     a.visit("join_position_sigma_m", join_position_sigma_m,
             "prior sigma of the cable lengths' tip (the model's error), m (ours)", 1e-4, 1.0);
     a.visit("join_velocity_sigma_mps", join_velocity_sigma_mps, "prior sigma of the velocity (starts at 0), m/s (ours)",
@@ -76,8 +83,11 @@ struct ImuEstimatorSettings {
     // The bridge's failsafe hold (0.5 s) and the supervisor's fault (0.5 s) bound how long a running
     // robot may go without a valid tip: keep window + count well below 500 cycles (1 kHz).
     a.visit("settle_window_corrections", settle_window_corrections,
-            "corrections applied ungated after a join (ours)", 1u, 100000u);
-    a.visit("settle_nis_count", settle_nis_count, "then consecutive NIS under the gate before TIP_VALID (ours)", 1u,
+            "corrections applied ungated after a join; window + settle_nis_count must stay well below the "
+            "bridge's failsafe hold (0.5 s = 500 cycles), or the supervisor faults meanwhile (ours)",
+            1u, 100000u);
+    a.visit("settle_nis_count", settle_nis_count,
+            "then consecutive NIS <= estimator.gate_chi2 before TIP_VALID (the gate is back from then on) (ours)", 1u,
             100000u);
     // At least 2 cycles for a difference, and within the window (read above): TIP_VALID only after the
     // velocity is.

@@ -89,9 +89,12 @@ ImuDriverConfig ImuDriverConfig::from_config(const config::ConfigFile& file) {
     q = m.list<double, 4>(key, q, "four numbers [w, x, y, z]");
   });
   ImuDriverConfig c = config::read_params<ImuDriverConfig>(s);
+  // Normalised once: a unit quaternion (a printed one) is kept as it is, so that a print reads back
+  // to itself (dividing by a norm of 1 +- 1 ulp moves the last digit).
   each_quaternion(c.mounting, [](std::string_view, std::array<double, 4>& q) {
     const double n = norm(q);
-    for (double& v : q) v /= n;
+    if (std::abs(n - 1.0) > 1e-12)
+      for (double& v : q) v /= n;
   });
   return c;
 }

@@ -68,9 +68,8 @@ struct PlantServiceKeys {
 PlantServiceConfig PlantServiceConfig::from_config(const config::ConfigFile& file) {
   PlantServiceConfig c;
   const config::ConfigSection s = file.section("plant_service");
-  config::ReadArchive archive(s);
-  PlantServiceKeys{c}.serialize(archive);
-  s.finish();
+  PlantServiceKeys keys{c};
+  config::read_into(s, keys);
   const std::string require_key = s.section("lockstep").where("require");
   for (const std::string& name : c.require_names) c.require_ids.push_back(service_id_of_name(name, require_key));
 

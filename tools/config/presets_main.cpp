@@ -4,6 +4,7 @@
 // ctest) fails when a file differs, so a preset can no longer drift from the code.
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <stdexcept>
 #include <sstream>
@@ -84,6 +85,31 @@ std::string opening_comment(const std::string& text) {
   return text.substr(0, end);
 }
 
+bool is_comment_or_blank(const std::string& line) { return line.empty() || line[0] == '#'; }
+
+/// What a person wrote around the generated sections, kept as written: the comment lines (and blank
+/// ones) right before each section's line, and those after the last section.
+struct KeptComments {
+  std::map<std::string, std::string, std::less<>> before;   // by section name
+  std::string trailing;
+};
+
+KeptComments kept_comments(const std::string& text) {
+  KeptComments kept;
+  std::istringstream lines(text);
+  std::string line, block;
+  while (std::getline(lines, line)) {
+    if (is_comment_or_blank(line)) {
+      block += line + "\n";
+    } else {
+      if (line[0] != ' ') kept.before[line.substr(0, line.find(':'))] = block;
+      block.clear();
+    }
+  }
+  kept.trailing = block;
+  return kept;
+}
+
 constexpr std::string_view kSystemHeader =
     "# The whole system in one file: every section of the presets in this folder, at the code defaults.\n"
     "# Each service reads its own sections and ignores the rest, so one file can be passed to all:\n"
@@ -118,8 +144,14 @@ int main(int argc, char** argv) {
       std::string text = read_file(path);
       if (!preset.sections.empty()) {
         const std::string print = preset.print();
-        text = opening_comment(text);
-        for (const std::string_view name : preset.sections) text += section_of(print, name);
+        const KeptComments kept = kept_comments(text);
+        text = opening_comment(text);   // the first section's comment lines are the file's opening
+        for (std::size_t i = 0; i < preset.sections.size(); ++i) {
+          const std::string_view name = preset.sections[i];
+          if (const auto it = kept.before.find(name); i > 0 && it != kept.before.end()) text += it->second;
+          text += section_of(print, name);
+        }
+        text += kept.trailing;
       }
       settle(path, text);
       system += "\n# ---- from " + std::string(preset.file) + " ----\n" + text;
