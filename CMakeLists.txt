@@ -47,6 +47,7 @@ function(cdcr_add_tests name)
 endfunction()
 
 add_subdirectory(idl)
+add_subdirectory(tools/ros2)   # the ROS 2 .msg package of the IDL (the MCAP tests decode with it)
 add_subdirectory(config)
 add_subdirectory(services)
 add_subdirectory(model)

@@ -74,8 +74,8 @@ struct Recorder::Impl {
         channels(Channel<msg::ControllerStatus>(p, dds::topics::kControllerStatus, dds::qos::kRecordReader),
                  // Latched topics with their own (transient local) profile: a recorder started late
                  // still learns the current decision and state.
-                 Channel<msg::ActiveController>(p, dds::topics::kActiveController, dds::qos::kLatchedReader),
-                 Channel<msg::SystemStatus>(p, dds::topics::kSystemStatus, dds::qos::kLatchedReader)),
+                 Channel<msg::ActiveController>(p, dds::topics::kActiveController, dds::qos::kLatchedRecordReader),
+                 Channel<msg::SystemStatus>(p, dds::topics::kSystemStatus, dds::qos::kLatchedRecordReader)),
         batch(std::make_unique<msg::RecordBatch>()) {}
 
   /// One sample to the file; `wire`: its CDR bytes when they came in a batch (MCAP keeps them).

@@ -52,6 +52,9 @@ inline constexpr std::string_view kCommandWriter = "command_writer";
 inline constexpr std::string_view kCommandReader = "command_reader";
 inline constexpr std::string_view kLatchedWriter = "latched_writer";
 inline constexpr std::string_view kLatchedReader = "latched_reader";
+/// The recorder's reader of a latched topic: transient local as kLatchedReader, with a history deep
+/// enough that a burst (a FAULT, a restated decision) is taken whole.
+inline constexpr std::string_view kLatchedRecordReader = "latched_record_reader";
 inline constexpr std::string_view kLockstepWriter = "lockstep_writer";
 inline constexpr std::string_view kLockstepReader = "lockstep_reader";
 inline constexpr std::string_view kRecordReader = "record_reader";   ///< any topic, deep history

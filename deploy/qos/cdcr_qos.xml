@@ -404,6 +404,25 @@
       </qos>
     </data_reader>
 
+    <!-- The recorder's reader of the latched topics: transient local as latched_reader (a recorder
+         started late still learns the current decision and state), with a history deep enough that
+         a burst of the supervisor's (a FAULT, a decision restated after forged e-stops) is taken
+         whole: with depth 1 one status sample was overwritten before the recorder took it. -->
+    <data_reader profile_name="latched_record_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
     <!-- ==== sim/clock, sim/step_ack: lockstep simulation ==========================================
          RELIABLE: the plant waits for every service's acknowledgement of every step, so no step or
          ack may be lost. KEEP_LAST 8 per instance: at most one step is outstanding, the margin covers

@@ -14,6 +14,7 @@
 
 #include "recorder/recorder.hpp"
 #include "recorder/recording.hpp"
+#include "tests/support/mcap_reference.hpp"
 
 namespace cdcr::recording {
 namespace {
@@ -156,6 +157,34 @@ TEST(Recorder, WritesWhatIsPublishedAndCountsGaps) {
   ASSERT_EQ(cycles.size(), 50u);
   for (std::size_t i = 0; i < 50; ++i) EXPECT_EQ(cycles[i], i + 1);
   EXPECT_NE(r.end_summary.find("samples=" + std::to_string(warm_received + 50)), std::string::npos) << r.end_summary;
+  std::filesystem::remove(file);
+}
+
+// The supervisor's latched topics in a burst (a FAULT, a restated decision after forged e-stops: the
+// attack test saw one status sample lost): each is recorded, none overwritten before it was taken.
+TEST(Recorder, ABurstOfLatchedStatusSamplesIsRecordedWhole) {
+  const auto file = temp_file("cdcr_recorder_burst");
+  constexpr std::uint32_t kDomain = 61;
+  const dds::Participant recorder_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  const dds::Participant writer_side(kDomain, "cdcr_local_udp", CDCR_QOS_FILE);
+  Recorder recorder(recorder_side, file);
+  dds::Writer<msg::SystemStatus> writer(writer_side, dds::topics::kSystemStatus);
+  std::thread thread([&] { recorder.run(0); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  msg::SystemStatus status;
+  // Until the pair is matched both ways: a first sample recorded (transient local: it is not lost).
+  ASSERT_EQ(writer.write_stamped(status), dds::Result::kOk);
+  while (recorder.counters().samples == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(recorder.counters().samples, 1u);
+  constexpr std::uint64_t kBurst = 50;
+  for (std::uint64_t i = 0; i < kBurst; ++i) ASSERT_EQ(writer.write_stamped(status), dds::Result::kOk);
+  while (recorder.counters().samples < 1 + kBurst && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  recorder.loop().request_stop();
+  thread.join();
+  EXPECT_EQ(recorder.counters().samples, 1 + kBurst);
+  EXPECT_EQ(recorder.counters().sequence_gaps, 0u);
   std::filesystem::remove(file);
 }
 
@@ -319,6 +348,14 @@ TEST(Recorder, AnMcapRecordingHoldsTheSameRowsAndTheIdlAsItsSchemas) {
   }
   EXPECT_TRUE(found);
   for (const auto& [id, c] : f.channels) EXPECT_EQ(c.message_encoding, "cdr");
+  // Foxglove decodes it with the schema as it is, and a ROS 2 tool with the generated cdcr_msgs
+  // (tests/mcap/check_decode.mjs, Foxglove's readers): the same value in every field, the controller's
+  // name (a char[32]) included.
+  const nlohmann::json decoded = test_support::mcap_decode_check(file);
+  ASSERT_FALSE(decoded.is_null());
+  EXPECT_TRUE(decoded["problems"].empty()) << decoded["problems"].dump();
+  EXPECT_EQ(decoded["counts"]["cdcr/motor_state"], 30);
+  EXPECT_EQ(decoded["counts"]["cdcr/controller_status"], 1);
   std::filesystem::remove(file);
 }
 

@@ -900,6 +900,12 @@ TEST_F(MultiProcess, SimDemoLaunchFileRunsToTheTable) {
   const fs::path mcap = logs / "recording.mcap";
   const nlohmann::json seen = test_support::mcap_reference_reader(mcap);
   ASSERT_FALSE(seen.is_null());
+  // Every message as Foxglove decodes it (the omgidl schema) and as a ROS 2 tool would (cdcr_msgs):
+  // the same fields.
+  const nlohmann::json decoded = test_support::mcap_decode_check(mcap);
+  ASSERT_FALSE(decoded.is_null());
+  EXPECT_TRUE(decoded["problems"].empty()) << decoded["problems"].dump();
+  EXPECT_EQ(decoded["counts"], seen["counts"]);
   const recording::Recording rec = recording::read_recording(mcap);
   std::map<std::string, std::uint64_t> recorder_counts;   // the recorder's end summary: "topic=n"
   std::uint64_t recorder_samples = 0;

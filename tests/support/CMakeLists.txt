@@ -51,4 +51,6 @@ add_library(cdcr::test_mcap_reference ALIAS cdcr_test_mcap_reference)
 target_link_libraries(cdcr_test_mcap_reference PUBLIC nlohmann_json::nlohmann_json GTest::gtest)
 target_include_directories(cdcr_test_mcap_reference PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(cdcr_test_mcap_reference PRIVATE
-  CDCR_NODE="${NODE_EXECUTABLE}" CDCR_MCAP_CHECK_DIR="${PROJECT_SOURCE_DIR}/tests/mcap")
+  CDCR_NODE="${NODE_EXECUTABLE}" CDCR_MCAP_CHECK_DIR="${PROJECT_SOURCE_DIR}/tests/mcap"
+  CDCR_ROS2_MSG_DIR="${CDCR_ROS2_MSG_DIR}")
+add_dependencies(cdcr_test_mcap_reference cdcr_ros2_msgs)   # the .msg files check_decode.mjs reads

@@ -332,7 +332,7 @@ TEST(ImuEstimatorConfig, PrintReadsBackAndErrorsNameFileKeyAndLimit) {
   const std::string text = changed.print();
   // The rig constant once, under rig:, first; then the four sections.
   EXPECT_EQ(text.rfind("rig:", 0), 0u) << text;
-  for (const char* line : {"\n  spool_radius_m: 0.02 ", "\nimu_estimator:", "\n  source: ground_truth ",
+  for (const char* line : {"\n  spool_radius_m: 0.02 ", "\nimu_estimator:", "\n  source: ground_truth\n",
                            "\n  seed: 7 ", "\nestimator:", "\nfeedback:", "\nmodel:"})
     EXPECT_NE(text.find(line), std::string::npos) << line << " not in\n" << text;
   const ImuEstimatorConfig back = ImuEstimatorConfig::from_config(config::ConfigFile::parse(text, "printed"));
