@@ -69,7 +69,9 @@ void append_line(std::string& out, int indent, std::string_view key, const std::
   if (!value.empty()) text += ' ' + value;
   if (!doc.empty()) {
     const std::size_t column = std::max(text.size() + 2, PrintArchive::kCommentColumn);
-    if (column + 2 + doc.size() <= PrintArchive::kLineWidth) {
+    // A top-level section keeps its comment on its line: a comment block at column 0 would read as
+    // the end of the section before it (cdcr-presets splits a print at its top-level lines).
+    if (column + 2 + doc.size() <= PrintArchive::kLineWidth || indent == 0) {
       text.resize(column, ' ');
       text += "# ";
       text += doc;

@@ -120,7 +120,8 @@ class PrintArchive {
  public:
   /// Column where the comments start (a longer line moves its comment right).
   static constexpr std::size_t kCommentColumn = 28;
-  /// Longest line: a comment that would run past it goes above its key, wrapped.
+  /// Longest line: a comment that would run past it goes above its key, wrapped (not a top-level
+  /// section's: it stays on the section's line).
   static constexpr std::size_t kLineWidth = 110;
   static constexpr bool kReads = false;
 

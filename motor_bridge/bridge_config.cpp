@@ -90,9 +90,7 @@ struct PrintedPretension {
 std::string BridgeConfig::print() const {
   config::ConfigPrinter printer;
   printer.add("motor_bridge", *this,
-              "cdcr-motor-bridge (motor_bridge/, docs/services.md). Its encoder -> cable length map uses "
-              "model.rest_length_m: cable_length_m = rest_length_m - spool_radius_m * angle_rad, as "
-              "TipEkf::correct_encoders");
+              "cdcr-motor-bridge; cable length = model.rest_length_m - spool_radius_m * angle_rad");
   if (pretension_from == PretensionFrom::kControllers)
     printer.add("controllers", PrintedPretension{{logic.pretension_N}}, "the bridge reads the allocation's floor only");
   return printer.add("model", model, "the controllers' nominal model (model/nominal_model.hpp)").text();

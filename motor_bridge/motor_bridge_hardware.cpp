@@ -2,7 +2,20 @@
 // currents (the rest of the service: motor_bridge_service.cpp).
 #include "motor_bridge/motor_bridge_impl.hpp"
 
+#include <cmath>
+#include <exception>
+
 namespace cdcr::bridge {
+
+void MotorBridgeService::Impl::arm_drives() {
+  drives->enable_current_mode();
+  // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
+  dds::WaitLoop::set_hang_hook(
+      [](void* group) noexcept {
+        if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
+      },
+      drives.get());
+}
 
 void MotorBridgeService::Impl::hardware_tick(std::uint64_t now_ns) noexcept {
   const auto period_ns = static_cast<std::uint64_t>(std::llround(config.period_s * 1e9));
@@ -62,13 +75,7 @@ void MotorBridgeService::Impl::apply_to_drives(const CycleOutput& out, std::uint
     if (hw_last_reenable_ns != 0 && now_ns - hw_last_reenable_ns < kSecondNs) return;
     hw_last_reenable_ns = now_ns;
     try {
-      drives->enable_current_mode();
-      // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-      dds::WaitLoop::set_hang_hook(
-          [](void* group) noexcept {
-            if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
-          },
-          drives.get());
+      arm_drives();
       spdlog::info("cycle {}: e-stop left: drives enabled in current mode again", out.cycle);
     } catch (const std::exception& e) {
       ++hw_reenable_failures_total;

@@ -63,6 +63,9 @@ struct MotorBridgeService::Impl {  /// Creates the participant, the endpoints an
   void finish_cycle(std::uint64_t now_ns, bool gave_up) noexcept;
   void log_status(std::uint64_t now_ns) noexcept;
   void hardware_tick(std::uint64_t now_ns) noexcept;
+  /// Backend hardware: the drives in current mode, and the loop's hang hook disabling them. Throws as
+  /// MotorGroup::enable_current_mode.
+  void arm_drives();
   void apply_to_drives(const CycleOutput& out, std::uint64_t now_ns) noexcept;
 
   BridgeConfig config;

@@ -2,7 +2,9 @@
 // backend hardware's clock and drives are motor_bridge_hardware.cpp.
 #include "motor_bridge/motor_bridge_impl.hpp"
 
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace cdcr::bridge {
@@ -85,13 +87,7 @@ MotorBridgeService::Impl::Impl(const dds::NodeOptions& options, const BridgeConf
     // Before the drives are enabled: a DDS failure must not leave them powered.
     motor_raw_writer.emplace(participant, dds::topics::kMotorRaw);
     drives = std::make_unique<innfos::MotorGroup>(innfos::open_transport(cfg.hardware), cfg.hardware);
-    drives->enable_current_mode();
-    // A hung loop (its watchdog ends the process) must not leave the drives powered at the last current.
-    dds::WaitLoop::set_hang_hook(
-        [](void* group) noexcept {
-          if (group != nullptr) static_cast<innfos::MotorGroup*>(group)->emergency_disable();
-        },
-        drives.get());
+    arm_drives();
     spdlog::info("hardware: 4 drives enabled in current mode over {}, cycle {} s, CAN bus load ~{:.2f}",
                  drives->transport().describe(), cfg.period_s, cfg.can_bus_load());
   } else {

@@ -1,6 +1,6 @@
 # cdcr-motor-bridge (motor_bridge/, docs/services.md). Every value here is the code default
 # (motor_bridge/bridge_logic.hpp, bridge_config.hpp). SI units.
-motor_bridge:
+motor_bridge:               # cdcr-motor-bridge; cable length = model.rest_length_m - spool_radius_m * angle_rad
   motor_efficiency: 0.9     # torque = tension * spool_radius_m / motor_efficiency [0.05, 1.0]
   torque_limit_Nm: 6.0      # N m, output side; beyond it the setpoint is clamped and counted [0.001, 19.8]
   max_tension_N: 360.0      # N, cable commands with a tension outside [0, max] are refused [0.001, 100000.0]

@@ -356,6 +356,20 @@ TEST(Recorder, AnMcapRecordingHoldsTheSameRowsAndTheIdlAsItsSchemas) {
   EXPECT_TRUE(decoded["problems"].empty()) << decoded["problems"].dump();
   EXPECT_EQ(decoded["counts"]["cdcr/motor_state"], 30);
   EXPECT_EQ(decoded["counts"]["cdcr/controller_status"], 1);
+  // And what they decode is what was written (not only the two agreeing with each other).
+  const nlohmann::json& first = decoded["first"]["cdcr/motor_state"];
+  EXPECT_EQ(first["header"]["cycle"], "1");
+  EXPECT_EQ(first["header"]["stamp_ns"], std::to_string(1234567890123456789ull + 1));
+  EXPECT_EQ(first["t_s"].get<double>(), 0.001);
+  EXPECT_EQ(first["applied_tension_N"][1].get<double>(), 1.0 / 3.0);
+  EXPECT_EQ(first["applied_tension_N"][2].get<double>(), 1e-300);
+  EXPECT_EQ(first["applied_controller_id"].get<std::uint32_t>(), 0x80001234u);
+  std::string name;
+  for (const auto& c : decoded["first"]["cdcr/controller_status"]["name"]) {
+    if (c.get<int>() == 0) break;
+    name += static_cast<char>(c.get<int>());
+  }
+  EXPECT_EQ(name, "fnitsmc-a");
   std::filesystem::remove(file);
 }
 

@@ -3,17 +3,17 @@
 // shows) and with the generated ROS 2 .msg files of cdcr_msgs (@foxglove/rosmsg +
 // rosmsg2-serialization: what a ROS 2 tool decodes). Every field must agree: names lower-cased (ROS 2
 // names have no capitals), multi-dimensional arrays flattened row-major, a char[N] text as its bytes.
-// Prints {"counts": {topic: n}, "problems": [...]}; exits 1 if a reader refuses a schema or a message
-// or a field differs.
+// Prints {"counts": {topic: n}, "problems": [...], "first": {topic: the first message as decoded with
+// the IDL}}, problems empty when both agree on every field; exits 1 only if a reader refuses a schema
+// or a message.
 // Usage: node check_decode.mjs FILE.mcap MSG_DIR
-import { McapIndexedReader } from "@mcap/core";
-import { decompress } from "fzstd";
 import { parseIDL } from "@foxglove/omgidl-parser";
 import { MessageReader as IdlReader } from "@foxglove/omgidl-serialization";
 import { parse as parseMsg } from "@foxglove/rosmsg";
 import { MessageReader as Ros2Reader } from "@foxglove/rosmsg2-serialization";
 import { readFileSync, readdirSync } from "node:fs";
 import path from "node:path";
+import { indexedReader } from "./mcap_file.mjs";
 
 const [file, msgDir] = process.argv.slice(2);
 if (!file || !msgDir) {
@@ -44,6 +44,7 @@ function flat(value) {
 }
 // a: decoded with the IDL, b: with the .msg.
 function compare(a, b, where, problems) {
+  if (b === undefined) return void problems.push(`${where}: not in the .msg`);
   if (typeof a === "string") {   // an IDL char[N]: the .msg's uint8[N]
     const text = Buffer.from(flat(b) ?? []).toString("latin1").replace(/\0[\s\S]*$/, "");
     if (text !== a.replace(/\0[\s\S]*$/, "")) problems.push(`${where}: '${a}' vs '${text}'`);
@@ -67,13 +68,10 @@ function compare(a, b, where, problems) {
 }
 
 try {
-  const bytes = readFileSync(file);
-  const readable = { size: async () => BigInt(bytes.length),
-                     read: async (offset, length) => bytes.subarray(Number(offset), Number(offset + length)) };
-  const reader = await McapIndexedReader.Initialize({
-    readable, decompressHandlers: { zstd: (data, size) => decompress(data, new Uint8Array(Number(size))) } });
+  const reader = await indexedReader(readFileSync(file));
   const readers = new Map();
   const counts = {};
+  const first = {};
   const problems = [];
   for await (const m of reader.readMessages()) {
     const channel = reader.channelsById.get(m.channelId);
@@ -88,12 +86,16 @@ try {
       });
     }
     const { idl, ros2 } = readers.get(schema.id);
-    compare(idl.readMessage(m.data), ros2.readMessage(m.data), `${channel.topic}#${m.sequence}`, problems);
+    const decoded = idl.readMessage(m.data);
+    compare(decoded, ros2.readMessage(m.data), `${channel.topic}#${m.sequence}`, problems);
+    first[channel.topic] ??= decoded;
     counts[channel.topic] = (counts[channel.topic] ?? 0) + 1;
     if (problems.length >= 20) break;
   }
-  console.log(JSON.stringify({ counts, problems }));
-  process.exit(problems.length === 0 ? 0 : 1);
+  const plain = (key, value) => (typeof value === "bigint" ? value.toString()
+                                 : ArrayBuffer.isView(value) ? Array.from(value, (v) => (typeof v === "bigint" ? v.toString() : v))
+                                 : value);
+  console.log(JSON.stringify({ counts, problems, first }, plain));
 } catch (e) {
   console.error(String(e?.stack ?? e));
   process.exit(1);

@@ -3,9 +3,9 @@
 // summary (McapIndexedReader: the chunk indexes, message indexes and statistics). Prints one JSON
 // object with what each saw; exits 1 with the reader's error if either refuses the file.
 // Usage: node check_mcap.mjs FILE.mcap
-import { McapIndexedReader, McapStreamReader } from "@mcap/core";
-import { decompress } from "fzstd";
+import { McapStreamReader } from "@mcap/core";
 import { readFileSync } from "node:fs";
+import { decompressHandlers, indexedReader } from "./mcap_file.mjs";
 
 const file = process.argv[2];
 if (!file) {
@@ -13,10 +13,6 @@ if (!file) {
   process.exit(2);
 }
 const bytes = readFileSync(file);
-const decompressHandlers = {
-  zstd: (data, size) => decompress(data, new Uint8Array(Number(size))),
-};
-
 try {
   const stream = new McapStreamReader({ validateCrcs: true, decompressHandlers });
   stream.append(bytes);
@@ -41,11 +37,7 @@ try {
   }
   if (!stream.done()) throw new Error("the stream reader did not reach the end of the file");
 
-  const readable = {
-    size: async () => BigInt(bytes.length),
-    read: async (offset, length) => bytes.subarray(Number(offset), Number(offset + length)),
-  };
-  const indexed = await McapIndexedReader.Initialize({ readable, decompressHandlers });
+  const indexed = await indexedReader(bytes);
   const indexedCounts = {};
   let indexedMessages = 0;
   for await (const m of indexed.readMessages()) {

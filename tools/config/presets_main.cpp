@@ -69,7 +69,7 @@ const std::vector<Preset> kPresets{
 
 std::string read_file(const std::filesystem::path& path) {
   std::ifstream in(path);
-  if (!in) return {};
+  if (!in) throw std::invalid_argument(path.string() + ": cannot be read (is --dir the presets' folder?)");
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
@@ -127,12 +127,17 @@ int main(int argc, char** argv) {
   app.add_flag("--write", write, "write the files (default: check them)");
   app.add_flag("--check", [&](std::int64_t) { write = false; }, "only compare (the default)");
   return run_cli_main(app, argc, argv, "cdcr-presets", [&] {
+    // CLI11 checks a given --dir, not the default: run from elsewhere than the tree's root it is wrong.
+    if (!std::filesystem::is_directory(dir))
+      throw std::invalid_argument("--dir " + dir + " is not a folder (run from the source tree's root, or give --dir)");
     std::string system(kSystemHeader);
     int differing = 0;
     const auto settle = [&](const std::filesystem::path& path, const std::string& text) {
       if (read_file(path) == text) return;
       if (write) {
-        std::ofstream(path) << text;
+        std::ofstream out(path);
+        out << text;
+        if (!out.flush()) throw std::runtime_error(path.string() + ": cannot be written");
         std::printf("wrote %s\n", path.c_str());
       } else {
         std::fprintf(stderr, "cdcr-presets: %s differs from the code's defaults (cdcr-presets --write)\n", path.c_str());

@@ -8,7 +8,8 @@ what ROS 2 cannot say is mapped and listed in the package's README:
   - field names are lower-cased (ROS 2 allows no capitals in them: p_WT_m becomes p_wt_m);
   - a multi-dimensional array becomes one array of the product (cov_pv[6][6] -> float64[36], row-major);
   - `char name[32]` (NUL-terminated text) becomes uint8[32];
-  - @key has no counterpart (the three keyed topics are not visible to ROS 2 tools: docs/services.md);
+  - @key has no counterpart (the four keyed topics, cdcr/cable_cmd among them, are not visible to ROS 2
+    tools: docs/services.md);
   - the IDL's constants are not repeated (their names are in the IDL, which the package ships too).
 
 Usage: idl_to_msg.py IDL OUT_DIR   (OUT_DIR/cdcr_msgs/{package.xml,CMakeLists.txt,README.md,msg/*.msg})
@@ -76,7 +77,7 @@ def parse(text):
 
 
 def msg_type(idl_type, dims, typedefs, struct_names):
-    while idl_type in typedefs:          # a typedef of an array: its dimensions come first
+    while idl_type in typedefs:          # a typedef of an array: flattened below, so the order is moot
         base, tdims = typedefs[idl_type]
         idl_type, dims = base, tdims + dims
     if idl_type in PRIMITIVES:
@@ -97,6 +98,8 @@ def write_package(idl_path, out_dir):
     names = {name for name, _ in structs}
     package = pathlib.Path(out_dir) / "cdcr_msgs"
     (package / "msg").mkdir(parents=True, exist_ok=True)
+    for stale in (package / "msg").glob("*.msg"):   # a struct removed from the IDL leaves no .msg behind
+        stale.unlink()
     for name, fields in structs:
         lines = [f"# Generated from idl/cdcr_msgs.idl (struct cdcr::msg::{name}) by tools/ros2/idl_to_msg.py."]
         lowered = [field.lower() for _, field, _, _ in fields]
