@@ -498,7 +498,8 @@ TEST_F(Security, AControllerKeyCannotCommandAsAnotherController) {
   if (HasFatalFailure()) return;
   wait_idle();
   if (HasFatalFailure()) return;
-  run_until("circle", 0.2, {"--duration-s", "60"});
+  // Long enough to be still running after a slow secure discovery below (the system is stopped at the end).
+  run_until("circle", 0.2, {"--duration-s", "300"});
   if (HasFatalFailure()) return;
 
   dds::Participant stolen(kDomain, secure_config(pki().system, "controller-ann-b"));
@@ -507,8 +508,9 @@ TEST_F(Security, AControllerKeyCannotCommandAsAnotherController) {
   })) << "ann-b's key created a writer in fnitsmc-a's partition";
   dds::Writer<msg::CableCmd> own(stolen, dds::topics::kCableCmd, dds::controller_partition("ann-b"));
   // Its readers: the bridge's, the supervisor's and the test observer's (each secure pair matches on its
-  // own time: the bridge's may come last).
-  ASSERT_TRUE(time_until([&] { return own.matched_readers() >= 3; }, 30s).has_value())
+  // own time: the bridge's may come last). A patience, not a speed target: on a loaded 2-core host the
+  // three handshakes beside a running loop took more than 30 s twice in four full runs.
+  ASSERT_TRUE(time_until([&] { return own.matched_readers() >= 3; }, 120s).has_value())
       << "ann-b's cable_cmd writer matched " << own.matched_readers() << " of the 3 readers\n" << system_->report();
 
   observer_->poll();
