@@ -1,6 +1,7 @@
 #include "config/archive.hpp"
 
 #include <charconv>
+#include <cmath>
 
 #include <yaml-cpp/yaml.h>
 
